@@ -1,0 +1,15 @@
+# Gait defaults: the paper's fast case (2 km/h, r_c = 0.67 m, turning right). Every CLI flag and
+# every TurnCommand overrides these per walk; the shares and heights are the choices the paper leaves open.
+gait:
+  step_length_m: 0.33          # Sec. 5: D_step (COM arc length per step)
+  step_duration_s: 0.6         # 2 km/h at D_step 0.33 m (1.2 s gives the paper's 1 km/h case)
+  radius_m: 0.67               # Sec. 5: COM turning radius r_c; .inf = straight
+  direction: right             # right or left
+  steps: 12                    # swing phases; the last one brings the feet side by side
+  model: irf                   # irf (the paper), lip (the paper's "previous LIP"), world (2-D LIP in world)
+  # Not in the paper: share of each step spent in double support. 0.2 leaves 0.12 s at 0.6 s steps,
+  # three MPC horizon samples, for the ZMP to cross from foot to foot.
+  double_support_ratio: 0.2
+  swing_height_m: 0.05         # not in the paper: apex of the swing foot above the ground
+  start_duration_s: 1.0        # standstill in double support before the first step
+  end_duration_s: 1.2          # double support after the last step, to come to rest

@@ -1,0 +1,15 @@
+# Receding-horizon MPC of Eqs 9 and 14-17 (intrinsically stable MPC with an anticipative tail).
+mpc:
+  control_period_s: 0.004      # Sec. 5: T_sample, one MPC cycle
+  # The horizon is sampled coarser than the control cycle: a 1.2 s horizon at 4 ms would be 300
+  # variables per axis (tens of ms per dense solve here). Its first interval is one control period,
+  # so the input that is applied is the one that was optimised; the rest are 40 ms apart.
+  horizon_sample_s: 0.04
+  horizon_s: 1.2               # at least one 1 km/h step; the stability constraint adds the tail
+  tail_duration_s: 4.0         # how far the anticipative tail integral runs past the horizon (>> 1/omega)
+  weight_com_velocity: 1.0     # Eq 16: COM velocity's deviation from its average
+  weight_zmp_velocity: 1.0e-4  # small, keeps the QP strictly convex (method notes, Eq 16)
+  weight_zmp_reference: 1.0    # pulls the ZMP toward the middle of the AZR (IS-MPC), away from its edges
+  zmp_margin_m: 0.015          # the AZR used by the MPC lies this far inside the support polygon
+  solver_eps_abs: 1.0e-7
+  solver_max_iter: 200

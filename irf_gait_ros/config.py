@@ -1,0 +1,245 @@
+"""Typed, validated configuration shared by the CLI and the ROS nodes.
+
+The YAML files in ``config/`` are the one place every setting lives. Each field below carries its
+range and unit; the same metadata validates a YAML file, a CLI flag and a ROS parameter, so a bad
+value is refused with the same one-line message wherever it comes from.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from irf_gait_ros.errors import ConfigError
+
+_MODELS = ("irf", "lip", "world")
+_DIRECTIONS = ("left", "right")
+
+
+def _num(
+    lo: float | None,
+    hi: float | None,
+    unit: str,
+    doc: str,
+    *,
+    lo_open: bool = False,
+    allow_inf: bool = False,
+    read_only: bool = False,
+) -> dict[str, Any]:
+    return {
+        "lo": lo,
+        "hi": hi,
+        "lo_open": lo_open,
+        "unit": unit,
+        "doc": doc,
+        "allow_inf": allow_inf,
+        "read_only": read_only,
+    }
+
+
+def _choice(choices: tuple[str, ...], doc: str) -> dict[str, Any]:
+    return {"choices": choices, "doc": doc, "read_only": False}
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """The simulated BHR-6: Table 1 of the paper plus the COM height (not in the paper)."""
+
+    dof: int = field(metadata=_num(1, 100, "", "degrees of freedom", read_only=True))
+    mass_kg: float = field(metadata=_num(0.0, 500.0, "kg", "total mass", lo_open=True, read_only=True))
+    height_m: float = field(metadata=_num(0.0, 3.0, "m", "standing height", lo_open=True, read_only=True))
+    foot_length_m: float = field(metadata=_num(0.05, 0.5, "m", "sole length", read_only=True))
+    foot_width_m: float = field(metadata=_num(0.03, 0.4, "m", "sole width", read_only=True))
+    hip_width_m: float = field(
+        metadata=_num(0.05, 0.6, "m", "lateral distance between the feet", read_only=True)
+    )
+    com_height_m: float = field(metadata=_num(0.2, 2.0, "m", "LIP COM height h_com", read_only=True))
+    gravity_mps2: float = field(metadata=_num(1.0, 20.0, "m/s^2", "gravity", read_only=True))
+
+    @property
+    def omega(self) -> float:
+        """LIP natural frequency sqrt(g / h_com) of Eq 5, in 1/s."""
+        return math.sqrt(self.gravity_mps2 / self.com_height_m)
+
+
+@dataclass(frozen=True)
+class GaitConfig:
+    """One turning walk: the defaults in gait.yaml, overridden per walk by flags or commands."""
+
+    step_length_m: float = field(metadata=_num(0.0, 0.6, "m", "COM arc length per step", lo_open=True))
+    step_duration_s: float = field(metadata=_num(0.2, 5.0, "s", "duration of one step"))
+    radius_m: float = field(
+        metadata=_num(0.0, None, "m", "COM turning radius, inf = straight", lo_open=True, allow_inf=True)
+    )
+    direction: str = field(metadata=_choice(_DIRECTIONS, "turn direction"))
+    steps: int = field(metadata=_num(1, 10000, "", "number of steps"))
+    model: str = field(metadata=_choice(_MODELS, "planner model"))
+    double_support_ratio: float = field(metadata=_num(0.05, 0.6, "", "double-support share of a step"))
+    swing_height_m: float = field(metadata=_num(0.0, 0.3, "m", "swing-foot apex height"))
+    start_duration_s: float = field(metadata=_num(0.2, 10.0, "s", "initial double support"))
+    end_duration_s: float = field(metadata=_num(0.2, 10.0, "s", "final double support"))
+
+    @property
+    def curvature(self) -> float:
+        """Signed path curvature in 1/m: positive for a left (counter-clockwise) turn, 0 when straight."""
+        if math.isinf(self.radius_m):
+            return 0.0
+        return (1.0 if self.direction == "left" else -1.0) / self.radius_m
+
+    @property
+    def speed_mps(self) -> float:
+        """Average COM speed along the path, m/s."""
+        return self.step_length_m / self.step_duration_s
+
+
+@dataclass(frozen=True)
+class MpcConfig:
+    """Settings of the receding-horizon MPC (Eqs 9, 14-17)."""
+
+    control_period_s: float = field(metadata=_num(0.001, 0.05, "s", "control cycle", read_only=True))
+    horizon_sample_s: float = field(
+        metadata=_num(0.005, 0.2, "s", "horizon sampling after the first interval", read_only=True)
+    )
+    horizon_s: float = field(metadata=_num(0.2, 5.0, "s", "horizon length", read_only=True))
+    tail_duration_s: float = field(metadata=_num(0.5, 20.0, "s", "anticipative tail length", read_only=True))
+    weight_com_velocity: float = field(
+        metadata=_num(0.0, 1e6, "", "Eq 16 weight", lo_open=True, read_only=True)
+    )
+    weight_zmp_velocity: float = field(
+        metadata=_num(0.0, 1e6, "", "ZMP-velocity weight", lo_open=True, read_only=True)
+    )
+    weight_zmp_reference: float = field(metadata=_num(0.0, 1e6, "", "ZMP-reference weight", read_only=True))
+    zmp_margin_m: float = field(metadata=_num(0.0, 0.05, "m", "AZR safety margin", read_only=True))
+    solver_eps_abs: float = field(metadata=_num(1e-12, 1e-2, "", "proxsuite eps_abs", read_only=True))
+    solver_max_iter: int = field(metadata=_num(1, 100000, "", "proxsuite max iterations", read_only=True))
+
+    @property
+    def horizon_samples(self) -> int:
+        """Number of horizon intervals: one control period, then enough coarse ones to cover horizon_s."""
+        return 1 + math.ceil((self.horizon_s - self.control_period_s) / self.horizon_sample_s - 1e-9)
+
+
+@dataclass(frozen=True)
+class Config:
+    """Everything the planner needs; one instance serves every case."""
+
+    robot: RobotConfig
+    gait: GaitConfig
+    mpc: MpcConfig
+
+
+SECTIONS: dict[str, type] = {"robot": RobotConfig, "gait": GaitConfig, "mpc": MpcConfig}
+
+
+def field_specs(cls: type) -> dict[str, dict[str, Any]]:
+    """Name -> metadata (range, unit, doc, type) for each field of a config section."""
+    return {f.name: {**f.metadata, "type": f.type} for f in dataclasses.fields(cls)}
+
+
+def check_value(section: str, name: str, value: Any, spec: dict[str, Any]) -> Any:
+    """Validate and coerce one value against its spec; raise ConfigError with a one-line reason."""
+    where = f"{section}.{name}"
+    if "choices" in spec:
+        if not isinstance(value, str) or value not in spec["choices"]:
+            raise ConfigError(f"{where} must be one of {', '.join(spec['choices'])}, got {value!r}")
+        return value
+    is_int = spec["type"] in (int, "int")
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        if isinstance(value, str):
+            try:
+                value = float(value)
+            except ValueError:
+                raise ConfigError(f"{where} must be a number, got {value!r}") from None
+        else:
+            raise ConfigError(f"{where} must be a number, got {value!r}")
+    if math.isnan(value):
+        raise ConfigError(f"{where} must be a number, got NaN")
+    if math.isinf(value) and not (spec["allow_inf"] and value > 0):
+        raise ConfigError(f"{where} must be finite, got {value}")
+    if is_int:
+        if value != int(value):
+            raise ConfigError(f"{where} must be a whole number, got {value}")
+        value = int(value)
+    lo, hi, unit = spec["lo"], spec["hi"], f" {spec['unit']}" if spec["unit"] else ""
+    if lo is not None and (value <= lo if spec["lo_open"] else value < lo):
+        op = ">" if spec["lo_open"] else ">="
+        raise ConfigError(f"{where} must be {op} {lo}{unit}, got {value}")
+    if hi is not None and value > hi:
+        raise ConfigError(f"{where} must be <= {hi}{unit}, got {value}")
+    return value if is_int else float(value)
+
+
+def build_section(section: str, values: dict[str, Any]) -> Any:
+    """Build one validated section dataclass from a mapping; unknown or missing keys are errors."""
+    cls = SECTIONS[section]
+    specs = field_specs(cls)
+    unknown = sorted(set(values) - set(specs))
+    if unknown:
+        raise ConfigError(f"{section}: unknown setting(s) {', '.join(unknown)}")
+    missing = sorted(set(specs) - set(values))
+    if missing:
+        raise ConfigError(f"{section}: missing setting(s) {', '.join(missing)}")
+    checked = {name: check_value(section, name, values[name], spec) for name, spec in specs.items()}
+    return cls(**checked)
+
+
+def default_config_dir() -> Path:
+    """The config/ folder: $IRF_GAIT_CONFIG_DIR, the source checkout, or the ament share directory."""
+    env = os.environ.get("IRF_GAIT_CONFIG_DIR")
+    if env:
+        return Path(env)
+    checkout = Path(__file__).resolve().parents[1] / "config"
+    if checkout.is_dir():
+        return checkout
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        return Path(get_package_share_directory("irf_gait_ros")) / "config"
+    except (ImportError, LookupError):
+        return checkout
+
+
+def load_config(config_dir: Path | str | None = None) -> Config:
+    """Load robot.yaml, gait.yaml and mpc.yaml from one folder, validated, as a Config."""
+    folder = Path(config_dir) if config_dir is not None else default_config_dir()
+    sections: dict[str, Any] = {}
+    for section in SECTIONS:
+        path = folder / f"{section}.yaml"
+        try:
+            raw = yaml.safe_load(path.read_text())
+        except FileNotFoundError:
+            raise ConfigError(f"config file not found: {path}") from None
+        except yaml.YAMLError as exc:
+            raise ConfigError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+        if not isinstance(raw, dict) or not isinstance(raw.get(section), dict):
+            raise ConfigError(f"{path}: expected a top-level '{section}:' mapping")
+        sections[section] = build_section(section, raw[section])
+    config = Config(**sections)
+    check_consistency(config)
+    return config
+
+
+def check_consistency(config: Config) -> None:
+    """Cross-field checks that a single range cannot express."""
+    mpc = config.mpc
+    if mpc.horizon_sample_s < mpc.control_period_s:
+        raise ConfigError("mpc.horizon_sample_s must be >= mpc.control_period_s")
+    if 2 * mpc.zmp_margin_m >= min(config.robot.foot_width_m, config.robot.foot_length_m):
+        raise ConfigError("mpc.zmp_margin_m leaves no allowable ZMP region inside the foot")
+
+
+def with_gait(config: Config, **changes: Any) -> Config:
+    """A copy of config with some gait settings replaced, each validated like the YAML ones."""
+    specs = field_specs(GaitConfig)
+    values = dataclasses.asdict(config.gait)
+    for name, value in changes.items():
+        if name not in specs:
+            raise ConfigError(f"gait: unknown setting {name}")
+        values[name] = value
+    return dataclasses.replace(config, gait=build_section("gait", values))
