@@ -1,0 +1,285 @@
+"""Footsteps on concentric arcs, swing-foot trajectories and the AZR timeline (Sec. 3.2, Eqs 19-20).
+
+The walk is laid out in the IRF, where a turn is a straight walk: foothold ``k`` lands at arc length
+``y_k = k D`` (``D`` = COM arc per step) with the left foot at ``x = -w_hip/2`` and the right foot at
+``x = +w_hip/2``. Mapped to the world, the feet lie on the arcs of radii ``r`` and ``r + w_hip``
+around the turn centre with the COM path at ``r_c = r + w_hip/2`` (Eq 20); the yaw of each foot is the
+path heading at its ``y``, so it grows by ``D / r_c`` per step, and each foot's step is the arc
+``theta * (its radius)`` (Eq 19). The swing foot keeps its ``x`` and moves along ``y`` by a clamped
+cubic spline (zero velocity at lift-off and touch-down), i.e. it follows its arc in the world with
+the turning angle interpolated by a cubic spline. A straight walk is ``kappa = 0`` of the same code.
+
+Timing: a standstill in double support (``start_duration_s``), then ``steps`` steps of single
+support ``(1 - ds) T`` and double support ``ds T``; the last step brings the feet side by side; then a
+final double support (``end_duration_s``). The turning-side foot swings first, so a left turn is the
+mirror image of a right turn.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.interpolate import CubicSpline
+
+from irf_gait_ros.azr import convex_polygon, fit_irf_box, foot_rectangle, halfplanes
+from irf_gait_ros.config import Config
+from irf_gait_ros.errors import InvalidRequestError
+from irf_gait_ros.irf_frame import ReferencePath
+
+FloatArray = NDArray[np.float64]
+
+SUPPORT_DOUBLE, SUPPORT_LEFT, SUPPORT_RIGHT = 0, 1, 2
+SUPPORT_NAMES = {SUPPORT_DOUBLE: "double", SUPPORT_LEFT: "left", SUPPORT_RIGHT: "right"}
+_SIDE_SIGN = {"left": -1.0, "right": 1.0}  # IRF x of a foot is sign * w_hip / 2 (x points right)
+MAX_TURN_PER_STEP_RAD = 0.7  # hip-yaw travel per step (Fig. 15); beyond it the feet collide and slip
+
+
+@dataclass(frozen=True)
+class Foothold:
+    """One placement of a foot: IRF position, world pose, and the time span it is on the ground."""
+
+    side: str
+    x_irf: float
+    y_irf: float
+    x: float
+    y: float
+    yaw: float
+    t_start: float
+    t_end: float
+
+
+@dataclass(frozen=True)
+class Swing:
+    """A single-support phase: ``side`` swings from foothold ``from_index`` to ``to_index``."""
+
+    side: str
+    t_start: float
+    t_end: float
+    from_index: int
+    to_index: int
+
+
+@dataclass
+class FootstepPlan:
+    """Footholds, swings and the per-control-cycle AZR and reference timeline of one walk."""
+
+    config: Config
+    path: ReferencePath
+    footholds: list[Foothold]
+    swings: list[Swing]
+    duration_s: float
+    dt: float
+    # Timeline on the control grid t_i = i dt, extended past the end for the horizon and the tail.
+    support: NDArray[np.int8]
+    zmp_lo: FloatArray  # (n, 2) IRF box lower corner (x, y), m
+    zmp_hi: FloatArray  # (n, 2) IRF box upper corner, m
+    zmp_ref: FloatArray  # (n, 2) IRF reference ZMP (box centre), m
+    vel_ref: FloatArray  # (n, 2) IRF reference COM velocity (x: 0, y: average forward speed), m/s
+    kappa_ref: FloatArray  # (n,) path curvature at the reference ZMP's arc length, 1/m
+
+    @property
+    def samples(self) -> int:
+        """Number of control cycles of the walk itself (without the padding)."""
+        return round(self.duration_s / self.dt) + 1
+
+    def index(self, t: float) -> int:
+        return round(t / self.dt)
+
+    def on_ground(self, t: float) -> list[Foothold]:
+        """Footholds in contact at time ``t`` (touch-down and lift-off instants count as contact)."""
+        eps = 1e-9
+        return [f for f in self.footholds if f.t_start - eps <= t <= f.t_end + eps]
+
+    def support_polygon(self, t: float) -> FloatArray:
+        """World support polygon (counter-clockwise vertices) at time ``t``."""
+        sole = self.config.robot
+        corners = [
+            foot_rectangle((f.x, f.y), f.yaw, sole.foot_length_m, sole.foot_width_m)
+            for f in self.on_ground(t)
+        ]
+        return convex_polygon(np.concatenate(corners))
+
+    def foot_state(self, side: str, t: float) -> tuple[FloatArray, float]:
+        """World sole-centre position (x, y, z) and yaw of foot ``side`` at time ``t``."""
+        for swing in self.swings:
+            if swing.side == side and swing.t_start < t < swing.t_end:
+                a, b = self.footholds[swing.from_index], self.footholds[swing.to_index]
+                tau = np.array([0.0, swing.t_end - swing.t_start])
+                y = float(CubicSpline(tau, [a.y_irf, b.y_irf], bc_type="clamped")(t - swing.t_start))
+                apex = self.config.gait.swing_height_m
+                z = float(
+                    CubicSpline([0.0, tau[1] / 2, tau[1]], [0.0, apex, 0.0], bc_type="clamped")(
+                        t - swing.t_start
+                    )
+                )
+                xy = self.path.to_world(a.x_irf, y)
+                return np.array([xy[0], xy[1], z]), float(self.path.heading(y))
+        latest = [f for f in self.footholds if f.side == side and f.t_start <= t + 1e-9]
+        f = latest[-1]
+        return np.array([f.x, f.y, 0.0]), f.yaw
+
+
+def _check_request(config: Config) -> None:
+    gait, robot = config.gait, config.robot
+    if math.isinf(gait.radius_m):
+        return
+    inner_edge = gait.radius_m - robot.hip_width_m / 2 - robot.foot_width_m / 2
+    if inner_edge <= 0.0:
+        raise InvalidRequestError(
+            f"radius {gait.radius_m:g} m is too tight for the feet: the inner sole would cross the "
+            "turn centre "
+            f"(needs > {robot.hip_width_m / 2 + robot.foot_width_m / 2:g} m)"
+        )
+    turn = gait.step_length_m / gait.radius_m
+    if turn > MAX_TURN_PER_STEP_RAD:
+        raise InvalidRequestError(
+            f"radius {gait.radius_m:g} m turns {turn:.2f} rad per step at step length "
+            f"{gait.step_length_m:g} m; "
+            f"the hip yaw allows {MAX_TURN_PER_STEP_RAD} rad (radius >= "
+            f"{gait.step_length_m / MAX_TURN_PER_STEP_RAD:.2f} m)"
+        )
+
+
+def plan_footsteps(config: Config, pad_s: float | None = None) -> FootstepPlan:
+    """Footholds, swings and the AZR timeline of the walk described by ``config.gait``.
+
+    ``pad_s`` extends the timeline past the end of the walk (standing still) so that the MPC's
+    horizon and anticipative tail can look ahead; by default horizon + tail.
+    """
+    _check_request(config)
+    gait, robot, mpc = config.gait, config.robot, config.mpc
+    dt = mpc.control_period_s
+    path = ReferencePath.constant(gait.curvature)
+    step_t, ds_t = gait.step_duration_s, gait.step_duration_s * gait.double_support_ratio
+    ss_t = step_t - ds_t
+    first = gait.direction  # the turning-side foot swings first: left and right turns mirror
+    other = "left" if first == "right" else "right"
+
+    def snap(t: float) -> float:  # phase boundaries on the control grid, so every cycle has one phase
+        return round(t / dt) * dt
+
+    # Footholds: the two initial ones, then one per step.
+    placements: list[tuple[str, float]] = [(first, 0.0), (other, 0.0)]
+    for k in range(1, gait.steps + 1):
+        side = first if k % 2 == 1 else other
+        placements.append((side, min(k, gait.steps - 1) * gait.step_length_m if gait.steps > 1 else 0.0))
+    swings: list[Swing] = []
+    t = snap(gait.start_duration_s)
+    last_index = {first: 0, other: 1}
+    starts = [0.0, 0.0]
+    ends = [math.inf, math.inf]
+    for k in range(1, gait.steps + 1):
+        side = placements[k + 1][0]
+        t_lift, t_land = t, snap(t + ss_t)
+        ends[last_index[side]] = t_lift
+        swings.append(Swing(side, t_lift, t_land, last_index[side], k + 1))
+        starts.append(t_land)
+        ends.append(math.inf)
+        last_index[side] = k + 1
+        t = snap(t_land + ds_t)
+    duration = snap(t - ds_t + gait.end_duration_s)
+    ends = [min(e, duration) for e in ends]
+    footholds = []
+    for (side, y), t_start, t_end in zip(placements, starts, ends, strict=True):
+        x_irf = _SIDE_SIGN[side] * robot.hip_width_m / 2
+        xy = path.to_world(x_irf, y)
+        footholds.append(
+            Foothold(side, x_irf, y, float(xy[0]), float(xy[1]), float(path.heading(y)), t_start, t_end)
+        )
+
+    pad = pad_s if pad_s is not None else mpc.horizon_s + mpc.tail_duration_s + mpc.horizon_sample_s
+    n = round((duration + pad) / dt) + 1
+    plan = FootstepPlan(
+        config=config,
+        path=path,
+        footholds=footholds,
+        swings=swings,
+        duration_s=duration,
+        dt=dt,
+        support=np.zeros(n, np.int8),
+        zmp_lo=np.zeros((n, 2)),
+        zmp_hi=np.zeros((n, 2)),
+        zmp_ref=np.zeros((n, 2)),
+        vel_ref=np.zeros((n, 2)),
+        kappa_ref=np.zeros(n),
+    )
+    _fill_timeline(plan)
+    return plan
+
+
+def _fill_timeline(plan: FootstepPlan) -> None:
+    """Per control cycle: support, the AZR box in the IRF (fitted to the world polygon), references."""
+    config, path = plan.config, plan.path
+    robot, margin = config.robot, config.mpc.zmp_margin_m
+    # Nominal boxes start inside the soles by the margin (exact for a straight walk); the fit then
+    # removes what the IRF's bend adds. IRF x is lateral (sole width), y forward (sole length).
+    half = np.array([robot.foot_width_m / 2, robot.foot_length_m / 2]) - margin
+    rect = {}
+
+    def foot_box(i: int) -> tuple[FloatArray, FloatArray]:
+        f = plan.footholds[i]
+        corners = foot_rectangle((f.x, f.y), f.yaw, robot.foot_length_m, robot.foot_width_m)
+        rect[i] = corners
+        c = np.array([f.x_irf, f.y_irf])
+        return fit_irf_box(path, c - half, c + half, halfplanes(corners), margin)
+
+    def pair_box(i: int, j: int) -> tuple[FloatArray, FloatArray]:
+        """Box spanning two side-by-side footholds (start and end of the walk), fitted to their hull."""
+        a, b = plan.footholds[i], plan.footholds[j]
+        lo = np.minimum([a.x_irf, a.y_irf], [b.x_irf, b.y_irf]) - half
+        hi = np.maximum([a.x_irf, a.y_irf], [b.x_irf, b.y_irf]) + half
+        foot_box(i), foot_box(j)
+        return fit_irf_box(
+            path, lo, hi, halfplanes(convex_polygon(np.concatenate([rect[i], rect[j]]))), margin
+        )
+
+    boxes = {i: foot_box(i) for i in range(len(plan.footholds))}
+    # Key frames (time, box, support): the box moves linearly between them (Minkowski interpolation,
+    # which stays inside the hull of the two feet), then each interpolated box is checked again.
+    ds_t = config.gait.step_duration_s * config.gait.double_support_ratio
+    start_box = pair_box(0, 1)
+    first_stance = plan.swings[0].from_index ^ 1  # the foothold that is not lifted first (0 <-> 1)
+    keys: list[tuple[float, tuple[FloatArray, FloatArray], tuple[int, ...]]] = [
+        (0.0, start_box, (0, 1)),
+        (plan.swings[0].t_start - ds_t, start_box, (0, 1)),
+    ]
+    stance = first_stance
+    for swing in plan.swings:
+        keys.append((swing.t_start, boxes[stance], (stance,)))
+        keys.append((swing.t_end, boxes[stance], (stance,)))
+        stance = swing.to_index
+    last = plan.swings[-1].to_index
+    partner = max(
+        i for i in range(len(plan.footholds)) if plan.footholds[i].side != plan.footholds[last].side
+    )
+    end_box = pair_box(last, partner)
+    keys.append((plan.swings[-1].t_end + ds_t, end_box, (last, partner)))
+    dt = plan.dt
+    n = plan.support.size
+    t_grid = np.arange(n) * dt
+    key_t = np.array([k[0] for k in keys])
+    for i, t in enumerate(t_grid):
+        j = int(np.searchsorted(key_t, t + 1e-9, side="right")) - 1
+        on = plan.on_ground(t) if t <= plan.duration_s else None
+        if j >= len(keys) - 1:
+            lo, hi = keys[-1][1]
+        else:
+            (t0, (lo0, hi0), _), (t1, (lo1, hi1), _) = keys[j], keys[j + 1]
+            lam = 0.0 if t1 <= t0 else min(max((t - t0) / (t1 - t0), 0.0), 1.0)
+            lo, hi = (1 - lam) * lo0 + lam * lo1, (1 - lam) * hi0 + lam * hi1
+            moving = np.any(lo0 != lo1) or np.any(hi0 != hi1)
+            if moving and on is not None and len(on) > 1:
+                lo, hi = fit_irf_box(path, lo, hi, halfplanes(plan.support_polygon(t)), margin)
+        plan.zmp_lo[i], plan.zmp_hi[i] = lo, hi
+        if on is None or len(on) != 1:
+            plan.support[i] = SUPPORT_DOUBLE
+        else:
+            plan.support[i] = SUPPORT_LEFT if on[0].side == "left" else SUPPORT_RIGHT
+    plan.zmp_ref[:] = 0.5 * (plan.zmp_lo + plan.zmp_hi)
+    walking = (t_grid >= plan.swings[0].t_start - 1e-9) & (t_grid <= plan.swings[-1].t_end + 1e-9)
+    travel = plan.footholds[-1].y_irf
+    plan.vel_ref[walking, 1] = travel / (plan.swings[-1].t_end - plan.swings[0].t_start)
+    plan.kappa_ref[:] = path.kappa(plan.zmp_ref[:, 1])

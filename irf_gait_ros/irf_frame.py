@@ -1,0 +1,170 @@
+"""The involute reference frame (IRF) and its exact map to and from the world (Sec. 4, Eqs 20-22).
+
+Conventions (used throughout the package):
+
+* World: the fixed frame ``world``, z up; the walk starts at ``origin`` heading ``heading0``.
+* IRF: ``y`` is the arc length (m) travelled along the COM reference path, ``x`` (m) the lateral
+  offset from that path, **positive to the right** of the walking direction, so that (x, y, z) is
+  right-handed as in the paper (x lateral, y forward, z up).
+* The reference path is a chain of arcs of piecewise-constant signed curvature ``kappa`` (1/m,
+  positive = left turn, counter-clockwise), which is the paper's walk of "several movements across a
+  constant radius" (Fig. 3). ``kappa = 0`` is a straight segment: the straight walk is the limit
+  ``r_c -> inf`` of the same formulas, evaluated without a division by ``kappa``.
+
+The paper's Eq 21-22 integrate the heading cycle by cycle and mix world and IRF symbols (see the
+method notes). What the planner needs is the exact map: for an arc of radius ``r_c`` about a centre
+``C`` the heading is ``alpha = alpha_0 + y / r_c`` and the world point is ``P(y) + x * e_right(alpha)``
+with ``P`` the point of the path at arc length ``y``; this equals ``C + (r_c -/+ x) e_radial(alpha)``.
+Integrating Eq 22 with a vanishing control period converges to it; we evaluate it in closed form.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from irf_gait_ros.errors import InvalidRequestError
+
+FloatArray = NDArray[np.float64]
+
+
+def _arc_offsets(kappa: FloatArray | float, s: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Displacement along and across the start heading after arc length ``s`` at curvature ``kappa``.
+
+    ``(sin(k s) / k, (1 - cos(k s)) / k)``, written with ``np.sinc`` so that ``k = 0`` gives the
+    straight line ``(s, 0)`` exactly (no special case): ``sin(k s)/k = s sinc(k s / pi)`` and
+    ``(1 - cos(k s))/k = 2 sin^2(k s / 2)/k = (k s^2 / 2) sinc^2(k s / (2 pi))``.
+    """
+    ks = kappa * s
+    along = s * np.sinc(ks / np.pi)
+    across = 0.5 * kappa * s * s * np.sinc(ks / (2.0 * np.pi)) ** 2
+    return along, across
+
+
+@dataclass(frozen=True)
+class ReferencePath:
+    """A chain of constant-curvature arcs, parametrised by arc length ``y`` (m) from the start.
+
+    ``starts[i]`` is the arc length where segment ``i`` begins (``starts[0] == 0``), ``kappas[i]`` its
+    signed curvature in 1/m. The last segment extends to infinity; negative ``y`` continues the first.
+    """
+
+    starts: FloatArray
+    kappas: FloatArray
+    origin: FloatArray  # world xy of the path at y = 0, m
+    heading0: float  # world heading at y = 0, rad
+    seg_origin: FloatArray  # (n, 2) world xy where each segment starts
+    seg_heading: FloatArray  # (n,) world heading where each segment starts
+
+    @classmethod
+    def build(
+        cls,
+        starts: ArrayLike,
+        kappas: ArrayLike,
+        origin: ArrayLike = (0.0, 0.0),
+        heading0: float = 0.0,
+    ) -> ReferencePath:
+        starts_a = np.asarray(starts, dtype=float).reshape(-1)
+        kappas_a = np.asarray(kappas, dtype=float).reshape(-1)
+        if starts_a.size == 0 or starts_a.size != kappas_a.size or starts_a[0] != 0.0:
+            raise InvalidRequestError(
+                "a reference path needs matching segment starts (from 0) and curvatures"
+            )
+        if np.any(np.diff(starts_a) <= 0) or not np.all(np.isfinite(kappas_a)):
+            raise InvalidRequestError("reference path segments must be increasing with finite curvature")
+        seg_origin = np.zeros((starts_a.size, 2))
+        seg_heading = np.zeros(starts_a.size)
+        point, heading = np.asarray(origin, dtype=float).copy(), float(heading0)
+        for i in range(starts_a.size):
+            seg_origin[i], seg_heading[i] = point, heading
+            if i + 1 < starts_a.size:
+                length = starts_a[i + 1] - starts_a[i]
+                along, across = _arc_offsets(kappas_a[i], np.asarray(length))
+                c, s = np.cos(heading), np.sin(heading)
+                point = point + np.array([c * along - s * across, s * along + c * across])
+                heading = heading + kappas_a[i] * length
+        return cls(starts_a, kappas_a, np.asarray(origin, float), float(heading0), seg_origin, seg_heading)
+
+    @classmethod
+    def constant(cls, kappa: float, origin: ArrayLike = (0.0, 0.0), heading0: float = 0.0) -> ReferencePath:
+        """A single arc (or straight line for ``kappa = 0``) starting at ``origin``."""
+        return cls.build([0.0], [kappa], origin, heading0)
+
+    def segment(self, y: ArrayLike) -> NDArray[np.intp]:
+        """Index of the segment that contains arc length ``y``."""
+        return np.clip(np.searchsorted(self.starts, np.asarray(y, float), side="right") - 1, 0, None)
+
+    def kappa(self, y: ArrayLike) -> FloatArray:
+        """Signed curvature (1/m) at arc length ``y``."""
+        return self.kappas[self.segment(y)]
+
+    def heading(self, y: ArrayLike) -> FloatArray:
+        """World heading ``alpha`` (rad) of the path at arc length ``y``: ``alpha_i + kappa_i (y - s_i)``."""
+        y = np.asarray(y, float)
+        i = self.segment(y)
+        return self.seg_heading[i] + self.kappas[i] * (y - self.starts[i])
+
+    def to_world(self, x: ArrayLike, y: ArrayLike) -> FloatArray:
+        """IRF ``(x, y)`` (m) to world ``(px, py)`` (m): ``P(y) + x e_right(alpha(y))``, shape (..., 2)."""
+        x = np.asarray(x, float)
+        y = np.asarray(y, float)
+        i = self.segment(y)
+        s = y - self.starts[i]
+        along, across = _arc_offsets(self.kappas[i], s)
+        h0 = self.seg_heading[i]
+        c0, s0 = np.cos(h0), np.sin(h0)
+        alpha = h0 + self.kappas[i] * s
+        px = self.seg_origin[i, 0] + c0 * along - s0 * across + x * np.sin(alpha)
+        py = self.seg_origin[i, 1] + s0 * along + c0 * across - x * np.cos(alpha)
+        return np.stack([px, py], axis=-1)
+
+    def velocity_to_world(self, x: ArrayLike, y: ArrayLike, xdot: ArrayLike, ydot: ArrayLike) -> FloatArray:
+        """IRF velocities (m/s) at ``(x, y)`` to the world velocity (m/s), the exact time derivative.
+
+        ``d/dt [P(y) + x e_r(alpha)] = ydot (1 + kappa x) t(alpha) + xdot e_r(alpha)`` with ``t`` the
+        heading direction and ``e_r = (sin alpha, -cos alpha)``: Eq 22 without its time step.
+        """
+        x, y, xdot, ydot = (np.asarray(v, float) for v in (x, y, xdot, ydot))
+        alpha, kappa = self.heading(y), self.kappa(y)
+        forward = ydot * (1.0 + kappa * x)
+        return np.stack(
+            [forward * np.cos(alpha) + xdot * np.sin(alpha), forward * np.sin(alpha) - xdot * np.cos(alpha)],
+            axis=-1,
+        )
+
+    def velocity_to_irf(self, x: ArrayLike, y: ArrayLike, velocity: ArrayLike) -> FloatArray:
+        """World velocity (..., 2) at IRF ``(x, y)`` to IRF ``(xdot, ydot)``; inverse of velocity_to_world."""
+        x, y, v = np.asarray(x, float), np.asarray(y, float), np.asarray(velocity, float)
+        alpha, kappa = self.heading(y), self.kappa(y)
+        along = v[..., 0] * np.cos(alpha) + v[..., 1] * np.sin(alpha)
+        xdot = v[..., 0] * np.sin(alpha) - v[..., 1] * np.cos(alpha)
+        return np.stack([xdot, along / (1.0 + kappa * x)], axis=-1)
+
+    def to_irf(self, p: ArrayLike, y_hint: ArrayLike, iterations: int = 8) -> FloatArray:
+        """World ``p`` (..., 2) to IRF ``(x, y)`` (..., 2), the inverse of :meth:`to_world`.
+
+        Newton's method on ``f(y) = (p - P(y)) . t(y) = 0`` from ``y_hint`` (the branch nearest to the
+        hint is taken, which unwraps turns beyond 2 pi); then ``x = (p - P(y)) . e_r(y)``. The same
+        iteration serves ``kappa = 0`` (one step is exact). Points at or beyond a turn's centre have
+        no IRF coordinates and raise InvalidRequestError.
+        """
+        p = np.asarray(p, float)
+        y = np.array(np.broadcast_to(np.asarray(y_hint, float), p.shape[:-1]), dtype=float)
+        for _ in range(iterations):
+            base = self.to_world(0.0, y)
+            alpha, kappa = self.heading(y), self.kappa(y)
+            d = p - base
+            tangent = np.stack([np.cos(alpha), np.sin(alpha)], axis=-1)
+            x = d[..., 0] * np.sin(alpha) - d[..., 1] * np.cos(alpha)
+            f = np.sum(d * tangent, axis=-1)
+            slope = 1.0 + kappa * x  # -f'(y): the radius ratio (r_c + x) / r_c, signed
+            if np.any(slope <= 1e-9):
+                raise InvalidRequestError("point lies at or beyond the turn centre: no IRF coordinates")
+            y = y + f / slope
+        base = self.to_world(0.0, y)
+        alpha = self.heading(y)
+        d = p - base
+        x = d[..., 0] * np.sin(alpha) - d[..., 1] * np.cos(alpha)
+        return np.stack([x, y], axis=-1)
