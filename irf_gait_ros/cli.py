@@ -1,29 +1,140 @@
-"""`irf-gait`: the command-line tool (plan, bench, sim, paper)."""
+"""`irf-gait`: the command-line tool.
+
+Subcommands (see the contract): ``plan`` (offline plan and the paper's figures for one walk),
+``paper`` (the four cases of Sec. 5 and a table beside the paper's values), ``bench`` (the three
+planners timed on the same walk), ``sim`` (closed loop in PyBullet). Every subcommand takes
+``--out DIR``, writes its JSON there, prints where, and exits 2 with a one-line reason on bad input.
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
 import sys
 from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, NoReturn
 
+from irf_gait_ros.config import Config, load_config, with_gait
 from irf_gait_ros.errors import IrfGaitError
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error instead of usage + message."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _add_gait_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--model", choices=("irf", "lip", "world"), default=None, help="planner model (default irf)"
+    )
+    p.add_argument("--radius", type=float, default=None, help="COM turning radius in m (inf = straight)")
+    p.add_argument("--direction", choices=("left", "right"), default=None)
+    p.add_argument("--step-length", type=float, default=None, help="m of COM arc per step")
+    p.add_argument("--step-time", type=float, default=None, help="s per step")
+    p.add_argument("--steps", type=float, default=None, help="number of steps")
+    p.add_argument("--out", type=Path, required=True, help="output folder (created if missing)")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="irf-gait", description="Turning-walk planning in the IRF.")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    sub.add_parser("plan", help="offline plan of a walk (no simulator, no ROS)")
-    sub.add_parser("bench", help="time the irf, lip and world planners on the same walk")
-    sub.add_parser("sim", help="closed-loop walk of the simulated robot in PyBullet")
+    parser = _Parser(prog="irf-gait", description="Turning-walk planning in the involute reference frame.")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
+    _add_gait_flags(sub.add_parser("plan", help="offline plan of a walk (no simulator, no ROS)"))
+    paper = sub.add_parser("paper", help="the paper's four Sec. 5 cases, figures and table")
+    paper.add_argument("--out", type=Path, required=True)
+    bench = sub.add_parser("bench", help="time the irf, lip and world planners on the same walk")
+    _add_gait_flags(bench)
+    sim = sub.add_parser("sim", help="closed-loop walk of the simulated robot in PyBullet")
+    _add_gait_flags(sim)
+    sim.add_argument("--gui", action="store_true", help="open the PyBullet window")
     return parser
 
 
+def gait_config(args: argparse.Namespace, config: Config | None = None) -> Config:
+    """The configuration with the gait flags applied (each validated like the YAML values)."""
+    config = config or load_config()
+    changes: dict[str, Any] = {}
+    for flag, name in (
+        ("model", "model"),
+        ("radius", "radius_m"),
+        ("direction", "direction"),
+        ("step_length", "step_length_m"),
+        ("step_time", "step_duration_s"),
+        ("steps", "steps"),
+    ):
+        value = getattr(args, flag, None)
+        if value is not None:
+            changes[name] = value
+    if "radius_m" in changes and changes["radius_m"] == 0.0:
+        changes["radius_m"] = math.inf  # the contract: 0 or inf = straight
+    return with_gait(config, **changes)
+
+
+def _write_json(out: Path, name: str, data: dict[str, Any]) -> Path:
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / name
+    path.write_text(json.dumps(data, indent=1, allow_nan=False))
+    return path
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    from irf_gait_ros.plots import plan_figures
+    from irf_gait_ros.report import plan_json, plan_walk
+
+    config = gait_config(args)
+    walk = plan_walk(config)
+    data = plan_json(walk)
+    path = _write_json(args.out, "plan.json", data)
+    plan_figures(walk, args.out)
+    s = data["summary"]
+    print(
+        f"plan ({s['model']}): {s['speed_kmh']:.2f} km/h, radius {s['radius_m']} m, "
+        f"COM shift mean {s['com_shift_mean_m'] * 100:.2f} cm / max {s['com_shift_max_m'] * 100:.2f} cm, "
+        f"dzmp max {s['dzmp_max_m'] * 100:.2f} cm"
+    )
+    print(f"wrote {path} and figures in {args.out}")
+    return 0
+
+
+def cmd_paper(args: argparse.Namespace) -> int:
+    from irf_gait_ros.paper import run_paper_cases
+
+    path = run_paper_cases(load_config(), args.out)
+    print(f"wrote {path} (table: {args.out / 'paper.md'}) and figures in {args.out}")
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from irf_gait_ros.bench import run_bench
+
+    data = run_bench(gait_config(args))
+    path = _write_json(args.out, "bench.json", data)
+    for model in ("irf", "lip", "world"):
+        m = data[model]
+        print(
+            f"{model:5s} mpc solve p50 {m['mpc_solve_ms']['p50']:.3f} / p99 {m['mpc_solve_ms']['p99']:.3f} ms, "
+            f"cycle p50 {m['cycle_ms']['p50']:.3f} / p99 {m['cycle_ms']['p99']:.3f} ms"
+        )
+    print(f"{data['cycles']} cycles per model, horizon {data['horizon_s']:.3f} s; wrote {path}")
+    return 0
+
+
+def cmd_sim(args: argparse.Namespace) -> int:
+    gait_config(args)  # bad flags are reported before anything else
+    raise IrfGaitError("the PyBullet closed loop is not available in this version yet")
+
+
+COMMANDS = {"plan": cmd_plan, "paper": cmd_paper, "bench": cmd_bench, "sim": cmd_sim}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    args = build_parser().parse_args(argv)
     try:
-        raise IrfGaitError(f"'{args.command}' is not available yet")
-    except IrfGaitError as exc:
+        return COMMANDS[args.command](args)
+    except (IrfGaitError, OSError) as exc:
         print(f"irf-gait {args.command}: error: {exc}", file=sys.stderr)
         return 2
 
