@@ -60,6 +60,12 @@ def _edge(lo: FloatArray, hi: FloatArray, axis: int, at: float) -> FloatArray:
     return pts
 
 
+def box_boundary(lo: ArrayLike, hi: ArrayLike) -> FloatArray:
+    """Points on the whole boundary of the IRF box ``[lo, hi]`` (x, y), shape (4 * _EDGE_SAMPLES, 2)."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    return np.concatenate([_edge(lo, hi, axis, bound[axis]) for axis in (0, 1) for bound in (lo, hi)])
+
+
 def fit_irf_box(
     path: ReferencePath,
     lo: ArrayLike,

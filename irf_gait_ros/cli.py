@@ -115,7 +115,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
     for model in ("irf", "lip", "world"):
         m = data[model]
         print(
-            f"{model:5s} mpc solve p50 {m['mpc_solve_ms']['p50']:.3f} / p99 {m['mpc_solve_ms']['p99']:.3f} ms, "
+            f"{model:5s} mpc solve p50 {m['mpc_solve_ms']['p50']:.3f} / "
+            f"p99 {m['mpc_solve_ms']['p99']:.3f} ms, "
             f"cycle p50 {m['cycle_ms']['p50']:.3f} / p99 {m['cycle_ms']['p99']:.3f} ms"
         )
     print(f"{data['cycles']} cycles per model, horizon {data['horizon_s']:.3f} s; wrote {path}")

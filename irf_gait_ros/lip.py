@@ -72,6 +72,8 @@ def centrifugal_shift(forward_speed: FloatArray, kappa: FloatArray, omega: float
     The inertial force ``m v^2 / r`` of Eq 4 points away from the turn centre. With ``kappa`` > 0 for
     a left turn (centre on the left, -x), ``cddot = omega^2 (c - p) + v^2 kappa`` =
     ``omega^2 (c - (p + d))`` with ``d = -v^2 kappa / omega^2``; ``|d| = v^2 / (omega^2 r) = v^2 h / (g r)``.
+    So ``d`` points towards the centre: the pendulum acts as if its ZMP were there, and a COM that
+    stays balanced over the walk sits that much closer to the centre than the real ZMP (Sec. 5).
     """
     v = np.asarray(forward_speed, float)
     return -v * v * np.asarray(kappa, float) / (omega * omega)

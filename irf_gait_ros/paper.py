@@ -93,7 +93,8 @@ def run_paper_cases(config: Config, out: Path) -> Path:
         lines.append(
             f"| {r['case']} | {r['radius_m']} | {r['step_duration_s']} | {r['speed_kmh']:.2f} | "
             f"{r['com_shift_mean_m'] * 100:.2f} / {shift_max:.2f} | {r['paper_com_shift_cm'] or '-'} | "
-            f"{_within(shift_max, r['paper_com_shift_cm'])} | {r['dzmp_mean_m'] * 100:.2f} / {dzmp_max:.2f} | "
+            f"{_within(shift_max, r['paper_com_shift_cm'])} | "
+            f"{r['dzmp_mean_m'] * 100:.2f} / {dzmp_max:.2f} | "
             f"{r['paper_dzmp_max_cm'] or '-'} | {_within(dzmp_max, r['paper_dzmp_max_cm'])} | "
             f"{r['dzmp_formula_mean_m'] * 100:.2f} |"
         )
