@@ -125,16 +125,68 @@ class MpcConfig:
         return 1 + math.ceil((self.horizon_s - self.control_period_s) / self.horizon_sample_s - 1e-9)
 
 
+def _len(doc: str, lo: float = 0.0, hi: float = 2.0) -> Any:
+    return field(metadata=_num(lo, hi, "m", doc, lo_open=True, read_only=True))
+
+
+def _mass(doc: str) -> Any:
+    return field(metadata=_num(0.0, 100.0, "kg", doc, lo_open=True, read_only=True))
+
+
+def _pos(doc: str, unit: str = "", hi: float = 1e9) -> Any:
+    return field(metadata=_num(0.0, hi, unit, doc, lo_open=True, read_only=True))
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """The simulated body (link figures) and the PyBullet physics (sim.yaml)."""
+
+    ankle_height_m: float = _len("sole to ankle axis", hi=0.3)
+    shank_length_m: float = _len("knee to ankle")
+    thigh_length_m: float = _len("hip to knee")
+    waist_height_m: float = _len("hip axis to waist joint", hi=0.5)
+    torso_length_m: float = _len("waist joint to neck")
+    head_offset_m: float = _len("neck to head centre", hi=0.5)
+    head_radius_m: float = _len("head radius", hi=0.5)
+    shoulder_width_m: float = _len("distance between the shoulders")
+    upper_arm_length_m: float = _len("shoulder to elbow")
+    forearm_length_m: float = _len("elbow to hand")
+    pelvis_mass_kg: float = _mass("pelvis")
+    torso_mass_kg: float = _mass("torso")
+    head_mass_kg: float = _mass("head")
+    upper_arm_mass_kg: float = _mass("upper arm")
+    forearm_mass_kg: float = _mass("forearm with hand")
+    thigh_mass_kg: float = _mass("thigh")
+    shank_mass_kg: float = _mass("shank")
+    foot_mass_kg: float = _mass("foot")
+    joint_link_mass_kg: float = _mass("each small link between co-located joint axes")
+    hip_torque_limit_nm: float = _pos("hip torque limit", "N m")
+    knee_torque_limit_nm: float = _pos("knee torque limit", "N m")
+    ankle_torque_limit_nm: float = _pos("ankle torque limit", "N m")
+    upper_body_torque_limit_nm: float = _pos("waist, arm and head torque limit", "N m")
+    position_gain: float = _pos("PyBullet position gain", hi=1.0)
+    velocity_gain: float = _pos("PyBullet velocity gain", hi=10.0)
+    physics_substeps: int = field(metadata=_num(1, 64, "", "physics steps per control period", read_only=True))
+    solver_iterations: int = field(metadata=_num(1, 1000, "", "PyBullet solver iterations", read_only=True))
+    friction: float = _pos("sole friction coefficient", hi=5.0)
+    spinning_friction: float = field(metadata=_num(0.0, 1.0, "m", "sole spinning friction", read_only=True))
+    contact_stiffness: float = _pos("contact stiffness", "N/m")
+    contact_damping: float = _pos("contact damping", "N s/m")
+    settle_s: float = field(metadata=_num(0.0, 10.0, "s", "standing before the walk", read_only=True))
+    fall_height_m: float = _len("base height below which the robot has fallen")
+
+
 @dataclass(frozen=True)
 class Config:
-    """Everything the planner needs; one instance serves every case."""
+    """Everything the planner and the simulator need; one instance serves every case."""
 
     robot: RobotConfig
     gait: GaitConfig
     mpc: MpcConfig
+    sim: SimConfig
 
 
-SECTIONS: dict[str, type] = {"robot": RobotConfig, "gait": GaitConfig, "mpc": MpcConfig}
+SECTIONS: dict[str, type] = {"robot": RobotConfig, "gait": GaitConfig, "mpc": MpcConfig, "sim": SimConfig}
 
 
 def field_specs(cls: type) -> dict[str, dict[str, Any]]:
@@ -206,7 +258,7 @@ def default_config_dir() -> Path:
 
 
 def load_config(config_dir: Path | str | None = None) -> Config:
-    """Load robot.yaml, gait.yaml and mpc.yaml from one folder, validated, as a Config."""
+    """Load robot.yaml, gait.yaml, mpc.yaml and sim.yaml from one folder, validated, as a Config."""
     folder = Path(config_dir) if config_dir is not None else default_config_dir()
     sections: dict[str, Any] = {}
     for section in SECTIONS:

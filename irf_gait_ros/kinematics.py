@@ -1,0 +1,143 @@
+"""Whole-body inverse kinematics with Pinocchio: COM, torso yaw and both soles -> joint angles.
+
+Every control cycle the gait gives a COM position (world, at the COM height), the COM heading
+``alpha`` (the torso follows it, Fig. 16: the body yaw equals the COM angle) and both sole poses. The
+IK finds the floating-base configuration ``q`` that realises them: a damped Gauss-Newton iteration on
+the stacked task errors (COM 3, left sole 6, right sole 6, pelvis orientation 3), with the waist,
+arms and head held at a nominal posture by a small regularisation, warm-started from the last
+solution so one or two iterations per 4 ms cycle suffice. Frame Jacobians, the COM Jacobian and the
+SE(3) logarithms are Pinocchio's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from irf_gait_ros.errors import InvalidRequestError
+
+FloatArray = NDArray[np.float64]
+
+_POSTURE_WEIGHT = 1e-3
+_DAMPING = 1e-6
+
+
+@dataclass(frozen=True)
+class IkResult:
+    """Joint angles (actuated, in ``joint_names`` order), the base pose, and the residuals."""
+
+    joints: FloatArray
+    q: FloatArray  # full Pinocchio configuration (base xyz, base quaternion xyzw, joints)
+    position_error_m: float  # worst of the COM and sole position errors
+    orientation_error_rad: float  # worst of the sole and pelvis orientation errors
+    iterations: int
+
+
+def _yaw_rotation(yaw: float) -> FloatArray:
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+class WholeBodyIk:
+    """IK on a floating-base Pinocchio model built from a URDF string."""
+
+    def __init__(
+        self,
+        urdf: str,
+        joint_names: list[str],
+        sole_frames: dict[str, tuple[str, float]],
+        nominal: dict[str, float] | None = None,
+    ) -> None:
+        """``sole_frames``: side -> (foot link name, sole depth below the link origin, m)."""
+        self.model = pin.buildModelFromXML(urdf, pin.JointModelFreeFlyer())
+        self.data = self.model.createData()
+        self.joint_names = list(joint_names)
+        self.q_index = np.array([self.model.joints[self.model.getJointId(n)].idx_q for n in joint_names])
+        self.sole_ids: dict[str, int] = {}
+        for side, (link, depth) in sole_frames.items():
+            parent = self.model.getFrameId(link)
+            frame = self.model.frames[parent]
+            placement = frame.placement * pin.SE3(np.eye(3), np.array([0.0, 0.0, -depth]))
+            self.sole_ids[side] = self.model.addFrame(
+                pin.Frame(f"{side}_sole", frame.parentJoint, parent, placement, pin.FrameType.OP_FRAME)
+            )
+        self.data = self.model.createData()
+        self.base_id = self.model.getFrameId("pelvis")
+        self.q_nominal = pin.neutral(self.model)
+        for name, value in (nominal or {}).items():
+            self.q_nominal[self.model.joints[self.model.getJointId(name)].idx_q] = value
+        # Regularise only the joints no task drives (waist, arms, head) and nothing of the legs.
+        self.posture = np.zeros(self.model.nv)
+        for name in joint_names:
+            if not any(k in name for k in ("hip", "knee", "ankle")):
+                self.posture[self.model.joints[self.model.getJointId(name)].idx_v] = _POSTURE_WEIGHT
+        self.lower = self.model.lowerPositionLimit.copy()
+        self.upper = self.model.upperPositionLimit.copy()
+        self.q = self.q_nominal.copy()
+
+    @property
+    def mass_kg(self) -> float:
+        return float(pin.computeTotalMass(self.model))
+
+    def com(self, q: FloatArray) -> FloatArray:
+        return np.array(pin.centerOfMass(self.model, self.data, q))
+
+    def sole_pose(self, q: FloatArray, side: str) -> pin.SE3:
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return self.data.oMf[self.sole_ids[side]].copy()
+
+    def solve(
+        self,
+        com: FloatArray,
+        yaw: float,
+        soles: dict[str, tuple[FloatArray, float]],
+        q_start: FloatArray | None = None,
+        max_iterations: int = 20,
+        tol_m: float = 1e-4,
+        tol_rad: float = 1e-3,
+    ) -> IkResult:
+        """Joint angles for COM ``com`` (3, world), pelvis yaw ``yaw`` and soles {side: (xyz, yaw)}."""
+        com = np.asarray(com, float)
+        if not np.all(np.isfinite(com)) or not np.isfinite(yaw):
+            raise InvalidRequestError("IK target is not finite")
+        targets = {side: pin.SE3(_yaw_rotation(y), np.asarray(p, float)) for side, (p, y) in soles.items()}
+        base_rot = _yaw_rotation(yaw)
+        q = (self.q if q_start is None else np.asarray(q_start, float)).copy()
+        model, data = self.model, self.data
+        pos_err = rot_err = np.inf
+        it = 0
+        for it in range(1, max_iterations + 1):  # noqa: B007 - the count is reported
+            pin.computeJointJacobians(model, data, q)
+            pin.updateFramePlacements(model, data)
+            rows, errors = [], []
+            com_now = pin.centerOfMass(model, data, q, False)
+            rows.append(pin.jacobianCenterOfMass(model, data, q, False))
+            errors.append(com - com_now)
+            pos_err, rot_err = float(np.linalg.norm(errors[0])), 0.0
+            for side, target in targets.items():
+                fid = self.sole_ids[side]
+                current = data.oMf[fid]
+                err = pin.log6(current.actInv(target)).vector  # in the sole frame
+                rows.append(pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL))
+                errors.append(err)
+                world_err = target.translation - current.translation
+                pos_err = max(pos_err, float(np.linalg.norm(world_err)))
+                rot_err = max(rot_err, float(np.linalg.norm(err[3:])))
+            base = data.oMf[self.base_id]
+            err_rot = pin.log3(base.rotation.T @ base_rot)
+            rows.append(pin.getFrameJacobian(model, data, self.base_id, pin.ReferenceFrame.LOCAL)[3:])
+            errors.append(err_rot)
+            rot_err = max(rot_err, float(np.linalg.norm(err_rot)))
+            if pos_err < tol_m and rot_err < tol_rad:
+                break
+            J, e = np.vstack(rows), np.concatenate(errors)
+            posture_err = pin.difference(model, q, self.q_nominal) * self.posture
+            H = J.T @ J + np.diag(self.posture + _DAMPING)
+            dq = np.linalg.solve(H, J.T @ e + posture_err)
+            q = pin.integrate(model, q, dq)
+            q[7:] = np.clip(q[7:], self.lower[7:], self.upper[7:])
+        self.q = q
+        return IkResult(q[self.q_index].copy(), q.copy(), pos_err, rot_err, it)

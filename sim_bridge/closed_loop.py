@@ -1,0 +1,195 @@
+"""The closed loop of `irf-gait sim`: planner -> IK -> PyBullet -> sensors -> planner, every 4 ms.
+
+Each control cycle the MPC starts from the COM state measured in the simulation (the ZMP state is
+the planner's own), the whole-body IK turns the COM, torso-yaw and sole setpoints into joint
+targets, the simulator steps one control period, and its force/torque sensors give the measured ZMP.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from irf_gait_ros.config import Config
+from irf_gait_ros.errors import IrfGaitError
+from irf_gait_ros.footsteps import SUPPORT_NAMES, FootstepPlan
+from irf_gait_ros.kinematics import IkResult, WholeBodyIk
+from irf_gait_ros.planner import CycleOutput, TurningWalkPlanner
+from sim_bridge.robot_model import SIDES, actuated_joint_names, build_urdf, foot_link
+from sim_bridge.simulation import SimSample, SimulatedRobot
+
+FloatArray = NDArray[np.float64]
+
+# Standing posture the IK starts from: knees bent (the COM height needs it), arms slightly out.
+NOMINAL_POSTURE = {
+    "left_hip_pitch": -0.3,
+    "right_hip_pitch": -0.3,
+    "left_knee": 0.6,
+    "right_knee": 0.6,
+    "left_ankle_pitch": -0.3,
+    "right_ankle_pitch": -0.3,
+    "left_shoulder_roll": 0.15,
+    "right_shoulder_roll": -0.15,
+    "left_elbow": -0.4,
+    "right_elbow": -0.4,
+}
+
+
+def make_ik(config: Config) -> WholeBodyIk:
+    """The IK of the generated robot, starting near the standing posture."""
+    soles = {s: (foot_link(s), config.sim.ankle_height_m) for s in SIDES}
+    ik = WholeBodyIk(build_urdf(config), actuated_joint_names(), soles, NOMINAL_POSTURE)
+    ik.q[2] = config.robot.com_height_m - 0.05
+    return ik
+
+
+def gait_targets(footsteps: FootstepPlan, out: CycleOutput, com_height: float) -> dict[str, Any]:
+    """COM (3), torso yaw and sole poses for the IK at the setpoint ``out``."""
+    soles = {side: footsteps.foot_state(side, out.t) for side in SIDES}
+    return {"com": np.array([out.com[0], out.com[1], com_height]), "yaw": out.alpha, "soles": soles}
+
+
+@dataclass
+class SimLog:
+    t: list[float] = field(default_factory=list)
+    zmp_ref: list[FloatArray] = field(default_factory=list)
+    zmp_ref_irf: list[FloatArray] = field(default_factory=list)
+    zmp_meas: list[FloatArray] = field(default_factory=list)
+    zmp_meas_irf: list[FloatArray] = field(default_factory=list)
+    cop_contact: list[FloatArray] = field(default_factory=list)
+    com: list[FloatArray] = field(default_factory=list)
+    com_ref: list[FloatArray] = field(default_factory=list)
+    base_pos: list[FloatArray] = field(default_factory=list)
+    wrench_left: list[FloatArray] = field(default_factory=list)
+    wrench_right: list[FloatArray] = field(default_factory=list)
+    sole_left: list[FloatArray] = field(default_factory=list)
+    sole_right: list[FloatArray] = field(default_factory=list)
+    support: list[str] = field(default_factory=list)
+    ik_position_error_m: list[float] = field(default_factory=list)
+    ik_orientation_error_rad: list[float] = field(default_factory=list)
+    joint_torque: list[FloatArray] = field(default_factory=list)
+
+
+@dataclass
+class SimResult:
+    config: Config
+    model: str
+    footsteps: FootstepPlan
+    log: SimLog
+    fell: bool
+    fall_reason: str
+    steps_completed: int
+    wall_s: float
+    sim_s: float
+
+    @property
+    def realtime_factor(self) -> float:
+        return self.sim_s / self.wall_s if self.wall_s > 0 else math.inf
+
+
+def _fell(sample: SimSample, config: Config) -> str:
+    if sample.base_pos[2] < config.sim.fall_height_m:
+        return f"the pelvis dropped to {sample.base_pos[2]:.2f} m"
+    return ""
+
+
+class ClosedLoop:
+    """Planner, IK and simulated robot wired together for one walk."""
+
+    def __init__(self, config: Config, model: str | None = None, gui: bool = False) -> None:
+        self.config = config
+        self.planner = TurningWalkPlanner(config, model)
+        self.footsteps = self.planner.footsteps
+        self.ik = make_ik(config)
+        self.sim = SimulatedRobot(config, gui=gui)
+        self.com_height = config.robot.com_height_m
+        first = self.planner._output(0.0, time.perf_counter(), "")  # the standstill setpoint
+        self.stand = self._solve_ik(first, iterations=100)
+        if self.stand.position_error_m > 1e-3:
+            raise IrfGaitError("the standing posture is out of reach of the IK")
+        self.sim.reset(self.stand.q)
+
+    def _solve_ik(self, out: CycleOutput, iterations: int = 4) -> IkResult:
+        targets = gait_targets(self.footsteps, out, self.com_height)
+        return self.ik.solve(targets["com"], targets["yaw"], targets["soles"], max_iterations=iterations)
+
+    def close(self) -> None:
+        self.sim.close()
+
+    def run(self) -> SimResult:
+        config, sim = self.config, self.sim
+        log = SimLog()
+        start = time.perf_counter()
+        sample = sim.read()
+        for _ in range(int(round(config.sim.settle_s / sim.dt))):
+            sim.command(self.stand.joints)
+            sample = sim.step()
+        fall_reason = ""
+        steps_done = 0
+        sim_s = 0.0
+        while not self.planner.done:
+            self.planner.set_com(sample.com[:2], sample.com_vel[:2])
+            out = self.planner.cycle()
+            ik = self._solve_ik(out)
+            sim.command(ik.joints)
+            sample = sim.step()
+            sim_s += sim.dt
+            self._record(log, out, sample, ik)
+            steps_done = sum(1 for s in self.footsteps.swings if s.t_end <= out.t + 1e-9)
+            fall_reason = _fell(sample, config)
+            if fall_reason:
+                break
+        wall = time.perf_counter() - start
+        return SimResult(
+            config, self.planner.model, self.footsteps, log, bool(fall_reason), fall_reason, steps_done, wall,
+            sim_s + config.sim.settle_s,
+        )  # fmt: skip
+
+    def _record(self, log: SimLog, out: CycleOutput, sample: SimSample, ik: IkResult) -> None:
+        path = self.footsteps.path
+        meas = sample.zmp if sample.zmp is not None else np.array([np.nan, np.nan])
+        log.t.append(out.t)
+        log.zmp_ref.append(out.zmp)
+        log.zmp_ref_irf.append(out.zmp_irf)
+        log.zmp_meas.append(meas)
+        log.zmp_meas_irf.append(path.to_irf(meas, out.zmp_irf[1]) if sample.zmp is not None else meas)
+        log.cop_contact.append(sample.cop_contact if sample.cop_contact is not None else np.array([np.nan] * 2))
+        log.com.append(sample.com)
+        log.com_ref.append(out.com)
+        log.base_pos.append(sample.base_pos)
+        log.wrench_left.append(sample.wrench["left"])
+        log.wrench_right.append(sample.wrench["right"])
+        log.sole_left.append(sample.sole["left"])
+        log.sole_right.append(sample.sole["right"])
+        log.support.append(SUPPORT_NAMES[out.support])
+        log.ik_position_error_m.append(ik.position_error_m)
+        log.ik_orientation_error_rad.append(ik.orientation_error_rad)
+        log.joint_torque.append(sample.joint_torque)
+
+
+def run_sim(config: Config, model: str | None = None, gui: bool = False) -> SimResult:
+    loop = ClosedLoop(config, model, gui)
+    try:
+        return loop.run()
+    finally:
+        loop.close()
+
+
+def zmp_errors(result: SimResult) -> dict[str, float]:
+    """RMS of measured minus planned ZMP in the IRF (lateral x, forward y), over valid samples."""
+    ref = np.array(result.log.zmp_ref_irf)
+    meas = np.array(result.log.zmp_meas_irf)
+    ok = np.all(np.isfinite(meas), axis=1)
+    if not np.any(ok):
+        return {"zmp_err_lateral_rms_m": math.nan, "zmp_err_forward_rms_m": math.nan}
+    err = meas[ok] - ref[ok]
+    return {
+        "zmp_err_lateral_rms_m": float(np.sqrt(np.mean(err[:, 0] ** 2))),
+        "zmp_err_forward_rms_m": float(np.sqrt(np.mean(err[:, 1] ** 2))),
+        "zmp_err_lateral_mean_m": float(np.mean(err[:, 0])),
+    }

@@ -1,0 +1,209 @@
+"""The PyBullet world: the generated robot on a flat floor, position-controlled, with F/T sensing.
+
+No hidden helpers: the base is free (no constraint holds it up), nothing is teleported after the
+initial placement, no force is applied to the body. Joints are position-controlled with the torque
+limits of ``sim.yaml``; each 4 ms control period runs ``physics_substeps`` physics steps.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pybullet
+import pybullet_data
+from numpy.typing import NDArray
+from pybullet_utils.bullet_client import BulletClient
+
+from irf_gait_ros.config import Config
+from sim_bridge.robot_model import SIDES, actuated_joint_names, foot_link, sensor_joint, write_urdf
+from sim_bridge.sensors import ground_wrench, zmp_from_wrenches
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class SimSample:
+    """What the simulated hardware returns after one control period."""
+
+    t: float
+    com: FloatArray  # (3,) world, m: mass-weighted link centres of mass ("estimated COM state")
+    com_vel: FloatArray  # (3,) m/s
+    base_pos: FloatArray  # (3,) pelvis origin
+    base_yaw: float
+    joint_pos: FloatArray  # (23,) rad
+    joint_vel: FloatArray  # (23,) rad/s
+    joint_torque: FloatArray  # (23,) N m applied by the motors
+    wrench: dict[str, FloatArray]  # side -> ground wrench on the foot [f, m], world axes, about the sole centre
+    sole: dict[str, FloatArray]  # side -> sole centre, world
+    zmp: FloatArray | None  # force-sensor ZMP (x, y), world; None when no foot carries load
+    cop_contact: FloatArray | None  # contact-point centre of pressure (x, y) from the simulator
+
+
+class SimulatedRobot:
+    """One robot in one PyBullet client (DIRECT by default, GUI on request)."""
+
+    def __init__(self, config: Config, gui: bool = False, urdf_dir: Path | None = None) -> None:
+        self.config = config
+        sim = config.sim
+        self.client = BulletClient(connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
+        c = self.client
+        self.dt = config.mpc.control_period_s
+        self.substeps = sim.physics_substeps
+        c.setTimeStep(self.dt / self.substeps)
+        c.setGravity(0.0, 0.0, -config.robot.gravity_mps2)
+        # Sensor wrenches in world axes, moments about the joint origin (the sensor's own point);
+        # PyBullet's default is the child link's axes about its centre of mass.
+        c.setPhysicsEngineParameter(
+            numSolverIterations=sim.solver_iterations,
+            jointFeedbackMode=pybullet.JOINT_FEEDBACK_IN_WORLD_SPACE | pybullet.JOINT_FEEDBACK_IN_JOINT_FRAME,
+        )
+        c.setAdditionalSearchPath(pybullet_data.getDataPath())
+        self.floor = c.loadURDF("plane.urdf")
+        self.urdf_path = write_urdf(config, urdf_dir)
+        self.robot = c.loadURDF(
+            str(self.urdf_path), [0.0, 0.0, 1.0], flags=pybullet.URDF_USE_INERTIA_FROM_FILE, useFixedBase=False
+        )
+        index = {c.getJointInfo(self.robot, i)[1].decode(): i for i in range(c.getNumJoints(self.robot))}
+        self.link_index = {c.getJointInfo(self.robot, i)[12].decode(): i for i in range(c.getNumJoints(self.robot))}
+        self.joint_names = actuated_joint_names()
+        self.joints = [index[n] for n in self.joint_names]
+        self.sensor = {s: index[sensor_joint(s)] for s in SIDES}
+        self.foot = {s: self.link_index[foot_link(s)] for s in SIDES}
+        self.ankle_height = sim.ankle_height_m
+        self.foot_mass = sim.foot_mass_kg
+        self.gravity = np.array([0.0, 0.0, -config.robot.gravity_mps2])
+        limits = []
+        for name in self.joint_names:
+            if "knee" in name:
+                limits.append(sim.knee_torque_limit_nm)
+            elif "hip" in name:
+                limits.append(sim.hip_torque_limit_nm)
+            elif "ankle" in name:
+                limits.append(sim.ankle_torque_limit_nm)
+            else:
+                limits.append(sim.upper_body_torque_limit_nm)
+        self.torque_limits = np.array(limits)
+        for s in SIDES:
+            c.enableJointForceTorqueSensor(self.robot, self.sensor[s], True)
+            c.changeDynamics(
+                self.robot,
+                self.foot[s],
+                lateralFriction=sim.friction,
+                spinningFriction=sim.spinning_friction,
+                contactStiffness=sim.contact_stiffness,
+                contactDamping=sim.contact_damping,
+            )
+        c.changeDynamics(self.floor, -1, lateralFriction=sim.friction, spinningFriction=sim.spinning_friction)
+        self.masses = np.array(
+            [c.getDynamicsInfo(self.robot, -1)[0]]
+            + [c.getDynamicsInfo(self.robot, i)[0] for i in range(c.getNumJoints(self.robot))]
+        )
+        self.t = 0.0
+        self._foot_vel = {s: np.zeros(3) for s in SIDES}
+        self._targets = np.zeros(len(self.joints))
+
+    def close(self) -> None:
+        if self.client is not None:
+            self.client.disconnect()
+            self.client = None
+
+    # ----- placement and commands -------------------------------------------------------------
+    def reset(self, q: FloatArray) -> None:
+        """Place the robot at Pinocchio configuration ``q`` (base xyz, quaternion xyzw, joints), at rest."""
+        c = self.client
+        base_offset = self._base_inertial_offset()
+        pos, quat = np.asarray(q[:3]), np.asarray(q[3:7])
+        rot = np.array(c.getMatrixFromQuaternion(quat)).reshape(3, 3)
+        c.resetBasePositionAndOrientation(self.robot, pos + rot @ base_offset, quat)
+        c.resetBaseVelocity(self.robot, [0, 0, 0], [0, 0, 0])
+        for k, j in enumerate(self.joints):
+            c.resetJointState(self.robot, j, float(q[7 + k]), 0.0)
+        self.command(np.asarray(q[7:]))
+        self.t = 0.0
+        self._foot_vel = {s: np.zeros(3) for s in SIDES}
+
+    def _base_inertial_offset(self) -> FloatArray:
+        # PyBullet places the base by its centre of mass; Pinocchio's q gives the link frame.
+        return np.array(self.client.getDynamicsInfo(self.robot, -1)[3])
+
+    def command(self, joint_targets: FloatArray) -> None:
+        """Position targets (rad) for the 23 joints, held with the stated torque limits."""
+        self._targets = np.asarray(joint_targets, float)
+        sim = self.config.sim
+        self.client.setJointMotorControlArray(
+            self.robot,
+            self.joints,
+            pybullet.POSITION_CONTROL,
+            targetPositions=self._targets.tolist(),
+            targetVelocities=[0.0] * len(self.joints),
+            forces=self.torque_limits.tolist(),
+            positionGains=[sim.position_gain] * len(self.joints),
+            velocityGains=[sim.velocity_gain] * len(self.joints),
+        )
+
+    # ----- stepping and sensing ---------------------------------------------------------------
+    def step(self) -> SimSample:
+        """Advance one control period and read the sensors."""
+        for _ in range(self.substeps):
+            self.client.stepSimulation()
+        self.t += self.dt
+        return self.read()
+
+    def read(self) -> SimSample:
+        c = self.client
+        base_pos, base_quat = c.getBasePositionAndOrientation(self.robot)
+        base_vel, _ = c.getBaseVelocity(self.robot)
+        links = c.getLinkStates(self.robot, list(range(len(self.masses) - 1)), computeLinkVelocity=1)
+        positions = np.array([base_pos] + [s[0] for s in links])
+        velocities = np.array([base_vel] + [s[6] for s in links])
+        com = self.masses @ positions / self.masses.sum()
+        com_vel = self.masses @ velocities / self.masses.sum()
+        states = c.getJointStates(self.robot, self.joints)
+        wrench, sole = {}, {}
+        for s in SIDES:
+            link = links[self.foot[s]]
+            frame_pos, frame_quat = np.array(link[4]), link[5]
+            rot = np.array(c.getMatrixFromQuaternion(frame_quat)).reshape(3, 3)
+            sole[s] = frame_pos + rot @ np.array([0.0, 0.0, -self.ankle_height])
+            reaction = np.array(c.getJointState(self.robot, self.sensor[s])[2])
+            # The reaction of the fixed sensor joint is the wrench the ankle (parent) applies to the
+            # foot (child), here in world axes about the joint origin (checked against the contacts).
+            force_on_foot, moment_on_foot = reaction[:3], reaction[3:]
+            vel = np.array(link[6])
+            acc = (vel - self._foot_vel[s]) / self.dt
+            self._foot_vel[s] = vel
+            wrench[s] = ground_wrench(
+                force_on_foot, moment_on_foot, frame_pos, sole[s], self.foot_mass, link[0], acc, self.gravity
+            )
+        zmp = zmp_from_wrenches([wrench[s] for s in SIDES], [sole[s] for s in SIDES])
+        return SimSample(
+            t=self.t,
+            com=com,
+            com_vel=com_vel,
+            base_pos=self._base_frame(base_pos, base_quat),
+            base_yaw=float(c.getEulerFromQuaternion(base_quat)[2]),
+            joint_pos=np.array([st[0] for st in states]),
+            joint_vel=np.array([st[1] for st in states]),
+            joint_torque=np.array([st[3] for st in states]),
+            wrench=wrench,
+            sole=sole,
+            zmp=zmp,
+            cop_contact=self.contact_cop(),
+        )
+
+    def _base_frame(self, base_pos: tuple, base_quat: tuple) -> FloatArray:
+        rot = np.array(self.client.getMatrixFromQuaternion(base_quat)).reshape(3, 3)
+        return np.array(base_pos) - rot @ self._base_inertial_offset()
+
+    def contact_cop(self) -> FloatArray | None:
+        """Centre of pressure of all robot-floor contact points (normal-force weighted), world xy."""
+        points = self.client.getContactPoints(self.robot, self.floor)
+        if not points:
+            return None
+        forces = np.array([p[9] for p in points])
+        if forces.sum() <= 1e-6:
+            return None
+        positions = np.array([p[6] for p in points])  # on the floor
+        return (forces @ positions[:, :2]) / forces.sum()
