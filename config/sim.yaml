@@ -28,10 +28,19 @@ sim:
   knee_torque_limit_nm: 250.0
   ankle_torque_limit_nm: 150.0
   upper_body_torque_limit_nm: 60.0
-  position_gain: 0.6             # PyBullet POSITION_CONTROL gains (dimensionless, per step)
+  # PyBullet POSITION_CONTROL gains (dimensionless). 0.3 damps the stance vibration modes that
+  # 0.6 and above excite (measured: ZMP noise while swaying in double support).
+  position_gain: 0.3
   velocity_gain: 1.0
+  # Double-support leg compliance (sim_bridge/stabilizer.py, foot force difference control).
+  force_difference_gain_m_per_ns: 3.0e-4
+  force_difference_time_constant_s: 0.5
+  force_difference_limit_m: 0.02
+  # How much of the measured COM state the MPC starts from each cycle (1 = the measurement alone,
+  # 0 = the planner's own model); see the README for what each value does on this robot.
+  com_feedback_gain: 0.0
   # Physics.
-  physics_substeps: 4            # per 4 ms control period: 1 ms physics steps
+  physics_substeps: 8            # per 4 ms control period: 0.5 ms physics steps
   solver_iterations: 60
   friction: 1.0                  # sole-ground Coulomb friction
   spinning_friction: 0.03        # m; resists yaw slip of a foot on the ground

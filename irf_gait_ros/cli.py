@@ -124,8 +124,32 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
-    gait_config(args)  # bad flags are reported before anything else
-    raise IrfGaitError("the PyBullet closed loop is not available in this version yet")
+    from irf_gait_ros.report import plan_walk
+    from sim_bridge.closed_loop import run_sim
+    from sim_bridge.sim_report import sim_json, top_view_figure, wrench_figure, zmp_tracking_figure
+
+    config = gait_config(args)
+    result = run_sim(config, None, gui=args.gui)
+    results = [result]
+    if result.model != "lip":  # Figs 18/19 side by side: the same walk planned by the plain LIP
+        results.append(run_sim(config, "lip"))
+    data = sim_json(result)
+    path = _write_json(args.out, "sim.json", data)
+    if len(results) > 1:
+        _write_json(args.out, "sim_lip.json", sim_json(results[1]))
+    zmp_tracking_figure(results, args.out / "fig18_19_zmp_tracking.png")
+    top_view_figure(result, plan_walk(config), args.out / "sim_top_view.png")
+    wrench_figure(result, args.out / "sim_wrenches.png")
+    for r in results:
+        s = sim_json(r)["summary"]
+        print(
+            f"sim ({s['model']}): fell {s['fell']}{' (' + s['fall_reason'] + ')' if s['fell'] else ''}, "
+            f"{s['steps_completed']}/{s['steps']} steps, lateral ZMP error RMS "
+            f"{s['zmp_err_lateral_rms_m'] * 100:.2f} cm, forward {s['zmp_err_forward_rms_m'] * 100:.2f} cm, "
+            f"realtime factor {s['realtime_factor']:.2f}"
+        )
+    print(f"wrote {path} and figures in {args.out}")
+    return 0
 
 
 COMMANDS = {"plan": cmd_plan, "paper": cmd_paper, "bench": cmd_bench, "sim": cmd_sim}

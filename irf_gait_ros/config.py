@@ -166,7 +166,19 @@ class SimConfig:
     upper_body_torque_limit_nm: float = _pos("waist, arm and head torque limit", "N m")
     position_gain: float = _pos("PyBullet position gain", hi=1.0)
     velocity_gain: float = _pos("PyBullet velocity gain", hi=10.0)
-    physics_substeps: int = field(metadata=_num(1, 64, "", "physics steps per control period", read_only=True))
+    force_difference_gain_m_per_ns: float = field(
+        metadata=_num(0.0, 0.1, "m/(N s)", "double-support force difference gain", read_only=True)
+    )
+    force_difference_time_constant_s: float = _pos("force difference decay time", "s", hi=100.0)
+    force_difference_limit_m: float = field(
+        metadata=_num(0.0, 0.1, "m", "force difference offset limit", read_only=True)
+    )
+    com_feedback_gain: float = field(
+        metadata=_num(0.0, 1.0, "", "share of the measured COM state", read_only=True)
+    )
+    physics_substeps: int = field(
+        metadata=_num(1, 64, "", "physics steps per control period", read_only=True)
+    )
     solver_iterations: int = field(metadata=_num(1, 1000, "", "PyBullet solver iterations", read_only=True))
     friction: float = _pos("sole friction coefficient", hi=5.0)
     spinning_friction: float = field(metadata=_num(0.0, 1.0, "m", "sole spinning friction", read_only=True))

@@ -120,6 +120,14 @@ class TurningWalkPlanner:
     def done(self) -> bool:
         return self.k >= self.footsteps.samples - 1
 
+    def com_world(self) -> tuple[FloatArray, FloatArray]:
+        """The planner's own COM position and velocity (world, m and m/s)."""
+        if self.model == "world":
+            return self.state_world[:, 0].copy(), self.state_world[:, 1].copy()
+        path, s = self.footsteps.path, self.state_irf
+        com = path.to_world(s[0, 0], s[1, 0])
+        return com, path.velocity_to_world(s[0, 0], s[1, 0], s[0, 1], s[1, 1])
+
     def set_com(self, com_world: FloatArray, com_vel_world: FloatArray) -> None:
         """Replace the COM state by a measurement (world, m and m/s); the ZMP state stays."""
         com_world = np.asarray(com_world, float)[:2]

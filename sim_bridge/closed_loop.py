@@ -22,6 +22,7 @@ from irf_gait_ros.kinematics import IkResult, WholeBodyIk
 from irf_gait_ros.planner import CycleOutput, TurningWalkPlanner
 from sim_bridge.robot_model import SIDES, actuated_joint_names, build_urdf, foot_link
 from sim_bridge.simulation import SimSample, SimulatedRobot
+from sim_bridge.stabilizer import ForceDifferenceControl
 
 FloatArray = NDArray[np.float64]
 
@@ -112,11 +113,44 @@ class ClosedLoop:
         self.stand = self._solve_ik(first, iterations=100)
         if self.stand.position_error_m > 1e-3:
             raise IrfGaitError("the standing posture is out of reach of the IK")
-        self.sim.reset(self.stand.q)
+        self.sim.reset(self.stand.q[:3], self.stand.q[3:7], self.stand.joints)
+        sim_cfg = config.sim
+        self.compliance = ForceDifferenceControl(
+            sim_cfg.force_difference_gain_m_per_ns,
+            sim_cfg.force_difference_time_constant_s,
+            sim_cfg.force_difference_limit_m,
+            self.sim.dt,
+        )
+        self._last_com_vel: FloatArray | None = None
 
-    def _solve_ik(self, out: CycleOutput, iterations: int = 4) -> IkResult:
+    def _solve_ik(self, out: CycleOutput, iterations: int = 4, sample: SimSample | None = None) -> IkResult:
         targets = gait_targets(self.footsteps, out, self.com_height)
-        return self.ik.solve(targets["com"], targets["yaw"], targets["soles"], max_iterations=iterations)
+        soles = targets["soles"]
+        if sample is not None:
+            # The ZMP the commanded COM motion needs (world point-mass LIP), for the load split.
+            acc = (
+                np.zeros(2)
+                if self._last_com_vel is None
+                else (out.com_vel - self._last_com_vel) / self.sim.dt
+            )
+            self._last_com_vel = out.com_vel
+            needed = out.com - acc / self.config.robot.omega**2
+            (left, yaw_l), (right, yaw_r) = soles["left"], soles["right"]
+            both = left[2] <= 1e-4 and right[2] <= 1e-4
+            dz = self.compliance.update(
+                needed, left, right, sample.wrench["left"][2], sample.wrench["right"][2], both
+            )
+            lift = np.array([0.0, 0.0, dz / 2])
+            soles = {"left": (left + lift, yaw_l), "right": (right - lift, yaw_r)}
+        return self.ik.solve(targets["com"], targets["yaw"], soles, max_iterations=iterations)
+
+    def _feed_back(self, sample: SimSample) -> None:
+        """Start the MPC from the measured COM state (blended with the model by com_feedback_gain)."""
+        gain = self.config.sim.com_feedback_gain
+        if gain <= 0.0:
+            return
+        com, vel = self.planner.com_world()
+        self.planner.set_com(com + gain * (sample.com[:2] - com), vel + gain * (sample.com_vel[:2] - vel))
 
     def close(self) -> None:
         self.sim.close()
@@ -126,16 +160,16 @@ class ClosedLoop:
         log = SimLog()
         start = time.perf_counter()
         sample = sim.read()
-        for _ in range(int(round(config.sim.settle_s / sim.dt))):
+        for _ in range(round(config.sim.settle_s / sim.dt)):
             sim.command(self.stand.joints)
             sample = sim.step()
         fall_reason = ""
         steps_done = 0
         sim_s = 0.0
         while not self.planner.done:
-            self.planner.set_com(sample.com[:2], sample.com_vel[:2])
+            self._feed_back(sample)
             out = self.planner.cycle()
-            ik = self._solve_ik(out)
+            ik = self._solve_ik(out, sample=sample)
             sim.command(ik.joints)
             sample = sim.step()
             sim_s += sim.dt
@@ -157,8 +191,14 @@ class ClosedLoop:
         log.zmp_ref.append(out.zmp)
         log.zmp_ref_irf.append(out.zmp_irf)
         log.zmp_meas.append(meas)
-        log.zmp_meas_irf.append(path.to_irf(meas, out.zmp_irf[1]) if sample.zmp is not None else meas)
-        log.cop_contact.append(sample.cop_contact if sample.cop_contact is not None else np.array([np.nan] * 2))
+        try:
+            meas_irf = path.to_irf(meas, out.zmp_irf[1]) if sample.zmp is not None else meas
+        except IrfGaitError:  # a measured ZMP past the turn centre (the robot is falling)
+            meas_irf = np.array([np.nan, np.nan])
+        log.zmp_meas_irf.append(meas_irf)
+        log.cop_contact.append(
+            sample.cop_contact if sample.cop_contact is not None else np.array([np.nan] * 2)
+        )
         log.com.append(sample.com)
         log.com_ref.append(out.com)
         log.base_pos.append(sample.base_pos)

@@ -54,14 +54,17 @@ class _Inertia:
         x, y, z = self.com
         return (
             f'<inertial><origin xyz="{x:.6f} {y:.6f} {z:.6f}"/><mass value="{self.mass:.6f}"/>'
-            f'<inertia ixx="{self.ixx:.6e}" ixy="0" ixz="0" iyy="{self.iyy:.6e}" iyz="0" izz="{self.izz:.6e}"/>'
+            f'<inertia ixx="{self.ixx:.6e}" ixy="0" ixz="0" iyy="{self.iyy:.6e}" iyz="0" '
+            f'izz="{self.izz:.6e}"/>'
             "</inertial>"
         )
 
 
 def _box(mass: float, size: tuple[float, float, float], com: tuple[float, float, float]) -> _Inertia:
     a, b, c = size
-    return _Inertia(mass, com, mass * (b * b + c * c) / 12, mass * (a * a + c * c) / 12, mass * (a * a + b * b) / 12)
+    return _Inertia(
+        mass, com, mass * (b * b + c * c) / 12, mass * (a * a + c * c) / 12, mass * (a * a + b * b) / 12
+    )
 
 
 def _rod(mass: float, radius: float, length: float, com: tuple[float, float, float]) -> _Inertia:
@@ -99,7 +102,8 @@ class _UrdfWriter:
         if kind == "revolute":
             ax = {"x": "1 0 0", "y": "0 1 0", "z": "0 0 1"}[axis]
             body += (
-                f'<axis xyz="{ax}"/><limit lower="{limits[0]}" upper="{limits[1]}" effort="{effort}" velocity="12"/>'
+                f'<axis xyz="{ax}"/><limit lower="{limits[0]}" upper="{limits[1]}" '
+                f'effort="{effort}" velocity="12"/>'
                 '<dynamics damping="0.1" friction="0.0"/>'
             )
         self.parts.append(f'<joint name="{name}" type="{kind}">{body}</joint>')
@@ -108,7 +112,8 @@ class _UrdfWriter:
 def _geometry(shape: str, xyz: tuple[float, float, float], rgba: str) -> tuple[str, str]:
     x, y, z = xyz
     origin = f'<origin xyz="{x:.6f} {y:.6f} {z:.6f}"/>'
-    visual = f'<visual>{origin}<geometry>{shape}</geometry><material name="m{rgba}"><color rgba="{rgba}"/></material></visual>'
+    material = f'<material name="m{rgba}"><color rgba="{rgba}"/></material>'
+    visual = f"<visual>{origin}<geometry>{shape}</geometry>{material}</visual>"
     return visual, f"<collision>{origin}<geometry>{shape}</geometry></collision>"
 
 
@@ -121,67 +126,182 @@ def build_urdf(config: Config) -> str:
     hip_y = robot.hip_width_m / 2
 
     pelvis_size = (0.20, 0.25, 0.12)
-    w.link("pelvis", _box(sim.pelvis_mass_kg, pelvis_size, (0.0, 0.0, 0.05)), _geometry(
-        '<box size="0.2 0.25 0.12"/>', (0.0, 0.0, 0.05), grey)[0])
+    w.link(
+        "pelvis",
+        _box(sim.pelvis_mass_kg, pelvis_size, (0.0, 0.0, 0.05)),
+        _geometry('<box size="0.2 0.25 0.12"/>', (0.0, 0.0, 0.05), grey)[0],
+    )
     torso_size = (0.20, 0.32, sim.torso_length_m)
     w.link("waist_link", _ball(small, 0.04))
-    w.joint("waist_yaw", "revolute", "pelvis", "waist_link", (0, 0, sim.waist_height_m), "z", (-1.0, 1.0),
-            sim.upper_body_torque_limit_nm)  # fmt: skip
-    w.link("torso", _box(sim.torso_mass_kg, torso_size, (0, 0, sim.torso_length_m / 2)), _geometry(
-        f'<box size="0.2 0.32 {sim.torso_length_m}"/>', (0, 0, sim.torso_length_m / 2), blue)[0])
+    w.joint(
+        "waist_yaw",
+        "revolute",
+        "pelvis",
+        "waist_link",
+        (0, 0, sim.waist_height_m),
+        "z",
+        (-1.0, 1.0),
+        sim.upper_body_torque_limit_nm,
+    )
+    w.link(
+        "torso",
+        _box(sim.torso_mass_kg, torso_size, (0, 0, sim.torso_length_m / 2)),
+        _geometry(f'<box size="0.2 0.32 {sim.torso_length_m}"/>', (0, 0, sim.torso_length_m / 2), blue)[0],
+    )
     w.joint("torso_fixed", "fixed", "waist_link", "torso", (0, 0, 0))
     w.link("neck_link", _ball(small, 0.04))
-    w.joint("neck_yaw", "revolute", "torso", "neck_link", (0, 0, sim.torso_length_m), "z", (-1.2, 1.2),
-            sim.upper_body_torque_limit_nm)  # fmt: skip
+    w.joint(
+        "neck_yaw",
+        "revolute",
+        "torso",
+        "neck_link",
+        (0, 0, sim.torso_length_m),
+        "z",
+        (-1.2, 1.2),
+        sim.upper_body_torque_limit_nm,
+    )
     head_vis = _geometry(f'<sphere radius="{sim.head_radius_m}"/>', (0, 0, sim.head_offset_m), grey)
-    w.link("head", _ball(sim.head_mass_kg, sim.head_radius_m, (0, 0, sim.head_offset_m)), head_vis[0], head_vis[1])
-    w.joint("neck_pitch", "revolute", "neck_link", "head", (0, 0, 0), "y", (-0.8, 0.8),
-            sim.upper_body_torque_limit_nm)  # fmt: skip
+    w.link(
+        "head",
+        _ball(sim.head_mass_kg, sim.head_radius_m, (0, 0, sim.head_offset_m)),
+        head_vis[0],
+        head_vis[1],
+    )
+    w.joint(
+        "neck_pitch",
+        "revolute",
+        "neck_link",
+        "head",
+        (0, 0, 0),
+        "y",
+        (-0.8, 0.8),
+        sim.upper_body_torque_limit_nm,
+    )
 
     for side, sign in (("left", 1.0), ("right", -1.0)):
         # Arm: shoulder pitch, roll, yaw at the shoulder; elbow; hanging down at zero.
         shoulder = (0.0, sign * sim.shoulder_width_m / 2, sim.torso_length_m - 0.06)
         w.link(f"{side}_shoulder_pitch_link", _ball(small, 0.04))
-        w.joint(f"{side}_shoulder_pitch", "revolute", "torso", f"{side}_shoulder_pitch_link", shoulder, "y",
-                (-2.5, 2.5), sim.upper_body_torque_limit_nm)  # fmt: skip
+        w.joint(
+            f"{side}_shoulder_pitch",
+            "revolute",
+            "torso",
+            f"{side}_shoulder_pitch_link",
+            shoulder,
+            "y",
+            (-2.5, 2.5),
+            sim.upper_body_torque_limit_nm,
+        )
         w.link(f"{side}_shoulder_roll_link", _ball(small, 0.04))
         roll_limits = (0.0, 2.0) if sign > 0 else (-2.0, 0.0)
-        w.joint(f"{side}_shoulder_roll", "revolute", f"{side}_shoulder_pitch_link", f"{side}_shoulder_roll_link",
-                (0, 0, 0), "x", roll_limits, sim.upper_body_torque_limit_nm)  # fmt: skip
+        w.joint(
+            f"{side}_shoulder_roll",
+            "revolute",
+            f"{side}_shoulder_pitch_link",
+            f"{side}_shoulder_roll_link",
+            (0, 0, 0),
+            "x",
+            roll_limits,
+            sim.upper_body_torque_limit_nm,
+        )
         ua = sim.upper_arm_length_m
         vis = _geometry(f'<cylinder radius="0.04" length="{ua}"/>', (0, 0, -ua / 2), grey)
         w.link(f"{side}_upper_arm", _rod(sim.upper_arm_mass_kg, 0.04, ua, (0, 0, -ua / 2)), vis[0])
-        w.joint(f"{side}_shoulder_yaw", "revolute", f"{side}_shoulder_roll_link", f"{side}_upper_arm", (0, 0, 0),
-                "z", (-1.5, 1.5), sim.upper_body_torque_limit_nm)  # fmt: skip
+        w.joint(
+            f"{side}_shoulder_yaw",
+            "revolute",
+            f"{side}_shoulder_roll_link",
+            f"{side}_upper_arm",
+            (0, 0, 0),
+            "z",
+            (-1.5, 1.5),
+            sim.upper_body_torque_limit_nm,
+        )
         fa = sim.forearm_length_m
         vis = _geometry(f'<cylinder radius="0.035" length="{fa}"/>', (0, 0, -fa / 2), grey)
         w.link(f"{side}_forearm", _rod(sim.forearm_mass_kg, 0.035, fa, (0, 0, -fa / 2)), vis[0])
-        w.joint(f"{side}_elbow", "revolute", f"{side}_upper_arm", f"{side}_forearm", (0, 0, -ua), "y", (-2.4, 0.0),
-                sim.upper_body_torque_limit_nm)  # fmt: skip
+        w.joint(
+            f"{side}_elbow",
+            "revolute",
+            f"{side}_upper_arm",
+            f"{side}_forearm",
+            (0, 0, -ua),
+            "y",
+            (-2.4, 0.0),
+            sim.upper_body_torque_limit_nm,
+        )
 
         # Leg: hip yaw, roll, pitch at the hip; knee; ankle pitch, roll; F/T sensor; sole.
         w.link(f"{side}_hip_yaw_link", _ball(small, 0.05))
-        w.joint(f"{side}_hip_yaw", "revolute", "pelvis", f"{side}_hip_yaw_link", (0, sign * hip_y, 0), "z",
-                (-0.9, 0.9), sim.hip_torque_limit_nm)  # fmt: skip
+        w.joint(
+            f"{side}_hip_yaw",
+            "revolute",
+            "pelvis",
+            f"{side}_hip_yaw_link",
+            (0, sign * hip_y, 0),
+            "z",
+            (-0.9, 0.9),
+            sim.hip_torque_limit_nm,
+        )
         w.link(f"{side}_hip_roll_link", _ball(small, 0.05))
-        w.joint(f"{side}_hip_roll", "revolute", f"{side}_hip_yaw_link", f"{side}_hip_roll_link", (0, 0, 0), "x",
-                (-0.6, 0.6), sim.hip_torque_limit_nm)  # fmt: skip
+        w.joint(
+            f"{side}_hip_roll",
+            "revolute",
+            f"{side}_hip_yaw_link",
+            f"{side}_hip_roll_link",
+            (0, 0, 0),
+            "x",
+            (-0.6, 0.6),
+            sim.hip_torque_limit_nm,
+        )
         th = sim.thigh_length_m
         vis = _geometry(f'<cylinder radius="0.06" length="{th}"/>', (0, 0, -th / 2), blue)
         w.link(f"{side}_thigh", _rod(sim.thigh_mass_kg, 0.06, th, (0, 0, -th / 2)), vis[0])
-        w.joint(f"{side}_hip_pitch", "revolute", f"{side}_hip_roll_link", f"{side}_thigh", (0, 0, 0), "y",
-                (-2.0, 1.0), sim.hip_torque_limit_nm)  # fmt: skip
+        w.joint(
+            f"{side}_hip_pitch",
+            "revolute",
+            f"{side}_hip_roll_link",
+            f"{side}_thigh",
+            (0, 0, 0),
+            "y",
+            (-2.0, 1.0),
+            sim.hip_torque_limit_nm,
+        )
         sh = sim.shank_length_m
         vis = _geometry(f'<cylinder radius="0.05" length="{sh}"/>', (0, 0, -sh / 2), grey)
         w.link(f"{side}_shank", _rod(sim.shank_mass_kg, 0.05, sh, (0, 0, -sh / 2)), vis[0])
-        w.joint(f"{side}_knee", "revolute", f"{side}_thigh", f"{side}_shank", (0, 0, -th), "y", (0.0, 2.5),
-                sim.knee_torque_limit_nm)  # fmt: skip
+        w.joint(
+            f"{side}_knee",
+            "revolute",
+            f"{side}_thigh",
+            f"{side}_shank",
+            (0, 0, -th),
+            "y",
+            (0.0, 2.5),
+            sim.knee_torque_limit_nm,
+        )
         w.link(f"{side}_ankle_pitch_link", _ball(small, 0.04))
-        w.joint(f"{side}_ankle_pitch", "revolute", f"{side}_shank", f"{side}_ankle_pitch_link", (0, 0, -sh), "y",
-                (-1.2, 1.2), sim.ankle_torque_limit_nm)  # fmt: skip
+        w.joint(
+            f"{side}_ankle_pitch",
+            "revolute",
+            f"{side}_shank",
+            f"{side}_ankle_pitch_link",
+            (0, 0, -sh),
+            "y",
+            (-1.2, 1.2),
+            sim.ankle_torque_limit_nm,
+        )
         w.link(f"{side}_ankle", _ball(small, 0.04))
-        w.joint(f"{side}_ankle_roll", "revolute", f"{side}_ankle_pitch_link", f"{side}_ankle", (0, 0, 0), "x",
-                (-0.7, 0.7), sim.ankle_torque_limit_nm)  # fmt: skip
+        w.joint(
+            f"{side}_ankle_roll",
+            "revolute",
+            f"{side}_ankle_pitch_link",
+            f"{side}_ankle",
+            (0, 0, 0),
+            "x",
+            (-0.7, 0.7),
+            sim.ankle_torque_limit_nm,
+        )
         ah = sim.ankle_height_m
         sole = f'<box size="{robot.foot_length_m} {robot.foot_width_m} {_SOLE_THICKNESS}"/>'
         vis, col = _geometry(sole, (0, 0, -ah + _SOLE_THICKNESS / 2), dark)

@@ -35,7 +35,9 @@ class SimSample:
     joint_pos: FloatArray  # (23,) rad
     joint_vel: FloatArray  # (23,) rad/s
     joint_torque: FloatArray  # (23,) N m applied by the motors
-    wrench: dict[str, FloatArray]  # side -> ground wrench on the foot [f, m], world axes, about the sole centre
+    wrench: dict[
+        str, FloatArray
+    ]  # side -> ground wrench on the foot [f, m], world axes, about the sole centre
     sole: dict[str, FloatArray]  # side -> sole centre, world
     zmp: FloatArray | None  # force-sensor ZMP (x, y), world; None when no foot carries load
     cop_contact: FloatArray | None  # contact-point centre of pressure (x, y) from the simulator
@@ -63,10 +65,15 @@ class SimulatedRobot:
         self.floor = c.loadURDF("plane.urdf")
         self.urdf_path = write_urdf(config, urdf_dir)
         self.robot = c.loadURDF(
-            str(self.urdf_path), [0.0, 0.0, 1.0], flags=pybullet.URDF_USE_INERTIA_FROM_FILE, useFixedBase=False
+            str(self.urdf_path),
+            [0.0, 0.0, 1.0],
+            flags=pybullet.URDF_USE_INERTIA_FROM_FILE,
+            useFixedBase=False,
         )
         index = {c.getJointInfo(self.robot, i)[1].decode(): i for i in range(c.getNumJoints(self.robot))}
-        self.link_index = {c.getJointInfo(self.robot, i)[12].decode(): i for i in range(c.getNumJoints(self.robot))}
+        self.link_index = {
+            c.getJointInfo(self.robot, i)[12].decode(): i for i in range(c.getNumJoints(self.robot))
+        }
         self.joint_names = actuated_joint_names()
         self.joints = [index[n] for n in self.joint_names]
         self.sensor = {s: index[sensor_joint(s)] for s in SIDES}
@@ -103,6 +110,8 @@ class SimulatedRobot:
         self.t = 0.0
         self._foot_vel = {s: np.zeros(3) for s in SIDES}
         self._targets = np.zeros(len(self.joints))
+        self._sensor_mean: dict[str, FloatArray] = {}
+        self._cop: FloatArray | None = None
 
     def close(self) -> None:
         if self.client is not None:
@@ -110,22 +119,22 @@ class SimulatedRobot:
             self.client = None
 
     # ----- placement and commands -------------------------------------------------------------
-    def reset(self, q: FloatArray) -> None:
-        """Place the robot at Pinocchio configuration ``q`` (base xyz, quaternion xyzw, joints), at rest."""
+    def reset(self, base_position: FloatArray, base_quaternion: FloatArray, joints: FloatArray) -> None:
+        """Place the robot at rest: pelvis frame pose (xyz, quaternion xyzw) and the 23 joint angles."""
         c = self.client
-        base_offset = self._base_inertial_offset()
-        pos, quat = np.asarray(q[:3]), np.asarray(q[3:7])
+        pos, quat = np.asarray(base_position, float), np.asarray(base_quaternion, float)
         rot = np.array(c.getMatrixFromQuaternion(quat)).reshape(3, 3)
-        c.resetBasePositionAndOrientation(self.robot, pos + rot @ base_offset, quat)
+        # PyBullet places the base by its centre of mass, not by its link frame.
+        c.resetBasePositionAndOrientation(self.robot, pos + rot @ self._base_inertial_offset(), quat)
         c.resetBaseVelocity(self.robot, [0, 0, 0], [0, 0, 0])
-        for k, j in enumerate(self.joints):
-            c.resetJointState(self.robot, j, float(q[7 + k]), 0.0)
-        self.command(np.asarray(q[7:]))
+        for j, angle in zip(self.joints, joints, strict=True):
+            c.resetJointState(self.robot, j, float(angle), 0.0)
+        self.command(np.asarray(joints, float))
         self.t = 0.0
         self._foot_vel = {s: np.zeros(3) for s in SIDES}
+        self._sensor_mean = {}
 
     def _base_inertial_offset(self) -> FloatArray:
-        # PyBullet places the base by its centre of mass; Pinocchio's q gives the link frame.
         return np.array(self.client.getDynamicsInfo(self.robot, -1)[3])
 
     def command(self, joint_targets: FloatArray) -> None:
@@ -145,10 +154,23 @@ class SimulatedRobot:
 
     # ----- stepping and sensing ---------------------------------------------------------------
     def step(self) -> SimSample:
-        """Advance one control period and read the sensors."""
+        """Advance one control period and read the sensors.
+
+        The force/torque sensors and the contact points are sampled after every physics step and
+        averaged over the control period, as a 1 kHz sensor filtered to the 4 ms cycle would be.
+        """
+        raw = {s: np.zeros(6) for s in SIDES}
+        cop_sum, fn_sum = np.zeros(2), 0.0
         for _ in range(self.substeps):
             self.client.stepSimulation()
+            for s in SIDES:
+                raw[s] += np.array(self.client.getJointState(self.robot, self.sensor[s])[2])
+            for point in self.client.getContactPoints(self.robot, self.floor):
+                cop_sum += point[9] * np.array(point[6][:2])
+                fn_sum += point[9]
         self.t += self.dt
+        self._sensor_mean = {s: raw[s] / self.substeps for s in SIDES}
+        self._cop = cop_sum / fn_sum if fn_sum > 1e-6 else None
         return self.read()
 
     def read(self) -> SimSample:
@@ -167,7 +189,11 @@ class SimulatedRobot:
             frame_pos, frame_quat = np.array(link[4]), link[5]
             rot = np.array(c.getMatrixFromQuaternion(frame_quat)).reshape(3, 3)
             sole[s] = frame_pos + rot @ np.array([0.0, 0.0, -self.ankle_height])
-            reaction = np.array(c.getJointState(self.robot, self.sensor[s])[2])
+            reaction = (
+                self._sensor_mean[s]
+                if self._sensor_mean
+                else np.array(c.getJointState(self.robot, self.sensor[s])[2])
+            )
             # The reaction of the fixed sensor joint is the wrench the ankle (parent) applies to the
             # foot (child), here in world axes about the joint origin (checked against the contacts).
             force_on_foot, moment_on_foot = reaction[:3], reaction[3:]
@@ -190,7 +216,7 @@ class SimulatedRobot:
             wrench=wrench,
             sole=sole,
             zmp=zmp,
-            cop_contact=self.contact_cop(),
+            cop_contact=self._cop if self._sensor_mean else self.contact_cop(),
         )
 
     def _base_frame(self, base_pos: tuple, base_quat: tuple) -> FloatArray:

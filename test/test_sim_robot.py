@@ -1,0 +1,95 @@
+"""The simulated BHR-6: Table 1 figures, ankle F/T sensing against the contact points, and the IK."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from irf_gait_ros.config import load_config
+from sim_bridge.closed_loop import make_ik
+from sim_bridge.robot_model import actuated_joint_names
+from sim_bridge.sensors import zmp_from_wrenches
+from sim_bridge.simulation import SimulatedRobot
+
+CONFIG = load_config()
+SOLES = {"left": (np.array([0.0, 0.075, 0.0]), 0.0), "right": (np.array([0.0, -0.075, 0.0]), 0.0)}
+
+
+@pytest.fixture(scope="module")
+def ik():
+    return make_ik(CONFIG)
+
+
+def test_model_matches_table1(ik) -> None:
+    model = ik.model
+    assert model.nv - 6 == len(actuated_joint_names()) == 23
+    assert pin.computeTotalMass(model) == pytest.approx(50.0, abs=1e-9)
+    data = model.createData()
+    q = pin.neutral(model)  # straight legs, arms down
+    pin.framesForwardKinematics(model, data, q)
+    head = (
+        data.oMf[model.getFrameId("head")].translation[2]
+        + CONFIG.sim.head_offset_m
+        + CONFIG.sim.head_radius_m
+    )
+    sole = ik.sole_pose(q, "left").translation
+    assert head - sole[2] == pytest.approx(1.65, abs=1e-9)
+    right = ik.sole_pose(q, "right").translation
+    assert np.linalg.norm(sole - right) == pytest.approx(0.15, abs=1e-12)  # feet 15 cm apart
+    assert all(i.mass > 0 for i in model.inertias[1:])  # every link has mass and inertia
+    assert all(np.all(np.linalg.eigvalsh(i.inertia) > 0) for i in model.inertias[1:])
+
+
+def test_stance_at_the_com_height_with_bent_knees(ik) -> None:
+    result = ik.solve(np.array([0.0, 0.0, CONFIG.robot.com_height_m]), 0.0, SOLES, max_iterations=100)
+    assert result.position_error_m < 1e-3 and result.orientation_error_rad < 0.01
+    assert ik.com(result.q)[2] == pytest.approx(0.80, abs=1e-3)
+    names = actuated_joint_names()
+    assert result.joints[names.index("left_knee")] > 0.3  # the knees are bent
+
+
+def test_ik_round_trip_on_a_turning_step(ik) -> None:
+    stand = ik.solve(np.array([0.0, 0.0, 0.8]), 0.0, SOLES, max_iterations=100)
+    soles = {"left": (np.array([0.2, 0.1, 0.04]), 0.35), "right": (np.array([-0.02, -0.07, 0.0]), -0.05)}
+    com, yaw = np.array([0.06, -0.02, 0.8]), 0.15
+    result = ik.solve(com, yaw, soles, q_start=stand.q, max_iterations=50)
+    assert result.position_error_m < 1e-3 and result.orientation_error_rad < 0.01
+    assert np.linalg.norm(ik.com(result.q) - com) < 1e-3
+    for side, (p, y) in soles.items():
+        pose = ik.sole_pose(result.q, side)
+        assert np.linalg.norm(pose.translation - p) < 1e-3
+        assert abs(np.arctan2(pose.rotation[1, 0], pose.rotation[0, 0]) - y) < 0.01
+
+
+@pytest.fixture(scope="module")
+def standing_robot(ik):
+    stand = ik.solve(np.array([0.0, 0.0, 0.8]), 0.0, SOLES, max_iterations=100)
+    robot = SimulatedRobot(CONFIG)
+    robot.reset(stand.q[:3], stand.q[3:7], stand.joints)
+    yield robot, stand
+    robot.close()
+
+
+def test_force_sensor_zmp_matches_contact_cop_standing_and_shifting(ik, standing_robot) -> None:
+    robot, stand = standing_robot
+    for _ in range(300):  # let the contact settle
+        robot.command(stand.joints)
+        sample = robot.step()
+    total = sample.wrench["left"][2] + sample.wrench["right"][2]
+    assert total == pytest.approx(
+        CONFIG.robot.mass_kg * CONFIG.robot.gravity_mps2, rel=0.03
+    )  # all the weight
+    errors, lateral = [], []
+    q = stand.q
+    for k in range(500):  # shift the weight slowly over the left foot and back
+        y = 0.06 * np.sin(np.pi * k / 500) ** 2
+        q = ik.solve(np.array([0.0, y, 0.8]), 0.0, SOLES, q_start=q, max_iterations=5).q
+        robot.command(q[ik.q_index])
+        sample = robot.step()
+        recomputed = zmp_from_wrenches([sample.wrench["left"], sample.wrench["right"]],
+                                       [sample.sole["left"], sample.sole["right"]])  # fmt: skip
+        assert np.allclose(recomputed, sample.zmp)
+        errors.append(sample.zmp - sample.cop_contact)
+        lateral.append(sample.zmp[1])
+    rms = np.sqrt(np.mean(np.sum(np.array(errors) ** 2, axis=1)))
+    assert rms < 0.01, rms
+    assert max(lateral) > 0.03  # the weight did move over the left foot
