@@ -11,5 +11,8 @@ mpc:
   weight_zmp_velocity: 1.0e-4  # small, keeps the QP strictly convex (method notes, Eq 16)
   weight_zmp_reference: 1.0    # pulls the ZMP toward the middle of the AZR (IS-MPC), away from its edges
   zmp_margin_m: 0.015          # the AZR used by the MPC lies this far inside the support polygon
+  # Not in the paper: how far (IRF x) the COM may sit from the ZMP towards the turn centre, which
+  # the legs can follow with the feet at +-w_hip/2; a turn whose v^2 h / (g r) needs more is refused.
+  com_lateral_limit_m: 0.20
   solver_eps_abs: 1.0e-7
   solver_max_iter: 200

@@ -116,6 +116,11 @@ class MpcConfig:
     )
     weight_zmp_reference: float = field(metadata=_num(0.0, 1e6, "", "ZMP-reference weight", read_only=True))
     zmp_margin_m: float = field(metadata=_num(0.0, 0.05, "m", "AZR safety margin", read_only=True))
+    com_lateral_limit_m: float = field(
+        metadata=_num(
+            0.0, 1.0, "m", "largest centrifugal COM offset (legs' reach)", lo_open=True, read_only=True
+        )
+    )
     solver_eps_abs: float = field(metadata=_num(1e-12, 1e-2, "", "proxsuite eps_abs", read_only=True))
     solver_max_iter: int = field(metadata=_num(1, 100000, "", "proxsuite max iterations", read_only=True))
 

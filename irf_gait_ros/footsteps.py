@@ -60,6 +60,7 @@ class Swing:
     t_end: float
     from_index: int
     to_index: int
+    group: int = 0  # swings planned by one command share a group (and a reference speed)
 
 
 @dataclass
@@ -133,6 +134,14 @@ def _check_request(config: Config) -> None:
             "turn centre "
             f"(needs > {robot.hip_width_m / 2 + robot.foot_width_m / 2:g} m)"
         )
+    shift = gait.speed_mps**2 * robot.com_height_m / (robot.gravity_mps2 * gait.radius_m)
+    if shift > config.mpc.com_lateral_limit_m:
+        raise InvalidRequestError(
+            f"{gait.speed_mps:.2f} m/s at radius {gait.radius_m:g} m needs the COM {shift:.2f} m inside "
+            "the ZMP "
+            f"(v^2 h / (g r)); the legs allow {config.mpc.com_lateral_limit_m:g} m: the support polygon "
+            "cannot carry this speed"
+        )
     turn = gait.step_length_m / gait.radius_m
     if turn > MAX_TURN_PER_STEP_RAD:
         raise InvalidRequestError(
@@ -143,44 +152,110 @@ def _check_request(config: Config) -> None:
         )
 
 
-def plan_footsteps(config: Config, pad_s: float | None = None) -> FootstepPlan:
-    """Footholds, swings and the AZR timeline of the walk described by ``config.gait``.
+def plan_footsteps(
+    config: Config,
+    origin: tuple[float, float] = (0.0, 0.0),
+    heading0: float = 0.0,
+    pad_s: float | None = None,
+) -> FootstepPlan:
+    """Footholds, swings and the AZR timeline of a walk from a standstill, as ``config.gait`` asks.
 
-    ``pad_s`` extends the timeline past the end of the walk (standing still) so that the MPC's
-    horizon and anticipative tail can look ahead; by default horizon + tail.
+    The walk starts with the feet side by side about ``origin`` (world, m), heading ``heading0``
+    (rad). ``pad_s`` extends the timeline past the end of the walk (standing still) so that the
+    MPC's horizon and anticipative tail can look ahead; by default horizon + tail.
     """
     _check_request(config)
-    gait, robot, mpc = config.gait, config.robot, config.mpc
-    dt = mpc.control_period_s
-    path = ReferencePath.constant(gait.curvature)
-    step_t, ds_t = gait.step_duration_s, gait.step_duration_s * gait.double_support_ratio
-    ss_t = step_t - ds_t
+    gait = config.gait
+    path = ReferencePath.constant(gait.curvature, origin, heading0)
     first = gait.direction  # the turning-side foot swings first: left and right turns mirror
     other = "left" if first == "right" else "right"
+    placements = [(first, 0.0), (other, 0.0)]
+    t_first_lift = _snap(gait.start_duration_s, config.mpc.control_period_s)
+    return _assemble(config, path, placements, [], t_first_lift, first, pad_s)
 
-    def snap(t: float) -> float:  # phase boundaries on the control grid, so every cycle has one phase
-        return round(t / dt) * dt
 
-    # Footholds: the two initial ones, then one per step.
-    placements: list[tuple[str, float]] = [(first, 0.0), (other, 0.0)]
+def replan_footsteps(plan: FootstepPlan, t_now: float, config: Config) -> FootstepPlan:
+    """The same walk until the next step, then the steps of ``config.gait`` (Fig. 3's piecewise radii).
+
+    Everything that has started by ``t_now`` is kept: the footholds on the ground, the swing in
+    progress and where it lands. From the next lift-off on, the new step length, duration and
+    curvature apply: the reference path gets a new arc where the next step starts, so the IRF
+    coordinates of the past (and of the current state) do not change.
+    """
+    _check_request(config)
+    dt = config.mpc.control_period_s
+    kept = [sw for sw in plan.swings if sw.t_start <= t_now + 1e-9]
+    upcoming = [sw for sw in plan.swings if sw.t_start > t_now + 1e-9]
+    count = 2 + len(kept)
+    placements = [(f.side, f.y_irf) for f in plan.footholds[:count]]
+    ds_new = config.gait.step_duration_s * config.gait.double_support_ratio
+    if upcoming and (not kept or kept[-1].to_index != len(plan.footholds) - 1):
+        t_next = upcoming[0].t_start
+    else:  # the closing step is under way (or the walk is over): step again after it
+        t_next = max(_snap((kept[-1].t_end if kept else 0.0) + ds_new, dt), _snap(t_now + dt, dt))
+    side = "left" if (kept[-1].side if kept else plan.swings[0].side) == "right" else "right"
+    if not kept:
+        side = config.gait.direction
+    y_base = max(y for _, y in placements)
+    starts = [s for s in plan.path.starts if s < y_base - 1e-12]
+    kappas = list(plan.path.kappas[: len(starts)])
+    if config.gait.curvature != (kappas[-1] if kappas else None):
+        starts.append(y_base)
+        kappas.append(config.gait.curvature)
+    if starts[0] != 0.0:  # the first segment always starts at 0
+        starts.insert(0, 0.0)
+        kappas.insert(0, plan.path.kappas[0])
+    path = ReferencePath.build(starts, kappas, plan.path.origin, plan.path.heading0)
+    return _assemble(config, path, placements, kept, t_next, side, None)
+
+
+def _snap(t: float, dt: float) -> float:
+    """Phase boundaries on the control grid, so every control cycle lies in one phase."""
+    return round(t / dt) * dt
+
+
+def _assemble(
+    config: Config,
+    path: ReferencePath,
+    placements: list[tuple[str, float]],
+    kept: list[Swing],
+    t_first_lift: float,
+    first_side: str,
+    pad_s: float | None,
+) -> FootstepPlan:
+    """Add ``config.gait.steps`` steps (the last one closing the feet) after the kept ones."""
+    gait, robot, mpc = config.gait, config.robot, config.mpc
+    dt = mpc.control_period_s
+    ds_t = gait.step_duration_s * gait.double_support_ratio
+    ss_t = gait.step_duration_s - ds_t
+    other = "left" if first_side == "right" else "right"
+    y_base = max(y for _, y in placements)
+    placements = list(placements)
     for k in range(1, gait.steps + 1):
-        side = first if k % 2 == 1 else other
-        placements.append((side, min(k, gait.steps - 1) * gait.step_length_m if gait.steps > 1 else 0.0))
-    swings: list[Swing] = []
-    t = snap(gait.start_duration_s)
-    last_index = {first: 0, other: 1}
-    starts = [0.0, 0.0]
-    ends = [math.inf, math.inf]
-    for k in range(1, gait.steps + 1):
-        side = placements[k + 1][0]
-        t_lift, t_land = t, snap(t + ss_t)
+        side = first_side if k % 2 == 1 else other
+        placements.append(
+            (side, y_base + (min(k, gait.steps - 1) if gait.steps > 1 else 0) * gait.step_length_m)
+        )
+    last_index: dict[str, int] = {}
+    for i, (side, _) in enumerate(placements[: len(placements) - gait.steps]):
+        last_index[side] = i
+    swings = list(kept)
+    starts = [0.0, 0.0] + [sw.t_end for sw in kept]
+    ends = [math.inf] * len(starts)
+    for sw in kept:
+        ends[sw.from_index] = sw.t_start
+    t = t_first_lift
+    group = kept[-1].group + 1 if kept else 0
+    for k in range(len(placements) - gait.steps, len(placements)):
+        side = placements[k][0]
+        t_lift, t_land = t, _snap(t + ss_t, dt)
         ends[last_index[side]] = t_lift
-        swings.append(Swing(side, t_lift, t_land, last_index[side], k + 1))
+        swings.append(Swing(side, t_lift, t_land, last_index[side], k, group))
         starts.append(t_land)
         ends.append(math.inf)
-        last_index[side] = k + 1
-        t = snap(t_land + ds_t)
-    duration = snap(t - ds_t + gait.end_duration_s)
+        last_index[side] = k
+        t = _snap(t_land + ds_t, dt)
+    duration = _snap(t - ds_t + gait.end_duration_s, dt)
     ends = [min(e, duration) for e in ends]
     footholds = []
     for (side, y), t_start, t_end in zip(placements, starts, ends, strict=True):
@@ -189,7 +264,6 @@ def plan_footsteps(config: Config, pad_s: float | None = None) -> FootstepPlan:
         footholds.append(
             Foothold(side, x_irf, y, float(xy[0]), float(xy[1]), float(path.heading(y)), t_start, t_end)
         )
-
     pad = pad_s if pad_s is not None else mpc.horizon_s + mpc.tail_duration_s + mpc.horizon_sample_s
     n = round((duration + pad) / dt) + 1
     plan = FootstepPlan(
@@ -279,7 +353,14 @@ def _fill_timeline(plan: FootstepPlan) -> None:
         else:
             plan.support[i] = SUPPORT_LEFT if on[0].side == "left" else SUPPORT_RIGHT
     plan.zmp_ref[:] = 0.5 * (plan.zmp_lo + plan.zmp_hi)
-    walking = (t_grid >= plan.swings[0].t_start - 1e-9) & (t_grid <= plan.swings[-1].t_end + 1e-9)
-    travel = plan.footholds[-1].y_irf
-    plan.vel_ref[walking, 1] = travel / (plan.swings[-1].t_end - plan.swings[0].t_start)
+    # Reference forward speed: per command (group of swings), its advance over its duration.
+    for group in sorted({sw.group for sw in plan.swings}):
+        members = [sw for sw in plan.swings if sw.group == group]
+        later = [sw for sw in plan.swings if sw.group > group]
+        t0 = members[0].t_start
+        t1 = later[0].t_start if later else members[-1].t_end
+        y0 = max(plan.footholds[i].y_irf for i in range(members[0].to_index))
+        y1 = plan.footholds[members[-1].to_index].y_irf
+        span = (t_grid >= t0 - 1e-9) & (t_grid <= t1 + 1e-9)
+        plan.vel_ref[span, 1] = (y1 - y0) / (t1 - t0)
     plan.kappa_ref[:] = path.kappa(plan.zmp_ref[:, 1])

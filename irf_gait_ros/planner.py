@@ -128,6 +128,10 @@ class TurningWalkPlanner:
         com = path.to_world(s[0, 0], s[1, 0])
         return com, path.velocity_to_world(s[0, 0], s[1, 0], s[0, 1], s[1, 1])
 
+    def heading(self) -> float:
+        """COM heading alpha (rad) of the current state."""
+        return float(self.footsteps.path.heading(self.state_irf[1, 0]))
+
     def set_com(self, com_world: FloatArray, com_vel_world: FloatArray) -> None:
         """Replace the COM state by a measurement (world, m and m/s); the ZMP state stays."""
         com_world = np.asarray(com_world, float)[:2]

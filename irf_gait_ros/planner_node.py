@@ -1,24 +1,305 @@
-"""The `irf_planner` node: thin ROS 2 wiring around the IRF planner core."""
+"""The `irf_planner` node: thin ROS 2 wiring around WalkSession (MPC) and JointCommander (IK).
+
+Cycle trigger: on sim time (``use_sim_time``) one control cycle runs per ``com_state`` of a new sim
+time, which is the lock-step handshake with the bridge (the bridge steps 4 ms per ``joint_commands``),
+so no cycle is ever dropped; on wall time a 4 ms timer runs the cycle. A steady-clock watchdog reports
+FAULT when ``com_state`` stops for longer than ``com_timeout_s``, whatever the sim clock does.
+"""
 
 from __future__ import annotations
 
+import math
 import sys
+import time
+from collections import deque
 
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, Twist, Vector3, WrenchStamped
+from irf_gait_msgs.msg import ComState, GaitSetpoint, PlannerStatus, TurnCommand
+from nav_msgs.msg import Path
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
+from rclpy.time import Time as RosTime
+from sensor_msgs.msg import JointState
+from visualization_msgs.msg import Marker, MarkerArray
 
+from irf_gait_ros.azr import box_boundary
 from irf_gait_ros.config import load_config
+from irf_gait_ros.errors import IrfGaitError
 from irf_gait_ros.node_main import spin_main
 from irf_gait_ros.ros_params import declare_config, describe, read_config
+from irf_gait_ros.walk_session import FAULT, WALKING, RequestError, TurnRequest, WalkSession
+
+RELIABLE = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
+LATCHED = QoSProfile(
+    depth=10, reliability=QoSReliabilityPolicy.RELIABLE, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL
+)
+CMD_VEL_STEPS = 4  # steps planned ahead per cmd_vel; the walk stops with a closing step when they stop
+
+
+def yaw_quaternion(yaw: float) -> Quaternion:
+    return Quaternion(z=math.sin(yaw / 2), w=math.cos(yaw / 2))
+
+
+def stamp_of(seconds: float) -> Time:
+    """A builtin_interfaces/Time for ``seconds`` (rounded to the nanosecond, carry included)."""
+    total = round(seconds * 1e9)
+    return Time(sec=total // 1_000_000_000, nanosec=total % 1_000_000_000)
+
+
+def _param(
+    node: Node, name: str, value: object, description: str, lo: float | None = None, hi: float | None = None
+):
+    descriptor = ParameterDescriptor(description=description)
+    if lo is not None:
+        descriptor.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi)]
+    return node.declare_parameter(name, value, descriptor).value
 
 
 class PlannerNode(Node):
-    """Declares the planner's parameters from config/ and validates them."""
+    """Turn commands and COM state in; setpoints, joint commands and status out, one cycle per 4 ms."""
 
     def __init__(self, **kwargs) -> None:
         super().__init__("irf_planner", **kwargs)
         declare_config(self, load_config())
         self.config = read_config(self)
+        self.com_timeout_s = _param(
+            self, "com_timeout_s", 0.5, "FAULT when com_state stops this long [s]", 0.02, 10.0
+        )
+        self.status_period_s = _param(self, "status_period_s", 0.5, "periodic status [s]", 0.05, 60.0)
+        self.cmd_vel_timeout_s = _param(
+            self, "cmd_vel_timeout_s", 0.5, "cmd_vel is stale after [s]", 0.05, 10.0
+        )
+        self.viz_period_s = _param(self, "viz_period_s", 0.2, "Path and MarkerArray period [s]", 0.02, 10.0)
+        self.frame_id = _param(self, "frame_id", "world", "frame of all world-frame outputs")
+        self.use_sim = bool(self.get_parameter("use_sim_time").value)
         self.get_logger().info("loaded configuration:\n" + describe(self.config))
+
+        from sim_bridge.commander import JointCommander  # the robot model the IK drives
+
+        self.session = WalkSession(self.config)
+        self.commander = JointCommander(self.config)
+        self.dt = self.config.mpc.control_period_s
+        self.pub_setpoint = self.create_publisher(GaitSetpoint, "gait_setpoint", RELIABLE)
+        self.pub_joints = self.create_publisher(JointState, "joint_commands", RELIABLE)
+        self.pub_status = self.create_publisher(PlannerStatus, "planner_status", LATCHED)
+        self.pub_path = self.create_publisher(Path, "planned_com_path", RELIABLE)
+        self.pub_markers = self.create_publisher(MarkerArray, "footprints", RELIABLE)
+        self.create_subscription(TurnCommand, "turn_command", self.on_turn_command, RELIABLE)
+        self.create_subscription(Twist, "cmd_vel", self.on_cmd_vel, RELIABLE)
+        self.create_subscription(ComState, "com_state", self.on_com_state, RELIABLE)
+        self.create_subscription(JointState, "joint_states", self.on_joint_states, RELIABLE)
+        self.create_subscription(
+            WrenchStamped, "foot_wrench/left", lambda m: self._on_wrench("left", m), RELIABLE
+        )
+        self.create_subscription(
+            WrenchStamped, "foot_wrench/right", lambda m: self._on_wrench("right", m), RELIABLE
+        )
+        from geometry_msgs.msg import PointStamped
+
+        self.create_subscription(PointStamped, "zmp_measured", self.on_zmp, RELIABLE)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(0.05, self.watchdog, clock=steady)
+        self.create_timer(self.status_period_s, self.publish_status, clock=steady)
+        self.create_timer(self.viz_period_s, self.publish_viz, clock=steady)
+        if not self.use_sim:
+            self.create_timer(self.dt, self.on_timer)
+        self.fz = {"left": 0.0, "right": 0.0}
+        self.zmp_measured: np.ndarray | None = None
+        self.joint_positions: dict[str, float] = {}
+        self.last_state_wall = time.monotonic()
+        self.have_state = False
+        self.last_stamp = -math.inf
+        self.sim_time = 0.0
+        self.cycle_times: deque[float] = deque(maxlen=2000)
+        self.cycles = 0
+        self.cmd_vel_last = -math.inf
+        self.cmd_vel_replanned = -math.inf
+        self._last_state_published = None
+        self.publish_status()
+
+    # ----- inputs -----------------------------------------------------------------------------
+    def on_turn_command(self, msg: TurnCommand) -> None:
+        request = TurnRequest(
+            msg.steps, msg.step_length, msg.step_duration, msg.radius, int(msg.direction), msg.model
+        )
+        self._apply(request)
+
+    def _apply(self, request: TurnRequest, quiet: bool = False) -> bool:
+        try:
+            message = self.session.request(request)
+        except RequestError as exc:
+            self.get_logger().warn(f"rejected: {exc}")
+            self.publish_status(override=(PlannerStatus.REJECTED, f"rejected: {exc}"))
+            return False
+        if not quiet:
+            self.get_logger().info(message)
+        self.publish_status()
+        return True
+
+    def on_cmd_vel(self, msg: Twist) -> None:
+        """Forward speed and yaw rate: radius v / w; walking continues while commands keep coming."""
+        v, w = float(msg.linear.x), float(msg.angular.z)
+        now = time.monotonic()
+        self.cmd_vel_last = now
+        if not (math.isfinite(v) and math.isfinite(w)):
+            self.publish_status(override=(PlannerStatus.REJECTED, "rejected: cmd_vel is not finite"))
+            return
+        if v <= 1e-3:
+            return  # standing still (or backwards, which this gait does not do): let the walk end
+        walking = self.session.state == WALKING
+        step_time = self.config.gait.step_duration_s
+        if walking and now - self.cmd_vel_replanned < step_time:
+            return  # at most one change per step
+        radius = math.inf if abs(w) < 1e-3 else v / abs(w)
+        request = TurnRequest(CMD_VEL_STEPS, v * step_time, step_time, radius, 1 if w > 0 else -1, "")
+        if self._apply(request, quiet=walking):
+            self.cmd_vel_replanned = now
+
+    def on_com_state(self, msg: ComState) -> None:
+        self.last_state_wall = time.monotonic()
+        if not self.have_state:
+            self.have_state = True
+            if self.session.state == FAULT:
+                self.session.recover()
+                self.publish_status()
+        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        com = np.array([msg.position.x, msg.position.y, msg.position.z])
+        vel = np.array([msg.velocity.x, msg.velocity.y, msg.velocity.z])
+        if np.all(np.isfinite(com)) and np.all(np.isfinite(vel)):
+            self.session.measured_com(com, vel, self.config.sim.com_feedback_gain)
+        if not self.use_sim:
+            return
+        if stamp < self.last_stamp - 1e-9:
+            self.get_logger().warn(
+                f"sim time went back ({self.last_stamp:.3f} -> {stamp:.3f} s): a restarted simulator"
+            )
+        elif stamp <= self.last_stamp + 1e-9:
+            return  # the same state again (the bridge re-sends it while it waits)
+        self.last_stamp = stamp
+        self.sim_time = stamp
+        self.control_cycle(stamp + self.dt)
+
+    def on_joint_states(self, msg: JointState) -> None:
+        self.joint_positions = dict(zip(msg.name, msg.position, strict=False))
+
+    def _on_wrench(self, side: str, msg: WrenchStamped) -> None:
+        self.fz[side] = float(msg.wrench.force.z)
+
+    def on_zmp(self, msg) -> None:
+        self.zmp_measured = np.array([msg.point.x, msg.point.y])
+
+    def on_timer(self) -> None:
+        now = self.get_clock().now().nanoseconds * 1e-9
+        self.control_cycle(now)
+
+    # ----- the control cycle ------------------------------------------------------------------
+    def control_cycle(self, t_command: float) -> None:
+        start = time.perf_counter()
+        before = self.session.state
+        try:
+            step = self.session.cycle()
+            result = self.commander.command(
+                step.com, step.output.com_vel if step.output else np.zeros(2), step.yaw, step.feet, self.fz
+            )
+        except IrfGaitError as exc:  # nothing returns garbage: stop walking, keep standing
+            self.session.fault(f"planner failed mid-walk: {exc}")
+            self.get_logger().error(self.session.message)
+            self.publish_status()
+            return
+        stamp = stamp_of(t_command)
+        joints = JointState(name=self.commander.joint_names, position=result.joints.tolist())
+        joints.header.stamp = stamp
+        self.pub_joints.publish(joints)
+        if step.walking and step.output is not None:
+            self.pub_setpoint.publish(self._setpoint(step, stamp))
+        if step.message:
+            self.get_logger().warn(step.message)
+            self.session.message = step.message
+        self.cycles += 1
+        self.cycle_times.append(time.perf_counter() - start)
+        if self.session.state != before:
+            self.publish_status()
+
+    def _setpoint(self, step, stamp: Time) -> GaitSetpoint:
+        out = step.output
+        msg = GaitSetpoint()
+        msg.header.stamp, msg.header.frame_id = stamp, self.frame_id
+        msg.com = Point(x=float(out.com[0]), y=float(out.com[1]), z=float(step.com[2]))
+        msg.com_velocity = Vector3(x=float(out.com_vel[0]), y=float(out.com_vel[1]), z=0.0)
+        msg.zmp = Point(x=float(out.zmp[0]), y=float(out.zmp[1]), z=0.0)
+        msg.zmp_irf = Point(x=float(out.zmp_irf[0]), y=float(out.zmp_irf[1]), z=0.0)
+        for side, field in (("left", "left_foot"), ("right", "right_foot")):
+            position, yaw = step.feet[side]
+            pose = Pose(position=Point(x=float(position[0]), y=float(position[1]), z=float(position[2])))
+            pose.orientation = yaw_quaternion(yaw)
+            setattr(msg, field, pose)
+        msg.support = int(out.support)
+        msg.alpha = float(out.alpha)
+        msg.dzmp = float(out.dzmp)
+        return msg
+
+    # ----- status, faults, visualisation -------------------------------------------------------
+    def watchdog(self) -> None:
+        silent = time.monotonic() - self.last_state_wall
+        if self.have_state and silent > self.com_timeout_s:
+            self.have_state = False
+            if self.session.state != FAULT:
+                self.session.fault(f"com_state silent for {silent:.2f} s (timeout {self.com_timeout_s} s)")
+                self.get_logger().error(self.session.message)
+                self.publish_status()
+
+    def publish_status(self, override: tuple[int, str] | None = None) -> None:
+        msg = PlannerStatus()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        state, message = override or (self.session.state, self.session.message)
+        if self.cycle_times and override is None:
+            ms = np.array(self.cycle_times) * 1e3
+            message += f" | cycle p50 {np.percentile(ms, 50):.2f} ms, p99 {np.percentile(ms, 99):.2f} ms"
+        msg.state, msg.message, msg.steps_done = int(state), message[:1000], int(self.session.steps_done)
+        self.pub_status.publish(msg)
+
+    def publish_viz(self) -> None:
+        planner = self.session.planner
+        if planner is None or self.session.state != WALKING:
+            return
+        fs = planner.footsteps
+        now = RosTime(seconds=self.sim_time).to_msg() if self.use_sim else self.get_clock().now().to_msg()
+        path = Path()
+        path.header.stamp, path.header.frame_id = now, self.frame_id
+        if planner._last is not None and planner.model != "world":
+            lateral, forward = planner._last[1]
+            xy = fs.path.to_world(lateral.com, forward.com)
+            for p in xy:
+                pose = PoseStamped()
+                pose.header = path.header
+                pose.pose.position = Point(x=float(p[0]), y=float(p[1]), z=self.config.robot.com_height_m)
+                path.poses.append(pose)
+        self.pub_path.publish(path)
+        markers = MarkerArray()
+        robot = self.config.robot
+        for i, f in enumerate(fs.footholds):
+            m = Marker(ns="footprints", id=i, type=Marker.CUBE, action=Marker.ADD)
+            m.header = path.header
+            m.pose.position = Point(x=f.x, y=f.y, z=0.005)
+            m.pose.orientation = yaw_quaternion(f.yaw)
+            m.scale = Vector3(x=robot.foot_length_m, y=robot.foot_width_m, z=0.01)
+            m.color.r, m.color.g, m.color.b, m.color.a = (
+                (0.2, 0.4, 1.0, 0.6) if f.side == "left" else (1.0, 0.3, 0.2, 0.6)
+            )
+            markers.markers.append(m)
+        k = min(planner.k, fs.support.size - 1)
+        box = fs.path.to_world(*box_boundary(fs.zmp_lo[k], fs.zmp_hi[k]).T)
+        azr = Marker(ns="azr", id=0, type=Marker.POINTS, action=Marker.ADD)
+        azr.header = path.header
+        azr.scale = Vector3(x=0.005, y=0.005, z=0.0)
+        azr.color.g, azr.color.a = 1.0, 1.0
+        azr.points = [Point(x=float(p[0]), y=float(p[1]), z=0.01) for p in box]
+        markers.markers.append(azr)
+        self.pub_markers.publish(markers)
 
 
 def main(args: list[str] | None = None) -> None:

@@ -18,35 +18,13 @@ from numpy.typing import NDArray
 from irf_gait_ros.config import Config
 from irf_gait_ros.errors import IrfGaitError
 from irf_gait_ros.footsteps import SUPPORT_NAMES, FootstepPlan
-from irf_gait_ros.kinematics import IkResult, WholeBodyIk
+from irf_gait_ros.kinematics import IkResult
 from irf_gait_ros.planner import CycleOutput, TurningWalkPlanner
-from sim_bridge.robot_model import SIDES, actuated_joint_names, build_urdf, foot_link
+from sim_bridge.commander import JointCommander
+from sim_bridge.robot_model import SIDES
 from sim_bridge.simulation import SimSample, SimulatedRobot
-from sim_bridge.stabilizer import ForceDifferenceControl
 
 FloatArray = NDArray[np.float64]
-
-# Standing posture the IK starts from: knees bent (the COM height needs it), arms slightly out.
-NOMINAL_POSTURE = {
-    "left_hip_pitch": -0.3,
-    "right_hip_pitch": -0.3,
-    "left_knee": 0.6,
-    "right_knee": 0.6,
-    "left_ankle_pitch": -0.3,
-    "right_ankle_pitch": -0.3,
-    "left_shoulder_roll": 0.15,
-    "right_shoulder_roll": -0.15,
-    "left_elbow": -0.4,
-    "right_elbow": -0.4,
-}
-
-
-def make_ik(config: Config) -> WholeBodyIk:
-    """The IK of the generated robot, starting near the standing posture."""
-    soles = {s: (foot_link(s), config.sim.ankle_height_m) for s in SIDES}
-    ik = WholeBodyIk(build_urdf(config), actuated_joint_names(), soles, NOMINAL_POSTURE)
-    ik.q[2] = config.robot.com_height_m - 0.05
-    return ik
 
 
 def gait_targets(footsteps: FootstepPlan, out: CycleOutput, com_height: float) -> dict[str, Any]:
@@ -106,43 +84,21 @@ class ClosedLoop:
         self.config = config
         self.planner = TurningWalkPlanner(config, model)
         self.footsteps = self.planner.footsteps
-        self.ik = make_ik(config)
+        self.commander = JointCommander(config)
+        self.ik = self.commander.ik
         self.sim = SimulatedRobot(config, gui=gui)
         self.com_height = config.robot.com_height_m
         first = self.planner._output(0.0, time.perf_counter(), "")  # the standstill setpoint
-        self.stand = self._solve_ik(first, iterations=100)
+        targets = gait_targets(self.footsteps, first, self.com_height)
+        self.stand = self.commander.stand(targets["com"], targets["yaw"], targets["soles"])
         if self.stand.position_error_m > 1e-3:
             raise IrfGaitError("the standing posture is out of reach of the IK")
         self.sim.reset(self.stand.q[:3], self.stand.q[3:7], self.stand.joints)
-        sim_cfg = config.sim
-        self.compliance = ForceDifferenceControl(
-            sim_cfg.force_difference_gain_m_per_ns,
-            sim_cfg.force_difference_time_constant_s,
-            sim_cfg.force_difference_limit_m,
-            self.sim.dt,
-        )
-        self._last_com_vel: FloatArray | None = None
 
-    def _solve_ik(self, out: CycleOutput, iterations: int = 4, sample: SimSample | None = None) -> IkResult:
+    def _solve_ik(self, out: CycleOutput, sample: SimSample) -> IkResult:
         targets = gait_targets(self.footsteps, out, self.com_height)
-        soles = targets["soles"]
-        if sample is not None:
-            # The ZMP the commanded COM motion needs (world point-mass LIP), for the load split.
-            acc = (
-                np.zeros(2)
-                if self._last_com_vel is None
-                else (out.com_vel - self._last_com_vel) / self.sim.dt
-            )
-            self._last_com_vel = out.com_vel
-            needed = out.com - acc / self.config.robot.omega**2
-            (left, yaw_l), (right, yaw_r) = soles["left"], soles["right"]
-            both = left[2] <= 1e-4 and right[2] <= 1e-4
-            dz = self.compliance.update(
-                needed, left, right, sample.wrench["left"][2], sample.wrench["right"][2], both
-            )
-            lift = np.array([0.0, 0.0, dz / 2])
-            soles = {"left": (left + lift, yaw_l), "right": (right - lift, yaw_r)}
-        return self.ik.solve(targets["com"], targets["yaw"], soles, max_iterations=iterations)
+        fz = {side: float(sample.wrench[side][2]) for side in SIDES}
+        return self.commander.command(targets["com"], out.com_vel, targets["yaw"], targets["soles"], fz)
 
     def _feed_back(self, sample: SimSample) -> None:
         """Start the MPC from the measured COM state (blended with the model by com_feedback_gain)."""
@@ -169,7 +125,7 @@ class ClosedLoop:
         while not self.planner.done:
             self._feed_back(sample)
             out = self.planner.cycle()
-            ik = self._solve_ik(out, sample=sample)
+            ik = self._solve_ik(out, sample)
             sim.command(ik.joints)
             sample = sim.step()
             sim_s += sim.dt

@@ -5,7 +5,7 @@ import pinocchio as pin
 import pytest
 
 from irf_gait_ros.config import load_config
-from sim_bridge.closed_loop import make_ik
+from sim_bridge.commander import make_ik
 from sim_bridge.robot_model import actuated_joint_names
 from sim_bridge.sensors import zmp_from_wrenches
 from sim_bridge.simulation import SimulatedRobot
