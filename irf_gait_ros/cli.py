@@ -47,6 +47,8 @@ def build_parser() -> argparse.ArgumentParser:
     paper.add_argument("--out", type=Path, required=True)
     bench = sub.add_parser("bench", help="time the irf, lip and world planners on the same walk")
     _add_gait_flags(bench)
+    demo = sub.add_parser("demo", help="the ROS 2 demo: planner and bridge nodes, a scripted walk")
+    demo.add_argument("--out", type=Path, required=True)
     sim = sub.add_parser("sim", help="closed-loop walk of the simulated robot in PyBullet")
     _add_gait_flags(sim)
     sim.add_argument("--gui", action="store_true", help="open the PyBullet window")
@@ -152,7 +154,18 @@ def cmd_sim(args: argparse.Namespace) -> int:
     return 0
 
 
-COMMANDS = {"plan": cmd_plan, "paper": cmd_paper, "bench": cmd_bench, "sim": cmd_sim}
+def cmd_demo(args: argparse.Namespace) -> int:
+    from irf_gait_ros.demo import run_demo
+
+    summary = run_demo(args.out)
+    print(
+        f"demo: {summary['steps_total']} steps, {summary['falls']} falls, realtime factor "
+        f"{summary['realtime_factor']:.2f}; wrote {args.out / 'summary.md'}, summary.json and demo.png"
+    )
+    return 0
+
+
+COMMANDS = {"plan": cmd_plan, "paper": cmd_paper, "bench": cmd_bench, "sim": cmd_sim, "demo": cmd_demo}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
