@@ -39,7 +39,7 @@ test: lint
 	ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-$$(( RANDOM % 100 + 1 ))} $(VENV)/bin/pytest -q test
 
 demo: setup
-	ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-$$(( RANDOM % 100 + 1 ))} $(VENV)/bin/irf-gait demo --out out/demo 2>&1 | grep -v "^\[INFO\]\|^robot:\|^gait:\|^mpc:\|^sim:\|^pybullet build\|^argv"
+	ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-$$(( RANDOM % 100 + 1 ))} $(VENV)/bin/irf-gait demo --out out/demo
 
 clean:
 	rm -rf $(VENV) out build *.egg-info

@@ -33,12 +33,15 @@ sim:
   position_gain: 0.3
   velocity_gain: 1.0
   # Double-support leg compliance (sim_bridge/stabilizer.py, foot force difference control).
-  force_difference_gain_m_per_ns: 3.0e-4
+  # Below 1 / (contact stiffness x control period) = 1e-4: a larger gain makes the feet chatter.
+  force_difference_gain_m_per_ns: 2.0e-5
   force_difference_time_constant_s: 0.5
   force_difference_limit_m: 0.02
   # How much of the measured COM state the MPC starts from each cycle (1 = the measurement alone,
   # 0 = the planner's own model); see the README for what each value does on this robot.
   com_feedback_gain: 0.0
+  # Pelvis attitude correction (sim_bridge/commander.py): integrator gain on the measured tilt.
+  attitude_gain_per_s: 50.0
   # Physics.
   physics_substeps: 8            # per 4 ms control period: 0.5 ms physics steps
   solver_iterations: 60

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import gc
+import os
+import time
 from typing import Any
 
 import numpy as np
@@ -42,3 +44,49 @@ def run_bench(config: Config) -> dict[str, Any]:
     data["horizon_samples"] = config.mpc.horizon_samples
     data["world_over_irf_cycle_p50"] = data["world"]["cycle_ms"]["p50"] / data["irf"]["cycle_ms"]["p50"]
     return data
+
+
+def _rss_mb() -> float:
+    """Resident set size of this process (MB), from /proc (Linux)."""
+    with open("/proc/self/statm") as f:
+        pages = int(f.read().split()[1])
+    return pages * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def run_soak(config: Config, steps: int, sample_every_steps: int = 50) -> dict[str, Any]:
+    """A long walk through the planner's session (as the node runs it): memory per step.
+
+    The walk is planned once; every control cycle then runs the MPC as the node does (no per-cycle
+    log is kept). The resident set size is sampled every ``sample_every_steps`` steps.
+    """
+    from irf_gait_ros.walk_session import DONE, TurnRequest, WalkSession
+
+    session = WalkSession(config)
+    g = config.gait
+    session.request(
+        TurnRequest(steps, g.step_length_m, g.step_duration_s, g.radius_m, 1 if g.direction == "left" else -1)
+    )
+    samples: list[tuple[int, float]] = []
+    next_sample = 0
+    start = time.perf_counter()
+    cycles = 0
+    while session.state != DONE:
+        session.cycle()
+        cycles += 1
+        if session.steps_done >= next_sample:
+            gc.collect()
+            samples.append((session.steps_done, _rss_mb()))
+            next_sample += sample_every_steps
+    rss = np.array([m for _, m in samples])
+    settled = rss[len(rss) // 10 :]  # after the first tenth (allocator warm-up)
+    return {
+        "steps": steps,
+        "cycles": cycles,
+        "wall_s": time.perf_counter() - start,
+        "rss_mb_first": float(rss[0]),
+        "rss_mb_after_warmup": float(settled[0]),
+        "rss_mb_last": float(rss[-1]),
+        "rss_mb_max": float(rss.max()),
+        "growth_after_warmup_mb": float(settled[-1] - settled[0]),
+        "samples": [{"steps_done": s, "rss_mb": m} for s, m in samples],
+    }

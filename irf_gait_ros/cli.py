@@ -47,6 +47,8 @@ def build_parser() -> argparse.ArgumentParser:
     paper.add_argument("--out", type=Path, required=True)
     bench = sub.add_parser("bench", help="time the irf, lip and world planners on the same walk")
     _add_gait_flags(bench)
+    soak = sub.add_parser("soak", help="a long walk through the planner session: memory over the steps")
+    _add_gait_flags(soak)
     demo = sub.add_parser("demo", help="the ROS 2 demo: planner and bridge nodes, a scripted walk")
     demo.add_argument("--out", type=Path, required=True)
     sim = sub.add_parser("sim", help="closed-loop walk of the simulated robot in PyBullet")
@@ -125,6 +127,20 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_soak(args: argparse.Namespace) -> int:
+    from irf_gait_ros.bench import run_soak
+
+    config = gait_config(args)
+    data = run_soak(config, config.gait.steps)
+    path = _write_json(args.out, "soak.json", data)
+    print(
+        f"soak: {data['steps']} steps ({data['cycles']} cycles) in {data['wall_s']:.0f} s; RSS "
+        f"{data['rss_mb_after_warmup']:.1f} MB after warm-up, {data['rss_mb_last']:.1f} MB at the end "
+        f"(growth {data['growth_after_warmup_mb']:+.1f} MB); wrote {path}"
+    )
+    return 0
+
+
 def cmd_sim(args: argparse.Namespace) -> int:
     from irf_gait_ros.report import plan_walk
     from sim_bridge.closed_loop import run_sim
@@ -165,7 +181,14 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
-COMMANDS = {"plan": cmd_plan, "paper": cmd_paper, "bench": cmd_bench, "sim": cmd_sim, "demo": cmd_demo}
+COMMANDS = {
+    "plan": cmd_plan,
+    "paper": cmd_paper,
+    "bench": cmd_bench,
+    "sim": cmd_sim,
+    "demo": cmd_demo,
+    "soak": cmd_soak,
+}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -178,6 +178,9 @@ class SimConfig:
     force_difference_limit_m: float = field(
         metadata=_num(0.0, 0.1, "m", "force difference offset limit", read_only=True)
     )
+    attitude_gain_per_s: float = field(
+        metadata=_num(0.0, 1000.0, "1/s", "pelvis attitude integrator gain", read_only=True)
+    )
     com_feedback_gain: float = field(
         metadata=_num(0.0, 1.0, "", "share of the measured COM state", read_only=True)
     )

@@ -119,6 +119,8 @@ def run_demo(out: Path, timeout_per_walk_s: float = 240.0) -> dict[str, Any]:
     from sim_bridge.bridge_node import BridgeNode
 
     out.mkdir(parents=True, exist_ok=True)
+    for name in ("irf_planner", "irf_sim_bridge"):  # the demo prints its own progress lines
+        rclpy.logging.set_logger_level(name, rclpy.logging.LoggingSeverity.WARN)
     context = Context()
     rclpy.init(context=context)
     executor = SingleThreadedExecutor(context=context)
@@ -171,8 +173,16 @@ def run_demo(out: Path, timeout_per_walk_s: float = 240.0) -> dict[str, Any]:
 def _summary(script: DemoScript, bridge, cycle_ms: np.ndarray, wall_s: float) -> dict[str, Any]:
     walks = []
     for rec in script.records:
-        walks.append({"walk": rec.name, "steps_done": rec.steps_done, "fell": rec.fell, "setpoints": len(rec.t),
-                      **zmp_errors_irf(rec), "status": rec.status})  # fmt: skip
+        walks.append(
+            {
+                "walk": rec.name,
+                "steps_done": rec.steps_done,
+                "fell": rec.fell,
+                "setpoints": len(rec.t),
+                **zmp_errors_irf(rec),
+                "status": rec.status,
+            }
+        )
     return {
         "walks": walks,
         "falls": sum(1 for w in walks if w["fell"]),

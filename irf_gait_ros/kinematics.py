@@ -96,15 +96,22 @@ class WholeBodyIk:
         soles: dict[str, tuple[FloatArray, float]],
         q_start: FloatArray | None = None,
         max_iterations: int = 20,
-        tol_m: float = 1e-4,
-        tol_rad: float = 1e-3,
+        tol_m: float = 1e-6,
+        tol_rad: float = 1e-5,
+        tilt: tuple[float, float] = (0.0, 0.0),
     ) -> IkResult:
-        """Joint angles for COM ``com`` (3, world), pelvis yaw ``yaw`` and soles {side: (xyz, yaw)}."""
+        """Joint angles for COM ``com`` (3, world), pelvis yaw ``yaw`` and soles {side: (xyz, yaw)}.
+
+        ``tilt`` (roll, pitch, rad) tilts the pelvis target away from level (an attitude correction).
+        """
         com = np.asarray(com, float)
         if not np.all(np.isfinite(com)) or not np.isfinite(yaw):
             raise InvalidRequestError("IK target is not finite")
         targets = {side: pin.SE3(_yaw_rotation(y), np.asarray(p, float)) for side, (p, y) in soles.items()}
-        base_rot = _yaw_rotation(yaw)
+        roll, pitch = tilt
+        cr, sr, cp, sp = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch)
+        tilt_rot = np.array([[cp, sp * sr, sp * cr], [0.0, cr, -sr], [-sp, cp * sr, cp * cr]])  # Ry(p) Rx(r)
+        base_rot = _yaw_rotation(yaw) @ tilt_rot
         q = (self.q if q_start is None else np.asarray(q_start, float)).copy()
         model, data = self.model, self.data
         pos_err = rot_err = np.inf

@@ -98,7 +98,9 @@ class ClosedLoop:
     def _solve_ik(self, out: CycleOutput, sample: SimSample) -> IkResult:
         targets = gait_targets(self.footsteps, out, self.com_height)
         fz = {side: float(sample.wrench[side][2]) for side in SIDES}
-        return self.commander.command(targets["com"], out.com_vel, targets["yaw"], targets["soles"], fz)
+        return self.commander.command(
+            targets["com"], out.com_vel, targets["yaw"], targets["soles"], fz, sample.base_tilt
+        )
 
     def _feed_back(self, sample: SimSample) -> None:
         """Start the MPC from the measured COM state (blended with the model by com_feedback_gain)."""

@@ -54,6 +54,7 @@ class JointCommander:
         )
         self.joint_names = actuated_joint_names()
         self._last_com_vel: FloatArray | None = None
+        self.tilt_cmd = np.zeros(2)
 
     def stand(self, com: FloatArray, yaw: float, soles: dict[str, tuple[FloatArray, float]]) -> IkResult:
         """A converged solve (for the initial placement and standstills)."""
@@ -68,8 +69,15 @@ class JointCommander:
         yaw: float,
         soles: dict[str, tuple[FloatArray, float]],
         fz: dict[str, float] | None = None,
+        tilt: tuple[float, float] | None = None,
     ) -> IkResult:
-        """Joint targets for one cycle; ``fz`` (measured vertical sole forces, N) enables the compliance."""
+        """Joint targets for one cycle.
+
+        ``fz`` (measured vertical sole forces, N) enables the double-support compliance; ``tilt`` (the
+        measured pelvis roll and pitch, rad) the attitude correction: the stance leg's compliance
+        tilts the body under load, which would put the swing foot millimetres off its plan, so the
+        pelvis target is counter-tilted by an integrator until the measured tilt is back to zero.
+        """
         com = np.asarray(com, float)
         com_vel = np.asarray(com_vel, float)[:2]
         if fz is not None:
@@ -82,4 +90,9 @@ class JointCommander:
             lift = np.array([0.0, 0.0, dz / 2])
             soles = {"left": (left + lift, yaw_l), "right": (right - lift, yaw_r)}
         self._last_com_vel = com_vel
-        return self.ik.solve(com, yaw, soles, max_iterations=4)
+        if tilt is not None:
+            gain = self.config.sim.attitude_gain_per_s
+            self.tilt_cmd = np.clip(
+                self.tilt_cmd - gain * self.config.mpc.control_period_s * np.asarray(tilt), -0.1, 0.1
+            )
+        return self.ik.solve(com, yaw, soles, max_iterations=4, tilt=tuple(self.tilt_cmd))

@@ -32,6 +32,7 @@ class SimSample:
     com_vel: FloatArray  # (3,) m/s
     base_pos: FloatArray  # (3,) pelvis origin
     base_yaw: float
+    base_tilt: tuple[float, float]  # pelvis roll, pitch (rad), as an IMU would give them
     joint_pos: FloatArray  # (23,) rad
     joint_vel: FloatArray  # (23,) rad/s
     joint_torque: FloatArray  # (23,) N m applied by the motors
@@ -41,6 +42,13 @@ class SimSample:
     sole: dict[str, FloatArray]  # side -> sole centre, world
     zmp: FloatArray | None  # force-sensor ZMP (x, y), world; None when no foot carries load
     cop_contact: FloatArray | None  # contact-point centre of pressure (x, y) from the simulator
+
+
+def _roll_pitch(rot: FloatArray) -> tuple[float, float]:
+    """Roll and pitch (rad) of a rotation, in the heading frame (yaw removed): R = Rz Ry(p) Rx(r)."""
+    pitch = float(np.arcsin(np.clip(-rot[2, 0], -1.0, 1.0)))
+    roll = float(np.arctan2(rot[2, 1], rot[2, 2]))
+    return roll, pitch
 
 
 class SimulatedRobot:
@@ -210,6 +218,7 @@ class SimulatedRobot:
             com_vel=com_vel,
             base_pos=self._base_frame(base_pos, base_quat),
             base_yaw=float(c.getEulerFromQuaternion(base_quat)[2]),
+            base_tilt=_roll_pitch(np.array(c.getMatrixFromQuaternion(base_quat)).reshape(3, 3)),
             joint_pos=np.array([st[0] for st in states]),
             joint_vel=np.array([st[1] for st in states]),
             joint_torque=np.array([st[3] for st in states]),
