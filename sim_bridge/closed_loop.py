@@ -99,7 +99,7 @@ class ClosedLoop:
         targets = gait_targets(self.footsteps, out, self.com_height)
         fz = {side: float(sample.wrench[side][2]) for side in SIDES}
         return self.commander.command(
-            targets["com"], out.com_vel, targets["yaw"], targets["soles"], fz, sample.base_tilt
+            targets["com"], out.com_vel, targets["yaw"], targets["soles"], fz, sample.base_tilt, sample.sole
         )
 
     def _feed_back(self, sample: SimSample) -> None:

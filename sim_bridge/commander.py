@@ -55,6 +55,7 @@ class JointCommander:
         self.joint_names = actuated_joint_names()
         self._last_com_vel: FloatArray | None = None
         self.tilt_cmd = np.zeros(2)
+        self.swing_lift = {s: 0.0 for s in SIDES}
 
     def stand(self, com: FloatArray, yaw: float, soles: dict[str, tuple[FloatArray, float]]) -> IkResult:
         """A converged solve (for the initial placement and standstills)."""
@@ -70,6 +71,7 @@ class JointCommander:
         soles: dict[str, tuple[FloatArray, float]],
         fz: dict[str, float] | None = None,
         tilt: tuple[float, float] | None = None,
+        soles_measured: dict[str, FloatArray] | None = None,
     ) -> IkResult:
         """Joint targets for one cycle.
 
@@ -95,4 +97,17 @@ class JointCommander:
             self.tilt_cmd = np.clip(
                 self.tilt_cmd - gain * self.config.mpc.control_period_s * np.asarray(tilt), -0.1, 0.1
             )
+        if soles_measured is not None:
+            # A swinging leg droops under its own weight with position control; lift its target by
+            # the measured shortfall (integrated), so it lands when the plan says. Reset on the ground.
+            gain = self.config.sim.attitude_gain_per_s * self.config.mpc.control_period_s
+            adjusted = {}
+            for side, (target, y) in soles.items():
+                if target[2] > 1e-4:
+                    error = target[2] - float(soles_measured[side][2])
+                    self.swing_lift[side] = float(np.clip(self.swing_lift[side] + gain * error, 0.0, 0.02))
+                else:
+                    self.swing_lift[side] = 0.0
+                adjusted[side] = (target + np.array([0.0, 0.0, self.swing_lift[side]]), y)
+            soles = adjusted
         return self.ik.solve(com, yaw, soles, max_iterations=4, tilt=tuple(self.tilt_cmd))
