@@ -93,3 +93,30 @@ def test_force_sensor_zmp_matches_contact_cop_standing_and_shifting(ik, standing
     rms = np.sqrt(np.mean(np.sum(np.array(errors) ** 2, axis=1)))
     assert rms < 0.01, rms
     assert max(lateral) > 0.03  # the weight did move over the left foot
+
+
+def test_closed_loop_log_is_self_consistent() -> None:
+    """A short closed-loop walk: the logged wrenches give zmp_meas, and it agrees with the contacts."""
+    from irf_gait_ros.config import with_gait
+    from sim_bridge.closed_loop import run_sim
+    from sim_bridge.sim_report import sim_json
+
+    config = with_gait(CONFIG, steps=2, step_duration_s=1.2, radius_m=1.06)
+    data = sim_json(run_sim(config, "irf"))
+    assert {"model", "fell", "steps_completed", "zmp_err_lateral_rms_m", "zmp_err_forward_rms_m",
+            "realtime_factor"} <= set(data["summary"])  # fmt: skip
+    n = len(data["t"])
+    assert n > 500 and all(len(data[k]) == n for k in ("zmp_ref", "zmp_meas", "cop_contact", "wrench_left"))
+    errors = []
+    for i in range(n):
+        meas = data["zmp_meas"][i]
+        if meas is None:
+            continue
+        wrenches = [data["wrench_left"][i], data["wrench_right"][i]]
+        soles = [data["sole_left"][i], data["sole_right"][i]]
+        assert np.allclose(zmp_from_wrenches(wrenches, soles), meas, atol=1e-5)  # rounding of the log
+        single = sum(1 for w in wrenches if w[2] > 10.0) == 1
+        if single and data["cop_contact"][i] is not None and data["base_pos"][i][2] > 0.65:
+            errors.append(np.subtract(meas, data["cop_contact"][i]))
+    rms = np.sqrt(np.mean(np.sum(np.array(errors) ** 2, axis=1)))
+    assert len(errors) > 100 and rms < 0.01, (len(errors), rms)
