@@ -76,7 +76,6 @@ class PlannerNode(Node):
         self.viz_period_s = _param(self, "viz_period_s", 0.2, "Path and MarkerArray period [s]", 0.02, 10.0)
         self.frame_id = _param(self, "frame_id", "world", "frame of all world-frame outputs")
         self.use_sim = bool(self.get_parameter("use_sim_time").value)
-        self.get_logger().info("loaded configuration:\n" + describe(self.config))
 
         from sim_bridge.commander import JointCommander  # the robot model the IK drives
 
@@ -118,8 +117,8 @@ class PlannerNode(Node):
         self.cycles = 0
         self.cmd_vel_last = -math.inf
         self.cmd_vel_replanned = -math.inf
-        self._last_state_published = None
         self.publish_status()
+        self.get_logger().info("loaded configuration:\n" + describe(self.config))
 
     # ----- inputs -----------------------------------------------------------------------------
     def on_turn_command(self, msg: TurnCommand) -> None:
@@ -132,13 +131,19 @@ class PlannerNode(Node):
         try:
             message = self.session.request(request)
         except RequestError as exc:
+            self._busy_done()
             self.get_logger().warn(f"rejected: {exc}")
             self.publish_status(override=(PlannerStatus.REJECTED, f"rejected: {exc}"))
             return False
+        self._busy_done()
         if not quiet:
             self.get_logger().info(message)
         self.publish_status()
         return True
+
+    def _busy_done(self) -> None:
+        """Checking a plan blocks this node's executor; the COM state that waited is not missing."""
+        self.last_state_wall = max(self.last_state_wall, time.monotonic())
 
     def on_cmd_vel(self, msg: Twist) -> None:
         """Forward speed and yaw rate: radius v / w; walking continues while commands keep coming."""

@@ -28,7 +28,10 @@ FloatArray = NDArray[np.float64]
 IDLE, WALKING, DONE, REJECTED, FAULT = 0, 1, 2, 3, 4
 STATE_NAMES = {IDLE: "IDLE", WALKING: "WALKING", DONE: "DONE", REJECTED: "REJECTED", FAULT: "FAULT"}
 MAX_MODEL_NAME = 16
-LOOKAHEAD_STEPS = 2  # steps planned ahead open loop to check that a new plan is feasible
+# How far a new plan is run ahead open loop before it is accepted: a whole first step from a
+# standstill; a quarter second for a change mid-walk (the control cycle waits meanwhile).
+LOOKAHEAD_STEPS = 1
+LOOKAHEAD_MIDWALK_S = 0.25
 
 
 @dataclass(frozen=True)
@@ -147,7 +150,13 @@ class WalkSession:
             return planner
 
         probe = fresh()
-        horizon = probe.k + round(LOOKAHEAD_STEPS * config.gait.step_duration_s / probe.dt)
+        midwalk = self.planner is not None and self.state == WALKING
+        ahead = (
+            LOOKAHEAD_MIDWALK_S
+            if midwalk
+            else config.gait.start_duration_s + LOOKAHEAD_STEPS * config.gait.step_duration_s
+        )
+        horizon = probe.k + round(ahead / probe.dt)
         while not probe.done and probe.k < horizon:
             out = probe.cycle()
             if out.fallback:

@@ -53,7 +53,6 @@ class BridgeNode(Node):
         self.resend_period_s = self.declare_parameter("resend_period_s", 0.2).value
         self.gui = bool(self.declare_parameter("gui", False).value)
         self.frame_id = self.declare_parameter("frame_id", "world").value
-        self.get_logger().info(f"mode {self.mode}; loaded configuration:\n" + describe(self.config))
         self.robot = SimulatedRobot(self.config, gui=self.gui)
         commander = JointCommander(self.config)
         half = self.config.robot.hip_width_m / 2
@@ -82,6 +81,7 @@ class BridgeNode(Node):
         else:
             self.create_timer(self.config.mpc.control_period_s, self.step_realtime, clock=steady)
         self.publish(self.sample)
+        self.get_logger().info(f"mode {self.mode}; loaded configuration:\n" + describe(self.config))
 
     def _settle(self) -> SimSample:
         """Stand still for settle_s (before time 0 of the walk) so the contacts are at rest."""
