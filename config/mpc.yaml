@@ -11,6 +11,11 @@ mpc:
   weight_zmp_velocity: 1.0e-4  # small, keeps the QP strictly convex (method notes, Eq 16)
   weight_zmp_reference: 1.0    # pulls the ZMP toward the middle of the AZR (IS-MPC), away from its edges
   zmp_margin_m: 0.015          # the AZR used by the MPC lies this far inside the support polygon
+  # At the toe and the heel the margin is larger: on the simulated robot the measured ZMP runs
+  # several cm ahead of or behind the LIP's in single support (the swing leg's momentum), and a
+  # ZMP planned near the toe tips the stance foot (measured: 2 km/h straight falls at 1.5 cm and
+  # walks 12 steps at 4.5 cm). The lateral offsets of Sec. 5 stay in their band (case b: 1.02 cm).
+  zmp_margin_forward_m: 0.045
   # Not in the paper: how far (IRF x) the COM may sit from the ZMP towards the turn centre, which
   # the legs can follow with the feet at +-w_hip/2; a turn whose v^2 h / (g r) needs more is refused.
   com_lateral_limit_m: 0.20

@@ -116,6 +116,9 @@ class MpcConfig:
     )
     weight_zmp_reference: float = field(metadata=_num(0.0, 1e6, "", "ZMP-reference weight", read_only=True))
     zmp_margin_m: float = field(metadata=_num(0.0, 0.05, "m", "AZR safety margin", read_only=True))
+    zmp_margin_forward_m: float = field(
+        metadata=_num(0.0, 0.1, "m", "AZR margin at the toe and heel", read_only=True)
+    )
     com_lateral_limit_m: float = field(
         metadata=_num(
             0.0, 1.0, "m", "largest centrifugal COM offset (legs' reach)", lo_open=True, read_only=True
@@ -304,6 +307,13 @@ def check_consistency(config: Config) -> None:
         raise ConfigError("mpc.horizon_sample_s must be >= mpc.control_period_s")
     if 2 * mpc.zmp_margin_m >= min(config.robot.foot_width_m, config.robot.foot_length_m):
         raise ConfigError("mpc.zmp_margin_m leaves no allowable ZMP region inside the foot")
+    if (
+        mpc.zmp_margin_forward_m < mpc.zmp_margin_m
+        or 2 * mpc.zmp_margin_forward_m >= config.robot.foot_length_m
+    ):
+        raise ConfigError(
+            "mpc.zmp_margin_forward_m must be >= mpc.zmp_margin_m and leave room inside the sole"
+        )
 
 
 def with_gait(config: Config, **changes: Any) -> Config:

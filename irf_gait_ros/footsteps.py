@@ -291,6 +291,7 @@ def _fill_timeline(plan: FootstepPlan) -> None:
     # Nominal boxes start inside the soles by the margin (exact for a straight walk); the fit then
     # removes what the IRF's bend adds. IRF x is lateral (sole width), y forward (sole length).
     half = np.array([robot.foot_width_m / 2, robot.foot_length_m / 2]) - margin
+    forward_extra = config.mpc.zmp_margin_forward_m - margin
     rect = {}
 
     def foot_box(i: int) -> tuple[FloatArray, FloatArray]:
@@ -298,7 +299,9 @@ def _fill_timeline(plan: FootstepPlan) -> None:
         corners = foot_rectangle((f.x, f.y), f.yaw, robot.foot_length_m, robot.foot_width_m)
         rect[i] = corners
         c = np.array([f.x_irf, f.y_irf])
-        return fit_irf_box(path, c - half, c + half, halfplanes(corners), margin)
+        lo, hi = fit_irf_box(path, c - half, c + half, halfplanes(corners), margin)
+        extra = np.array([0.0, forward_extra])  # toe and heel keep a larger margin than the sides
+        return lo + extra, hi - extra
 
     def pair_box(i: int, j: int) -> tuple[FloatArray, FloatArray]:
         """Box spanning two side-by-side footholds (start and end of the walk), fitted to their hull."""
