@@ -75,3 +75,24 @@ def test_cli_help_lists_subcommands() -> None:
     out = subprocess.run([str(BIN / "irf-gait"), "--help"], capture_output=True, text=True, check=True).stdout
     for command in ("plan", "bench", "sim"):
         assert command in out
+
+
+def test_parameters_are_validated_when_set() -> None:
+    from rclpy.parameter import Parameter
+    from ros_fixtures import ros_context
+
+    from irf_gait_ros.planner_node import PlannerNode
+
+    with ros_context() as (context, _executor):
+        node = PlannerNode(context=context)
+        try:
+            bad = node.set_parameters([Parameter("gait.step_duration_s", Parameter.Type.DOUBLE, -1.0)])[0]
+            assert not bad.successful and "gait.step_duration_s" in bad.reason and "range" in bad.reason
+            bad = node.set_parameters([Parameter("gait.radius_m", Parameter.Type.DOUBLE, 0.0)])[0]
+            assert not bad.successful and bad.reason == "gait.radius_m must be > 0.0 m, got 0.0"
+            read_only = node.set_parameters([Parameter("robot.com_height_m", Parameter.Type.DOUBLE, 0.7)])[0]
+            assert not read_only.successful  # the model of the robot does not change under a walk
+            good = node.set_parameters([Parameter("gait.steps", Parameter.Type.INTEGER, 6)])[0]
+            assert good.successful and node.get_parameter("gait.steps").value == 6
+        finally:
+            node.destroy_node()
