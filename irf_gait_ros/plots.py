@@ -23,6 +23,19 @@ def _label(walk: PlannedWalk) -> str:
     return f"{radius}, v={g.speed_mps * 3.6:.2f} km/h, {g.direction}"
 
 
+def _grid(count: int, width: float, height: float) -> tuple[plt.Figure, np.ndarray]:
+    """A figure with one panel per case, two columns when there is more than one case."""
+    cols = 2 if count > 1 else 1
+    rows = (count + cols - 1) // cols
+    return plt.subplots(rows, cols, figsize=(width * cols, height * rows), squeeze=False)
+
+
+def _save(fig: plt.Figure, path: Path, dpi: int = 100) -> None:
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+
+
 def draw_footprints(ax: plt.Axes, walk: PlannedWalk) -> None:
     robot = walk.config.robot
     for f in walk.footsteps.footholds:
@@ -42,16 +55,12 @@ def fig11_zmp_footprints(walk: PlannedWalk, path: Path) -> None:
     ax.set_ylabel("world y [m]")
     ax.set_title(f"Fig. 11: ZMP and footprints, {_label(walk)}")
     ax.legend(loc="best")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path, dpi=110)
 
 
 def fig12_com_world(walks: list[PlannedWalk], path: Path) -> None:
     """Fig. 12: COM trajectories in the world (irf and lip on the same footsteps), one panel per case."""
-    cols = 2 if len(walks) > 1 else 1
-    rows = (len(walks) + cols - 1) // cols
-    fig, axes = plt.subplots(rows, cols, figsize=(6 * cols, 5 * rows), squeeze=False)
+    fig, axes = _grid(len(walks), 6, 5)
     for ax, walk in zip(axes.flat, walks, strict=False):
         draw_footprints(ax, walk)
         com, lip = walk.log.array("com"), walk.lip_log.array("com")
@@ -61,9 +70,7 @@ def fig12_com_world(walks: list[PlannedWalk], path: Path) -> None:
         ax.set_title(_label(walk), fontsize=9)
         ax.legend(fontsize=8)
     fig.suptitle("Fig. 12: COM trajectories (world)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def fig13_com_irf(walks: list[PlannedWalk], path: Path) -> None:
@@ -79,16 +86,12 @@ def fig13_com_irf(walks: list[PlannedWalk], path: Path) -> None:
         ax.legend(fontsize=8, ncol=3)
     axes[-1, 0].set_xlabel("IRF y (arc length) [m]")
     fig.suptitle("Fig. 13: COM in the involute reference frame")
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def fig14_dzmp(walks: list[PlannedWalk], path: Path) -> None:
     """Fig. 14: the centrifugal ZMP shift of Eq 7 along the plan, and the COM shift it causes."""
-    cols = 2 if len(walks) > 1 else 1
-    rows = (len(walks) + cols - 1) // cols
-    fig, axes = plt.subplots(rows, cols, figsize=(6 * cols, 3.4 * rows), squeeze=False)
+    fig, axes = _grid(len(walks), 6, 3.4)
     for ax, walk in zip(axes.flat, walks, strict=False):
         t = walk.log.array("t")
         ax.plot(t, walk.log.array("dzmp") * 100, "m-", lw=1.2, label="dzmp (Eq 7)")
@@ -98,9 +101,7 @@ def fig14_dzmp(walks: list[PlannedWalk], path: Path) -> None:
         ax.set_title(_label(walk), fontsize=9)
         ax.legend(fontsize=8)
     fig.suptitle("Fig. 14: centrifugal ZMP shift")
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def fig15_16_angles(walk: PlannedWalk, hip_path: Path, angle_path: Path) -> None:
@@ -114,9 +115,7 @@ def fig15_16_angles(walk: PlannedWalk, hip_path: Path, angle_path: Path) -> None
     ax.set_ylabel("[deg]")
     ax.set_title(f"Fig. 15: hip yaw (foot yaw - body yaw), {_label(walk)}", fontsize=10)
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(hip_path, dpi=100)
-    plt.close(fig)
+    _save(fig, hip_path)
     fig, ax = plt.subplots(figsize=(9, 3.5))
     ax.plot(t, np.degrees(walk.log.array("alpha")), "g-", lw=1.5, label="COM heading (body yaw)")
     for side in ("left", "right"):
@@ -125,9 +124,7 @@ def fig15_16_angles(walk: PlannedWalk, hip_path: Path, angle_path: Path) -> None
     ax.set_ylabel("[deg]")
     ax.set_title("Fig. 16: COM heading and foot yaw", fontsize=10)
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(angle_path, dpi=100)
-    plt.close(fig)
+    _save(fig, angle_path)
 
 
 def plan_figures(walk: PlannedWalk, out: Path) -> list[Path]:

@@ -65,6 +65,19 @@ def com_shift(walk: PlannedWalk) -> FloatArray:
     return toward_centre * (walk.log.array("com_irf")[:, 0] - walk.lip_log.array("com_irf")[:, 0])
 
 
+def gait_summary(config: Config) -> dict[str, Any]:
+    """The walk's gait, as every JSON summary (plan, sim) reports it."""
+    gait = config.gait
+    return {
+        "radius_m": None if math.isinf(gait.radius_m) else gait.radius_m,
+        "direction": gait.direction,
+        "speed_kmh": gait.speed_mps * 3.6,
+        "step_length_m": gait.step_length_m,
+        "step_time_s": gait.step_duration_s,
+        "steps": gait.steps,
+    }
+
+
 def summary(walk: PlannedWalk) -> dict[str, Any]:
     """The contract's ``summary`` block of ``plan.json``."""
     mask = steady_mask(walk)
@@ -73,12 +86,7 @@ def summary(walk: PlannedWalk) -> dict[str, Any]:
     gait = walk.config.gait
     return {
         "model": walk.model,
-        "radius_m": None if math.isinf(gait.radius_m) else gait.radius_m,
-        "direction": gait.direction,
-        "speed_kmh": gait.speed_mps * 3.6,
-        "step_length_m": gait.step_length_m,
-        "step_time_s": gait.step_duration_s,
-        "steps": gait.steps,
+        **gait_summary(walk.config),
         "com_height_m": walk.config.robot.com_height_m,
         "com_shift_mean_m": float(np.mean(shift)),
         "com_shift_max_m": float(np.max(shift)),

@@ -13,7 +13,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from irf_gait_ros.plots import draw_footprints
-from irf_gait_ros.report import PlannedWalk
+from irf_gait_ros.report import PlannedWalk, gait_summary
 from sim_bridge.closed_loop import SimResult, zmp_errors
 
 
@@ -22,13 +22,9 @@ def _rows(values: list) -> list:
 
 
 def sim_summary(result: SimResult) -> dict[str, Any]:
-    gait = result.config.gait
     return {
         "model": result.model,
-        "radius_m": None if math.isinf(gait.radius_m) else gait.radius_m,
-        "direction": gait.direction,
-        "speed_kmh": gait.speed_mps * 3.6,
-        "steps": gait.steps,
+        **gait_summary(result.config),
         "fell": result.fell,
         "fall_reason": result.fall_reason,
         "steps_completed": result.steps_completed,
