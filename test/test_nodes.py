@@ -6,10 +6,12 @@ import numpy as np
 import pytest
 from geometry_msgs.msg import PointStamped, Twist
 from irf_gait_msgs.msg import GaitSetpoint, PlannerStatus, TurnCommand
+from nav_msgs.msg import Path
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from ros_fixtures import ros_context, spin_until
 from sensor_msgs.msg import JointState
+from visualization_msgs.msg import MarkerArray
 
 from irf_gait_ros.planner_node import LATCHED, RELIABLE, PlannerNode
 from sim_bridge.bridge_node import BridgeNode
@@ -33,7 +35,13 @@ class Probe:
         self.setpoints: list[float] = []
         self.joint_commands: list[float] = []
         self.zmp = 0
+        self.paths: list[int] = []
+        self.markers: list[int] = []
         n = self.node
+        n.create_subscription(Path, "planned_com_path", lambda m: self.paths.append(len(m.poses)), RELIABLE)
+        n.create_subscription(
+            MarkerArray, "footprints", lambda m: self.markers.append(len(m.markers)), RELIABLE
+        )
         n.create_subscription(
             PlannerStatus, "planner_status", lambda m: self.status.append((m.state, m.message)), LATCHED
         )
@@ -94,6 +102,10 @@ def test_walk_to_done_with_one_setpoint_per_control_cycle(system) -> None:
     commands = np.array(probe.joint_commands)
     assert np.mean(np.abs(np.diff(commands) - 0.004) < 0.0005) >= 0.99
     assert probe.zmp - zmp_before > 200  # published whenever a foot carries load
+    # For RViz while walking: the MPC's predicted COM (one pose per horizon sample) and the
+    # footholds (4 steps + 2 initial) plus the current AZR.
+    assert probe.paths and max(probe.paths) == 31
+    assert probe.markers and max(probe.markers) == 4 + 2 + 1
     assert "done: 4 steps" in probe.status[-1][1] or any("done" in m for _, m in probe.status[mark:])
 
 
