@@ -15,7 +15,16 @@ from collections import deque
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, Twist, Vector3, WrenchStamped
+from geometry_msgs.msg import (
+    Point,
+    PointStamped,
+    Pose,
+    PoseStamped,
+    Quaternion,
+    Twist,
+    Vector3,
+    WrenchStamped,
+)
 from irf_gait_msgs.msg import ComState, GaitSetpoint, PlannerStatus, TurnCommand
 from nav_msgs.msg import Path
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
@@ -32,6 +41,7 @@ from irf_gait_ros.errors import IrfGaitError
 from irf_gait_ros.node_main import spin_main
 from irf_gait_ros.ros_params import declare_config, describe, read_config
 from irf_gait_ros.walk_session import FAULT, WALKING, RequestError, TurnRequest, WalkSession
+from sim_bridge.commander import JointCommander  # the robot model the IK drives
 
 RELIABLE = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(
@@ -77,8 +87,6 @@ class PlannerNode(Node):
         self.frame_id = _param(self, "frame_id", "world", "frame of all world-frame outputs")
         self.use_sim = bool(self.get_parameter("use_sim_time").value)
 
-        from sim_bridge.commander import JointCommander  # the robot model the IK drives
-
         self.session = WalkSession(self.config)
         self.commander = JointCommander(self.config)
         self.dt = self.config.mpc.control_period_s
@@ -97,8 +105,6 @@ class PlannerNode(Node):
         self.create_subscription(
             WrenchStamped, "foot_wrench/right", lambda m: self._on_wrench("right", m), RELIABLE
         )
-        from geometry_msgs.msg import PointStamped
-
         self.create_subscription(PointStamped, "zmp_measured", self.on_zmp, RELIABLE)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.05, self.watchdog, clock=steady)
