@@ -18,7 +18,7 @@ mirror image of a right turn.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -80,6 +80,7 @@ class FootstepPlan:
     zmp_ref: FloatArray  # (n, 2) IRF reference ZMP (box centre), m
     vel_ref: FloatArray  # (n, 2) IRF reference COM velocity (x: 0, y: average forward speed), m/s
     kappa_ref: FloatArray  # (n,) path curvature at the reference ZMP's arc length, 1/m
+    _splines: dict[tuple[int, int], tuple[CubicSpline, CubicSpline]] = field(default_factory=dict, repr=False)
 
     @property
     def samples(self) -> int:
@@ -103,19 +104,26 @@ class FootstepPlan:
         ]
         return convex_polygon(np.concatenate(corners))
 
+    def _swing_splines(self, swing: Swing) -> tuple[CubicSpline, CubicSpline]:
+        """Clamped cubics of the swing's arc length and height over its duration (built once)."""
+        key = (swing.from_index, swing.to_index)
+        if key not in self._splines:
+            a, b = self.footholds[swing.from_index], self.footholds[swing.to_index]
+            length = swing.t_end - swing.t_start
+            apex = self.config.gait.swing_height_m
+            self._splines[key] = (
+                CubicSpline([0.0, length], [a.y_irf, b.y_irf], bc_type="clamped"),
+                CubicSpline([0.0, length / 2, length], [0.0, apex, 0.0], bc_type="clamped"),
+            )
+        return self._splines[key]
+
     def foot_state(self, side: str, t: float) -> tuple[FloatArray, float]:
         """World sole-centre position (x, y, z) and yaw of foot ``side`` at time ``t``."""
         for swing in self.swings:
             if swing.side == side and swing.t_start < t < swing.t_end:
-                a, b = self.footholds[swing.from_index], self.footholds[swing.to_index]
-                tau = np.array([0.0, swing.t_end - swing.t_start])
-                y = float(CubicSpline(tau, [a.y_irf, b.y_irf], bc_type="clamped")(t - swing.t_start))
-                apex = self.config.gait.swing_height_m
-                z = float(
-                    CubicSpline([0.0, tau[1] / 2, tau[1]], [0.0, apex, 0.0], bc_type="clamped")(
-                        t - swing.t_start
-                    )
-                )
+                a = self.footholds[swing.from_index]
+                along, height = self._swing_splines(swing)
+                y, z = float(along(t - swing.t_start)), float(height(t - swing.t_start))
                 xy = self.path.to_world(a.x_irf, y)
                 return np.array([xy[0], xy[1], z]), float(self.path.heading(y))
         latest = [f for f in self.footholds if f.side == side and f.t_start <= t + 1e-9]

@@ -109,6 +109,13 @@ class _UrdfWriter:
         self.parts.append(f'<joint name="{name}" type="{kind}">{body}</joint>')
 
 
+def _limb(w: _UrdfWriter, name: str, mass: float, radius: float, length: float, rgba: str) -> None:
+    """A cylindrical limb segment hanging from its joint (origin at the top, axis along -z)."""
+    centre = (0.0, 0.0, -length / 2)
+    visual = _geometry(f'<cylinder radius="{radius}" length="{length}"/>', centre, rgba)[0]
+    w.link(name, _rod(mass, radius, length, centre), visual)
+
+
 def _geometry(shape: str, xyz: tuple[float, float, float], rgba: str) -> tuple[str, str]:
     x, y, z = xyz
     origin = f'<origin xyz="{x:.6f} {y:.6f} {z:.6f}"/>'
@@ -205,8 +212,7 @@ def build_urdf(config: Config) -> str:
             sim.upper_body_torque_limit_nm,
         )
         ua = sim.upper_arm_length_m
-        vis = _geometry(f'<cylinder radius="0.04" length="{ua}"/>', (0, 0, -ua / 2), grey)
-        w.link(f"{side}_upper_arm", _rod(sim.upper_arm_mass_kg, 0.04, ua, (0, 0, -ua / 2)), vis[0])
+        _limb(w, f"{side}_upper_arm", sim.upper_arm_mass_kg, 0.04, ua, grey)
         w.joint(
             f"{side}_shoulder_yaw",
             "revolute",
@@ -218,8 +224,7 @@ def build_urdf(config: Config) -> str:
             sim.upper_body_torque_limit_nm,
         )
         fa = sim.forearm_length_m
-        vis = _geometry(f'<cylinder radius="0.035" length="{fa}"/>', (0, 0, -fa / 2), grey)
-        w.link(f"{side}_forearm", _rod(sim.forearm_mass_kg, 0.035, fa, (0, 0, -fa / 2)), vis[0])
+        _limb(w, f"{side}_forearm", sim.forearm_mass_kg, 0.035, fa, grey)
         w.joint(
             f"{side}_elbow",
             "revolute",
@@ -255,8 +260,7 @@ def build_urdf(config: Config) -> str:
             sim.hip_torque_limit_nm,
         )
         th = sim.thigh_length_m
-        vis = _geometry(f'<cylinder radius="0.06" length="{th}"/>', (0, 0, -th / 2), blue)
-        w.link(f"{side}_thigh", _rod(sim.thigh_mass_kg, 0.06, th, (0, 0, -th / 2)), vis[0])
+        _limb(w, f"{side}_thigh", sim.thigh_mass_kg, 0.06, th, blue)
         w.joint(
             f"{side}_hip_pitch",
             "revolute",
@@ -268,8 +272,7 @@ def build_urdf(config: Config) -> str:
             sim.hip_torque_limit_nm,
         )
         sh = sim.shank_length_m
-        vis = _geometry(f'<cylinder radius="0.05" length="{sh}"/>', (0, 0, -sh / 2), grey)
-        w.link(f"{side}_shank", _rod(sim.shank_mass_kg, 0.05, sh, (0, 0, -sh / 2)), vis[0])
+        _limb(w, f"{side}_shank", sim.shank_mass_kg, 0.05, sh, grey)
         w.joint(
             f"{side}_knee",
             "revolute",
