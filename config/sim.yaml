@@ -28,20 +28,27 @@ sim:
   knee_torque_limit_nm: 250.0
   ankle_torque_limit_nm: 150.0
   upper_body_torque_limit_nm: 60.0
-  # PyBullet POSITION_CONTROL gains (dimensionless). 0.3 damps the stance vibration modes that
-  # 0.6 and above excite (measured: ZMP noise while swaying in double support).
-  position_gain: 0.3
-  velocity_gain: 1.0
-  # Double-support leg compliance (sim_bridge/stabilizer.py, foot force difference control).
-  # Below 1 / (contact stiffness x control period) = 1e-4: a larger gain makes the feet chatter.
-  force_difference_gain_m_per_ns: 2.0e-5
-  force_difference_time_constant_s: 0.5
-  force_difference_limit_m: 0.02
+  # Joint impedance control, run by the simulated hardware at every physics step:
+  #   tau = tau_ff + K (q_cmd - q) + D (qdot_cmd - qdot), clipped to the torque limits above,
+  # with tau_ff the inverse-dynamics torque the controller sends with each command (effort). A stiff
+  # position servo makes the two legs a rigid closed chain in double support: a millimetre of
+  # touch-down error then becomes a kilonewton and the robot hops (measured with PyBullet's
+  # position control). 800 N m/rad gives the bent leg about 2e4 N/m vertically, so that millimetre
+  # is some 20 N; the feedforward carries the weight, so the joints still track to about 0.01 rad.
+  leg_stiffness_nm_per_rad: 800.0
+  # 20 N m s/rad damps the stance leg; the explicit damping is stable while D dt / I < 2 for the
+  # lightest link it moves (a foot in the air, I ~ 0.007 kg m^2 about the ankle, dt 0.5 ms).
+  leg_damping_nms_per_rad: 20.0
+  upper_body_stiffness_nm_per_rad: 200.0
+  upper_body_damping_nms_per_rad: 2.0
+  # Pelvis attitude control (sim_bridge/commander.py): the stance leg(s) add the joint torques of a
+  # moment -K log(R_ref^T R) - D omega on the pelvis, so the body stays level and the swing foot
+  # lands where the plan puts it. Without it the swing leg's reaction tilts the pelvis ~0.07 rad.
+  attitude_stiffness_nm_per_rad: 1000.0
+  attitude_damping_nms_per_rad: 20.0
   # How much of the measured COM state the MPC starts from each cycle (1 = the measurement alone,
   # 0 = the planner's own model); see the README for what each value does on this robot.
   com_feedback_gain: 0.0
-  # Pelvis attitude correction (sim_bridge/commander.py): integrator gain on the measured tilt.
-  attitude_gain_per_s: 50.0
   # Physics.
   physics_substeps: 8            # per 4 ms control period: 0.5 ms physics steps
   solver_iterations: 60

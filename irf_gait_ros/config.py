@@ -172,17 +172,15 @@ class SimConfig:
     knee_torque_limit_nm: float = _pos("knee torque limit", "N m")
     ankle_torque_limit_nm: float = _pos("ankle torque limit", "N m")
     upper_body_torque_limit_nm: float = _pos("waist, arm and head torque limit", "N m")
-    position_gain: float = _pos("PyBullet position gain", hi=1.0)
-    velocity_gain: float = _pos("PyBullet velocity gain", hi=10.0)
-    force_difference_gain_m_per_ns: float = field(
-        metadata=_num(0.0, 0.1, "m/(N s)", "double-support force difference gain", read_only=True)
+    leg_stiffness_nm_per_rad: float = _pos("leg joint impedance stiffness", "N m/rad", hi=1e5)
+    leg_damping_nms_per_rad: float = _pos("leg joint impedance damping", "N m s/rad", hi=1e3)
+    upper_body_stiffness_nm_per_rad: float = _pos("waist, arm and head joint stiffness", "N m/rad", hi=1e5)
+    upper_body_damping_nms_per_rad: float = _pos("waist, arm and head joint damping", "N m s/rad", hi=1e3)
+    attitude_stiffness_nm_per_rad: float = field(
+        metadata=_num(0.0, 1e5, "N m/rad", "pelvis attitude stiffness (stance legs)", read_only=True)
     )
-    force_difference_time_constant_s: float = _pos("force difference decay time", "s", hi=100.0)
-    force_difference_limit_m: float = field(
-        metadata=_num(0.0, 0.1, "m", "force difference offset limit", read_only=True)
-    )
-    attitude_gain_per_s: float = field(
-        metadata=_num(0.0, 1000.0, "1/s", "pelvis attitude integrator gain", read_only=True)
+    attitude_damping_nms_per_rad: float = field(
+        metadata=_num(0.0, 1e4, "N m s/rad", "pelvis attitude damping (stance legs)", read_only=True)
     )
     com_feedback_gain: float = field(
         metadata=_num(0.0, 1.0, "", "share of the measured COM state", read_only=True)

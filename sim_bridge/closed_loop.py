@@ -1,8 +1,10 @@
 """The closed loop of `irf-gait sim`: planner -> IK -> PyBullet -> sensors -> planner, every 4 ms.
 
-Each control cycle the MPC starts from the COM state measured in the simulation (the ZMP state is
-the planner's own), the whole-body IK turns the COM, torso-yaw and sole setpoints into joint
-targets, the simulator steps one control period, and its force/torque sensors give the measured ZMP.
+Each control cycle the MPC gives the COM and ZMP setpoints (starting from the measured COM state as
+far as ``sim.com_feedback_gain`` says), the commander turns them with the torso yaw and the sole
+setpoints into a joint-impedance command (IK, inverse-dynamics feedforward, pelvis attitude from
+the measured IMU state), the simulator steps one control period, and its force/torque sensors give
+the measured ZMP.
 """
 
 from __future__ import annotations
@@ -17,10 +19,9 @@ from numpy.typing import NDArray
 
 from irf_gait_ros.config import Config
 from irf_gait_ros.errors import IrfGaitError
-from irf_gait_ros.footsteps import SUPPORT_NAMES, FootstepPlan
-from irf_gait_ros.kinematics import IkResult
+from irf_gait_ros.footsteps import SUPPORT_LEFT, SUPPORT_NAMES, SUPPORT_RIGHT, FootstepPlan
 from irf_gait_ros.planner import CycleOutput, TurningWalkPlanner
-from sim_bridge.commander import JointCommander
+from sim_bridge.commander import JointCommand, JointCommander
 from sim_bridge.robot_model import SIDES
 from sim_bridge.simulation import SimSample, SimulatedRobot
 
@@ -28,9 +29,16 @@ FloatArray = NDArray[np.float64]
 
 
 def gait_targets(footsteps: FootstepPlan, out: CycleOutput, com_height: float) -> dict[str, Any]:
-    """COM (3), torso yaw and sole poses for the IK at the setpoint ``out``."""
+    """COM (3), ZMP, torso yaw, sole poses and the stance side for the commander at ``out``."""
     soles = {side: footsteps.foot_state(side, out.t) for side in SIDES}
-    return {"com": np.array([out.com[0], out.com[1], com_height]), "yaw": out.alpha, "soles": soles}
+    stance = {SUPPORT_LEFT: "left", SUPPORT_RIGHT: "right"}.get(out.support)
+    return {
+        "com": np.array([out.com[0], out.com[1], com_height]),
+        "zmp": out.zmp,
+        "yaw": out.alpha,
+        "soles": soles,
+        "stance": stance,
+    }
 
 
 @dataclass
@@ -71,6 +79,32 @@ class SimResult:
         return self.sim_s / self.wall_s if self.wall_s > 0 else math.inf
 
 
+def zmp_on_plan(sample: SimSample, soles_planned: dict[str, tuple[FloatArray, float]]) -> FloatArray | None:
+    """The force-sensor ZMP placed on the planned footholds (world, m), as the robot itself sees it.
+
+    The sensors measure the ZMP relative to the soles; a robot knows where its soles are only from
+    its plan (it has no absolute position). So each loaded sole's share of the ZMP is carried from
+    the measured sole pose to the planned one, weighted by the sole's vertical force. A drift of
+    the whole robot over the floor (its feet land a few mm short of the plan each step) then does
+    not count as ZMP error; the world ZMP is logged too.
+    """
+    if sample.zmp is None:
+        return None
+    total, point = 0.0, np.zeros(2)
+    for side in SIDES:
+        fz = float(sample.wrench[side][2])
+        if fz <= 0.0:
+            continue
+        measured = sample.sole[side]
+        planned, yaw = soles_planned[side]
+        measured_yaw = float(np.arctan2(sample.sole_rotation[side][1, 0], sample.sole_rotation[side][0, 0]))
+        turn = yaw - measured_yaw
+        c, s = np.cos(turn), np.sin(turn)
+        point += fz * (planned[:2] + np.array([[c, -s], [s, c]]) @ (sample.zmp - measured[:2]))
+        total += fz
+    return point / total if total > 0.0 else None
+
+
 def _fell(sample: SimSample, config: Config) -> str:
     if sample.base_pos[2] < config.sim.fall_height_m:
         return f"the pelvis dropped to {sample.base_pos[2]:.2f} m"
@@ -91,16 +125,13 @@ class ClosedLoop:
         first = self.planner._output(0.0, time.perf_counter(), "")  # the standstill setpoint
         targets = gait_targets(self.footsteps, first, self.com_height)
         self.stand = self.commander.stand(targets["com"], targets["yaw"], targets["soles"])
-        if self.stand.position_error_m > 1e-3:
+        if self.stand.ik.position_error_m > 1e-3:
             raise IrfGaitError("the standing posture is out of reach of the IK")
-        self.sim.reset(self.stand.q[:3], self.stand.q[3:7], self.stand.joints)
+        self.sim.reset(self.stand.ik.q[:3], self.stand.ik.q[3:7], self.stand)
 
-    def _solve_ik(self, out: CycleOutput, sample: SimSample) -> IkResult:
-        targets = gait_targets(self.footsteps, out, self.com_height)
-        fz = {side: float(sample.wrench[side][2]) for side in SIDES}
-        return self.commander.command(
-            targets["com"], out.com_vel, targets["yaw"], targets["soles"], fz, sample.base_tilt, sample.sole
-        )
+    def _command(self, out: CycleOutput, sample: SimSample) -> JointCommand:
+        t = gait_targets(self.footsteps, out, self.com_height)
+        return self.commander.command(t["com"], t["zmp"], t["yaw"], t["soles"], t["stance"], sample.pelvis)
 
     def _feed_back(self, sample: SimSample) -> None:
         """Start the MPC from the measured COM state (blended with the model by com_feedback_gain)."""
@@ -119,7 +150,7 @@ class ClosedLoop:
         start = time.perf_counter()
         sample = sim.read()
         for _ in range(round(config.sim.settle_s / sim.dt)):
-            sim.command(self.stand.joints)
+            sim.command(self.stand)
             sample = sim.step()
         fall_reason = ""
         steps_done = 0
@@ -127,11 +158,11 @@ class ClosedLoop:
         while not self.planner.done:
             self._feed_back(sample)
             out = self.planner.cycle()
-            ik = self._solve_ik(out, sample)
-            sim.command(ik.joints)
+            command = self._command(out, sample)
+            sim.command(command)
             sample = sim.step()
             sim_s += sim.dt
-            self._record(log, out, sample, ik)
+            self._record(log, out, sample, command)
             steps_done = sum(1 for s in self.footsteps.swings if s.t_end <= out.t + 1e-9)
             fall_reason = _fell(sample, config)
             if fall_reason:
@@ -142,15 +173,17 @@ class ClosedLoop:
             sim_s + config.sim.settle_s,
         )  # fmt: skip
 
-    def _record(self, log: SimLog, out: CycleOutput, sample: SimSample, ik: IkResult) -> None:
+    def _record(self, log: SimLog, out: CycleOutput, sample: SimSample, command: JointCommand) -> None:
+        ik = command.ik
         path = self.footsteps.path
         meas = sample.zmp if sample.zmp is not None else np.array([np.nan, np.nan])
+        on_plan = zmp_on_plan(sample, {side: self.footsteps.foot_state(side, out.t) for side in SIDES})
         log.t.append(out.t)
         log.zmp_ref.append(out.zmp)
         log.zmp_ref_irf.append(out.zmp_irf)
         log.zmp_meas.append(meas)
         try:
-            meas_irf = path.to_irf(meas, out.zmp_irf[1]) if sample.zmp is not None else meas
+            meas_irf = path.to_irf(on_plan, out.zmp_irf[1]) if on_plan is not None else np.full(2, np.nan)
         except IrfGaitError:  # a measured ZMP past the turn centre (the robot is falling)
             meas_irf = np.array([np.nan, np.nan])
         log.zmp_meas_irf.append(meas_irf)

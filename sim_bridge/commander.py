@@ -1,18 +1,23 @@
-"""Gait setpoints to joint targets: whole-body IK plus the double-support leg compliance.
+"""Gait setpoints to joint commands: whole-body IK, inverse-dynamics feedforward, pelvis attitude.
 
 Shared by the in-process closed loop (`irf-gait sim`) and the planner node, so that both drive the
-robot the same way.
+robot the same way. Each cycle gives the joint-impedance command the simulated hardware runs:
+target angles and velocities (IK), and the feedforward torque (irf_gait_ros/dynamics.py) plus the
+stance legs' pelvis attitude torque.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
+import pinocchio as pin
 from numpy.typing import NDArray
 
 from irf_gait_ros.config import Config
+from irf_gait_ros.dynamics import InverseDynamics, reference_wrenches, support_shares
 from irf_gait_ros.kinematics import IkResult, WholeBodyIk
 from sim_bridge.robot_model import SIDES, actuated_joint_names, build_urdf, foot_link
-from sim_bridge.stabilizer import ForceDifferenceControl
 
 FloatArray = NDArray[np.float64]
 
@@ -39,75 +44,100 @@ def make_ik(config: Config) -> WholeBodyIk:
     return ik
 
 
+@dataclass(frozen=True)
+class JointCommand:
+    """One joint-impedance command: tau = effort + K (position - q) + D (velocity - qdot)."""
+
+    positions: FloatArray  # (23,) rad, actuated order
+    velocities: FloatArray  # (23,) rad/s
+    efforts: FloatArray  # (23,) N m feedforward
+    ik: IkResult
+    base_residual: float  # N, N m of the floating-base dynamics the contact wrenches could not supply
+
+
+@dataclass(frozen=True)
+class PelvisState:
+    """What the pelvis IMU gives: orientation and angular velocity (world axes)."""
+
+    rotation: FloatArray  # (3, 3)
+    angular_velocity: FloatArray  # (3,) rad/s
+
+
+def _yaw_matrix(yaw: float) -> FloatArray:
+    return pin.rpy.rpyToMatrix(0.0, 0.0, yaw)
+
+
 class JointCommander:
-    """COM, torso yaw and sole targets -> the 23 joint angles, every control cycle."""
+    """COM, ZMP, torso yaw and sole targets -> the 23-joint impedance command, every control cycle."""
 
     def __init__(self, config: Config) -> None:
         self.config = config
         self.ik = make_ik(config)
-        sim = config.sim
-        self.compliance = ForceDifferenceControl(
-            sim.force_difference_gain_m_per_ns,
-            sim.force_difference_time_constant_s,
-            sim.force_difference_limit_m,
-            config.mpc.control_period_s,
+        self.dynamics = InverseDynamics(
+            self.ik.model, self.ik.sole_ids, actuated_joint_names(), 
         )
         self.joint_names = actuated_joint_names()
-        self._last_com_vel: FloatArray | None = None
-        self.tilt_cmd = np.zeros(2)
-        self.swing_lift = {s: 0.0 for s in SIDES}
+        self.dt = config.mpc.control_period_s
+        robot = config.robot
+        self.sole_half_size = (robot.foot_length_m / 2, robot.foot_width_m / 2)
+        self._q_last: FloatArray | None = None
+        self._v_last = np.zeros(self.ik.model.nv)
 
-    def stand(self, com: FloatArray, yaw: float, soles: dict[str, tuple[FloatArray, float]]) -> IkResult:
-        """A converged solve (for the initial placement and standstills)."""
+    def stand(self, com: FloatArray, yaw: float, soles: dict[str, tuple[FloatArray, float]]) -> JointCommand:
+        """A converged solve with the static feedforward (initial placement and standstills)."""
         result = self.ik.solve(np.asarray(com, float), yaw, soles, max_iterations=100)
-        self._last_com_vel = None
-        return result
+        self._q_last, self._v_last = None, np.zeros(self.ik.model.nv)
+        return self._command(result, np.asarray(com, float)[:2], np.zeros(2), soles, None, None, yaw)
 
     def command(
         self,
         com: FloatArray,
-        com_vel: FloatArray,
+        zmp: FloatArray,
         yaw: float,
         soles: dict[str, tuple[FloatArray, float]],
-        fz: dict[str, float] | None = None,
-        tilt: tuple[float, float] | None = None,
-        soles_measured: dict[str, FloatArray] | None = None,
-    ) -> IkResult:
-        """Joint targets for one cycle.
-
-        ``fz`` (measured vertical sole forces, N) enables the double-support compliance; ``tilt`` (the
-        measured pelvis roll and pitch, rad) the attitude correction: the stance leg's compliance
-        tilts the body under load, which would put the swing foot millimetres off its plan, so the
-        pelvis target is counter-tilted by an integrator until the measured tilt is back to zero.
-        """
+        stance: str | None,
+        pelvis: PelvisState | None = None,
+    ) -> JointCommand:
+        """The command for one cycle: COM (3, world, m), planned ZMP (2, world, m), COM heading (rad),
+        sole targets, the stance side (None in double support) and the measured pelvis state."""
         com = np.asarray(com, float)
-        com_vel = np.asarray(com_vel, float)[:2]
-        if fz is not None:
-            dt = self.config.mpc.control_period_s
-            acc = np.zeros(2) if self._last_com_vel is None else (com_vel - self._last_com_vel) / dt
-            needed = com[:2] - acc / self.config.robot.omega**2  # the ZMP this COM motion needs
-            (left, yaw_l), (right, yaw_r) = soles["left"], soles["right"]
-            both = left[2] <= 1e-4 and right[2] <= 1e-4
-            dz = self.compliance.update(needed, left, right, fz["left"], fz["right"], both)
-            lift = np.array([0.0, 0.0, dz / 2])
-            soles = {"left": (left + lift, yaw_l), "right": (right - lift, yaw_r)}
-        self._last_com_vel = com_vel
-        if tilt is not None:
-            gain = self.config.sim.attitude_gain_per_s
-            self.tilt_cmd = np.clip(
-                self.tilt_cmd - gain * self.config.mpc.control_period_s * np.asarray(tilt), -0.1, 0.1
+        zmp = np.asarray(zmp, float)
+        result = self.ik.solve(com, yaw, soles, max_iterations=4)
+        com_acc = self.config.robot.omega**2 * (com[:2] - zmp)  # Eq 1 (LIP), m/s^2
+        return self._command(result, zmp, com_acc, soles, stance, pelvis, yaw)
+
+    def _command(
+        self,
+        result: IkResult,
+        zmp: FloatArray,
+        com_acc: FloatArray,
+        soles: dict[str, tuple[FloatArray, float]],
+        stance: str | None,
+        pelvis: PelvisState | None,
+        yaw: float,
+    ) -> JointCommand:
+        model, q = self.ik.model, result.q
+        # Velocities and accelerations of the IK's own trajectory, by finite differences.
+        if self._q_last is None:
+            v = np.zeros(model.nv)
+        else:
+            v = pin.difference(model, self._q_last, q) / self.dt
+        a = (v - self._v_last) / self.dt if self._q_last is not None else np.zeros(model.nv)
+        self._q_last, self._v_last = q.copy(), v
+        robot = self.config.robot
+        shares = support_shares(zmp, soles, stance)
+        reference = reference_wrenches(
+            robot.mass_kg, robot.gravity_mps2, zmp, com_acc, soles, shares, self.sole_half_size
+        )
+        ff = self.dynamics.feedforward(q, v, a, reference)
+        efforts = ff.torques
+        if pelvis is not None:
+            sim = self.config.sim
+            target = _yaw_matrix(yaw)
+            tilt = target @ pin.log3(target.T @ np.asarray(pelvis.rotation, float))
+            moment = (
+                -sim.attitude_stiffness_nm_per_rad * tilt
+                - sim.attitude_damping_nms_per_rad * np.asarray(pelvis.angular_velocity, float)
             )
-        if soles_measured is not None:
-            # A swinging leg droops under its own weight with position control; lift its target by
-            # the measured shortfall (integrated), so it lands when the plan says. Reset on the ground.
-            gain = self.config.sim.attitude_gain_per_s * self.config.mpc.control_period_s
-            adjusted = {}
-            for side, (target, y) in soles.items():
-                if target[2] > 1e-4:
-                    error = target[2] - float(soles_measured[side][2])
-                    self.swing_lift[side] = float(np.clip(self.swing_lift[side] + gain * error, 0.0, 0.02))
-                else:
-                    self.swing_lift[side] = 0.0
-                adjusted[side] = (target + np.array([0.0, 0.0, self.swing_lift[side]]), y)
-            soles = adjusted
-        return self.ik.solve(com, yaw, soles, max_iterations=4, tilt=tuple(self.tilt_cmd))
+            efforts = efforts + self.dynamics.attitude_torques(q, shares, moment)
+        return JointCommand(result.joints, v[self.dynamics.v_index], efforts, result, ff.base_residual)

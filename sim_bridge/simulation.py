@@ -3,6 +3,11 @@
 No hidden helpers: the base is free (no constraint holds it up), nothing is teleported after the
 initial placement, no force is applied to the body. Joints are position-controlled with the torque
 limits of ``sim.yaml``; each 4 ms control period runs ``physics_substeps`` physics steps.
+
+The joints are driven as a torque-controlled robot's joint servos would drive them: at every
+physics step ``tau = effort + K (q_cmd - q) + D (qdot_cmd - qdot)``, clipped to the torque limits,
+with the gains of ``sim.yaml`` and the command (angle, velocity, feedforward torque) held over the
+control period. PyBullet's own velocity motors are switched off.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ from numpy.typing import NDArray
 from pybullet_utils.bullet_client import BulletClient
 
 from irf_gait_ros.config import Config
+from sim_bridge.commander import JointCommand, PelvisState
 from sim_bridge.robot_model import SIDES, actuated_joint_names, foot_link, sensor_joint, write_urdf
 from sim_bridge.sensors import ground_wrench, zmp_from_wrenches
 
@@ -32,23 +38,17 @@ class SimSample:
     com_vel: FloatArray  # (3,) m/s
     base_pos: FloatArray  # (3,) pelvis origin
     base_yaw: float
-    base_tilt: tuple[float, float]  # pelvis roll, pitch (rad), as an IMU would give them
+    pelvis: PelvisState  # orientation and angular velocity, as the pelvis IMU gives them
     joint_pos: FloatArray  # (23,) rad
     joint_vel: FloatArray  # (23,) rad/s
-    joint_torque: FloatArray  # (23,) N m applied by the motors
+    joint_torque: FloatArray  # (23,) N m applied by the joint servos (mean over the control period)
     wrench: dict[
         str, FloatArray
     ]  # side -> ground wrench on the foot [f, m], world axes, about the sole centre
     sole: dict[str, FloatArray]  # side -> sole centre, world
+    sole_rotation: dict[str, FloatArray]  # side -> (3, 3) sole orientation, world
     zmp: FloatArray | None  # force-sensor ZMP (x, y), world; None when no foot carries load
     cop_contact: FloatArray | None  # contact-point centre of pressure (x, y) from the simulator
-
-
-def _roll_pitch(rot: FloatArray) -> tuple[float, float]:
-    """Roll and pitch (rad) of a rotation, in the heading frame (yaw removed): R = Rz Ry(p) Rx(r)."""
-    pitch = float(np.arcsin(np.clip(-rot[2, 0], -1.0, 1.0)))
-    roll = float(np.arctan2(rot[2, 1], rot[2, 2]))
-    return roll, pitch
 
 
 class SimulatedRobot:
@@ -100,6 +100,13 @@ class SimulatedRobot:
             else:
                 limits.append(sim.upper_body_torque_limit_nm)
         self.torque_limits = np.array(limits)
+        legs = np.array([any(k in n for k in ("hip", "knee", "ankle")) for n in self.joint_names])
+        self.stiffness = np.where(legs, sim.leg_stiffness_nm_per_rad, sim.upper_body_stiffness_nm_per_rad)
+        self.damping = np.where(legs, sim.leg_damping_nms_per_rad, sim.upper_body_damping_nms_per_rad)
+        # Torque control: PyBullet's default velocity motors would otherwise hold every joint.
+        c.setJointMotorControlArray(
+            self.robot, self.joints, pybullet.VELOCITY_CONTROL, forces=[0.0] * len(self.joints)
+        )
         for s in SIDES:
             c.enableJointForceTorqueSensor(self.robot, self.sensor[s], True)
             c.changeDynamics(
@@ -117,7 +124,9 @@ class SimulatedRobot:
         )
         self.t = 0.0
         self._foot_vel = {s: np.zeros(3) for s in SIDES}
-        self._targets = np.zeros(len(self.joints))
+        n = len(self.joints)
+        self._targets, self._target_vel, self._effort = np.zeros(n), np.zeros(n), np.zeros(n)
+        self._applied, self._torque_mean = np.zeros(n), np.zeros(n)
         self._sensor_mean: dict[str, FloatArray] = {}
         self._cop: FloatArray | None = None
 
@@ -127,17 +136,17 @@ class SimulatedRobot:
             self.client = None
 
     # ----- placement and commands -------------------------------------------------------------
-    def reset(self, base_position: FloatArray, base_quaternion: FloatArray, joints: FloatArray) -> None:
-        """Place the robot at rest: pelvis frame pose (xyz, quaternion xyzw) and the 23 joint angles."""
+    def reset(self, base_position: FloatArray, base_quaternion: FloatArray, stand: JointCommand) -> None:
+        """Place the robot at rest: pelvis frame pose (xyz, quaternion xyzw) and the standing command."""
         c = self.client
         pos, quat = np.asarray(base_position, float), np.asarray(base_quaternion, float)
         rot = np.array(c.getMatrixFromQuaternion(quat)).reshape(3, 3)
         # PyBullet places the base by its centre of mass, not by its link frame.
         c.resetBasePositionAndOrientation(self.robot, pos + rot @ self._base_inertial_offset(), quat)
         c.resetBaseVelocity(self.robot, [0, 0, 0], [0, 0, 0])
-        for j, angle in zip(self.joints, joints, strict=True):
+        for j, angle in zip(self.joints, stand.positions, strict=True):
             c.resetJointState(self.robot, j, float(angle), 0.0)
-        self.command(np.asarray(joints, float))
+        self.command(stand)
         self.t = 0.0
         self._foot_vel = {s: np.zeros(3) for s in SIDES}
         self._sensor_mean = {}
@@ -145,19 +154,24 @@ class SimulatedRobot:
     def _base_inertial_offset(self) -> FloatArray:
         return np.array(self.client.getDynamicsInfo(self.robot, -1)[3])
 
-    def command(self, joint_targets: FloatArray) -> None:
-        """Position targets (rad) for the 23 joints, held with the stated torque limits."""
-        self._targets = np.asarray(joint_targets, float)
-        sim = self.config.sim
+    def command(self, command: JointCommand) -> None:
+        """The joint-impedance command held over the next control period (rad, rad/s, N m)."""
+        self.command_arrays(command.positions, command.velocities, command.efforts)
+
+    def command_arrays(self, positions: FloatArray, velocities: FloatArray, efforts: FloatArray) -> None:
+        self._targets = np.asarray(positions, float).copy()
+        self._target_vel = np.asarray(velocities, float).copy()
+        self._effort = np.asarray(efforts, float).copy()
+
+    def _servo(self) -> None:
+        """One physics step's joint torques from the held command."""
+        states = self.client.getJointStates(self.robot, self.joints)
+        q = np.fromiter((st[0] for st in states), float, len(states))
+        qdot = np.fromiter((st[1] for st in states), float, len(states))
+        tau = self._effort + self.stiffness * (self._targets - q) + self.damping * (self._target_vel - qdot)
+        self._applied = np.clip(tau, -self.torque_limits, self.torque_limits)
         self.client.setJointMotorControlArray(
-            self.robot,
-            self.joints,
-            pybullet.POSITION_CONTROL,
-            targetPositions=self._targets.tolist(),
-            targetVelocities=[0.0] * len(self.joints),
-            forces=self.torque_limits.tolist(),
-            positionGains=[sim.position_gain] * len(self.joints),
-            velocityGains=[sim.velocity_gain] * len(self.joints),
+            self.robot, self.joints, pybullet.TORQUE_CONTROL, forces=self._applied.tolist()
         )
 
     # ----- stepping and sensing ---------------------------------------------------------------
@@ -169,7 +183,10 @@ class SimulatedRobot:
         """
         raw = {s: np.zeros(6) for s in SIDES}
         cop_sum, fn_sum = np.zeros(2), 0.0
+        applied = np.zeros(len(self.joints))
         for _ in range(self.substeps):
+            self._servo()
+            applied += self._applied
             self.client.stepSimulation()
             for s in SIDES:
                 raw[s] += np.array(self.client.getJointState(self.robot, self.sensor[s])[2])
@@ -179,24 +196,26 @@ class SimulatedRobot:
         self.t += self.dt
         self._sensor_mean = {s: raw[s] / self.substeps for s in SIDES}
         self._cop = cop_sum / fn_sum if fn_sum > 1e-6 else None
+        self._torque_mean = applied / self.substeps
         return self.read()
 
     def read(self) -> SimSample:
         c = self.client
         base_pos, base_quat = c.getBasePositionAndOrientation(self.robot)
-        base_vel, _ = c.getBaseVelocity(self.robot)
+        base_vel, base_omega = c.getBaseVelocity(self.robot)
         links = c.getLinkStates(self.robot, list(range(len(self.masses) - 1)), computeLinkVelocity=1)
         positions = np.array([base_pos] + [s[0] for s in links])
         velocities = np.array([base_vel] + [s[6] for s in links])
         com = self.masses @ positions / self.masses.sum()
         com_vel = self.masses @ velocities / self.masses.sum()
         states = c.getJointStates(self.robot, self.joints)
-        wrench, sole = {}, {}
+        wrench, sole, sole_rot = {}, {}, {}
         for s in SIDES:
             link = links[self.foot[s]]
             frame_pos, frame_quat = np.array(link[4]), link[5]
             rot = np.array(c.getMatrixFromQuaternion(frame_quat)).reshape(3, 3)
             sole[s] = frame_pos + rot @ np.array([0.0, 0.0, -self.ankle_height])
+            sole_rot[s] = rot
             reaction = (
                 self._sensor_mean[s]
                 if self._sensor_mean
@@ -218,12 +237,13 @@ class SimulatedRobot:
             com_vel=com_vel,
             base_pos=self._base_frame(base_pos, base_quat),
             base_yaw=float(c.getEulerFromQuaternion(base_quat)[2]),
-            base_tilt=_roll_pitch(np.array(c.getMatrixFromQuaternion(base_quat)).reshape(3, 3)),
+            pelvis=PelvisState(np.array(c.getMatrixFromQuaternion(base_quat)).reshape(3, 3), np.array(base_omega)),
             joint_pos=np.array([st[0] for st in states]),
             joint_vel=np.array([st[1] for st in states]),
-            joint_torque=np.array([st[3] for st in states]),
+            joint_torque=self._torque_mean.copy(),
             wrench=wrench,
             sole=sole,
+            sole_rotation=sole_rot,
             zmp=zmp,
             cop_contact=self._cop if self._sensor_mean else self.contact_cop(),
         )

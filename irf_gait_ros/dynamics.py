@@ -1,0 +1,140 @@
+"""Inverse dynamics of the walk: the joint torques that carry the planned motion (Pinocchio RNEA).
+
+A joint-impedance robot tracks its joint targets only as well as the feedforward torque matches the
+load; the load of a walking biped is its weight, its accelerations and the ground's wrench on the
+feet. This module gives that feedforward for one control cycle:
+
+1. A reference wrench on each sole from the planned ZMP ``p`` and COM acceleration ``cddot`` (Eq 1,
+   the LIP's ``cddot = omega^2 (c - p)``): the total force ``m (g + cddot)`` acts at ``p``; in double
+   support it is split by where ``p`` lies between the soles, and each foot's share acts at the
+   point of its sole nearest to ``p`` (m, N, world axes, moments about the sole centre).
+2. The wrenches made consistent with the motion: the six floating-base rows of
+   ``M(q) a + h(q, v) = S^T tau + sum_i J_i^T w_i`` have no actuator, so the contact wrenches must
+   supply them exactly. In single support that fixes the stance wrench; in double support the
+   least change to the reference that satisfies them is taken. A wrench the LIP would give but the
+   whole body does not need (the swing leg's own momentum, the off-COM trunk) would otherwise be
+   pushed into the joints as a tracking error.
+3. ``tau`` from the actuated rows.
+
+Units: rad, rad/s, rad/s^2 for ``q, v, a`` (Pinocchio's floating-base convention); N m for ``tau``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+SoleTargets = dict[str, tuple[FloatArray, float]]  # side -> (sole centre xyz, yaw)
+
+
+@dataclass(frozen=True)
+class FeedForward:
+    torques: FloatArray  # (n_actuated,) N m, in the joint order given to InverseDynamics
+    wrenches: dict[str, FloatArray]  # side -> [f (N), m (N m)] ground on sole, world axes, about the sole
+    base_residual: float  # |floating-base rows| the contact wrenches could not supply (N, N m)
+
+
+def support_shares(zmp: FloatArray, soles: SoleTargets, stance: str | None) -> dict[str, float]:
+    """Share of the vertical load on each foot: all on ``stance``, or split along the sole segment."""
+    if stance is not None:
+        return {side: float(side == stance) for side in soles}
+    left, right = soles["left"][0][:2], soles["right"][0][:2]
+    seg = right - left
+    share_right = float(np.clip(np.dot(np.asarray(zmp) - left, seg) / max(np.dot(seg, seg), 1e-12), 0.0, 1.0))
+    return {"left": 1.0 - share_right, "right": share_right}
+
+
+def reference_wrenches(
+    mass_kg: float,
+    gravity_mps2: float,
+    zmp: FloatArray,
+    com_acc: FloatArray,
+    soles: SoleTargets,
+    shares: dict[str, float],
+    sole_half_size_m: tuple[float, float],
+) -> dict[str, FloatArray]:
+    """Step 1 of the module docstring: each foot's share of ``m (g + cddot)``, at its point nearest p."""
+    total = mass_kg * np.array([com_acc[0], com_acc[1], gravity_mps2])
+    zmp = np.asarray(zmp, float)
+    left, right = soles["left"][0], soles["right"][0]
+    # The point of the sole segment the ZMP projects on; each foot carries the ZMP's offset from it.
+    base = left[:2] + shares["right"] * (right[:2] - left[:2])
+    half = np.asarray(sole_half_size_m, float)
+    out = {}
+    for side, (centre, yaw) in soles.items():
+        c, s = math.cos(yaw), math.sin(yaw)
+        rot = np.array([[c, -s], [s, c]])
+        local = np.clip(rot.T @ (zmp - base), -half, half)
+        arm = np.array([*(rot @ local), -centre[2]])  # from the sole centre to the point on the ground
+        force = shares[side] * total
+        out[side] = np.concatenate([force, np.cross(arm, force)])
+    return out
+
+
+class InverseDynamics:
+    """Feedforward torques on a floating-base Pinocchio model with sole frames."""
+
+    def __init__(self, model: pin.Model, sole_frames: dict[str, int], joint_names: list[str]) -> None:
+        self.model = model
+        self.data = model.createData()
+        self.sole_frames = dict(sole_frames)
+        self.v_index = np.array([model.joints[model.getJointId(n)].idx_v for n in joint_names])
+        self.leg_columns = {
+            side: np.array(
+                [
+                    i
+                    for i, name in enumerate(joint_names)
+                    if name.startswith(side) and any(k in name for k in ("hip", "knee", "ankle"))
+                ]
+            )
+            for side in sole_frames
+        }
+
+    def _jacobians(self, q: FloatArray) -> dict[str, FloatArray]:
+        pin.computeJointJacobians(self.model, self.data, q)
+        pin.updateFramePlacements(self.model, self.data)
+        world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        return {s: pin.getFrameJacobian(self.model, self.data, f, world) for s, f in self.sole_frames.items()}
+
+    def feedforward(
+        self, q: FloatArray, v: FloatArray, a: FloatArray, reference: dict[str, FloatArray]
+    ) -> FeedForward:
+        """Steps 2 and 3: wrenches consistent with ``(q, v, a)`` near ``reference``, and the torques.
+
+        Feet with a zero reference wrench (in the air) get none.
+        """
+        tau = pin.rnea(self.model, self.data, q, v, a).copy()
+        jac = self._jacobians(q)
+        loaded = [s for s in jac if np.any(reference[s] != 0.0)]
+        wrenches = {s: np.zeros(6) for s in jac}
+        residual = float(np.linalg.norm(tau[:6]))
+        if loaded:
+            base_map = np.hstack([jac[s][:, :6].T for s in loaded])  # (6, 6 k)
+            w0 = np.concatenate([reference[s] for s in loaded])
+            w = w0 + np.linalg.lstsq(base_map, tau[:6] - base_map @ w0, rcond=None)[0]
+            for k, side in enumerate(loaded):
+                wrenches[side] = w[6 * k : 6 * k + 6]
+            residual = float(np.linalg.norm(tau[:6] - base_map @ w))
+        for side, wrench in wrenches.items():
+            tau -= jac[side].T @ wrench
+        return FeedForward(tau[self.v_index], wrenches, residual)
+
+    def attitude_torques(self, q: FloatArray, shares: dict[str, float], moment: FloatArray) -> FloatArray:
+        """Leg joint torques that put ``moment`` (N m, world axes) on the pelvis through the stance feet.
+
+        With a sole fixed on the ground the pelvis turns at ``-sum_i axis_i qdot_i`` over that leg's
+        joints, so by virtual work the torques are ``tau_i = -axis_i . moment``, split by ``shares``.
+        """
+        tau = np.zeros(len(self.v_index))
+        jac = self._jacobians(q)
+        for side, cols in self.leg_columns.items():
+            if shares.get(side, 0.0) > 0.0:
+                axes = jac[side][3:, self.v_index[cols]]  # world joint axes (angular Jacobian columns)
+                tau[cols] = -shares[side] * (axes.T @ np.asarray(moment, float))
+        return tau
