@@ -95,12 +95,20 @@ class InverseDynamics:
             )
             for side in sole_frames
         }
+        self._jac_q: FloatArray | None = None
+        self._jac: dict[str, FloatArray] = {}
 
     def _jacobians(self, q: FloatArray) -> dict[str, FloatArray]:
+        """Sole Jacobians (world-aligned) at ``q``; the last ones are reused for the same ``q``."""
+        if self._jac_q is not None and np.array_equal(self._jac_q, q):
+            return self._jac
         pin.computeJointJacobians(self.model, self.data, q)
         pin.updateFramePlacements(self.model, self.data)
         world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        return {s: pin.getFrameJacobian(self.model, self.data, f, world) for s, f in self.sole_frames.items()}
+        frames = self.sole_frames.items()
+        self._jac = {s: pin.getFrameJacobian(self.model, self.data, f, world) for s, f in frames}
+        self._jac_q = np.array(q, copy=True)
+        return self._jac
 
     def feedforward(
         self, q: FloatArray, v: FloatArray, a: FloatArray, reference: dict[str, FloatArray]

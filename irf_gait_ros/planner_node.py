@@ -23,7 +23,6 @@ from geometry_msgs.msg import (
     Quaternion,
     Twist,
     Vector3,
-    WrenchStamped,
 )
 from irf_gait_msgs.msg import ComState, GaitSetpoint, PlannerStatus, TurnCommand
 from nav_msgs.msg import Path
@@ -32,7 +31,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 from rclpy.time import Time as RosTime
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import Imu, JointState
 from visualization_msgs.msg import Marker, MarkerArray
 
 from irf_gait_ros.azr import box_boundary
@@ -41,7 +40,7 @@ from irf_gait_ros.errors import IrfGaitError
 from irf_gait_ros.node_main import spin_main
 from irf_gait_ros.ros_params import declare_config, describe, read_config
 from irf_gait_ros.walk_session import FAULT, WALKING, RequestError, TurnRequest, WalkSession
-from sim_bridge.commander import JointCommander  # the robot model the IK drives
+from sim_bridge.commander import JointCommander, PelvisState, pelvis_from_imu, stance_side
 
 RELIABLE = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(
@@ -99,20 +98,15 @@ class PlannerNode(Node):
         self.create_subscription(Twist, "cmd_vel", self.on_cmd_vel, RELIABLE)
         self.create_subscription(ComState, "com_state", self.on_com_state, RELIABLE)
         self.create_subscription(JointState, "joint_states", self.on_joint_states, RELIABLE)
-        self.create_subscription(
-            WrenchStamped, "foot_wrench/left", lambda m: self._on_wrench("left", m), RELIABLE
-        )
-        self.create_subscription(
-            WrenchStamped, "foot_wrench/right", lambda m: self._on_wrench("right", m), RELIABLE
-        )
         self.create_subscription(PointStamped, "zmp_measured", self.on_zmp, RELIABLE)
+        self.create_subscription(Imu, "imu", self.on_imu, RELIABLE)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.05, self.watchdog, clock=steady)
         self.create_timer(self.status_period_s, self.publish_status, clock=steady)
         self.create_timer(self.viz_period_s, self.publish_viz, clock=steady)
         if not self.use_sim:
             self.create_timer(self.dt, self.on_timer)
-        self.fz = {"left": 0.0, "right": 0.0}
+        self.pelvis: PelvisState | None = None  # from the pelvis IMU; none yet: no attitude control
         self.zmp_measured: np.ndarray | None = None
         self.joint_positions: dict[str, float] = {}
         self.last_state_wall = time.monotonic()
@@ -197,8 +191,11 @@ class PlannerNode(Node):
     def on_joint_states(self, msg: JointState) -> None:
         self.joint_positions = dict(zip(msg.name, msg.position, strict=False))
 
-    def _on_wrench(self, side: str, msg: WrenchStamped) -> None:
-        self.fz[side] = float(msg.wrench.force.z)
+    def on_imu(self, msg: Imu) -> None:
+        q, w = msg.orientation, msg.angular_velocity
+        values = [q.x, q.y, q.z, q.w, w.x, w.y, w.z]
+        if all(math.isfinite(v) for v in values) and any(values[:4]):
+            self.pelvis = pelvis_from_imu(np.array(values[:4]), np.array(values[4:]))
 
     def on_zmp(self, msg) -> None:
         self.zmp_measured = np.array([msg.point.x, msg.point.y])
@@ -213,16 +210,22 @@ class PlannerNode(Node):
         before = self.session.state
         try:
             step = self.session.cycle()
-            result = self.commander.command(
-                step.com, step.output.com_vel if step.output else np.zeros(2), step.yaw, step.feet, self.fz
-            )
+            out = step.output
+            zmp = out.zmp if out is not None else step.com[:2]  # standing: the ZMP under the COM
+            stance = stance_side(out.support) if out is not None else None
+            result = self.commander.command(step.com, zmp, step.yaw, step.feet, stance, self.pelvis)
         except IrfGaitError as exc:  # nothing returns garbage: stop walking, keep standing
             self.session.fault(f"planner failed mid-walk: {exc}")
             self.get_logger().error(self.session.message)
             self.publish_status()
             return
         stamp = stamp_of(t_command)
-        joints = JointState(name=self.commander.joint_names, position=result.joints.tolist())
+        joints = JointState(
+            name=self.commander.joint_names,
+            position=result.positions.tolist(),
+            velocity=result.velocities.tolist(),
+            effort=result.efforts.tolist(),  # feedforward torque of the joint impedance servo
+        )
         joints.header.stamp = stamp
         self.pub_joints.publish(joints)
         if step.walking and step.output is not None:

@@ -5,6 +5,10 @@ waits; each ``joint_commands`` message is applied and the physics advances exact
 period, so no cycle is dropped whatever the machine's load. While it waits it re-sends the last state
 every ``resend_period_s`` of wall time (a planner that starts later still gets the handshake going).
 Real-time mode: a wall timer steps the physics every control period with the latest command.
+
+A command is a joint-impedance command (sensor_msgs/JointState): per joint the target angle, velocity
+and feedforward torque, run by the simulated joint servos at every physics step. The pelvis IMU
+(orientation and body-frame rate) is published on ``imu``.
 """
 
 from __future__ import annotations
@@ -14,14 +18,15 @@ import sys
 import time
 
 import numpy as np
-from geometry_msgs.msg import Point, PointStamped, Vector3, WrenchStamped
+import pinocchio as pin
+from geometry_msgs.msg import Point, PointStamped, Quaternion, Vector3, WrenchStamped
 from irf_gait_msgs.msg import ComState
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import Imu, JointState
 
 from irf_gait_ros.config import load_config
 from irf_gait_ros.errors import ConfigError
@@ -58,8 +63,11 @@ class BridgeNode(Node):
         half = self.config.robot.hip_width_m / 2
         soles = {"left": (np.array([0.0, half, 0.0]), 0.0), "right": (np.array([0.0, -half, 0.0]), 0.0)}
         stand = commander.stand(np.array([0.0, 0.0, self.config.robot.com_height_m]), 0.0, soles)
-        self.robot.reset(stand.q[:3], stand.q[3:7], stand.joints)
-        self.targets = stand.joints.copy()
+        self.robot.reset(stand.ik.q[:3], stand.ik.q[3:7], stand)
+        # The joint-impedance command held until the next joint_commands: angle, velocity, torque.
+        self.targets = stand.positions.copy()
+        self.target_velocities = np.zeros_like(self.targets)
+        self.efforts = stand.efforts.copy()
         self.names = commander.joint_names
         self.index = {name: i for i, name in enumerate(self.names)}
         if self.mode == "lockstep":  # the bridge is the clock: its stamps are its sim time
@@ -67,6 +75,7 @@ class BridgeNode(Node):
         self.pub_com = self.create_publisher(ComState, "com_state", RELIABLE)
         self.pub_joints = self.create_publisher(JointState, "joint_states", RELIABLE)
         self.pub_zmp = self.create_publisher(PointStamped, "zmp_measured", RELIABLE)
+        self.pub_imu = self.create_publisher(Imu, "imu", RELIABLE)
         self.pub_wrench = {
             s: self.create_publisher(WrenchStamped, f"foot_wrench/{s}", RELIABLE) for s in SIDES
         }
@@ -87,24 +96,35 @@ class BridgeNode(Node):
         """Stand still for settle_s (before time 0 of the walk) so the contacts are at rest."""
         sample = self.robot.read()
         for _ in range(round(self.config.sim.settle_s / self.robot.dt)):
-            self.robot.command(self.targets)
+            self._apply()
             sample = self.robot.step()
         self.robot.t = 0.0
         return sample
 
+    def _apply(self) -> None:
+        self.robot.command_arrays(self.targets, self.target_velocities, self.efforts)
+
     def on_command(self, msg: JointState) -> None:
-        if len(msg.name) != len(msg.position):
-            self.get_logger().warn("joint_commands: names and positions differ in length; ignored")
+        """Position (rad) and, when given, velocity (rad/s) and feedforward effort (N m) per joint.
+
+        A joint with a non-finite value keeps its previous command; velocity and effort are optional
+        (empty: zero), as in sensor_msgs/JointState.
+        """
+        n = len(msg.name)
+        if len(msg.position) != n or len(msg.velocity) not in (0, n) or len(msg.effort) not in (0, n):
+            self.get_logger().warn("joint_commands: names, positions, velocities, efforts differ in length")
             return
-        for name, position in zip(msg.name, msg.position, strict=True):
+        velocities = msg.velocity if len(msg.velocity) else [0.0] * n
+        efforts = msg.effort if len(msg.effort) else [0.0] * n
+        for name, position, velocity, effort in zip(msg.name, msg.position, velocities, efforts, strict=True):
             i = self.index.get(name)
-            if i is not None and math.isfinite(position):
-                self.targets[i] = position
+            if i is not None and all(math.isfinite(v) for v in (position, velocity, effort)):
+                self.targets[i], self.target_velocities[i], self.efforts[i] = position, velocity, effort
         if self.mode == "lockstep":
             self.step_once()
 
     def step_once(self) -> None:
-        self.robot.command(self.targets)
+        self._apply()
         self.sample = self.robot.step()
         self.steps += 1
         self.publish(self.sample)
@@ -146,6 +166,13 @@ class BridgeNode(Node):
             zmp = PointStamped(point=Point(x=float(sample.zmp[0]), y=float(sample.zmp[1]), z=0.0))
             zmp.header.stamp, zmp.header.frame_id = stamp, self.frame_id
             self.pub_zmp.publish(zmp)
+        imu = Imu()
+        imu.header.stamp, imu.header.frame_id = stamp, "pelvis"
+        quat = pin.Quaternion(sample.pelvis.rotation)
+        imu.orientation = Quaternion(x=quat.x, y=quat.y, z=quat.z, w=quat.w)
+        rate = sample.pelvis.rotation.T @ sample.pelvis.angular_velocity  # body frame, as an IMU gives it
+        imu.angular_velocity = Vector3(x=float(rate[0]), y=float(rate[1]), z=float(rate[2]))
+        self.pub_imu.publish(imu)
         self.pub_joints.publish(joints)
         self.pub_com.publish(com)  # last: it triggers the planner's next cycle
 

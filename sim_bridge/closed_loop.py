@@ -19,9 +19,9 @@ from numpy.typing import NDArray
 
 from irf_gait_ros.config import Config
 from irf_gait_ros.errors import IrfGaitError
-from irf_gait_ros.footsteps import SUPPORT_LEFT, SUPPORT_NAMES, SUPPORT_RIGHT, FootstepPlan
+from irf_gait_ros.footsteps import SUPPORT_NAMES, FootstepPlan
 from irf_gait_ros.planner import CycleOutput, TurningWalkPlanner
-from sim_bridge.commander import JointCommand, JointCommander
+from sim_bridge.commander import JointCommand, JointCommander, stance_side
 from sim_bridge.robot_model import SIDES
 from sim_bridge.simulation import SimSample, SimulatedRobot
 
@@ -31,13 +31,12 @@ FloatArray = NDArray[np.float64]
 def gait_targets(footsteps: FootstepPlan, out: CycleOutput, com_height: float) -> dict[str, Any]:
     """COM (3), ZMP, torso yaw, sole poses and the stance side for the commander at ``out``."""
     soles = {side: footsteps.foot_state(side, out.t) for side in SIDES}
-    stance = {SUPPORT_LEFT: "left", SUPPORT_RIGHT: "right"}.get(out.support)
     return {
         "com": np.array([out.com[0], out.com[1], com_height]),
         "zmp": out.zmp,
         "yaw": out.alpha,
         "soles": soles,
-        "stance": stance,
+        "stance": stance_side(out.support),
     }
 
 

@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 
 from irf_gait_ros.config import Config
 from irf_gait_ros.dynamics import InverseDynamics, reference_wrenches, support_shares
+from irf_gait_ros.footsteps import SUPPORT_LEFT, SUPPORT_RIGHT
 from irf_gait_ros.kinematics import IkResult, WholeBodyIk
 from sim_bridge.robot_model import SIDES, actuated_joint_names, build_urdf, foot_link
 
@@ -63,6 +64,18 @@ class PelvisState:
     angular_velocity: FloatArray  # (3,) rad/s
 
 
+def stance_side(support: int) -> str | None:
+    """The side carrying the robot in single support (None in double support)."""
+    return {SUPPORT_LEFT: "left", SUPPORT_RIGHT: "right"}.get(support)
+
+
+def pelvis_from_imu(quaternion_xyzw: FloatArray, angular_velocity_body: FloatArray) -> PelvisState:
+    """An IMU reading (orientation, body-frame rate as in sensor_msgs/Imu) as world-axes PelvisState."""
+    x, y, z, w = (float(v) for v in quaternion_xyzw)
+    rotation = pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
+    return PelvisState(rotation, rotation @ np.asarray(angular_velocity_body, float))
+
+
 def _yaw_matrix(yaw: float) -> FloatArray:
     return pin.rpy.rpyToMatrix(0.0, 0.0, yaw)
 
@@ -73,9 +86,7 @@ class JointCommander:
     def __init__(self, config: Config) -> None:
         self.config = config
         self.ik = make_ik(config)
-        self.dynamics = InverseDynamics(
-            self.ik.model, self.ik.sole_ids, actuated_joint_names(), 
-        )
+        self.dynamics = InverseDynamics(self.ik.model, self.ik.sole_ids, actuated_joint_names())
         self.joint_names = actuated_joint_names()
         self.dt = config.mpc.control_period_s
         robot = config.robot
@@ -119,10 +130,10 @@ class JointCommander:
         model, q = self.ik.model, result.q
         # Velocities and accelerations of the IK's own trajectory, by finite differences.
         if self._q_last is None:
-            v = np.zeros(model.nv)
+            v, a = np.zeros(model.nv), np.zeros(model.nv)
         else:
             v = pin.difference(model, self._q_last, q) / self.dt
-        a = (v - self._v_last) / self.dt if self._q_last is not None else np.zeros(model.nv)
+            a = (v - self._v_last) / self.dt
         self._q_last, self._v_last = q.copy(), v
         robot = self.config.robot
         shares = support_shares(zmp, soles, stance)

@@ -237,7 +237,9 @@ class SimulatedRobot:
             com_vel=com_vel,
             base_pos=self._base_frame(base_pos, base_quat),
             base_yaw=float(c.getEulerFromQuaternion(base_quat)[2]),
-            pelvis=PelvisState(np.array(c.getMatrixFromQuaternion(base_quat)).reshape(3, 3), np.array(base_omega)),
+            pelvis=PelvisState(
+                np.array(c.getMatrixFromQuaternion(base_quat)).reshape(3, 3), np.array(base_omega)
+            ),
             joint_pos=np.array([st[0] for st in states]),
             joint_vel=np.array([st[1] for st in states]),
             joint_torque=self._torque_mean.copy(),

@@ -5,7 +5,7 @@ import pinocchio as pin
 import pytest
 
 from irf_gait_ros.config import load_config
-from sim_bridge.commander import make_ik
+from sim_bridge.commander import JointCommander, make_ik
 from sim_bridge.robot_model import actuated_joint_names
 from sim_bridge.sensors import zmp_from_wrenches
 from sim_bridge.simulation import SimulatedRobot
@@ -61,29 +61,29 @@ def test_ik_round_trip_on_a_turning_step(ik) -> None:
 
 
 @pytest.fixture(scope="module")
-def standing_robot(ik):
-    stand = ik.solve(np.array([0.0, 0.0, 0.8]), 0.0, SOLES, max_iterations=100)
+def standing_robot():
+    commander = JointCommander(CONFIG)
+    stand = commander.stand(np.array([0.0, 0.0, 0.8]), 0.0, SOLES)
     robot = SimulatedRobot(CONFIG)
-    robot.reset(stand.q[:3], stand.q[3:7], stand.joints)
-    yield robot, stand
+    robot.reset(stand.ik.q[:3], stand.ik.q[3:7], stand)
+    yield robot, stand, commander
     robot.close()
 
 
-def test_force_sensor_zmp_matches_contact_cop_standing_and_shifting(ik, standing_robot) -> None:
-    robot, stand = standing_robot
+def test_force_sensor_zmp_matches_contact_cop_standing_and_shifting(standing_robot) -> None:
+    robot, stand, commander = standing_robot
     for _ in range(300):  # let the contact settle
-        robot.command(stand.joints)
+        robot.command(stand)
         sample = robot.step()
     total = sample.wrench["left"][2] + sample.wrench["right"][2]
     assert total == pytest.approx(
         CONFIG.robot.mass_kg * CONFIG.robot.gravity_mps2, rel=0.03
     )  # all the weight
+    assert abs(sample.joint_pos - stand.positions).max() < 0.01  # the feedforward carries the weight
     errors, lateral = [], []
-    q = stand.q
     for k in range(500):  # shift the weight slowly over the left foot and back
-        y = 0.06 * np.sin(np.pi * k / 500) ** 2
-        q = ik.solve(np.array([0.0, y, 0.8]), 0.0, SOLES, q_start=q, max_iterations=5).q
-        robot.command(q[ik.q_index])
+        com = np.array([0.0, 0.06 * np.sin(np.pi * k / 500) ** 2, 0.8])
+        robot.command(commander.command(com, com[:2], 0.0, SOLES, None, sample.pelvis))
         sample = robot.step()
         recomputed = zmp_from_wrenches([sample.wrench["left"], sample.wrench["right"]],
                                        [sample.sole["left"], sample.sole["right"]])  # fmt: skip
@@ -95,14 +95,17 @@ def test_force_sensor_zmp_matches_contact_cop_standing_and_shifting(ik, standing
     assert max(lateral) > 0.03  # the weight did move over the left foot
 
 
-def test_closed_loop_log_is_self_consistent() -> None:
-    """A short closed-loop walk: the logged wrenches give zmp_meas, and it agrees with the contacts."""
+def test_closed_loop_turning_walk_stands_and_its_log_is_self_consistent() -> None:
+    """A short closed-loop 2 km/h turn (r 0.67 m) that does not fall; the logged wrenches give
+    zmp_meas, and it agrees with the contact points in single support."""
     from irf_gait_ros.config import with_gait
     from sim_bridge.closed_loop import run_sim
     from sim_bridge.sim_report import sim_json
 
-    config = with_gait(CONFIG, steps=2, step_duration_s=1.2, radius_m=1.06)
+    config = with_gait(CONFIG, steps=4, step_duration_s=0.6, radius_m=0.67)
     data = sim_json(run_sim(config, "irf"))
+    assert not data["summary"]["fell"] and data["summary"]["steps_completed"] == 4
+    assert min(p[2] for p in data["base_pos"]) > 0.65  # upright the whole walk
     assert {"model", "fell", "steps_completed", "zmp_err_lateral_rms_m", "zmp_err_forward_rms_m",
             "realtime_factor"} <= set(data["summary"])  # fmt: skip
     n = len(data["t"])
