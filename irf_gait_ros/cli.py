@@ -143,7 +143,7 @@ def cmd_soak(args: argparse.Namespace) -> int:
 
 def cmd_sim(args: argparse.Namespace) -> int:
     from irf_gait_ros.report import plan_walk
-    from sim_bridge.closed_loop import run_sim
+    from sim_bridge.closed_loop import compare_lateral, run_sim
     from sim_bridge.sim_report import sim_json, top_view_figure, wrench_figure, zmp_tracking_figure
 
     config = gait_config(args)
@@ -152,6 +152,8 @@ def cmd_sim(args: argparse.Namespace) -> int:
     if result.model != "lip":  # Figs 18/19 side by side: the same walk planned by the plain LIP
         results.append(run_sim(config, "lip"))
     data = sim_json(result)
+    if len(results) > 1:  # the paper's claim, measured: how much further the plain LIP's ZMP strays
+        data["summary"]["comparison_with_lip"] = compare_lateral(result, results[1])
     path = _write_json(args.out, "sim.json", data)
     if len(results) > 1:
         _write_json(args.out, "sim_lip.json", sim_json(results[1]))
@@ -165,6 +167,14 @@ def cmd_sim(args: argparse.Namespace) -> int:
             f"{s['steps_completed']}/{s['steps']} steps, lateral ZMP error RMS "
             f"{s['zmp_err_lateral_rms_m'] * 100:.2f} cm, forward {s['zmp_err_forward_rms_m'] * 100:.2f} cm, "
             f"realtime factor {s['realtime_factor']:.2f}"
+            + (f"; planner stopped: {s['planner_error']}" if s["planner_error"] else "")
+        )
+    if "comparison_with_lip" in data["summary"]:
+        c = data["summary"]["comparison_with_lip"]
+        print(
+            f"lateral ZMP error RMS over the first {c['window_end_s']:.2f} s (both walks): "
+            f"{result.model} {c[result.model + '_lateral_rms_m'] * 100:.2f} cm, "
+            f"lip {c['lip_lateral_rms_m'] * 100:.2f} cm, ratio {c['ratio']:.2f}"
         )
     print(f"wrote {path} and figures in {args.out}")
     return 0

@@ -111,6 +111,7 @@ class TurningWalkPlanner:
         self.state_world[:, 2] = start
         self._last: tuple[int, list[MpcSolution]] | None = None
         self.fallbacks = 0
+        self._measured: tuple[FloatArray, FloatArray] | None = None
 
     @property
     def t(self) -> float:
@@ -146,6 +147,33 @@ class TurningWalkPlanner:
         vel = path.velocity_to_irf(xy[0], xy[1], com_vel_world)
         self.state_irf[:, 0], self.state_irf[:, 1] = xy, vel
 
+    def measure_com(self, com_world: FloatArray, com_vel_world: FloatArray, gain: float) -> None:
+        """Start the next cycle's MPC from the measured COM state (world, m and m/s), blended as
+        ``model + gain (measured - model)``; the planner's own state is not overwritten.
+
+        The QP's initial COM state is the (blended) measurement, so its first ZMP rate answers the
+        robot's real deviation; that rate is then applied to the planner's own LIP state, whose COM
+        the joint servos track. Overwriting the state instead (``set_com``) would make the COM
+        target follow the servo's lag, and no corrective ZMP would ever be executed.
+        """
+        model_com, model_vel = self.com_world()
+        com = model_com + gain * (np.asarray(com_world, float)[:2] - model_com)
+        vel = model_vel + gain * (np.asarray(com_vel_world, float)[:2] - model_vel)
+        if not (np.all(np.isfinite(com)) and np.all(np.isfinite(vel))):
+            raise InvalidRequestError("measured COM state is not finite")
+        self._measured = (com, vel) if gain > 0.0 else None
+
+    def _solve_state(self) -> tuple[FloatArray, FloatArray]:
+        """(IRF, world) states the QP starts from: the planner's own, or with the measured COM."""
+        if self._measured is None:
+            return self.state_irf, self.state_world
+        saved = self.state_irf.copy(), self.state_world.copy()
+        self.set_com(*self._measured)
+        solve = self.state_irf.copy(), self.state_world.copy()
+        self.state_irf, self.state_world = saved
+        self._measured = None
+        return solve
+
     # ----- one cycle ---------------------------------------------------------------------------
     def cycle(self) -> CycleOutput:
         """Plan and apply one control period; returns the setpoint at its end."""
@@ -154,8 +182,12 @@ class TurningWalkPlanner:
         idx = np.minimum(self.k + self.horizon.control_steps, fs.support.size - 1)
         tail = np.minimum(self.k + self.tail_start + np.arange(self.tail_count), fs.support.size - 1)
         fallback = ""
+        state_irf, state_world = self._solve_state()
         try:
-            solutions = self._solve_world(idx, tail) if self.model == "world" else self._solve_irf(idx, tail)
+            if self.model == "world":
+                solutions = self._solve_world(idx, tail, state_world)
+            else:
+                solutions = self._solve_irf(idx, tail, state_irf)
             self._last = (self.k, solutions)
             u = np.array([s.u[0] for s in solutions]) if self.model != "world" else solutions[0].u[0]
             solve_s = sum(s.solve_time_s for s in solutions)
@@ -167,10 +199,12 @@ class TurningWalkPlanner:
         out = self._output(solve_s, start, fallback)
         return out
 
-    def _solve_irf(self, idx: NDArray[np.intp], tail: NDArray[np.intp]) -> list[MpcSolution]:
+    def _solve_irf(
+        self, idx: NDArray[np.intp], tail: NDArray[np.intp], state: FloatArray
+    ) -> list[MpcSolution]:
         fs = self.footsteps
         lateral, forward = self.axes
-        sy = self.state_irf[1]
+        sy = state[1]
         sol_y = forward.solve(
             sy,
             np.zeros(idx.size),
@@ -188,7 +222,7 @@ class TurningWalkPlanner:
         else:
             shift = np.zeros(idx.size)
         sol_x = lateral.solve(
-            self.state_irf[0],
+            state[0],
             shift,
             np.zeros(idx.size),
             fs.zmp_ref[idx, 0],
@@ -219,10 +253,12 @@ class TurningWalkPlanner:
         heading = fs.path.heading(arc)
         self.vel_ref_world = fs.vel_ref[:, 1, None] * np.stack([np.cos(heading), np.sin(heading)], axis=1)
 
-    def _solve_world(self, idx: NDArray[np.intp], tail: NDArray[np.intp]) -> list[MpcSolution]:
+    def _solve_world(
+        self, idx: NDArray[np.intp], tail: NDArray[np.intp], state: FloatArray
+    ) -> list[MpcSolution]:
         tail_value = self.tail_w @ self.zmp_ref_world[tail]
         sol = self.world.solve(
-            self.state_world,
+            state,
             self.vel_ref_world[idx],
             self.zmp_ref_world[idx],
             self.normals[idx],

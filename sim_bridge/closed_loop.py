@@ -72,36 +72,41 @@ class SimResult:
     steps_completed: int
     wall_s: float
     sim_s: float
+    planner_error: str = ""  # why the walk stopped early without a fall (the MPC had no solution)
 
     @property
     def realtime_factor(self) -> float:
         return self.sim_s / self.wall_s if self.wall_s > 0 else math.inf
 
 
-def zmp_on_plan(sample: SimSample, soles_planned: dict[str, tuple[FloatArray, float]]) -> FloatArray | None:
-    """The force-sensor ZMP placed on the planned footholds (world, m), as the robot itself sees it.
+def on_plan(
+    sample: SimSample,
+    soles_planned: dict[str, tuple[FloatArray, float]],
+    point: FloatArray,
+    velocity: FloatArray,
+) -> tuple[FloatArray, FloatArray] | None:
+    """A measured point and velocity (world xy) placed on the planned footholds, as the robot sees it.
 
-    The sensors measure the ZMP relative to the soles; a robot knows where its soles are only from
-    its plan (it has no absolute position). So each loaded sole's share of the ZMP is carried from
-    the measured sole pose to the planned one, weighted by the sole's vertical force. A drift of
-    the whole robot over the floor (its feet land a few mm short of the plan each step) then does
-    not count as ZMP error; the world ZMP is logged too.
+    The robot knows where its soles are only from its plan (it has no absolute position), and it
+    senses the ZMP and its COM relative to the soles. So the point's offset from each loaded sole is
+    carried from the measured sole pose to the planned one, weighted by the sole's vertical force.
+    A drift of the whole robot over the floor (its feet land a few mm short of the plan each step)
+    then counts neither as ZMP error nor as COM error; the world values are logged too.
     """
-    if sample.zmp is None:
-        return None
-    total, point = 0.0, np.zeros(2)
+    total, placed, turned = 0.0, np.zeros(2), np.zeros(2)
     for side in SIDES:
         fz = float(sample.wrench[side][2])
         if fz <= 0.0:
             continue
-        measured = sample.sole[side]
         planned, yaw = soles_planned[side]
-        measured_yaw = float(np.arctan2(sample.sole_rotation[side][1, 0], sample.sole_rotation[side][0, 0]))
-        turn = yaw - measured_yaw
+        rot = sample.sole_rotation[side]
+        turn = yaw - float(np.arctan2(rot[1, 0], rot[0, 0]))
         c, s = np.cos(turn), np.sin(turn)
-        point += fz * (planned[:2] + np.array([[c, -s], [s, c]]) @ (sample.zmp - measured[:2]))
+        rz = np.array([[c, -s], [s, c]])
+        placed += fz * (planned[:2] + rz @ (np.asarray(point)[:2] - sample.sole[side][:2]))
+        turned += fz * (rz @ np.asarray(velocity)[:2])
         total += fz
-    return point / total if total > 0.0 else None
+    return (placed / total, turned / total) if total > 0.0 else None
 
 
 def _fell(sample: SimSample, config: Config) -> str:
@@ -133,12 +138,17 @@ class ClosedLoop:
         return self.commander.command(t["com"], t["zmp"], t["yaw"], t["soles"], t["stance"], sample.pelvis)
 
     def _feed_back(self, sample: SimSample) -> None:
-        """Start the MPC from the measured COM state (blended with the model by com_feedback_gain)."""
+        """Start the MPC from the measured COM state (blended with the model by com_feedback_gain),
+        placed on the planned footholds."""
         gain = self.config.sim.com_feedback_gain
         if gain <= 0.0:
             return
-        com, vel = self.planner.com_world()
-        self.planner.set_com(com + gain * (sample.com[:2] - com), vel + gain * (sample.com_vel[:2] - vel))
+        t = self.planner.t
+        measured = on_plan(
+            sample, {s: self.footsteps.foot_state(s, t) for s in SIDES}, sample.com, sample.com_vel
+        )
+        if measured is not None:
+            self.planner.measure_com(*measured, gain)
 
     def close(self) -> None:
         self.sim.close()
@@ -154,10 +164,15 @@ class ClosedLoop:
         fall_reason = ""
         steps_done = 0
         sim_s = 0.0
+        planner_error = ""
         while not self.planner.done:
-            self._feed_back(sample)
-            out = self.planner.cycle()
-            command = self._command(out, sample)
+            try:
+                self._feed_back(sample)
+                out = self.planner.cycle()
+                command = self._command(out, sample)
+            except IrfGaitError as exc:  # the walk stops here; the log up to now stays valid
+                planner_error = str(exc)
+                break
             sim.command(command)
             sample = sim.step()
             sim_s += sim.dt
@@ -169,20 +184,21 @@ class ClosedLoop:
         wall = time.perf_counter() - start
         return SimResult(
             config, self.planner.model, self.footsteps, log, bool(fall_reason), fall_reason, steps_done, wall,
-            sim_s + config.sim.settle_s,
+            sim_s + config.sim.settle_s, planner_error,
         )  # fmt: skip
 
     def _record(self, log: SimLog, out: CycleOutput, sample: SimSample, command: JointCommand) -> None:
         ik = command.ik
         path = self.footsteps.path
         meas = sample.zmp if sample.zmp is not None else np.array([np.nan, np.nan])
-        on_plan = zmp_on_plan(sample, {side: self.footsteps.foot_state(side, out.t) for side in SIDES})
+        planned = {side: self.footsteps.foot_state(side, out.t) for side in SIDES}
+        zmp = on_plan(sample, planned, sample.zmp, np.zeros(2)) if sample.zmp is not None else None
         log.t.append(out.t)
         log.zmp_ref.append(out.zmp)
         log.zmp_ref_irf.append(out.zmp_irf)
         log.zmp_meas.append(meas)
         try:
-            meas_irf = path.to_irf(on_plan, out.zmp_irf[1]) if on_plan is not None else np.full(2, np.nan)
+            meas_irf = path.to_irf(zmp[0], out.zmp_irf[1]) if zmp is not None else np.full(2, np.nan)
         except IrfGaitError:  # a measured ZMP past the turn centre (the robot is falling)
             meas_irf = np.array([np.nan, np.nan])
         log.zmp_meas_irf.append(meas_irf)
@@ -210,11 +226,12 @@ def run_sim(config: Config, model: str | None = None, gui: bool = False) -> SimR
         loop.close()
 
 
-def zmp_errors(result: SimResult) -> dict[str, float]:
-    """RMS of measured minus planned ZMP in the IRF (lateral x, forward y), over valid samples."""
+def zmp_errors(result: SimResult, t_end: float = math.inf) -> dict[str, float]:
+    """RMS of measured minus planned ZMP in the IRF (lateral x, forward y), over valid samples up to
+    ``t_end`` (s)."""
     ref = np.array(result.log.zmp_ref_irf)
     meas = np.array(result.log.zmp_meas_irf)
-    ok = np.all(np.isfinite(meas), axis=1)
+    ok = np.all(np.isfinite(meas), axis=1) & (np.array(result.log.t) <= t_end)
     if not np.any(ok):
         return {"zmp_err_lateral_rms_m": math.nan, "zmp_err_forward_rms_m": math.nan}
     err = meas[ok] - ref[ok]
@@ -222,4 +239,18 @@ def zmp_errors(result: SimResult) -> dict[str, float]:
         "zmp_err_lateral_rms_m": float(np.sqrt(np.mean(err[:, 0] ** 2))),
         "zmp_err_forward_rms_m": float(np.sqrt(np.mean(err[:, 1] ** 2))),
         "zmp_err_lateral_mean_m": float(np.mean(err[:, 0])),
+    }
+
+
+def compare_lateral(result: SimResult, baseline: SimResult) -> dict[str, float]:
+    """Lateral ZMP error RMS of two walks over the time both lasted (a walk that fell ends early, and
+    its last moments would otherwise weigh on one side only)."""
+    t_end = min(result.log.t[-1], baseline.log.t[-1]) if result.log.t and baseline.log.t else 0.0
+    mine = zmp_errors(result, t_end)["zmp_err_lateral_rms_m"]
+    theirs = zmp_errors(baseline, t_end)["zmp_err_lateral_rms_m"]
+    return {
+        "window_end_s": t_end,
+        f"{result.model}_lateral_rms_m": mine,
+        f"{baseline.model}_lateral_rms_m": theirs,
+        "ratio": theirs / mine if mine > 0 else math.nan,
     }

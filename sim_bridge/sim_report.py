@@ -27,6 +27,7 @@ def sim_summary(result: SimResult) -> dict[str, Any]:
         **gait_summary(result.config),
         "fell": result.fell,
         "fall_reason": result.fall_reason,
+        "planner_error": result.planner_error,
         "steps_completed": result.steps_completed,
         **zmp_errors(result),
         "realtime_factor": result.realtime_factor,

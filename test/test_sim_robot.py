@@ -123,3 +123,18 @@ def test_closed_loop_turning_walk_stands_and_its_log_is_self_consistent() -> Non
             errors.append(np.subtract(meas, data["cop_contact"][i]))
     rms = np.sqrt(np.mean(np.sum(np.array(errors) ** 2, axis=1)))
     assert len(errors) > 100 and rms < 0.01, (len(errors), rms)
+
+
+def test_plain_lip_strays_at_least_twice_as_far_laterally_on_the_fast_turn() -> None:
+    """The paper's Figs 18/19 on the simulated robot: at 2 km/h, r 0.67 m, the measured lateral ZMP
+    follows the IRF plan, and strays from the LIP plan by about v^2 h / (g r)."""
+    from irf_gait_ros.config import with_gait
+    from sim_bridge.closed_loop import compare_lateral, run_sim
+
+    # Five steps: the walk reaches its full speed (a shorter one slows down for its end).
+    config = with_gait(CONFIG, steps=5, step_duration_s=0.6, radius_m=0.67)
+    irf, lip = run_sim(config, "irf"), run_sim(config, "lip")
+    assert not irf.fell
+    comparison = compare_lateral(irf, lip)
+    assert comparison["window_end_s"] > 2.5
+    assert comparison["ratio"] >= 2.0, comparison
