@@ -46,8 +46,12 @@ sim:
   # lands where the plan puts it. Without it the swing leg's reaction tilts the pelvis ~0.07 rad.
   attitude_stiffness_nm_per_rad: 1000.0
   attitude_damping_nms_per_rad: 20.0
-  # How much of the measured COM state the MPC starts from each cycle (1 = the measurement alone,
-  # 0 = the planner's own model); see the README for what each value does on this robot.
+  # How much of the measured COM state (placed on the planned footholds) each cycle's MPC starts
+  # from: model + gain (measured - model); the planner's own LIP state, which the joints track, is
+  # not overwritten. Measured at 2 km/h, r 0.67 m: 0 walks with 3.0 cm lateral ZMP error RMS, 0.1
+  # with 3.4 cm, 0.3 with 4.0 cm, and 1 falls in the third step: this robot tracks its COM with
+  # its joints, so the MPC's corrective ZMP is executed only through the COM it plans, a cycle
+  # late, and the feedback adds the servo lag to the plan. So the default is 0 (README).
   com_feedback_gain: 0.0
   # Physics.
   physics_substeps: 8            # per 4 ms control period: 0.5 ms physics steps
