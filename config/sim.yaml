@@ -36,9 +36,10 @@ sim:
   # position control). 800 N m/rad gives the bent leg about 2e4 N/m vertically, so that millimetre
   # is some 20 N; the feedforward carries the weight, so the joints still track to about 0.01 rad.
   leg_stiffness_nm_per_rad: 800.0
-  # 20 N m s/rad damps the stance leg; the explicit damping is stable while D dt / I < 2 for the
-  # lightest link it moves (a foot in the air, I ~ 0.007 kg m^2 about the ankle, dt 0.5 ms).
-  leg_damping_nms_per_rad: 20.0
+  # Explicit damping is stable while D dt / I < 2 for the lightest link it moves: a foot in the air,
+  # I ~ 0.007 kg m^2 about the ankle, so D < 14 at dt = 1 ms (4 substeps). 6 keeps a margin; 20 at
+  # 8 substeps walks as well (measured) at half the realtime factor.
+  leg_damping_nms_per_rad: 6.0
   upper_body_stiffness_nm_per_rad: 200.0
   upper_body_damping_nms_per_rad: 2.0
   # Pelvis attitude control (sim_bridge/commander.py): the stance leg(s) add the joint torques of a
@@ -54,7 +55,7 @@ sim:
   # late, and the feedback adds the servo lag to the plan. So the default is 0 (README).
   com_feedback_gain: 0.0
   # Physics.
-  physics_substeps: 8            # per 4 ms control period: 0.5 ms physics steps
+  physics_substeps: 4            # per 4 ms control period: 1 ms physics steps
   solver_iterations: 60
   friction: 1.0                  # sole-ground Coulomb friction
   spinning_friction: 0.03        # m; resists yaw slip of a foot on the ground
@@ -62,3 +63,8 @@ sim:
   contact_damping: 3.0e3         # N s/m
   settle_s: 1.0                  # standing still before the walk starts
   fall_height_m: 0.55            # the base below this height = fallen
+  fall_tilt_rad: 0.8             # or the pelvis tilted this far from level (a tumbling robot bounces back up)
+  # Walks are compared (irf vs lip) only while both are upright: within this tilt of level. A robot
+  # that is tipping over has its ZMP at a sole edge whatever was planned (measured: a walking robot
+  # stays within 0.05 rad; one that falls passes 0.2 rad some 0.3 s before its pelvis drops).
+  upright_tilt_rad: 0.2

@@ -195,6 +195,8 @@ class SimConfig:
     contact_damping: float = _pos("contact damping", "N s/m")
     settle_s: float = field(metadata=_num(0.0, 10.0, "s", "standing before the walk", read_only=True))
     fall_height_m: float = _len("base height below which the robot has fallen")
+    fall_tilt_rad: float = _pos("pelvis tilt beyond which the robot has fallen", "rad", hi=3.2)
+    upright_tilt_rad: float = _pos("pelvis tilt within which the robot counts as upright", "rad", hi=3.2)
 
 
 @dataclass(frozen=True)

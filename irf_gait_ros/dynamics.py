@@ -73,7 +73,7 @@ def reference_wrenches(
         local = np.clip(rot.T @ (zmp - base), -half, half)
         arm = np.array([*(rot @ local), -centre[2]])  # from the sole centre to the point on the ground
         force = shares[side] * total
-        out[side] = np.concatenate([force, np.cross(arm, force)])
+        out[side] = np.concatenate([force, pin.skew(arm) @ force])  # arm x force; np.cross is slow here
     return out
 
 

@@ -59,6 +59,7 @@ class SimLog:
     ik_position_error_m: list[float] = field(default_factory=list)
     ik_orientation_error_rad: list[float] = field(default_factory=list)
     joint_torque: list[FloatArray] = field(default_factory=list)
+    pelvis_tilt: list[float] = field(default_factory=list)
 
 
 @dataclass
@@ -109,9 +110,16 @@ def on_plan(
     return (placed / total, turned / total) if total > 0.0 else None
 
 
+def pelvis_tilt(sample: SimSample) -> float:
+    """Angle (rad) between the pelvis's z axis and the vertical."""
+    return float(np.arccos(np.clip(sample.pelvis.rotation[2, 2], -1.0, 1.0)))
+
+
 def _fell(sample: SimSample, config: Config) -> str:
     if sample.base_pos[2] < config.sim.fall_height_m:
         return f"the pelvis dropped to {sample.base_pos[2]:.2f} m"
+    if pelvis_tilt(sample) > config.sim.fall_tilt_rad:
+        return f"the pelvis tilted {pelvis_tilt(sample):.2f} rad"
     return ""
 
 
@@ -216,6 +224,7 @@ class ClosedLoop:
         log.ik_position_error_m.append(ik.position_error_m)
         log.ik_orientation_error_rad.append(ik.orientation_error_rad)
         log.joint_torque.append(sample.joint_torque)
+        log.pelvis_tilt.append(pelvis_tilt(sample))
 
 
 def run_sim(config: Config, model: str | None = None, gui: bool = False) -> SimResult:
@@ -242,10 +251,20 @@ def zmp_errors(result: SimResult, t_end: float = math.inf) -> dict[str, float]:
     }
 
 
+def upright_until(result: SimResult) -> float:
+    """Time (s) of the last sample before the pelvis first tilted past ``sim.upright_tilt_rad``."""
+    limit = result.config.sim.upright_tilt_rad
+    t = result.log.t
+    for i, tilt in enumerate(result.log.pelvis_tilt):
+        if tilt > limit:
+            return t[i - 1] if i > 0 else 0.0
+    return t[-1] if t else 0.0
+
+
 def compare_lateral(result: SimResult, baseline: SimResult) -> dict[str, float]:
-    """Lateral ZMP error RMS of two walks over the time both lasted (a walk that fell ends early, and
-    its last moments would otherwise weigh on one side only)."""
-    t_end = min(result.log.t[-1], baseline.log.t[-1]) if result.log.t and baseline.log.t else 0.0
+    """Lateral ZMP error RMS of two walks over the time both were upright (a robot that tips over has
+    its ZMP at a sole edge whatever was planned, and a walk that falls ends early)."""
+    t_end = min(upright_until(result), upright_until(baseline))
     mine = zmp_errors(result, t_end)["zmp_err_lateral_rms_m"]
     theirs = zmp_errors(baseline, t_end)["zmp_err_lateral_rms_m"]
     return {

@@ -22,6 +22,10 @@ from sim_bridge.robot_model import SIDES, actuated_joint_names, build_urdf, foot
 
 FloatArray = NDArray[np.float64]
 
+# Gauss-Newton iterations per 4 ms cycle, warm-started from the last cycle's solution: the targets
+# move a few millimetres per cycle, so two leave residuals far below 1 mm and 0.01 rad (measured).
+IK_ITERATIONS_PER_CYCLE = 2
+
 # Standing posture the IK starts from: knees bent (the COM height needs it), arms slightly out.
 NOMINAL_POSTURE = {
     "left_hip_pitch": -0.3,
@@ -113,7 +117,7 @@ class JointCommander:
         sole targets, the stance side (None in double support) and the measured pelvis state."""
         com = np.asarray(com, float)
         zmp = np.asarray(zmp, float)
-        result = self.ik.solve(com, yaw, soles, max_iterations=4)
+        result = self.ik.solve(com, yaw, soles, max_iterations=IK_ITERATIONS_PER_CYCLE)
         com_acc = self.config.robot.omega**2 * (com[:2] - zmp)  # Eq 1 (LIP), m/s^2
         return self._command(result, zmp, com_acc, soles, stance, pelvis, yaw)
 

@@ -19,6 +19,7 @@ over the feet in contact (``F_z`` above a small threshold, so a swinging foot ad
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 FloatArray = NDArray[np.float64]
@@ -41,7 +42,8 @@ def ground_wrench(
     c_s = np.asarray(foot_com, float) - np.asarray(sole_centre, float)
     inertial = foot_mass * (np.asarray(foot_acc, float) - np.asarray(gravity, float))
     force = inertial - fs
-    moment = np.cross(c_s, inertial) - ms - np.cross(a_s, fs)
+    # Cross products as skew matrices: np.cross costs ~0.1 ms per 3-vector call here.
+    moment = pin.skew(c_s) @ inertial - ms - pin.skew(a_s) @ fs
     return np.concatenate([force, moment])
 
 
