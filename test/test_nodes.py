@@ -5,12 +5,12 @@ import math
 import numpy as np
 import pytest
 from geometry_msgs.msg import PointStamped, Twist
-from irf_gait_msgs.msg import GaitSetpoint, PlannerStatus, TurnCommand
+from irf_gait_msgs.msg import ComState, GaitSetpoint, PlannerStatus, TurnCommand
 from nav_msgs.msg import Path
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from ros_fixtures import ros_context, spin_until
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import Imu, JointState
 from visualization_msgs.msg import MarkerArray
 
 from irf_gait_ros.planner_node import LATCHED, RELIABLE, PlannerNode
@@ -34,6 +34,9 @@ class Probe:
         self.status: list[tuple[int, str]] = []
         self.setpoints: list[float] = []
         self.joint_commands: list[float] = []
+        self.command_efforts: list[int] = []  # feedforward torques per joint command
+        self.com_heights: list[float] = []
+        self.imu = 0
         self.zmp = 0
         self.paths: list[int] = []
         self.markers: list[int] = []
@@ -46,15 +49,23 @@ class Probe:
             PlannerStatus, "planner_status", lambda m: self.status.append((m.state, m.message)), LATCHED
         )
         n.create_subscription(GaitSetpoint, "gait_setpoint", lambda m: self.setpoints.append(_t(m)), RELIABLE)
-        n.create_subscription(
-            JointState, "joint_commands", lambda m: self.joint_commands.append(_t(m)), RELIABLE
-        )
+        n.create_subscription(JointState, "joint_commands", self._on_joint_command, RELIABLE)
+        heights = self.com_heights
+        n.create_subscription(ComState, "com_state", lambda m: heights.append(m.position.z), RELIABLE)
+        n.create_subscription(Imu, "imu", self._on_imu, RELIABLE)
         n.create_subscription(PointStamped, "zmp_measured", self._on_zmp, RELIABLE)
         self.commands = n.create_publisher(TurnCommand, "turn_command", RELIABLE)
         self.cmd_vel = n.create_publisher(Twist, "cmd_vel", RELIABLE)
 
     def _on_zmp(self, _msg) -> None:
         self.zmp += 1
+
+    def _on_imu(self, _msg) -> None:
+        self.imu += 1
+
+    def _on_joint_command(self, msg: JointState) -> None:
+        self.joint_commands.append(_t(msg))
+        self.command_efforts.append(sum(1 for e in msg.effort if e != 0.0))
 
     def send(self, **fields) -> None:
         self.commands.publish(TurnCommand(**{**FAST_TURN, **fields}))
@@ -91,7 +102,7 @@ def _wait_state(system, state: int, mark: int, timeout_s: float) -> bool:
 
 def test_walk_to_done_with_one_setpoint_per_control_cycle(system) -> None:
     probe = system["probe"]
-    mark, zmp_before = len(probe.status), probe.zmp
+    mark, zmp_before, heights_before = len(probe.status), probe.zmp, len(probe.com_heights)
     probe.send()
     assert _wait_state(system, PlannerStatus.WALKING, mark, 10.0)
     assert _wait_state(system, PlannerStatus.DONE, mark, 120.0), probe.status[-3:]
@@ -102,6 +113,10 @@ def test_walk_to_done_with_one_setpoint_per_control_cycle(system) -> None:
     commands = np.array(probe.joint_commands)
     assert np.mean(np.abs(np.diff(commands) - 0.004) < 0.0005) >= 0.99
     assert probe.zmp - zmp_before > 200  # published whenever a foot carries load
+    # The robot walked over topics without falling: its COM stayed at the walking height, driven by
+    # joint-impedance commands with feedforward torques, with the pelvis IMU in the loop.
+    assert min(probe.com_heights[heights_before:]) > 0.75
+    assert min(probe.command_efforts[-1000:]) >= 12 and probe.imu > 1000
     # For RViz while walking: the MPC's predicted COM (one pose per horizon sample) and the
     # footholds (4 steps + 2 initial) plus the current AZR.
     assert probe.paths and max(probe.paths) == 31
