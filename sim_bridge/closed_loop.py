@@ -9,6 +9,7 @@ the measured ZMP.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from dataclasses import dataclass, field
@@ -46,7 +47,8 @@ class SimLog:
     zmp_ref: list[FloatArray] = field(default_factory=list)
     zmp_ref_irf: list[FloatArray] = field(default_factory=list)
     zmp_meas: list[FloatArray] = field(default_factory=list)
-    zmp_meas_irf: list[FloatArray] = field(default_factory=list)
+    zmp_meas_irf: list[FloatArray] = field(default_factory=list)  # filled after the walk
+    zmp_meas_on_plan: list[FloatArray] = field(default_factory=list)  # world, placed on the plan
     cop_contact: list[FloatArray] = field(default_factory=list)
     com: list[FloatArray] = field(default_factory=list)
     com_ref: list[FloatArray] = field(default_factory=list)
@@ -189,15 +191,31 @@ class ClosedLoop:
             fall_reason = _fell(sample, config)
             if fall_reason:
                 break
-        wall = time.perf_counter() - start
+        wall = time.perf_counter() - start  # the control loop only: the IRF log is made after it
+        log.zmp_meas_irf = self._measured_zmp_irf(log)
         return SimResult(
             config, self.planner.model, self.footsteps, log, bool(fall_reason), fall_reason, steps_done, wall,
             sim_s + config.sim.settle_s, planner_error,
         )  # fmt: skip
 
+    def _measured_zmp_irf(self, log: SimLog) -> list[FloatArray]:
+        """The measured ZMP (on the plan) in the IRF, all samples at once, from the planned ones' y."""
+        if not log.t:
+            return []
+        path = self.footsteps.path
+        points, hints = np.array(log.zmp_meas_on_plan), np.array(log.zmp_ref_irf)[:, 1]
+        irf = np.full_like(points, np.nan)
+        ok = np.all(np.isfinite(points), axis=1)
+        try:
+            irf[ok] = path.to_irf(points[ok], hints[ok])
+        except IrfGaitError:  # some ZMP past the turn centre (a falling robot): point by point
+            for i in np.flatnonzero(ok):
+                with contextlib.suppress(IrfGaitError):
+                    irf[i] = path.to_irf(points[i], hints[i])
+        return list(irf)
+
     def _record(self, log: SimLog, out: CycleOutput, sample: SimSample, command: JointCommand) -> None:
         ik = command.ik
-        path = self.footsteps.path
         meas = sample.zmp if sample.zmp is not None else np.array([np.nan, np.nan])
         planned = {side: self.footsteps.foot_state(side, out.t) for side in SIDES}
         zmp = on_plan(sample, planned, sample.zmp, np.zeros(2)) if sample.zmp is not None else None
@@ -205,11 +223,7 @@ class ClosedLoop:
         log.zmp_ref.append(out.zmp)
         log.zmp_ref_irf.append(out.zmp_irf)
         log.zmp_meas.append(meas)
-        try:
-            meas_irf = path.to_irf(zmp[0], out.zmp_irf[1]) if zmp is not None else np.full(2, np.nan)
-        except IrfGaitError:  # a measured ZMP past the turn centre (the robot is falling)
-            meas_irf = np.array([np.nan, np.nan])
-        log.zmp_meas_irf.append(meas_irf)
+        log.zmp_meas_on_plan.append(zmp[0] if zmp is not None else np.full(2, np.nan))
         log.cop_contact.append(
             sample.cop_contact if sample.cop_contact is not None else np.array([np.nan] * 2)
         )
