@@ -218,6 +218,11 @@ def _write(out: Path, script: DemoScript, summary: dict[str, Any]) -> None:
         f"Planner cycle: p50 {c['p50']:.2f} ms, p99 {c['p99']:.2f} ms, max {c['max']:.2f} ms; "
         f"sim time {summary['sim_time_s']:.1f} s in {summary['wall_s']:.1f} s wall "
         f"(realtime factor {summary['realtime_factor']:.2f}); falls: {summary['falls']}.",
+        "",
+        "The ZMP errors are taken in the world, from the topics: measured (zmp_measured) minus planned",
+        "(gait_setpoint), along and across the heading. They include the robot's drift over the floor,",
+        "which adds up from walk to walk (its feet land a few mm short of the plan each step);",
+        "`irf-gait sim` places the measured ZMP on the planned footholds instead.",
     ]
     (out / "summary.md").write_text("\n".join(lines) + "\n")
     fig, (top, lat) = plt.subplots(1, 2, figsize=(13, 5))
