@@ -1,5 +1,7 @@
 """The simulated BHR-6: Table 1 figures, ankle F/T sensing against the contact points, and the IK."""
 
+import math
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -138,3 +140,28 @@ def test_plain_lip_strays_at_least_twice_as_far_laterally_on_the_fast_turn() -> 
     comparison = compare_lateral(irf, lip)
     assert comparison["window_end_s"] > 2.5
     assert comparison["ratio"] >= 2.0, comparison
+
+
+@pytest.mark.parametrize(
+    ("radius_m", "direction", "step_duration_s"),
+    [
+        (1.06, "right", 1.2),
+        (1.06, "left", 1.2),
+        (0.67, "right", 0.6),
+        (0.67, "left", 0.6),
+        (math.inf, "right", 0.6),
+    ],
+    ids=["1kmh-r1.06-right", "1kmh-r1.06-left", "2kmh-r0.67-right", "2kmh-r0.67-left", "2kmh-straight"],
+)
+def test_irf_walks_twelve_steps_upright(radius_m: float, direction: str, step_duration_s: float) -> None:
+    """Issue 4's acceptance walks: 12 steps of 0.33 m, closed loop, without falling or tipping."""
+    from irf_gait_ros.config import with_gait
+    from sim_bridge.closed_loop import run_sim
+
+    config = with_gait(
+        CONFIG, steps=12, step_length_m=0.33, step_duration_s=step_duration_s, radius_m=radius_m,
+        direction=direction,
+    )  # fmt: skip
+    result = run_sim(config, "irf")
+    assert not result.fell and not result.planner_error and result.steps_completed == 12
+    assert max(result.log.pelvis_tilt) < CONFIG.sim.upright_tilt_rad
