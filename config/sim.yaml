@@ -23,7 +23,7 @@ sim:
   shank_mass_kg: 2.8
   foot_mass_kg: 1.2
   joint_link_mass_kg: 0.25       # each small link between co-located joint axes (hip, ankle, shoulder, neck)
-  # Actuation (position control with torque limits, N m).
+  # Actuation: torque limits (N m) of the joint servos below.
   hip_torque_limit_nm: 200.0
   knee_torque_limit_nm: 250.0
   ankle_torque_limit_nm: 150.0

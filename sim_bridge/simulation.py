@@ -1,10 +1,10 @@
-"""The PyBullet world: the generated robot on a flat floor, position-controlled, with F/T sensing.
+"""The PyBullet world: the generated robot on a flat floor, with joint servos and F/T sensing.
 
 No hidden helpers: the base is free (no constraint holds it up), nothing is teleported after the
-initial placement, no force is applied to the body. Joints are position-controlled with the torque
-limits of ``sim.yaml``; each 4 ms control period runs ``physics_substeps`` physics steps.
+initial placement, no force is applied to the body; only the joint torques move it, within the
+torque limits of ``sim.yaml``. Each 4 ms control period runs ``physics_substeps`` physics steps.
 
-The joints are driven as a torque-controlled robot's joint servos would drive them: at every
+The joints track their commanded angles as a torque-controlled robot's joint servos do: at every
 physics step ``tau = effort + K (q_cmd - q) + D (qdot_cmd - qdot)``, clipped to the torque limits,
 with the gains of ``sim.yaml`` and the command (angle, velocity, feedforward torque) held over the
 control period. PyBullet's own velocity motors are switched off.
