@@ -55,6 +55,9 @@ sim:
   # late, and the feedback adds the servo lag to the plan. So the default is 0 (README).
   com_feedback_gain: 0.0
   # Physics.
+  # irf-gait sim steps the physics in a process of its own while the controller prepares the next
+  # cycle (sim_bridge/physics_process.py): the same walk (to rounding) on two cores.
+  parallel_physics: true
   physics_substeps: 4            # per 4 ms control period: 1 ms physics steps
   solver_iterations: 60
   friction: 1.0                  # sole-ground Coulomb friction

@@ -43,6 +43,10 @@ def _num(
     }
 
 
+def _flag(doc: str) -> dict[str, Any]:
+    return {"flag": True, "doc": doc, "read_only": True}
+
+
 def _choice(choices: tuple[str, ...], doc: str) -> dict[str, Any]:
     return {"choices": choices, "doc": doc, "read_only": False}
 
@@ -185,6 +189,7 @@ class SimConfig:
     com_feedback_gain: float = field(
         metadata=_num(0.0, 1.0, "", "share of the measured COM state", read_only=True)
     )
+    parallel_physics: bool = field(metadata=_flag("run the physics in its own process, beside the control"))
     physics_substeps: int = field(
         metadata=_num(1, 64, "", "physics steps per control period", read_only=True)
     )
@@ -220,6 +225,10 @@ def field_specs(cls: type) -> dict[str, dict[str, Any]]:
 def check_value(section: str, name: str, value: Any, spec: dict[str, Any]) -> Any:
     """Validate and coerce one value against its spec; raise ConfigError with a one-line reason."""
     where = f"{section}.{name}"
+    if "flag" in spec:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{where} must be true or false, got {value!r}")
+        return value
     if "choices" in spec:
         if not isinstance(value, str) or value not in spec["choices"]:
             raise ConfigError(f"{where} must be one of {', '.join(spec['choices'])}, got {value!r}")

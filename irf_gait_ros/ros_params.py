@@ -23,6 +23,8 @@ def _descriptor(name: str, spec: dict[str, Any]) -> ParameterDescriptor:
     descriptor = ParameterDescriptor(
         name=name, description=f"{spec['doc']}{unit}", read_only=bool(spec.get("read_only"))
     )
+    if "flag" in spec:
+        return descriptor
     if "choices" in spec:
         descriptor.additional_constraints = "one of: " + ", ".join(spec["choices"])
         return descriptor

@@ -22,7 +22,8 @@ from irf_gait_ros.config import Config
 from irf_gait_ros.errors import IrfGaitError
 from irf_gait_ros.footsteps import SUPPORT_NAMES, FootstepPlan
 from irf_gait_ros.planner import CycleOutput, TurningWalkPlanner
-from sim_bridge.commander import JointCommand, JointCommander, stance_side
+from sim_bridge.commander import JointCommand, JointCommander, PendingCommand, stance_side
+from sim_bridge.physics_process import PhysicsProcess
 from sim_bridge.robot_model import SIDES
 from sim_bridge.simulation import SimSample, SimulatedRobot
 
@@ -134,7 +135,11 @@ class ClosedLoop:
         self.footsteps = self.planner.footsteps
         self.commander = JointCommander(config)
         self.ik = self.commander.ik
-        self.sim = SimulatedRobot(config, gui=gui)
+        # Physics beside the controller (physics_process.py) unless the MPC needs each new state first.
+        self.parallel = config.sim.parallel_physics and config.sim.com_feedback_gain <= 0.0
+        self.sim: SimulatedRobot | PhysicsProcess = (
+            PhysicsProcess(config, gui) if self.parallel else SimulatedRobot(config, gui=gui)
+        )
         self.com_height = config.robot.com_height_m
         first = self.planner._output(0.0, time.perf_counter(), "")  # the standstill setpoint
         targets = gait_targets(self.footsteps, first, self.com_height)
@@ -144,8 +149,24 @@ class ClosedLoop:
         self.sim.reset(self.stand.ik.q[:3], self.stand.ik.q[3:7], self.stand)
 
     def _command(self, out: CycleOutput, sample: SimSample) -> JointCommand:
+        return self.commander.finish(self._prepare(out), sample.pelvis)
+
+    def _prepare(self, out: CycleOutput) -> PendingCommand:
         t = gait_targets(self.footsteps, out, self.com_height)
-        return self.commander.command(t["com"], t["zmp"], t["yaw"], t["soles"], t["stance"], sample.pelvis)
+        return self.commander.prepare(t["com"], t["zmp"], t["yaw"], t["soles"], t["stance"])
+
+    def _next(self, sample: SimSample | None) -> tuple[CycleOutput, PendingCommand] | str | None:
+        """The next cycle's setpoint and command (without its attitude torque); None at the end of
+        the walk, or the reason the planner failed. ``sample`` is the state the MPC may start from."""
+        if self.planner.done:
+            return None
+        try:
+            if sample is not None:
+                self._feed_back(sample)
+            out = self.planner.cycle()
+            return out, self._prepare(out)
+        except IrfGaitError as exc:  # the walk stops here; the log up to now stays valid
+            return str(exc)
 
     def _feed_back(self, sample: SimSample) -> None:
         """Start the MPC from the measured COM state (blended with the model by com_feedback_gain),
@@ -164,33 +185,42 @@ class ClosedLoop:
         self.sim.close()
 
     def run(self) -> SimResult:
+        """The walk, one control cycle after the other.
+
+        Cycle k+1 is prepared (MPC, IK, feedforward) while the physics of cycle k runs, and finished
+        (attitude torque) with the state cycle k returns. With the MPC fed back on the measured COM,
+        it waits for that state first.
+        """
         config, sim = self.config, self.sim
         log = SimLog()
         start = time.perf_counter()
         sample = sim.read()
         for _ in range(round(config.sim.settle_s / sim.dt)):
-            sim.command(self.stand)
-            sample = sim.step()
-        fall_reason = ""
+            sim.start(self.stand)
+            sample = sim.wait()
+        fall_reason, planner_error = "", ""
         steps_done = 0
         sim_s = 0.0
-        planner_error = ""
-        while not self.planner.done:
-            try:
-                self._feed_back(sample)
-                out = self.planner.cycle()
-                command = self._command(out, sample)
-            except IrfGaitError as exc:  # the walk stops here; the log up to now stays valid
-                planner_error = str(exc)
-                break
-            sim.command(command)
-            sample = sim.step()
+        feedback = config.sim.com_feedback_gain > 0.0
+        upcoming = self._next(sample)
+        while isinstance(upcoming, tuple):
+            out, pending = upcoming
+            command = self.commander.finish(pending, sample.pelvis)
+            sim.start(command)
+            if feedback:
+                sample = sim.wait()
+                upcoming = self._next(sample)
+            else:
+                upcoming = self._next(None)
+                sample = sim.wait()
             sim_s += sim.dt
             self._record(log, out, sample, command)
             steps_done = sum(1 for s in self.footsteps.swings if s.t_end <= out.t + 1e-9)
             fall_reason = _fell(sample, config)
             if fall_reason:
                 break
+        if isinstance(upcoming, str) and not fall_reason:
+            planner_error = upcoming
         wall = time.perf_counter() - start  # the control loop only: the IRF log is made after it
         log.zmp_meas_irf = self._measured_zmp_irf(log)
         return SimResult(

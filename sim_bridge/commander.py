@@ -68,6 +68,15 @@ class PelvisState:
     angular_velocity: FloatArray  # (3,) rad/s
 
 
+@dataclass(frozen=True)
+class PendingCommand:
+    """A command without its attitude torque, which needs the newest IMU reading (see ``finish``)."""
+
+    command: JointCommand
+    shares: dict[str, float]
+    yaw: float
+
+
 def stance_side(support: int) -> str | None:
     """The side carrying the robot in single support (None in double support)."""
     return {SUPPORT_LEFT: "left", SUPPORT_RIGHT: "right"}.get(support)
@@ -102,7 +111,7 @@ class JointCommander:
         """A converged solve with the static feedforward (initial placement and standstills)."""
         result = self.ik.solve(np.asarray(com, float), yaw, soles, max_iterations=100)
         self._q_last, self._v_last = None, np.zeros(self.ik.model.nv)
-        return self._command(result, np.asarray(com, float)[:2], np.zeros(2), soles, None, None, yaw)
+        return self._prepare(result, np.asarray(com, float)[:2], np.zeros(2), soles, None, yaw).command
 
     def command(
         self,
@@ -115,22 +124,46 @@ class JointCommander:
     ) -> JointCommand:
         """The command for one cycle: COM (3, world, m), planned ZMP (2, world, m), COM heading (rad),
         sole targets, the stance side (None in double support) and the measured pelvis state."""
+        return self.finish(self.prepare(com, zmp, yaw, soles, stance), pelvis)
+
+    def prepare(
+        self,
+        com: FloatArray,
+        zmp: FloatArray,
+        yaw: float,
+        soles: dict[str, tuple[FloatArray, float]],
+        stance: str | None,
+    ) -> PendingCommand:
+        """Everything of ``command`` that does not need the robot's state: IK and feedforward."""
         com = np.asarray(com, float)
         zmp = np.asarray(zmp, float)
         result = self.ik.solve(com, yaw, soles, max_iterations=IK_ITERATIONS_PER_CYCLE)
         com_acc = self.config.robot.omega**2 * (com[:2] - zmp)  # Eq 1 (LIP), m/s^2
-        return self._command(result, zmp, com_acc, soles, stance, pelvis, yaw)
+        return self._prepare(result, zmp, com_acc, soles, stance, yaw)
 
-    def _command(
+    def finish(self, pending: PendingCommand, pelvis: PelvisState | None) -> JointCommand:
+        """Add the stance legs' pelvis attitude torque for the measured pelvis state (none: no torque)."""
+        if pelvis is None:
+            return pending.command
+        sim = self.config.sim
+        target = _yaw_matrix(pending.yaw)
+        tilt = target @ pin.log3(target.T @ np.asarray(pelvis.rotation, float))
+        moment = -sim.attitude_stiffness_nm_per_rad * tilt - sim.attitude_damping_nms_per_rad * np.asarray(
+            pelvis.angular_velocity, float
+        )
+        c = pending.command
+        torques = self.dynamics.attitude_torques(c.ik.q, pending.shares, moment)
+        return JointCommand(c.positions, c.velocities, c.efforts + torques, c.ik, c.base_residual)
+
+    def _prepare(
         self,
         result: IkResult,
         zmp: FloatArray,
         com_acc: FloatArray,
         soles: dict[str, tuple[FloatArray, float]],
         stance: str | None,
-        pelvis: PelvisState | None,
         yaw: float,
-    ) -> JointCommand:
+    ) -> PendingCommand:
         model, q = self.ik.model, result.q
         # Velocities and accelerations of the IK's own trajectory, by finite differences.
         if self._q_last is None:
@@ -145,14 +178,5 @@ class JointCommander:
             robot.mass_kg, robot.gravity_mps2, zmp, com_acc, soles, shares, self.sole_half_size
         )
         ff = self.dynamics.feedforward(q, v, a, reference)
-        efforts = ff.torques
-        if pelvis is not None:
-            sim = self.config.sim
-            target = _yaw_matrix(yaw)
-            tilt = target @ pin.log3(target.T @ np.asarray(pelvis.rotation, float))
-            moment = (
-                -sim.attitude_stiffness_nm_per_rad * tilt
-                - sim.attitude_damping_nms_per_rad * np.asarray(pelvis.angular_velocity, float)
-            )
-            efforts = efforts + self.dynamics.attitude_torques(q, shares, moment)
-        return JointCommand(result.joints, v[self.dynamics.v_index], efforts, result, ff.base_residual)
+        command = JointCommand(result.joints, v[self.dynamics.v_index], ff.torques, result, ff.base_residual)
+        return PendingCommand(command, shares, yaw)

@@ -158,6 +158,13 @@ class SimulatedRobot:
         """The joint-impedance command held over the next control period (rad, rad/s, N m)."""
         self.command_arrays(command.positions, command.velocities, command.efforts)
 
+    def start(self, command: JointCommand) -> None:
+        """Set the command of the next control period (the closed loop's interface; ``wait`` steps)."""
+        self.command(command)
+
+    def wait(self) -> SimSample:
+        return self.step()
+
     def command_arrays(self, positions: FloatArray, velocities: FloatArray, efforts: FloatArray) -> None:
         self._targets = np.asarray(positions, float).copy()
         self._target_vel = np.asarray(velocities, float).copy()

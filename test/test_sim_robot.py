@@ -165,3 +165,21 @@ def test_irf_walks_twelve_steps_upright(radius_m: float, direction: str, step_du
     result = run_sim(config, "irf")
     assert not result.fell and not result.planner_error and result.steps_completed == 12
     assert max(result.log.pelvis_tilt) < CONFIG.sim.upright_tilt_rad
+
+
+def test_physics_in_its_own_process_gives_the_same_walk() -> None:
+    """The pipelined loop (physics beside the controller) does the serial loop's work, in its order:
+    the walks agree to rounding (two serial runs differ by ~1e-11 m too: proxsuite's last bits)."""
+    import dataclasses
+
+    from irf_gait_ros.config import with_gait
+    from sim_bridge.closed_loop import run_sim
+
+    config = with_gait(CONFIG, steps=2, step_duration_s=0.6, radius_m=0.67)
+    sims = [dataclasses.replace(config.sim, parallel_physics=flag) for flag in (True, False)]
+    parallel, serial = (run_sim(dataclasses.replace(config, sim=sim), "irf").log for sim in sims)
+    assert len(parallel.t) == len(serial.t) > 500
+    for name in ("zmp_meas", "com", "wrench_left", "wrench_right", "joint_torque"):
+        a, b = np.array(getattr(parallel, name)), np.array(getattr(serial, name))
+        assert np.array_equal(np.isnan(a), np.isnan(b)), name
+        assert np.nanmax(np.abs(a - b)) < 1e-6, name

@@ -1,0 +1,120 @@
+"""The simulated robot in a process of its own, so physics runs beside the controller.
+
+The controller's work for the next control cycle (MPC, IK, inverse dynamics) does not need the
+robot's newest state, only its last touch (the pelvis attitude torque) does. So while this process
+steps the physics of cycle ``k``, the caller prepares cycle ``k + 1``, and then finishes it with
+the state that cycle ``k`` returns: the same computations in the same order as one process would
+do them, on two cores. The walk is the same to rounding (``test_sim_robot.py``: ~1e-11 m, as
+between two runs in one process, where proxsuite instances differ in their last bits).
+
+The interface is the one :class:`SimulatedRobot` offers the closed loop: ``reset``, ``read``,
+``start`` (send a command; the physics starts) and ``wait`` (its sample).
+"""
+
+from __future__ import annotations
+
+import socket
+import subprocess
+import sys
+from multiprocessing.connection import Connection
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from irf_gait_ros.config import Config
+from irf_gait_ros.errors import IrfGaitError
+from sim_bridge.commander import JointCommand
+from sim_bridge.simulation import SimSample, SimulatedRobot
+
+FloatArray = NDArray[np.float64]
+
+
+def _serve(conn: Connection, config: Config, gui: bool) -> None:
+    """The worker: one SimulatedRobot, driven by (operation, arguments) messages."""
+    robot = SimulatedRobot(config, gui=gui)
+    try:
+        while True:
+            op, args = conn.recv()
+            if op == "close":
+                break
+            if op == "step":
+                robot.command_arrays(*args)
+                conn.send(robot.step())
+            elif op == "reset":
+                robot.reset(*args)
+                conn.send(None)
+            elif op == "read":
+                conn.send(robot.read())
+            elif op == "info":
+                conn.send({"dt": robot.dt, "torque_limits": robot.torque_limits})
+    finally:
+        robot.close()
+        conn.close()
+
+
+class PhysicsProcess:
+    """A SimulatedRobot in a fresh interpreter (``python -m sim_bridge.physics_process``).
+
+    Not multiprocessing's fork (the caller may hold threads, e.g. DDS) nor its spawn (that re-runs
+    the caller's main script): a plain subprocess, with a socket pair for the messages.
+    """
+
+    def __init__(self, config: Config, gui: bool = False) -> None:
+        mine, theirs = socket.socketpair()
+        fd = theirs.fileno()
+        self._process = subprocess.Popen(
+            [sys.executable, "-m", "sim_bridge.physics_process", str(fd)], pass_fds=(fd,)
+        )
+        theirs.close()
+        self._conn = Connection(mine.detach())
+        self._conn.send((config, gui))
+        self._pending = False
+        info = self._call("info")
+        self.dt: float = info["dt"]
+        self.torque_limits: FloatArray = info["torque_limits"]
+
+    def _call(self, op: str, *args: Any) -> Any:
+        self._conn.send((op, args))
+        return self._receive()
+
+    def _receive(self) -> Any:
+        try:
+            return self._conn.recv()
+        except EOFError as exc:
+            raise IrfGaitError("the physics process ended unexpectedly") from exc
+
+    def reset(self, base_position: FloatArray, base_quaternion: FloatArray, stand: JointCommand) -> None:
+        self._call("reset", base_position, base_quaternion, stand)
+
+    def read(self) -> SimSample:
+        return self._call("read")
+
+    def start(self, command: JointCommand) -> None:
+        """Send the command for the next control period; the physics runs while the caller works."""
+        self._conn.send(("step", (command.positions, command.velocities, command.efforts)))
+        self._pending = True
+
+    def wait(self) -> SimSample:
+        """The sample at the end of the period that ``start`` began."""
+        if not self._pending:
+            raise IrfGaitError("wait() without start()")
+        self._pending = False
+        return self._receive()
+
+    def close(self) -> None:
+        if self._process.poll() is None:
+            try:
+                if self._pending:
+                    self.wait()
+                self._conn.send(("close", ()))
+                self._process.wait(timeout=5.0)
+            except (IrfGaitError, OSError, subprocess.TimeoutExpired):
+                self._process.kill()
+                self._process.wait()
+        self._conn.close()
+
+
+if __name__ == "__main__":
+    connection = Connection(int(sys.argv[1]))
+    _serve(connection, *connection.recv())
