@@ -51,13 +51,23 @@ class SimSample:
     cop_contact: FloatArray | None  # contact-point centre of pressure (x, y) from the simulator
 
 
+class _Client(BulletClient):
+    """BulletClient that binds each PyBullet function to its client once, not on every call."""
+
+    def __getattr__(self, name: str):
+        attribute = super().__getattr__(name)
+        if name != "disconnect":
+            self.__dict__[name] = attribute  # found by normal lookup from now on
+        return attribute
+
+
 class SimulatedRobot:
     """One robot in one PyBullet client (DIRECT by default, GUI on request)."""
 
     def __init__(self, config: Config, gui: bool = False, urdf_dir: Path | None = None) -> None:
         self.config = config
         sim = config.sim
-        self.client = BulletClient(connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
+        self.client = _Client(connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
         c = self.client
         self.dt = config.mpc.control_period_s
         self.substeps = sim.physics_substeps
