@@ -35,7 +35,10 @@ def _serve(conn: Connection, config: Config, gui: bool) -> None:
     robot = SimulatedRobot(config, gui=gui)
     try:
         while True:
-            op, args = conn.recv()
+            try:
+                op, args = conn.recv()
+            except (EOFError, ConnectionError):  # the controller is gone: nothing left to simulate
+                break
             if op == "close":
                 break
             if op == "step":
