@@ -20,6 +20,7 @@ Integrating Eq 22 with a vanishing control period converges to it; we evaluate i
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass
 
 import numpy as np
@@ -94,6 +95,8 @@ class ReferencePath:
 
     def segment(self, y: ArrayLike) -> NDArray[np.intp]:
         """Index of the segment that contains arc length ``y``."""
+        if isinstance(y, float):  # the control loop's scalar calls: skip numpy's per-call overhead
+            return np.intp(max(bisect.bisect_right(self.starts, y) - 1, 0))
         return np.clip(np.searchsorted(self.starts, np.asarray(y, float), side="right") - 1, 0, None)
 
     def kappa(self, y: ArrayLike) -> FloatArray:
