@@ -31,8 +31,14 @@ FloatArray = NDArray[np.float64]
 
 
 def _serve(conn: Connection, config: Config, gui: bool) -> None:
-    """The worker: one SimulatedRobot, driven by (operation, arguments) messages."""
-    robot = SimulatedRobot(config, gui=gui)
+    """The worker: one SimulatedRobot, driven by (operation, arguments) messages; each answer is
+    ("ok", value) or ("error", a one-line reason), so the caller raises the worker's own errors."""
+    try:
+        robot = SimulatedRobot(config, gui=gui)
+    except IrfGaitError as exc:
+        conn.send(("error", str(exc)))
+        conn.close()
+        return
     try:
         while True:
             try:
@@ -43,14 +49,14 @@ def _serve(conn: Connection, config: Config, gui: bool) -> None:
                 break
             if op == "step":
                 robot.command_arrays(*args)
-                conn.send(robot.step())
+                conn.send(("ok", robot.step()))
             elif op == "reset":
                 robot.reset(*args)
-                conn.send(None)
+                conn.send(("ok", None))
             elif op == "read":
-                conn.send(robot.read())
+                conn.send(("ok", robot.read()))
             elif op == "info":
-                conn.send({"dt": robot.dt, "torque_limits": robot.torque_limits})
+                conn.send(("ok", {"dt": robot.dt, "torque_limits": robot.torque_limits}))
     finally:
         robot.close()
         conn.close()
@@ -71,21 +77,26 @@ class PhysicsProcess:
         )
         theirs.close()
         self._conn = Connection(mine.detach())
-        self._conn.send((config, gui))
+        self._send((config, gui))
         self._pending = False
         info = self._call("info")
         self.dt: float = info["dt"]
         self.torque_limits: FloatArray = info["torque_limits"]
 
     def _call(self, op: str, *args: Any) -> Any:
-        self._conn.send((op, args))
+        self._send((op, args))
         return self._receive()
 
     def _receive(self) -> Any:
         try:
-            return self._conn.recv()
-        except EOFError as exc:
-            raise IrfGaitError("the physics process ended unexpectedly") from exc
+            status, value = self._conn.recv()
+        except (EOFError, OSError) as exc:
+            self._process.wait(timeout=5.0)
+            code = self._process.returncode
+            raise IrfGaitError(f"the physics process ended unexpectedly (exit code {code})") from exc
+        if status == "error":
+            raise IrfGaitError(value)
+        return value
 
     def reset(self, base_position: FloatArray, base_quaternion: FloatArray, stand: JointCommand) -> None:
         self._call("reset", base_position, base_quaternion, stand)
@@ -95,8 +106,14 @@ class PhysicsProcess:
 
     def start(self, command: JointCommand) -> None:
         """Send the command for the next control period; the physics runs while the caller works."""
-        self._conn.send(("step", (command.positions, command.velocities, command.efforts)))
+        self._send(("step", (command.positions, command.velocities, command.efforts)))
         self._pending = True
+
+    def _send(self, message: tuple) -> None:
+        try:
+            self._conn.send(message)
+        except OSError as exc:
+            raise IrfGaitError(f"the physics process is gone ({exc})") from exc
 
     def wait(self) -> SimSample:
         """The sample at the end of the period that ``start`` began."""

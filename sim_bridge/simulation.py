@@ -12,6 +12,7 @@ control period. PyBullet's own velocity motors are switched off.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,6 +23,7 @@ from numpy.typing import NDArray
 from pybullet_utils.bullet_client import BulletClient
 
 from irf_gait_ros.config import Config
+from irf_gait_ros.errors import IrfGaitError
 from sim_bridge.commander import JointCommand, PelvisState
 from sim_bridge.robot_model import SIDES, actuated_joint_names, foot_link, sensor_joint, write_urdf
 from sim_bridge.sensors import ground_wrench, zmp_from_wrenches
@@ -67,6 +69,9 @@ class SimulatedRobot:
     def __init__(self, config: Config, gui: bool = False, urdf_dir: Path | None = None) -> None:
         self.config = config
         sim = config.sim
+        if gui and not os.environ.get("DISPLAY"):
+            # PyBullet would end the whole process on a failed GUI connection.
+            raise IrfGaitError("the PyBullet window (--gui) needs a display, and DISPLAY is not set")
         self.client = _Client(connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
         c = self.client
         self.dt = config.mpc.control_period_s

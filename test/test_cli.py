@@ -71,3 +71,18 @@ def test_bench_times_the_three_models_on_one_walk(tmp_path: Path) -> None:
             stats = data[model][key]
             assert 0 < stats["p50"] <= stats["p99"] <= stats["max"]
     assert data["cycles"] > 500 and data["horizon_s"] >= 1.2
+
+
+def test_sim_window_without_a_display_is_a_one_line_error(tmp_path: Path) -> None:
+    """PyBullet ends its process on a failed GUI connection; the CLI says why instead."""
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
+    args = [str(BIN), "sim", "--gui", "--steps", "1", "--out", str(tmp_path)]
+    proc = subprocess.run(args, capture_output=True, text=True, env=env)
+    assert proc.returncode == 2, proc.stderr
+    lines = [line for line in proc.stderr.splitlines() if "error" in line]
+    assert lines == [
+        "irf-gait sim: error: the PyBullet window (--gui) needs a display, and DISPLAY is not set"
+    ]
+    assert "Traceback" not in proc.stderr
