@@ -4,7 +4,7 @@ A joint-impedance robot tracks its joint targets only as well as the feedforward
 load; the load of a walking biped is its weight, its accelerations and the ground's wrench on the
 feet. This module gives that feedforward for one control cycle:
 
-1. A reference wrench on each sole from the planned ZMP ``p`` and COM acceleration ``cddot`` (Eq 1,
+1. A reference wrench on each sole from the planned ZMP ``p`` and COM acceleration ``cddot`` (Eq 5,
    the LIP's ``cddot = omega^2 (c - p)``): the total force ``m (g + cddot)`` acts at ``p``; in double
    support it is split by where ``p`` lies between the soles, and each foot's share acts at the
    point of its sole nearest to ``p`` (m, N, world axes, moments about the sole centre).

@@ -138,7 +138,7 @@ class JointCommander:
         com = np.asarray(com, float)
         zmp = np.asarray(zmp, float)
         result = self.ik.solve(com, yaw, soles, max_iterations=IK_ITERATIONS_PER_CYCLE)
-        com_acc = self.config.robot.omega**2 * (com[:2] - zmp)  # Eq 1 (LIP), m/s^2
+        com_acc = self.config.robot.omega**2 * (com[:2] - zmp)  # Eq 5 (LIP, world), m/s^2: the reference only
         return self._prepare(result, zmp, com_acc, soles, stance, yaw)
 
     def finish(self, pending: PendingCommand, pelvis: PelvisState | None) -> JointCommand:
