@@ -52,7 +52,8 @@ sim:
   # not overwritten. Measured at 2 km/h, r 0.67 m: 0 walks with 3.0 cm lateral ZMP error RMS, 0.1
   # with 3.4 cm, 0.3 with 4.0 cm, and 1 falls in the third step: this robot tracks its COM with
   # its joints, so the MPC's corrective ZMP is executed only through the COM it plans, a cycle
-  # late, and the feedback adds the servo lag to the plan. So the default is 0 (README).
+  # late, and the feedback adds the servo lag to the plan. Pushed sideways for 0.1 s mid-walk, the
+  # robot walks on after 70 N at 0 and falls after 40 N at 0.3. So the default is 0 (README).
   com_feedback_gain: 0.0
   # Physics.
   # irf-gait sim steps the physics in a process of its own while the controller prepares the next
