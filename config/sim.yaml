@@ -49,8 +49,8 @@ sim:
   attitude_damping_nms_per_rad: 20.0
   # How much of the measured COM state (placed on the planned footholds) each cycle's MPC starts
   # from: model + gain (measured - model); the planner's own LIP state, which the joints track, is
-  # not overwritten. Measured at 2 km/h, r 0.67 m: 0 walks with 3.0 cm lateral ZMP error RMS, 0.1
-  # with 3.4 cm, 0.3 with 4.0 cm, and 1 falls in the third step: this robot tracks its COM with
+  # not overwritten. Measured at 2 km/h, r 0.67 m: 0 walks with 2.83 cm lateral ZMP error RMS, 0.1
+  # with 3.17 cm, 0.3 falls in the ninth step and 1 in the fourth: this robot tracks its COM with
   # its joints, so the MPC's corrective ZMP is executed only through the COM it plans, a cycle
   # late, and the feedback adds the servo lag to the plan. Pushed sideways for 0.1 s mid-walk, the
   # robot walks on after 70 N at 0 and falls after 40 N at 0.3. So the default is 0 (README).
