@@ -47,6 +47,11 @@ sim:
   # lands where the plan puts it. Without it the swing leg's reaction tilts the pelvis ~0.07 rad.
   attitude_stiffness_nm_per_rad: 1000.0
   attitude_damping_nms_per_rad: 20.0
+  # The same legs push the pelvis horizontally against the COM velocity's deviation from the plan:
+  # F = -D (cdot_measured - cdot_planned). 500 N s/m is 10 /s on the 50 kg robot. It damps the
+  # sideways rocking of double support that the low joint damping leaves. Measured at 2 km/h,
+  # r 0.67 m: 0 / 300 / 600 / 1000 N s/m give 2.83 / 2.18 / 2.26 / 2.49 cm lateral ZMP error RMS.
+  com_damping_ns_per_m: 500.0
   # How much of the measured COM state (placed on the planned footholds) each cycle's MPC starts
   # from: model + gain (measured - model); the planner's own LIP state, which the joints track, is
   # not overwritten. Measured at 2 km/h, r 0.67 m: 0 walks with 2.83 cm lateral ZMP error RMS, 0.1

@@ -186,6 +186,9 @@ class SimConfig:
     attitude_damping_nms_per_rad: float = field(
         metadata=_num(0.0, 1e4, "N m s/rad", "pelvis attitude damping (stance legs)", read_only=True)
     )
+    com_damping_ns_per_m: float = field(
+        metadata=_num(0.0, 1e5, "N s/m", "COM velocity damping (stance legs)", read_only=True)
+    )
     com_feedback_gain: float = field(
         metadata=_num(0.0, 1.0, "", "share of the measured COM state", read_only=True)
     )

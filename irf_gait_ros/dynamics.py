@@ -133,16 +133,25 @@ class InverseDynamics:
             tau -= jac[side].T @ wrench
         return FeedForward(tau[self.v_index], wrenches, residual)
 
-    def attitude_torques(self, q: FloatArray, shares: dict[str, float], moment: FloatArray) -> FloatArray:
-        """Leg joint torques that put ``moment`` (N m, world axes) on the pelvis through the stance feet.
+    def pelvis_torques(
+        self, q: FloatArray, shares: dict[str, float], force: FloatArray, moment: FloatArray
+    ) -> FloatArray:
+        """Leg joint torques that put ``force`` (N) and ``moment`` (N m), world axes, on the pelvis
+        through the feet on the ground, split between them by ``shares``.
 
-        With a sole fixed on the ground the pelvis turns at ``-sum_i axis_i qdot_i`` over that leg's
-        joints, so by virtual work the torques are ``tau_i = -axis_i . moment``, split by ``shares``.
+        With a sole fixed, the pelvis twist (Pinocchio's free-flyer velocity, base frame) follows the
+        leg's joints as ``v_base = -J_b^-1 J_leg qdot`` (``J`` the sole Jacobian). So by virtual work,
+        ``tau = -J_leg^T J_b^-T W`` with ``W`` the pelvis wrench in the base frame.
         """
         tau = np.zeros(len(self.v_index))
         jac = self._jacobians(q)
+        x, y, z, w = (float(v) for v in q[3:7])
+        rotation = pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
+        wrench = rotation.T @ np.stack([np.asarray(force, float), np.asarray(moment, float)], axis=1)
+        wrench = wrench.T.reshape(6)  # [force, moment] in the base frame
         for side, cols in self.leg_columns.items():
-            if shares.get(side, 0.0) > 0.0:
-                axes = jac[side][3:, self.v_index[cols]]  # world joint axes (angular Jacobian columns)
-                tau[cols] = -shares[side] * (axes.T @ np.asarray(moment, float))
+            share = shares.get(side, 0.0)
+            if share > 0.0:
+                sole = jac[side]
+                tau[cols] = -share * (sole[:, self.v_index[cols]].T @ np.linalg.solve(sole[:, :6].T, wrench))
         return tau

@@ -107,6 +107,7 @@ class PlannerNode(Node):
         if not self.use_sim:
             self.create_timer(self.dt, self.on_timer)
         self.pelvis: PelvisState | None = None  # from the pelvis IMU; none yet: no attitude control
+        self.com_velocity: np.ndarray | None = None  # measured (com_state); none yet: no COM damping
         self.zmp_measured: np.ndarray | None = None
         self.joint_positions: dict[str, float] = {}
         self.last_state_wall = time.monotonic()
@@ -176,6 +177,7 @@ class PlannerNode(Node):
         vel = np.array([msg.velocity.x, msg.velocity.y, msg.velocity.z])
         if np.all(np.isfinite(com)) and np.all(np.isfinite(vel)):
             self.session.measured_com(com, vel, self.config.sim.com_feedback_gain)
+            self.com_velocity = vel
         if not self.use_sim:
             return
         if stamp < self.last_stamp - 1e-9:
@@ -213,7 +215,10 @@ class PlannerNode(Node):
             out = step.output
             zmp = out.zmp if out is not None else step.com[:2]  # standing: the ZMP under the COM
             stance = stance_side(out.support) if out is not None else None
-            result = self.commander.command(step.com, zmp, step.yaw, step.feet, stance, self.pelvis)
+            planned_velocity = out.com_vel if out is not None else np.zeros(2)
+            result = self.commander.command(
+                step.com, zmp, step.yaw, step.feet, stance, self.pelvis, planned_velocity, self.com_velocity
+            )
         except IrfGaitError as exc:  # nothing returns garbage: stop walking, keep standing
             self.session.fault(f"planner failed mid-walk: {exc}")
             self.get_logger().error(self.session.message)

@@ -149,11 +149,11 @@ class ClosedLoop:
         self.sim.reset(self.stand.ik.q[:3], self.stand.ik.q[3:7], self.stand)
 
     def _command(self, out: CycleOutput, sample: SimSample) -> JointCommand:
-        return self.commander.finish(self._prepare(out), sample.pelvis)
+        return self.commander.finish(self._prepare(out), sample.pelvis, sample.com_vel)
 
     def _prepare(self, out: CycleOutput) -> PendingCommand:
         t = gait_targets(self.footsteps, out, self.com_height)
-        return self.commander.prepare(t["com"], t["zmp"], t["yaw"], t["soles"], t["stance"])
+        return self.commander.prepare(t["com"], t["zmp"], t["yaw"], t["soles"], t["stance"], out.com_vel)
 
     def _next(self, sample: SimSample | None) -> tuple[CycleOutput, PendingCommand] | str | None:
         """The next cycle's setpoint and command (without its attitude torque); None at the end of
@@ -205,7 +205,7 @@ class ClosedLoop:
         upcoming = self._next(sample)
         while isinstance(upcoming, tuple):
             out, pending = upcoming
-            command = self.commander.finish(pending, sample.pelvis)
+            command = self.commander.finish(pending, sample.pelvis, sample.com_vel)
             sim.start(command)
             if feedback:
                 sample = sim.wait()

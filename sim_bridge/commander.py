@@ -75,6 +75,7 @@ class PendingCommand:
     command: JointCommand
     shares: dict[str, float]
     yaw: float
+    com_velocity: FloatArray  # (2,) planned COM velocity, world, m/s
 
 
 def stance_side(support: int) -> str | None:
@@ -111,7 +112,8 @@ class JointCommander:
         """A converged solve with the static feedforward (initial placement and standstills)."""
         result = self.ik.solve(np.asarray(com, float), yaw, soles, max_iterations=100)
         self._q_last, self._v_last = None, np.zeros(self.ik.model.nv)
-        return self._prepare(result, np.asarray(com, float)[:2], np.zeros(2), soles, None, yaw).command
+        still = np.zeros(2)
+        return self._prepare(result, np.asarray(com, float)[:2], still, soles, None, yaw, still).command
 
     def command(
         self,
@@ -121,10 +123,14 @@ class JointCommander:
         soles: dict[str, tuple[FloatArray, float]],
         stance: str | None,
         pelvis: PelvisState | None = None,
+        com_velocity: FloatArray | None = None,
+        measured_com_velocity: FloatArray | None = None,
     ) -> JointCommand:
         """The command for one cycle: COM (3, world, m), planned ZMP (2, world, m), COM heading (rad),
-        sole targets, the stance side (None in double support) and the measured pelvis state."""
-        return self.finish(self.prepare(com, zmp, yaw, soles, stance), pelvis)
+        sole targets, the stance side (None in double support), the planned COM velocity (2, m/s),
+        and the measured pelvis state and COM velocity (world, m/s)."""
+        pending = self.prepare(com, zmp, yaw, soles, stance, com_velocity)
+        return self.finish(pending, pelvis, measured_com_velocity)
 
     def prepare(
         self,
@@ -133,26 +139,39 @@ class JointCommander:
         yaw: float,
         soles: dict[str, tuple[FloatArray, float]],
         stance: str | None,
+        com_velocity: FloatArray | None = None,
     ) -> PendingCommand:
         """Everything of ``command`` that does not need the robot's state: IK and feedforward."""
         com = np.asarray(com, float)
         zmp = np.asarray(zmp, float)
         result = self.ik.solve(com, yaw, soles, max_iterations=IK_ITERATIONS_PER_CYCLE)
-        com_acc = self.config.robot.omega**2 * (com[:2] - zmp)  # Eq 5 (LIP, world), m/s^2: the reference only
-        return self._prepare(result, zmp, com_acc, soles, stance, yaw)
+        com_acc = self.config.robot.omega**2 * (com[:2] - zmp)  # Eq 5 (LIP, world), m/s^2: the reference
+        velocity = np.zeros(2) if com_velocity is None else np.asarray(com_velocity, float)[:2]
+        return self._prepare(result, zmp, com_acc, soles, stance, yaw, velocity)
 
-    def finish(self, pending: PendingCommand, pelvis: PelvisState | None) -> JointCommand:
-        """Add the stance legs' pelvis attitude torque for the measured pelvis state (none: no torque)."""
-        if pelvis is None:
+    def finish(
+        self,
+        pending: PendingCommand,
+        pelvis: PelvisState | None,
+        measured_com_velocity: FloatArray | None = None,
+    ) -> JointCommand:
+        """Add what needs the robot's newest state, as torques of the legs on the ground: a pelvis
+        attitude moment from the IMU, and a horizontal force that damps the COM velocity's deviation
+        from the plan (each left out without its measurement)."""
+        if pelvis is None and measured_com_velocity is None:
             return pending.command
         sim = self.config.sim
-        target = _yaw_matrix(pending.yaw)
-        tilt = target @ pin.log3(target.T @ np.asarray(pelvis.rotation, float))
-        moment = -sim.attitude_stiffness_nm_per_rad * tilt - sim.attitude_damping_nms_per_rad * np.asarray(
-            pelvis.angular_velocity, float
-        )
+        force, moment = np.zeros(3), np.zeros(3)
+        if pelvis is not None:
+            target = _yaw_matrix(pending.yaw)
+            tilt = target @ pin.log3(target.T @ np.asarray(pelvis.rotation, float))
+            rate = np.asarray(pelvis.angular_velocity, float)
+            moment = -sim.attitude_stiffness_nm_per_rad * tilt - sim.attitude_damping_nms_per_rad * rate
+        if measured_com_velocity is not None:
+            error = np.asarray(measured_com_velocity, float)[:2] - pending.com_velocity
+            force[:2] = -sim.com_damping_ns_per_m * error
         c = pending.command
-        torques = self.dynamics.attitude_torques(c.ik.q, pending.shares, moment)
+        torques = self.dynamics.pelvis_torques(c.ik.q, pending.shares, force, moment)
         return JointCommand(c.positions, c.velocities, c.efforts + torques, c.ik, c.base_residual)
 
     def _prepare(
@@ -163,6 +182,7 @@ class JointCommander:
         soles: dict[str, tuple[FloatArray, float]],
         stance: str | None,
         yaw: float,
+        com_velocity: FloatArray,
     ) -> PendingCommand:
         model, q = self.ik.model, result.q
         # Velocities and accelerations of the IK's own trajectory, by finite differences.
@@ -179,4 +199,4 @@ class JointCommander:
         )
         ff = self.dynamics.feedforward(q, v, a, reference)
         command = JointCommand(result.joints, v[self.dynamics.v_index], ff.torques, result, ff.base_residual)
-        return PendingCommand(command, shares, yaw)
+        return PendingCommand(command, shares, yaw, com_velocity)

@@ -79,8 +79,9 @@ def test_single_support_moves_all_the_load_to_the_stance_foot(setup) -> None:
     assert ff.wrenches["left"][2] == pytest.approx(WEIGHT, rel=1e-9) and ff.base_residual < 1e-8
 
 
-def test_attitude_torques_do_the_work_of_the_moment_on_the_pelvis(setup) -> None:
-    """Virtual work: for any stance-leg motion with the sole fixed, tau . qdot = M . omega_pelvis."""
+def test_pelvis_torques_do_the_work_of_the_wrench_on_the_pelvis(setup) -> None:
+    """Virtual work: for any stance-leg motion with the sole fixed, tau . qdot = F . v + M . omega
+    of the pelvis (world axes)."""
     ik, dyn, q = setup
     model, data = ik.model, ik.model.createData()
     pin.computeJointJacobians(model, data, q)
@@ -88,13 +89,14 @@ def test_attitude_torques_do_the_work_of_the_moment_on_the_pelvis(setup) -> None
     jac = pin.getFrameJacobian(model, data, ik.sole_ids["left"], pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
     cols = dyn.v_index[dyn.leg_columns["left"]]
     rng = np.random.default_rng(3)
-    moment = np.array([12.0, -30.0, 5.0])
-    tau = dyn.attitude_torques(q, {"left": 1.0, "right": 0.0}, moment)
+    force, moment = np.array([40.0, -25.0, 10.0]), np.array([12.0, -30.0, 5.0])
+    tau = dyn.pelvis_torques(q, {"left": 1.0, "right": 0.0}, force, moment)
     assert np.all(tau[dyn.leg_columns["right"]] == 0.0)
     for _ in range(5):
         v = np.zeros(model.nv)
         v[cols] = rng.normal(size=cols.size)
         v[:6] = np.linalg.solve(jac[:, :6], -jac[:, cols] @ v[cols])  # the sole stays still
         base_rotation = data.oMf[ik.base_id].rotation
-        omega_pelvis = base_rotation @ v[3:6]  # Pinocchio's base velocity is in the base frame
-        assert tau @ v[dyn.v_index] == pytest.approx(moment @ omega_pelvis, rel=1e-9)
+        # Pinocchio's free-flyer velocity is the base frame's, at the base origin, in base axes.
+        velocity, omega = base_rotation @ v[:3], base_rotation @ v[3:6]
+        assert tau @ v[dyn.v_index] == pytest.approx(force @ velocity + moment @ omega, rel=1e-9)
