@@ -50,15 +50,17 @@ sim:
   # The same legs push the pelvis horizontally against the COM velocity's deviation from the plan:
   # F = -D (cdot_measured - cdot_planned). 500 N s/m is 10 /s on the 50 kg robot. It damps the
   # sideways rocking of double support that the low joint damping leaves. Measured at 2 km/h,
-  # r 0.67 m: 0 / 300 / 600 / 1000 N s/m give 2.83 / 2.18 / 2.26 / 2.49 cm lateral ZMP error RMS.
+  # r 0.67 m: 0 / 300 / 500 / 600 / 1000 N s/m give 2.83 / 2.18 / 2.22 / 2.26 / 2.49 cm lateral
+  # ZMP error RMS; 2 km/h straight, 3.91 cm at 0 and 0.63 cm at 500.
   com_damping_ns_per_m: 500.0
   # How much of the measured COM state (placed on the planned footholds) each cycle's MPC starts
   # from: model + gain (measured - model); the planner's own LIP state, which the joints track, is
-  # not overwritten. Measured at 2 km/h, r 0.67 m: 0 walks with 2.83 cm lateral ZMP error RMS, 0.1
-  # with 3.17 cm, 0.3 falls in the ninth step and 1 in the fourth: this robot tracks its COM with
-  # its joints, so the MPC's corrective ZMP is executed only through the COM it plans, a cycle
-  # late, and the feedback adds the servo lag to the plan. Pushed sideways for 0.1 s mid-walk, the
-  # robot walks on after 70 N at 0 and falls after 40 N at 0.3. So the default is 0 (README).
+  # not overwritten. Measured at 2 km/h, r 0.67 m: 0 walks with 2.22 cm lateral ZMP error RMS, 0.1
+  # with 2.33 cm, 0.3 with 2.53 cm, and at 1 the MPC finds no solution in the sixth step: this
+  # robot tracks its COM with its joints, so the MPC's corrective ZMP is executed only through the
+  # COM it plans, a cycle late, and the feedback adds the servo lag to the plan. Pushed sideways for
+  # 0.1 s mid-walk, the robot walks on after 150 N at 0 and falls after 100 N at 0.3. So the
+  # default is 0 (README); the COM damping above is the feedback that helps.
   com_feedback_gain: 0.0
   # Physics.
   # irf-gait sim steps the physics in a process of its own while the controller prepares the next
