@@ -135,17 +135,24 @@ class TurningWalkPlanner:
 
     def set_com(self, com_world: FloatArray, com_vel_world: FloatArray) -> None:
         """Replace the COM state by a measurement (world, m and m/s); the ZMP state stays."""
+        self.state_irf, self.state_world = self._state_with_com(com_world, com_vel_world)
+
+    def _state_with_com(
+        self, com_world: FloatArray, com_vel_world: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """Copies of the (IRF, world) states with the COM position and velocity (world) replaced."""
         com_world = np.asarray(com_world, float)[:2]
         com_vel_world = np.asarray(com_vel_world, float)[:2]
         if not (np.all(np.isfinite(com_world)) and np.all(np.isfinite(com_vel_world))):
             raise InvalidRequestError("measured COM state is not finite")
+        state_irf, state_world = self.state_irf.copy(), self.state_world.copy()
         if self.model == "world":
-            self.state_world[:, 0], self.state_world[:, 1] = com_world, com_vel_world
-            return
-        path = self.footsteps.path
-        xy = path.to_irf(com_world, self.state_irf[1, 0])
-        vel = path.velocity_to_irf(xy[0], xy[1], com_vel_world)
-        self.state_irf[:, 0], self.state_irf[:, 1] = xy, vel
+            state_world[:, 0], state_world[:, 1] = com_world, com_vel_world
+        else:
+            path = self.footsteps.path
+            xy = path.to_irf(com_world, state_irf[1, 0])
+            state_irf[:, 0], state_irf[:, 1] = xy, path.velocity_to_irf(xy[0], xy[1], com_vel_world)
+        return state_irf, state_world
 
     def measure_com(self, com_world: FloatArray, com_vel_world: FloatArray, gain: float) -> None:
         """Start the next cycle's MPC from the measured COM state (world, m and m/s), blended as
@@ -167,12 +174,8 @@ class TurningWalkPlanner:
         """(IRF, world) states the QP starts from: the planner's own, or with the measured COM."""
         if self._measured is None:
             return self.state_irf, self.state_world
-        saved = self.state_irf.copy(), self.state_world.copy()
-        self.set_com(*self._measured)
-        solve = self.state_irf.copy(), self.state_world.copy()
-        self.state_irf, self.state_world = saved
-        self._measured = None
-        return solve
+        measured, self._measured = self._measured, None
+        return self._state_with_com(*measured)
 
     # ----- one cycle ---------------------------------------------------------------------------
     def cycle(self) -> CycleOutput:

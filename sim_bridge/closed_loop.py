@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from irf_gait_ros.config import Config
+from irf_gait_ros.dynamics import SoleTargets
 from irf_gait_ros.errors import IrfGaitError
 from irf_gait_ros.footsteps import SUPPORT_NAMES, FootstepPlan
 from irf_gait_ros.planner import CycleOutput, TurningWalkPlanner
@@ -85,7 +86,7 @@ class SimResult:
 
 def on_plan(
     sample: SimSample,
-    soles_planned: dict[str, tuple[FloatArray, float]],
+    soles_planned: SoleTargets,
     point: FloatArray,
     velocity: FloatArray,
 ) -> tuple[FloatArray, FloatArray] | None:
@@ -136,9 +137,9 @@ class ClosedLoop:
         self.commander = JointCommander(config)
         self.ik = self.commander.ik
         # Physics beside the controller (physics_process.py) unless the MPC needs each new state first.
-        self.parallel = config.sim.parallel_physics and config.sim.com_feedback_gain <= 0.0
+        parallel = config.sim.parallel_physics and config.sim.com_feedback_gain <= 0.0
         self.sim: SimulatedRobot | PhysicsProcess = (
-            PhysicsProcess(config, gui) if self.parallel else SimulatedRobot(config, gui=gui)
+            PhysicsProcess(config, gui) if parallel else SimulatedRobot(config, gui=gui)
         )
         self.com_height = config.robot.com_height_m
         first = self.planner._output(0.0, time.perf_counter(), "")  # the standstill setpoint
@@ -148,23 +149,21 @@ class ClosedLoop:
             raise IrfGaitError("the standing posture is out of reach of the IK")
         self.sim.reset(self.stand.ik.q[:3], self.stand.ik.q[3:7], self.stand)
 
-    def _command(self, out: CycleOutput, sample: SimSample) -> JointCommand:
-        return self.commander.finish(self._prepare(out), sample.pelvis, sample.com_vel)
-
-    def _prepare(self, out: CycleOutput) -> PendingCommand:
-        t = gait_targets(self.footsteps, out, self.com_height)
-        return self.commander.prepare(t["com"], t["zmp"], t["yaw"], t["soles"], t["stance"], out.com_vel)
-
-    def _next(self, sample: SimSample | None) -> tuple[CycleOutput, PendingCommand] | str | None:
-        """The next cycle's setpoint and command (without its attitude torque); None at the end of
-        the walk, or the reason the planner failed. ``sample`` is the state the MPC may start from."""
+    def _next(self, sample: SimSample | None) -> tuple[CycleOutput, PendingCommand, SoleTargets] | str | None:
+        """The next cycle's setpoint, its command (without the torques that need the robot's state)
+        and its sole targets; None at the end of the walk, or the reason the planner failed.
+        ``sample`` is the state the MPC may start from."""
         if self.planner.done:
             return None
         try:
             if sample is not None:
                 self._feed_back(sample)
             out = self.planner.cycle()
-            return out, self._prepare(out)
+            t = gait_targets(self.footsteps, out, self.com_height)
+            pending = self.commander.prepare(
+                t["com"], t["zmp"], t["yaw"], t["soles"], t["stance"], out.com_vel
+            )
+            return out, pending, t["soles"]
         except IrfGaitError as exc:  # the walk stops here; the log up to now stays valid
             return str(exc)
 
@@ -204,7 +203,7 @@ class ClosedLoop:
         feedback = config.sim.com_feedback_gain > 0.0
         upcoming = self._next(sample)
         while isinstance(upcoming, tuple):
-            out, pending = upcoming
+            out, pending, soles = upcoming
             command = self.commander.finish(pending, sample.pelvis, sample.com_vel)
             sim.start(command)
             if feedback:
@@ -214,7 +213,7 @@ class ClosedLoop:
                 upcoming = self._next(None)
                 sample = sim.wait()
             sim_s += sim.dt
-            self._record(log, out, sample, command)
+            self._record(log, out, sample, command, soles)
             steps_done = sum(1 for s in self.footsteps.swings if s.t_end <= out.t + 1e-9)
             fall_reason = _fell(sample, config)
             if fall_reason:
@@ -244,11 +243,12 @@ class ClosedLoop:
                     irf[i] = path.to_irf(points[i], hints[i])
         return list(irf)
 
-    def _record(self, log: SimLog, out: CycleOutput, sample: SimSample, command: JointCommand) -> None:
+    def _record(
+        self, log: SimLog, out: CycleOutput, sample: SimSample, command: JointCommand, soles: SoleTargets
+    ) -> None:
         ik = command.ik
         meas = sample.zmp if sample.zmp is not None else np.array([np.nan, np.nan])
-        planned = {side: self.footsteps.foot_state(side, out.t) for side in SIDES}
-        zmp = on_plan(sample, planned, sample.zmp, np.zeros(2)) if sample.zmp is not None else None
+        zmp = on_plan(sample, soles, sample.zmp, np.zeros(2)) if sample.zmp is not None else None
         log.t.append(out.t)
         log.zmp_ref.append(out.zmp)
         log.zmp_ref_irf.append(out.zmp_irf)

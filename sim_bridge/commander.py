@@ -15,7 +15,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from irf_gait_ros.config import Config
-from irf_gait_ros.dynamics import InverseDynamics, reference_wrenches, support_shares
+from irf_gait_ros.dynamics import InverseDynamics, SoleTargets, reference_wrenches, support_shares
 from irf_gait_ros.footsteps import SUPPORT_LEFT, SUPPORT_RIGHT
 from irf_gait_ros.kinematics import IkResult, WholeBodyIk
 from sim_bridge.robot_model import SIDES, actuated_joint_names, build_urdf, foot_link
@@ -108,7 +108,7 @@ class JointCommander:
         self._q_last: FloatArray | None = None
         self._v_last = np.zeros(self.ik.model.nv)
 
-    def stand(self, com: FloatArray, yaw: float, soles: dict[str, tuple[FloatArray, float]]) -> JointCommand:
+    def stand(self, com: FloatArray, yaw: float, soles: SoleTargets) -> JointCommand:
         """A converged solve with the static feedforward (initial placement and standstills)."""
         result = self.ik.solve(np.asarray(com, float), yaw, soles, max_iterations=100)
         self._q_last, self._v_last = None, np.zeros(self.ik.model.nv)
@@ -120,7 +120,7 @@ class JointCommander:
         com: FloatArray,
         zmp: FloatArray,
         yaw: float,
-        soles: dict[str, tuple[FloatArray, float]],
+        soles: SoleTargets,
         stance: str | None,
         pelvis: PelvisState | None = None,
         com_velocity: FloatArray | None = None,
@@ -137,7 +137,7 @@ class JointCommander:
         com: FloatArray,
         zmp: FloatArray,
         yaw: float,
-        soles: dict[str, tuple[FloatArray, float]],
+        soles: SoleTargets,
         stance: str | None,
         com_velocity: FloatArray | None = None,
     ) -> PendingCommand:
@@ -179,7 +179,7 @@ class JointCommander:
         result: IkResult,
         zmp: FloatArray,
         com_acc: FloatArray,
-        soles: dict[str, tuple[FloatArray, float]],
+        soles: SoleTargets,
         stance: str | None,
         yaw: float,
         com_velocity: FloatArray,
