@@ -22,9 +22,9 @@ setup(
     tests_require=["pytest"],
     entry_points={
         "console_scripts": [
-            "irf_planner = irf_gait_ros.planner_node:main",
+            "irf_planner = irf_gait_ros.ros.planner_node:main",
             "irf_sim_bridge = sim_bridge.bridge_node:main",
-            "irf-gait = irf_gait_ros.cli:main",
+            "irf-gait = irf_gait_ros.tools.cli:main",
         ],
     },
 )

@@ -1,5 +1,6 @@
 # The simulated BHR-6 body (built to Table 1 in robot.yaml) and the PyBullet physics.
-# All link figures live here; sim_bridge/robot_model.py generates the URDF from them.
+# All link figures live here; irf_gait_ros/robot/description.py lays them out as the URDF.
+# The controller's gains are in control.yaml.
 sim:
   # Segment lengths (m). Sole to ankle + shank + thigh = 0.84 m hip height with straight legs; the
   # head top is at 0.84 + waist + torso + neck-to-head-centre + head radius = 1.65 m (Table 1).
@@ -42,29 +43,10 @@ sim:
   leg_damping_nms_per_rad: 6.0
   upper_body_stiffness_nm_per_rad: 200.0
   upper_body_damping_nms_per_rad: 2.0
-  # Pelvis attitude control (sim_bridge/commander.py): the stance leg(s) add the joint torques of a
-  # moment -K log(R_ref^T R) - D omega on the pelvis, so the body stays level and the swing foot
-  # lands where the plan puts it. Without it the swing leg's reaction tilts the pelvis ~0.07 rad.
-  attitude_stiffness_nm_per_rad: 1000.0
-  attitude_damping_nms_per_rad: 20.0
-  # The same legs push the pelvis horizontally against the COM velocity's deviation from the plan:
-  # F = -D (cdot_measured - cdot_planned). 500 N s/m is 10 /s on the 50 kg robot. It damps the
-  # sideways rocking of double support that the low joint damping leaves. Measured at 2 km/h,
-  # r 0.67 m: 0 / 300 / 500 / 600 / 1000 N s/m give 2.83 / 2.18 / 2.22 / 2.26 / 2.49 cm lateral
-  # ZMP error RMS; 2 km/h straight, 3.91 cm at 0 and 0.63 cm at 500.
-  com_damping_ns_per_m: 500.0
-  # How much of the measured COM state (placed on the planned footholds) each cycle's MPC starts
-  # from: model + gain (measured - model); the planner's own LIP state, which the joints track, is
-  # not overwritten. Measured at 2 km/h, r 0.67 m: 0 walks with 2.22 cm lateral ZMP error RMS, 0.1
-  # with 2.33 cm, 0.3 with 2.53 cm, and at 1 the MPC finds no solution in the sixth step: this
-  # robot tracks its COM with its joints, so the MPC's corrective ZMP is executed only through the
-  # COM it plans, a cycle late, and the feedback adds the servo lag to the plan. Pushed sideways for
-  # 0.1 s mid-walk, the robot walks on after 150 N at 0 and falls after 100 N at 0.3. So the
-  # default is 0 (README); the COM damping above is the feedback that helps.
-  com_feedback_gain: 0.0
   # Physics.
   # irf-gait sim steps the physics in a process of its own while the controller prepares the next
-  # cycle (sim_bridge/physics_process.py): the same walk (to rounding) on two cores.
+  # cycle (sim_bridge/physics_process.py): the same walk (to rounding) on two cores. With
+  # control.com_feedback_gain > 0 the MPC needs each new state before it plans, and the loop is serial.
   parallel_physics: true
   physics_substeps: 4            # per 4 ms control period: 1 ms physics steps
   solver_iterations: 60

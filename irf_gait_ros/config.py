@@ -18,7 +18,7 @@ import yaml
 
 from irf_gait_ros.errors import ConfigError
 
-_MODELS = ("irf", "lip", "world")
+MODEL_NAMES = ("irf", "lip", "world")  # planning/models.py has one strategy per name
 _DIRECTIONS = ("left", "right")
 
 
@@ -83,7 +83,7 @@ class GaitConfig:
     )
     direction: str = field(metadata=_choice(_DIRECTIONS, "turn direction"))
     steps: int = field(metadata=_num(1, 10000, "", "number of steps"))
-    model: str = field(metadata=_choice(_MODELS, "planner model"))
+    model: str = field(metadata=_choice(MODEL_NAMES, "planner model"))
     double_support_ratio: float = field(metadata=_num(0.05, 0.6, "", "double-support share of a step"))
     swing_height_m: float = field(metadata=_num(0.0, 0.3, "m", "swing-foot apex height"))
     start_duration_s: float = field(metadata=_num(0.2, 10.0, "s", "initial double support"))
@@ -180,18 +180,6 @@ class SimConfig:
     leg_damping_nms_per_rad: float = _pos("leg joint impedance damping", "N m s/rad", hi=1e3)
     upper_body_stiffness_nm_per_rad: float = _pos("waist, arm and head joint stiffness", "N m/rad", hi=1e5)
     upper_body_damping_nms_per_rad: float = _pos("waist, arm and head joint damping", "N m s/rad", hi=1e3)
-    attitude_stiffness_nm_per_rad: float = field(
-        metadata=_num(0.0, 1e5, "N m/rad", "pelvis attitude stiffness (stance legs)", read_only=True)
-    )
-    attitude_damping_nms_per_rad: float = field(
-        metadata=_num(0.0, 1e4, "N m s/rad", "pelvis attitude damping (stance legs)", read_only=True)
-    )
-    com_damping_ns_per_m: float = field(
-        metadata=_num(0.0, 1e5, "N s/m", "COM velocity damping (stance legs)", read_only=True)
-    )
-    com_feedback_gain: float = field(
-        metadata=_num(0.0, 1.0, "", "share of the measured COM state", read_only=True)
-    )
     parallel_physics: bool = field(metadata=_flag("run the physics in its own process, beside the control"))
     physics_substeps: int = field(
         metadata=_num(1, 64, "", "physics steps per control period", read_only=True)
@@ -208,16 +196,44 @@ class SimConfig:
 
 
 @dataclass(frozen=True)
+class ControlConfig:
+    """The robot's controller (control.yaml): gains of the whole-body controller, IK effort."""
+
+    attitude_stiffness_nm_per_rad: float = field(
+        metadata=_num(0.0, 1e5, "N m/rad", "pelvis attitude stiffness (stance legs)", read_only=True)
+    )
+    attitude_damping_nms_per_rad: float = field(
+        metadata=_num(0.0, 1e4, "N m s/rad", "pelvis attitude damping (stance legs)", read_only=True)
+    )
+    com_damping_ns_per_m: float = field(
+        metadata=_num(0.0, 1e5, "N s/m", "COM velocity damping (stance legs)", read_only=True)
+    )
+    com_feedback_gain: float = field(
+        metadata=_num(0.0, 1.0, "", "share of the measured COM state", read_only=True)
+    )
+    ik_iterations_per_cycle: int = field(
+        metadata=_num(1, 100, "", "Gauss-Newton IK iterations per control cycle", read_only=True)
+    )
+
+
+@dataclass(frozen=True)
 class Config:
     """Everything the planner and the simulator need; one instance serves every case."""
 
     robot: RobotConfig
     gait: GaitConfig
     mpc: MpcConfig
+    control: ControlConfig
     sim: SimConfig
 
 
-SECTIONS: dict[str, type] = {"robot": RobotConfig, "gait": GaitConfig, "mpc": MpcConfig, "sim": SimConfig}
+SECTIONS: dict[str, type] = {
+    "robot": RobotConfig,
+    "gait": GaitConfig,
+    "mpc": MpcConfig,
+    "control": ControlConfig,
+    "sim": SimConfig,
+}
 
 
 def field_specs(cls: type) -> dict[str, dict[str, Any]]:
@@ -293,7 +309,7 @@ def default_config_dir() -> Path:
 
 
 def load_config(config_dir: Path | str | None = None) -> Config:
-    """Load robot.yaml, gait.yaml, mpc.yaml and sim.yaml from one folder, validated, as a Config."""
+    """Load robot.yaml, gait.yaml, mpc.yaml, control.yaml and sim.yaml from one folder, validated."""
     folder = Path(config_dir) if config_dir is not None else default_config_dir()
     sections: dict[str, Any] = {}
     for section in SECTIONS:
@@ -326,14 +342,3 @@ def check_consistency(config: Config) -> None:
         raise ConfigError(
             "mpc.zmp_margin_forward_m must be >= mpc.zmp_margin_m and leave room inside the sole"
         )
-
-
-def with_gait(config: Config, **changes: Any) -> Config:
-    """A copy of config with some gait settings replaced, each validated like the YAML ones."""
-    specs = field_specs(GaitConfig)
-    values = dataclasses.asdict(config.gait)
-    for name, value in changes.items():
-        if name not in specs:
-            raise ConfigError(f"gait: unknown setting {name}")
-        values[name] = value
-    return dataclasses.replace(config, gait=build_section("gait", values))

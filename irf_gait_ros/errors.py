@@ -19,3 +19,7 @@ class InvalidRequestError(IrfGaitError):
 
 class InfeasibleError(IrfGaitError):
     """The MPC's QP has no solution: the support polygon cannot carry the requested motion."""
+
+
+class RequestError(IrfGaitError):
+    """A walk request that is refused before it changes anything (the reason is the message)."""

@@ -1,5 +1,9 @@
 """The `irf_sim_bridge` node: the simulated BHR-6 as a hardware interface on ROS 2 topics.
 
+The robot is placed in the posture of the first ``joint_commands`` it receives, soles on the floor,
+and settles there (``SimulatedRobot.place_and_settle``); until then it publishes nothing. The bridge
+knows the robot description and the messages, nothing of the controller.
+
 Lock-step mode (default): the bridge owns time. It publishes ``/clock`` and the robot's state, then
 waits; each ``joint_commands`` message is applied and the physics advances exactly one control
 period, so no cycle is dropped whatever the machine's load. While it waits it re-sends the last state
@@ -8,7 +12,10 @@ Real-time mode: a wall timer steps the physics every control period with the lat
 
 A command is a joint-impedance command (sensor_msgs/JointState): per joint the target angle, velocity
 and feedforward torque, run by the simulated joint servos at every physics step. The pelvis IMU
-(orientation and body-frame rate) is published on ``imu``.
+(orientation and body-frame rate) is published on ``imu``, each foot's F/T wrench on
+``foot_wrench/<side>`` in the sole's own frame (``<side>_sole``: moment about the sole centre, as
+the sensor gives it after its fixed transform), and the simulator's ground truth on
+``ground_truth/com_state`` and ``ground_truth/pelvis`` for evaluation only.
 """
 
 from __future__ import annotations
@@ -18,26 +25,25 @@ import sys
 import time
 
 import numpy as np
-import pinocchio as pin
-from geometry_msgs.msg import Point, PointStamped, Quaternion, Vector3, WrenchStamped
+from geometry_msgs.msg import PointStamped, WrenchStamped
 from irf_gait_msgs.msg import ComState
+from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, QoSReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState
 
 from irf_gait_ros.config import load_config
 from irf_gait_ros.errors import ConfigError
-from irf_gait_ros.node_main import spin_main
-from irf_gait_ros.planner_node import stamp_of
-from irf_gait_ros.ros_params import declare_config, describe, read_config
-from sim_bridge.commander import JointCommander
-from sim_bridge.robot_model import SIDES
+from irf_gait_ros.robot.description import SIDES, actuated_joint_names, sole_frame
+from irf_gait_ros.robot.interface import JointCommand
+from irf_gait_ros.ros.common import RELIABLE, imu_of, point, stamp_of, vector, wrench
+from irf_gait_ros.ros.node_main import spin_main
+from irf_gait_ros.ros.params import declare_config, describe, read_config
 from sim_bridge.simulation import SimSample, SimulatedRobot
 
-RELIABLE = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
+SECTIONS = ("robot", "mpc", "sim")  # mpc: its control period is the bridge's step
 MODES = ("lockstep", "realtime")
 
 
@@ -46,8 +52,9 @@ class BridgeNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__("irf_sim_bridge", **kwargs)
-        declare_config(self, load_config())
-        self.config = read_config(self)
+        defaults = load_config()
+        declare_config(self, defaults, SECTIONS)
+        self.config = read_config(self, defaults, SECTIONS)
         self.mode = self.declare_parameter(
             "mode",
             "lockstep",
@@ -59,16 +66,11 @@ class BridgeNode(Node):
         self.gui = bool(self.declare_parameter("gui", False).value)
         self.frame_id = self.declare_parameter("frame_id", "world").value
         self.robot = SimulatedRobot(self.config, gui=self.gui)
-        commander = JointCommander(self.config)
-        half = self.config.robot.hip_width_m / 2
-        soles = {"left": (np.array([0.0, half, 0.0]), 0.0), "right": (np.array([0.0, -half, 0.0]), 0.0)}
-        stand = commander.stand(np.array([0.0, 0.0, self.config.robot.com_height_m]), 0.0, soles)
-        self.robot.reset(stand.ik.q[:3], stand.ik.q[3:7], stand)
+        self.names = actuated_joint_names()
         # The joint-impedance command held until the next joint_commands: angle, velocity, torque.
-        self.targets = stand.positions.copy()
+        self.targets = np.zeros(len(self.names))
         self.target_velocities = np.zeros_like(self.targets)
-        self.efforts = stand.efforts.copy()
-        self.names = commander.joint_names
+        self.efforts = np.zeros_like(self.targets)
         self.index = {name: i for i, name in enumerate(self.names)}
         if self.mode == "lockstep":  # the bridge is the clock: its stamps are its sim time
             self.pub_clock = self.create_publisher(ClockMsg, "/clock", 10)
@@ -79,27 +81,25 @@ class BridgeNode(Node):
         self.pub_wrench = {
             s: self.create_publisher(WrenchStamped, f"foot_wrench/{s}", RELIABLE) for s in SIDES
         }
+        self.pub_true_com = self.create_publisher(ComState, "ground_truth/com_state", RELIABLE)
+        self.pub_true_pelvis = self.create_publisher(Odometry, "ground_truth/pelvis", RELIABLE)
         self.create_subscription(JointState, "joint_commands", self.on_command, RELIABLE)
         self.steps = 0
         self.wall_start = time.perf_counter()
-        self.sample = self._settle()
+        self.sample: SimSample | None = None  # none until placed by the first command
         self.last_publish_wall = time.monotonic()
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.mode == "lockstep":
             self.create_timer(self.resend_period_s, self.resend, clock=steady)
         else:
             self.create_timer(self.config.mpc.control_period_s, self.step_realtime, clock=steady)
-        self.publish(self.sample)
-        self.get_logger().info(f"mode {self.mode}; loaded configuration:\n" + describe(self.config))
+        self.get_logger().info(
+            f"mode {self.mode}; waiting for the first joint_commands; loaded configuration:\n"
+            + describe(self.config, SECTIONS)
+        )
 
-    def _settle(self) -> SimSample:
-        """Stand still for settle_s (before time 0 of the walk) so the contacts are at rest."""
-        sample = self.robot.read()
-        for _ in range(round(self.config.sim.settle_s / self.robot.dt)):
-            self._apply()
-            sample = self.robot.step()
-        self.robot.t = 0.0
-        return sample
+    def _command(self) -> JointCommand:
+        return JointCommand(self.targets, self.target_velocities, self.efforts)
 
     def _apply(self) -> None:
         self.robot.command_arrays(self.targets, self.target_velocities, self.efforts)
@@ -120,7 +120,11 @@ class BridgeNode(Node):
             i = self.index.get(name)
             if i is not None and all(math.isfinite(v) for v in (position, velocity, effort)):
                 self.targets[i], self.target_velocities[i], self.efforts[i] = position, velocity, effort
-        if self.mode == "lockstep":
+        if self.sample is None:  # the first command: the robot is placed in it and settles
+            self.sample = self.robot.place_and_settle(self._command())
+            self.wall_start = time.perf_counter()
+            self.publish(self.sample)
+        elif self.mode == "lockstep":
             self.step_once()
 
     def step_once(self) -> None:
@@ -130,10 +134,11 @@ class BridgeNode(Node):
         self.publish(self.sample)
 
     def step_realtime(self) -> None:
-        self.step_once()
+        if self.sample is not None:
+            self.step_once()
 
     def resend(self) -> None:
-        if time.monotonic() - self.last_publish_wall > self.resend_period_s:
+        if self.sample is not None and time.monotonic() - self.last_publish_wall > self.resend_period_s:
             self.publish(self.sample)
 
     def publish(self, sample: SimSample) -> None:
@@ -141,13 +146,6 @@ class BridgeNode(Node):
         stamp = stamp_of(sample.t) if self.mode == "lockstep" else self.get_clock().now().to_msg()
         if self.mode == "lockstep":
             self.pub_clock.publish(ClockMsg(clock=stamp))
-        com = ComState(
-            position=Point(x=float(sample.com[0]), y=float(sample.com[1]), z=float(sample.com[2])),
-            velocity=Vector3(
-                x=float(sample.com_vel[0]), y=float(sample.com_vel[1]), z=float(sample.com_vel[2])
-            ),
-        )
-        com.header.stamp, com.header.frame_id = stamp, self.frame_id
         joints = JointState(
             name=self.names,
             position=sample.joint_pos.tolist(),
@@ -156,25 +154,30 @@ class BridgeNode(Node):
         )
         joints.header.stamp = stamp
         for side in SIDES:
-            w = sample.wrench[side]
-            msg = WrenchStamped()
-            msg.header.stamp, msg.header.frame_id = stamp, self.frame_id
-            msg.wrench.force = Vector3(x=float(w[0]), y=float(w[1]), z=float(w[2]))
-            msg.wrench.torque = Vector3(x=float(w[3]), y=float(w[4]), z=float(w[5]))
+            msg = WrenchStamped(wrench=wrench(sample.wrench_sole[side]))
+            msg.header.stamp, msg.header.frame_id = stamp, sole_frame(side)
             self.pub_wrench[side].publish(msg)
         if sample.zmp is not None:
-            zmp = PointStamped(point=Point(x=float(sample.zmp[0]), y=float(sample.zmp[1]), z=0.0))
+            zmp = PointStamped(point=point(sample.zmp))
             zmp.header.stamp, zmp.header.frame_id = stamp, self.frame_id
             self.pub_zmp.publish(zmp)
-        imu = Imu()
+        imu = imu_of(sample.pelvis)
         imu.header.stamp, imu.header.frame_id = stamp, "pelvis"
-        quat = pin.Quaternion(sample.pelvis.rotation)
-        imu.orientation = Quaternion(x=quat.x, y=quat.y, z=quat.z, w=quat.w)
-        rate = sample.pelvis.rotation.T @ sample.pelvis.angular_velocity  # body frame, as an IMU gives it
-        imu.angular_velocity = Vector3(x=float(rate[0]), y=float(rate[1]), z=float(rate[2]))
         self.pub_imu.publish(imu)
         self.pub_joints.publish(joints)
+        com = ComState(position=point(sample.com), velocity=vector(sample.com_vel))
+        com.header.stamp, com.header.frame_id = stamp, self.frame_id
+        self.pub_true_com.publish(com)
+        self.pub_true_pelvis.publish(self._pelvis_odometry(sample, stamp))
         self.pub_com.publish(com)  # last: it triggers the planner's next cycle
+
+    def _pelvis_odometry(self, sample: SimSample, stamp) -> Odometry:
+        odom = Odometry()
+        odom.header.stamp, odom.header.frame_id, odom.child_frame_id = stamp, self.frame_id, "pelvis"
+        odom.pose.pose.position = point(sample.base_pos)
+        odom.pose.pose.orientation = imu_of(sample.pelvis).orientation
+        odom.twist.twist.angular = vector(sample.pelvis.rotation.T @ sample.pelvis.angular_velocity)
+        return odom
 
     @property
     def realtime_factor(self) -> float:

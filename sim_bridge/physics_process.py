@@ -7,8 +7,8 @@ the state that cycle ``k`` returns: the same computations in the same order as o
 do them, on two cores. The walk is the same to rounding (``test_sim_robot.py``: ~1e-11 m, as
 between two runs in one process, where proxsuite instances differ in their last bits).
 
-The interface is the one :class:`SimulatedRobot` offers the closed loop: ``reset``, ``read``,
-``start`` (send a command; the physics starts) and ``wait`` (its sample).
+The interface is the one :class:`SimulatedRobot` offers the closed loop: ``place_and_settle``,
+``read``, ``start`` (send a command; the physics starts) and ``wait`` (its sample).
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 
 from irf_gait_ros.config import Config
 from irf_gait_ros.errors import IrfGaitError
-from sim_bridge.commander import JointCommand
+from irf_gait_ros.robot.interface import JointCommand
 from sim_bridge.simulation import SimSample, SimulatedRobot
 
 FloatArray = NDArray[np.float64]
@@ -50,9 +50,8 @@ def _serve(conn: Connection, config: Config, gui: bool) -> None:
             if op == "step":
                 robot.command_arrays(*args)
                 conn.send(("ok", robot.step()))
-            elif op == "reset":
-                robot.reset(*args)
-                conn.send(("ok", None))
+            elif op == "place_and_settle":
+                conn.send(("ok", robot.place_and_settle(*args)))
             elif op == "read":
                 conn.send(("ok", robot.read()))
             elif op == "info":
@@ -98,8 +97,8 @@ class PhysicsProcess:
             raise IrfGaitError(value)
         return value
 
-    def reset(self, base_position: FloatArray, base_quaternion: FloatArray, stand: JointCommand) -> None:
-        self._call("reset", base_position, base_quaternion, stand)
+    def place_and_settle(self, command: JointCommand) -> SimSample:
+        return self._call("place_and_settle", command)
 
     def read(self) -> SimSample:
         return self._call("read")

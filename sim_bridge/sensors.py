@@ -47,6 +47,12 @@ def ground_wrench(
     return np.concatenate([force, moment])
 
 
+def to_sole_frame(wrench_world: ArrayLike, sole_rotation: ArrayLike) -> FloatArray:
+    """A wrench ``[f, m]`` in world axes as seen in the sole's axes (same reference point)."""
+    w, rot = np.asarray(wrench_world, float), np.asarray(sole_rotation, float)
+    return np.concatenate([rot.T @ w[:3], rot.T @ w[3:]])
+
+
 def zmp_from_wrenches(
     wrenches: ArrayLike, sole_centres: ArrayLike, fz_min: float = CONTACT_FZ_N
 ) -> FloatArray | None:

@@ -1,8 +1,12 @@
-"""The PyBullet world: the generated robot on a flat floor, with joint servos and F/T sensing.
+"""The PyBullet world: the robot description on a flat floor, with joint servos and F/T sensing.
 
-No hidden helpers: the base is free (no constraint holds it up), nothing is teleported after the
-initial placement, no force is applied to the body; only the joint torques move it, within the
-torque limits of ``sim.yaml``. Each 4 ms control period runs ``physics_substeps`` physics steps.
+The simulator stands in for the hardware: it knows the robot description and nothing of the
+controller. It is placed in the posture it is first commanded, soles on the floor, and holds that
+command for ``sim.settle_s`` so the contacts come to rest (``place_and_settle``), as a robot is
+lowered to the ground from its harness. No hidden helpers after that: the base is free (no
+constraint holds it up), nothing is teleported, no force is applied to the body; only the joint
+torques move it, within the torque limits of the description. Each 4 ms control period runs
+``physics_substeps`` physics steps.
 
 The joints track their commanded angles as a torque-controlled robot's joint servos do: at every
 physics step ``tau = effort + K (q_cmd - q) + D (qdot_cmd - qdot)``, clipped to the torque limits,
@@ -24,9 +28,18 @@ from pybullet_utils.bullet_client import BulletClient
 
 from irf_gait_ros.config import Config
 from irf_gait_ros.errors import IrfGaitError
-from sim_bridge.commander import JointCommand, PelvisState
-from sim_bridge.robot_model import SIDES, actuated_joint_names, foot_link, sensor_joint, write_urdf
-from sim_bridge.sensors import ground_wrench, zmp_from_wrenches
+from irf_gait_ros.robot.description import (
+    SIDES,
+    actuated_joint_names,
+    describe_robot,
+    foot_link,
+    is_leg_joint,
+    sensor_joint,
+    write_urdf,
+)
+from irf_gait_ros.robot.interface import JointCommand, PelvisState
+from irf_gait_ros.robot.placement import base_pose_on_floor
+from sim_bridge.sensors import ground_wrench, to_sole_frame, zmp_from_wrenches
 
 FloatArray = NDArray[np.float64]
 
@@ -44,9 +57,8 @@ class SimSample:
     joint_pos: FloatArray  # (23,) rad
     joint_vel: FloatArray  # (23,) rad/s
     joint_torque: FloatArray  # (23,) N m applied by the joint servos (mean over the control period)
-    wrench: dict[
-        str, FloatArray
-    ]  # side -> ground wrench on the foot [f, m], world axes, about the sole centre
+    wrench: dict[str, FloatArray]  # side -> ground wrench on the foot [f, m], world axes, about the sole
+    wrench_sole: dict[str, FloatArray]  # the same in the sole's own axes (what the F/T sensor gives)
     sole: dict[str, FloatArray]  # side -> sole centre, world
     sole_rotation: dict[str, FloatArray]  # side -> (3, 3) sole orientation, world
     zmp: FloatArray | None  # force-sensor ZMP (x, y), world; None when no foot carries load
@@ -104,18 +116,8 @@ class SimulatedRobot:
         self.ankle_height = sim.ankle_height_m
         self.foot_mass = sim.foot_mass_kg
         self.gravity = np.array([0.0, 0.0, -config.robot.gravity_mps2])
-        limits = []
-        for name in self.joint_names:
-            if "knee" in name:
-                limits.append(sim.knee_torque_limit_nm)
-            elif "hip" in name:
-                limits.append(sim.hip_torque_limit_nm)
-            elif "ankle" in name:
-                limits.append(sim.ankle_torque_limit_nm)
-            else:
-                limits.append(sim.upper_body_torque_limit_nm)
-        self.torque_limits = np.array(limits)
-        legs = np.array([any(k in n for k in ("hip", "knee", "ankle")) for n in self.joint_names])
+        self.torque_limits = np.array(describe_robot(config).torque_limits())
+        legs = np.array([is_leg_joint(n) for n in self.joint_names])
         self.stiffness = np.where(legs, sim.leg_stiffness_nm_per_rad, sim.upper_body_stiffness_nm_per_rad)
         self.damping = np.where(legs, sim.leg_damping_nms_per_rad, sim.upper_body_damping_nms_per_rad)
         # Torque control: PyBullet's default velocity motors would otherwise hold every joint.
@@ -151,8 +153,18 @@ class SimulatedRobot:
             self.client = None
 
     # ----- placement and commands -------------------------------------------------------------
+    def place_and_settle(self, command: JointCommand) -> SimSample:
+        """Place the robot in the posture of ``command``, soles on the floor about the origin, hold
+        the command for ``sim.settle_s``, and start the clock at 0; returns the state then."""
+        self.reset(*base_pose_on_floor(self.config, command.positions), command)
+        sample = self.read()
+        for _ in range(round(self.config.sim.settle_s / self.dt)):
+            sample = self.step()
+        self.t = 0.0
+        return sample
+
     def reset(self, base_position: FloatArray, base_quaternion: FloatArray, stand: JointCommand) -> None:
-        """Place the robot at rest: pelvis frame pose (xyz, quaternion xyzw) and the standing command."""
+        """Place the robot at rest: pelvis frame pose (xyz, quaternion xyzw) and a command to hold."""
         c = self.client
         pos, quat = np.asarray(base_position, float), np.asarray(base_quaternion, float)
         rot = np.array(c.getMatrixFromQuaternion(quat)).reshape(3, 3)
@@ -231,7 +243,7 @@ class SimulatedRobot:
         com = self.masses @ positions / self.masses.sum()
         com_vel = self.masses @ velocities / self.masses.sum()
         states = c.getJointStates(self.robot, self.joints)
-        wrench, sole, sole_rot = {}, {}, {}
+        wrench, wrench_sole, sole, sole_rot = {}, {}, {}, {}
         for s in SIDES:
             link = links[self.foot[s]]
             frame_pos, frame_quat = np.array(link[4]), link[5]
@@ -252,6 +264,7 @@ class SimulatedRobot:
             wrench[s] = ground_wrench(
                 force_on_foot, moment_on_foot, frame_pos, sole[s], self.foot_mass, link[0], acc, self.gravity
             )
+            wrench_sole[s] = to_sole_frame(wrench[s], rot)
         zmp = zmp_from_wrenches([wrench[s] for s in SIDES], [sole[s] for s in SIDES])
         return SimSample(
             t=self.t,
@@ -266,6 +279,7 @@ class SimulatedRobot:
             joint_vel=np.array([st[1] for st in states]),
             joint_torque=self._torque_mean.copy(),
             wrench=wrench,
+            wrench_sole=wrench_sole,
             sole=sole,
             sole_rotation=sole_rot,
             zmp=zmp,

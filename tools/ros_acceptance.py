@@ -21,7 +21,7 @@ from irf_gait_msgs.msg import GaitSetpoint, PlannerStatus, TurnCommand
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from irf_gait_ros.planner_node import LATCHED, RELIABLE
+from irf_gait_ros.ros.planner_node import LATCHED, RELIABLE
 
 BIN = Path(sys.executable).parent
 

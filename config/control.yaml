@@ -1,0 +1,21 @@
+# The robot's own controller (irf_gait_ros/control/): what turns each cycle's plan into joint
+# commands. Loaded by irf_gait_ros.config (validated) for the CLI and as ROS parameters control.*.
+# Units: SI. Measured figures behind these values are in the README ("On the simulated robot").
+control:
+  # Pelvis attitude: the stance leg(s) add the joint torques of a moment -K log(R_ref^T R) - D omega
+  # on the pelvis (from the IMU), so the body stays level and the swing foot lands where the plan
+  # puts it. Without it the swing leg's reaction tilts the pelvis ~0.07 rad.
+  attitude_stiffness_nm_per_rad: 1000.0
+  attitude_damping_nms_per_rad: 20.0
+  # The same legs push the pelvis horizontally against the COM velocity's deviation from the plan,
+  # F = -D (cdot_measured - cdot_planned): 500 N s/m is 10 /s on the 50 kg robot. It damps the
+  # sideways rocking of double support that the low joint damping leaves.
+  com_damping_ns_per_m: 500.0
+  # How much of the measured COM state (placed on the planned footholds) each cycle's MPC starts
+  # from: model + gain (measured - model); the planner's own LIP state, which the joints track, is
+  # not overwritten. 0: the MPC runs open loop from its own state, as the anchors' MPCs do; on this
+  # robot feedback made the walk worse (README).
+  com_feedback_gain: 0.0
+  # Gauss-Newton iterations per 4 ms cycle, warm-started from the last cycle's solution: the targets
+  # move a few millimetres per cycle, so two leave residuals far below 1 mm and 0.01 rad (measured).
+  ik_iterations_per_cycle: 2

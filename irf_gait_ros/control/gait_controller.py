@@ -1,0 +1,146 @@
+"""The robot's gait controller: each 4 ms cycle, a measurement in and a joint command out.
+
+One object serves the CLI's closed loop (``irf-gait sim``) and the planner node alike, so a walk is
+driven the same way wherever it runs. A cycle is:
+
+1. plan: the walk session's next setpoint (the MPC; ``planning/``), or the standing pose;
+2. IK and inverse-dynamics feedforward of that setpoint (``whole_body``);
+3. feedback: the pelvis wrench from the newest IMU reading and COM velocity.
+
+Steps 1-2 do not need the robot's newest state, so they run in :meth:`GaitController.prepare`, and
+3 in :meth:`GaitController.finish`: a caller may let the physics (or the hardware) run between the
+two. While standing (before, between and after walks) the controller holds the standing pose: the
+converged IK of the COM over the middle of the feet, with its static feedforward. Holding it for
+``sim.settle_s`` is how a walk starts from rest.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from irf_gait_ros.config import Config
+from irf_gait_ros.control.on_plan import point_on_plan
+from irf_gait_ros.control.whole_body import PendingCommand, WholeBodyCommand, WholeBodyController
+from irf_gait_ros.errors import ConfigError
+from irf_gait_ros.planning.footsteps import SUPPORT_LEFT, SUPPORT_RIGHT
+from irf_gait_ros.planning.planner import CycleOutput
+from irf_gait_ros.planning.request import WalkRequest
+from irf_gait_ros.planning.session import WALKING, SessionStep, WalkSession
+from irf_gait_ros.robot.description import SIDES
+from irf_gait_ros.robot.interface import PelvisState
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """What the controller reads of the robot each cycle (world axes); None: not measured."""
+
+    pelvis: PelvisState | None = None  # IMU
+    com: FloatArray | None = None  # (3,) m
+    com_velocity: FloatArray | None = None  # (3,) m/s
+    # For the COM feedback into the MPC only: each sole's (centre, rotation) and vertical force (N).
+    soles: dict[str, tuple[FloatArray, FloatArray]] | None = None
+    sole_forces: dict[str, float] | None = None
+
+
+@dataclass(frozen=True)
+class PreparedCycle:
+    """A cycle planned and solved up to the feedback that needs the newest measurement."""
+
+    step: SessionStep
+    pending: PendingCommand | None  # None while standing (the standing command is held)
+
+
+@dataclass(frozen=True)
+class ControlCycle:
+    """One cycle's result: the command to send and the setpoint it realizes."""
+
+    command: WholeBodyCommand
+    step: SessionStep
+
+    @property
+    def walking(self) -> bool:
+        return self.step.walking
+
+    @property
+    def setpoint(self) -> CycleOutput | None:
+        return self.step.output
+
+
+def stance_side(support: int) -> str | None:
+    """The side carrying the robot in single support (None in double support)."""
+    return {SUPPORT_LEFT: "left", SUPPORT_RIGHT: "right"}.get(support)
+
+
+class GaitController:
+    """Walk session (plan) + whole-body controller (IK, feedforward, feedback), cycle by cycle."""
+
+    def __init__(self, config: Config) -> None:
+        self.config = config
+        self.session = WalkSession(config)
+        self.whole_body = WholeBodyController(config)
+        self.joint_names = self.whole_body.joint_names
+        self.com_feedback_gain = config.control.com_feedback_gain
+        self._standing: tuple[tuple, WholeBodyCommand] | None = None
+
+    @property
+    def needs_state_before_planning(self) -> bool:
+        """With COM feedback the MPC starts from the newest measurement, so prepare() must wait."""
+        return self.com_feedback_gain > 0.0
+
+    def request(self, request: WalkRequest) -> str:
+        """Start (or change) a walk; RequestError with the reason when refused."""
+        return self.session.request(request)
+
+    def standing_command(self) -> WholeBodyCommand:
+        """The standing pose of the session's current standstill (solved once per pose)."""
+        step = self.session.standing()
+        key = (tuple(step.com), step.yaw, *((tuple(p), y) for p, y in step.soles.values()))
+        if self._standing is None or self._standing[0] != key:
+            self._standing = (key, self.whole_body.stand(step.com, step.yaw, step.soles))
+        return self._standing[1]
+
+    def prepare(self, measurement: Measurement | None = None) -> PreparedCycle:
+        """Plan the next cycle and solve its IK and feedforward (needs no measurement unless the
+        MPC is fed back on the measured COM, ``control.com_feedback_gain``)."""
+        if self.needs_state_before_planning and measurement is not None:
+            self._feed_back(measurement)
+        step = self.session.cycle()
+        out = step.output
+        if out is None:
+            return PreparedCycle(step, None)
+        pending = self.whole_body.prepare(
+            step.com, out.zmp, step.yaw, step.soles, stance_side(out.support), out.com_vel
+        )
+        return PreparedCycle(step, pending)
+
+    def finish(self, prepared: PreparedCycle, measurement: Measurement | None = None) -> ControlCycle:
+        """Add the feedback of the newest measurement (pelvis wrench) to a prepared cycle."""
+        if prepared.pending is None:
+            return ControlCycle(self.standing_command(), prepared.step)
+        pelvis = measurement.pelvis if measurement is not None else None
+        velocity = measurement.com_velocity if measurement is not None else None
+        return ControlCycle(self.whole_body.finish(prepared.pending, pelvis, velocity), prepared.step)
+
+    def cycle(self, measurement: Measurement | None = None) -> ControlCycle:
+        """One whole cycle, for callers that have the measurement before planning (the nodes)."""
+        return self.finish(self.prepare(measurement), measurement)
+
+    def _feed_back(self, measurement: Measurement) -> None:
+        """Start the MPC from the measured COM state placed on the planned footholds."""
+        planner = self.session.planner
+        if planner is None or self.session.state != WALKING:
+            return
+        if measurement.soles is None or measurement.sole_forces is None or measurement.com is None:
+            raise ConfigError("control.com_feedback_gain > 0 needs the sole poses and forces measured")
+        t = planner.t
+        planned = {s: planner.footsteps.foot_state(s, t) for s in SIDES}
+        placed = point_on_plan(
+            measurement.com, measurement.com_velocity, measurement.soles, measurement.sole_forces, planned
+        )
+        if placed is not None:
+            planner.measure_com(*placed, self.com_feedback_gain)

@@ -1,0 +1,382 @@
+"""Footsteps on concentric arcs, swing-foot trajectories and the AZR timeline (Sec. 3.2, Eqs 19-20).
+
+The walk is laid out in the IRF, where a turn is a straight walk: foothold ``k`` lands at arc length
+``y_k = k D`` (``D`` = COM arc per step) with the left foot at ``x = -w_hip/2`` and the right foot at
+``x = +w_hip/2``. Mapped to the world, the feet lie on the arcs of radii ``r`` and ``r + w_hip``
+around the turn centre with the COM path at ``r_c = r + w_hip/2`` (Eq 20); the yaw of each foot is the
+path heading at its ``y``, so it grows by ``D / r_c`` per step, and each foot's step is the arc
+``theta * (its radius)`` (Eq 19). The swing foot keeps its ``x`` and moves along ``y`` by a clamped
+cubic spline (zero velocity at lift-off and touch-down), i.e. it follows its arc in the world with
+the turning angle interpolated by a cubic spline. A straight walk is ``kappa = 0`` of the same code.
+
+Timing: a standstill in double support (``start_duration_s``), then ``steps`` steps of single
+support ``(1 - ds) T`` and double support ``ds T``; the last step brings the feet side by side; then a
+final double support (``end_duration_s``). The turning-side foot swings first, so a left turn is the
+mirror image of a right turn.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.interpolate import CubicSpline
+
+from irf_gait_ros.config import Config
+from irf_gait_ros.errors import InvalidRequestError
+from irf_gait_ros.planning.azr import convex_polygon, fit_irf_box, foot_rectangle, halfplanes
+from irf_gait_ros.planning.irf_frame import ReferencePath
+from irf_gait_ros.planning.request import WalkRequest
+
+FloatArray = NDArray[np.float64]
+
+SUPPORT_DOUBLE, SUPPORT_LEFT, SUPPORT_RIGHT = 0, 1, 2
+SUPPORT_NAMES = {SUPPORT_DOUBLE: "double", SUPPORT_LEFT: "left", SUPPORT_RIGHT: "right"}
+_SIDE_SIGN = {"left": -1.0, "right": 1.0}  # IRF x of a foot is sign * w_hip / 2 (x points right)
+MAX_TURN_PER_STEP_RAD = 0.7  # hip-yaw travel per step (Fig. 15); beyond it the feet collide and slip
+
+
+@dataclass(frozen=True)
+class Foothold:
+    """One placement of a foot: IRF position, world pose, and the time span it is on the ground."""
+
+    side: str
+    x_irf: float
+    y_irf: float
+    x: float
+    y: float
+    yaw: float
+    t_start: float
+    t_end: float
+
+
+@dataclass(frozen=True)
+class Swing:
+    """A single-support phase: ``side`` swings from foothold ``from_index`` to ``to_index``."""
+
+    side: str
+    t_start: float
+    t_end: float
+    from_index: int
+    to_index: int
+    group: int = 0  # swings planned by one command share a group (and a reference speed)
+
+
+@dataclass
+class FootstepPlan:
+    """Footholds, swings and the per-control-cycle AZR and reference timeline of one walk."""
+
+    config: Config
+    request: WalkRequest  # the latest request this plan walks (earlier ones may have started it)
+    path: ReferencePath
+    footholds: list[Foothold]
+    swings: list[Swing]
+    duration_s: float
+    dt: float
+    # Timeline on the control grid t_i = i dt, extended past the end for the horizon and the tail.
+    support: NDArray[np.int8]
+    zmp_lo: FloatArray  # (n, 2) IRF box lower corner (x, y), m
+    zmp_hi: FloatArray  # (n, 2) IRF box upper corner, m
+    zmp_ref: FloatArray  # (n, 2) IRF reference ZMP (box centre), m
+    vel_ref: FloatArray  # (n, 2) IRF reference COM velocity (x: 0, y: average forward speed), m/s
+    kappa_ref: FloatArray  # (n,) path curvature at the reference ZMP's arc length, 1/m
+    _splines: dict[tuple[int, int], tuple[CubicSpline, CubicSpline]] = field(default_factory=dict, repr=False)
+
+    @property
+    def samples(self) -> int:
+        """Number of control cycles of the walk itself (without the padding)."""
+        return round(self.duration_s / self.dt) + 1
+
+    def index(self, t: float) -> int:
+        return round(t / self.dt)
+
+    def on_ground(self, t: float) -> list[Foothold]:
+        """Footholds in contact at time ``t`` (touch-down and lift-off instants count as contact)."""
+        eps = 1e-9
+        return [f for f in self.footholds if f.t_start - eps <= t <= f.t_end + eps]
+
+    def support_polygon(self, t: float) -> FloatArray:
+        """World support polygon (counter-clockwise vertices) at time ``t``."""
+        sole = self.config.robot
+        corners = [
+            foot_rectangle((f.x, f.y), f.yaw, sole.foot_length_m, sole.foot_width_m)
+            for f in self.on_ground(t)
+        ]
+        return convex_polygon(np.concatenate(corners))
+
+    def _swing_splines(self, swing: Swing) -> tuple[CubicSpline, CubicSpline]:
+        """Clamped cubics of the swing's arc length and height over its duration (built once)."""
+        key = (swing.from_index, swing.to_index)
+        if key not in self._splines:
+            a, b = self.footholds[swing.from_index], self.footholds[swing.to_index]
+            length = swing.t_end - swing.t_start
+            apex = self.config.gait.swing_height_m
+            self._splines[key] = (
+                CubicSpline([0.0, length], [a.y_irf, b.y_irf], bc_type="clamped"),
+                CubicSpline([0.0, length / 2, length], [0.0, apex, 0.0], bc_type="clamped"),
+            )
+        return self._splines[key]
+
+    def foot_state(self, side: str, t: float) -> tuple[FloatArray, float]:
+        """World sole-centre position (x, y, z) and yaw of foot ``side`` at time ``t``."""
+        for swing in self.swings:
+            if swing.side == side and swing.t_start < t < swing.t_end:
+                a = self.footholds[swing.from_index]
+                along, height = self._swing_splines(swing)
+                y, z = float(along(t - swing.t_start)), float(height(t - swing.t_start))
+                xy = self.path.to_world(a.x_irf, y)
+                return np.array([xy[0], xy[1], z]), float(self.path.heading(y))
+        latest = [f for f in self.footholds if f.side == side and f.t_start <= t + 1e-9]
+        f = latest[-1]
+        return np.array([f.x, f.y, 0.0]), f.yaw
+
+
+def _check_request(request: WalkRequest, config: Config) -> None:
+    robot = config.robot
+    if math.isinf(request.radius_m):
+        return
+    inner_edge = request.radius_m - robot.hip_width_m / 2 - robot.foot_width_m / 2
+    if inner_edge <= 0.0:
+        raise InvalidRequestError(
+            f"radius {request.radius_m:g} m is too tight for the feet: the inner sole would cross the "
+            "turn centre "
+            f"(needs > {robot.hip_width_m / 2 + robot.foot_width_m / 2:g} m)"
+        )
+    shift = request.speed_mps**2 * robot.com_height_m / (robot.gravity_mps2 * request.radius_m)
+    if shift > config.mpc.com_lateral_limit_m:
+        raise InvalidRequestError(
+            f"{request.speed_mps:.2f} m/s at radius {request.radius_m:g} m needs the COM {shift:.2f} m "
+            "inside the ZMP "
+            f"(v^2 h / (g r)); the legs allow {config.mpc.com_lateral_limit_m:g} m: the support polygon "
+            "cannot carry this speed"
+        )
+    turn = request.step_length_m / request.radius_m
+    if turn > MAX_TURN_PER_STEP_RAD:
+        raise InvalidRequestError(
+            f"radius {request.radius_m:g} m turns {turn:.2f} rad per step at step length "
+            f"{request.step_length_m:g} m; "
+            f"the hip yaw allows {MAX_TURN_PER_STEP_RAD} rad (radius >= "
+            f"{request.step_length_m / MAX_TURN_PER_STEP_RAD:.2f} m)"
+        )
+
+
+def plan_footsteps(
+    request: WalkRequest,
+    config: Config,
+    origin: tuple[float, float] = (0.0, 0.0),
+    heading0: float = 0.0,
+    pad_s: float | None = None,
+) -> FootstepPlan:
+    """Footholds, swings and the AZR timeline of a walk from a standstill, as ``request`` asks.
+
+    The walk starts with the feet side by side about ``origin`` (world, m), heading ``heading0``
+    (rad). ``pad_s`` extends the timeline past the end of the walk (standing still) so that the
+    MPC's horizon and anticipative tail can look ahead; by default horizon + tail.
+    """
+    _check_request(request, config)
+    path = ReferencePath.constant(request.curvature, origin, heading0)
+    first = request.direction  # the turning-side foot swings first: left and right turns mirror
+    other = "left" if first == "right" else "right"
+    placements = [(first, 0.0), (other, 0.0)]
+    t_first_lift = _snap(config.gait.start_duration_s, config.mpc.control_period_s)
+    return _assemble(request, config, path, placements, [], t_first_lift, first, pad_s)
+
+
+def replan_footsteps(plan: FootstepPlan, t_now: float, request: WalkRequest) -> FootstepPlan:
+    """The same walk until the next step, then the steps of ``request`` (Fig. 3's piecewise radii).
+
+    Everything that has started by ``t_now`` is kept: the footholds on the ground, the swing in
+    progress and where it lands. From the next lift-off on, the new step length, duration and
+    curvature apply: the reference path gets a new arc where the next step starts, so the IRF
+    coordinates of the past (and of the current state) do not change.
+    """
+    config = plan.config
+    _check_request(request, config)
+    dt = config.mpc.control_period_s
+    kept = [sw for sw in plan.swings if sw.t_start <= t_now + 1e-9]
+    upcoming = [sw for sw in plan.swings if sw.t_start > t_now + 1e-9]
+    count = 2 + len(kept)
+    placements = [(f.side, f.y_irf) for f in plan.footholds[:count]]
+    ds_new = request.step_duration_s * config.gait.double_support_ratio
+    if upcoming and (not kept or kept[-1].to_index != len(plan.footholds) - 1):
+        t_next = upcoming[0].t_start
+    else:  # the closing step is under way (or the walk is over): step again after it
+        t_next = max(_snap((kept[-1].t_end if kept else 0.0) + ds_new, dt), _snap(t_now + dt, dt))
+    side = "left" if (kept[-1].side if kept else plan.swings[0].side) == "right" else "right"
+    if not kept:
+        side = request.direction
+    y_base = max(y for _, y in placements)
+    starts = [s for s in plan.path.starts if s < y_base - 1e-12]
+    kappas = list(plan.path.kappas[: len(starts)])
+    if request.curvature != (kappas[-1] if kappas else None):
+        starts.append(y_base)
+        kappas.append(request.curvature)
+    if starts[0] != 0.0:  # the first segment always starts at 0
+        starts.insert(0, 0.0)
+        kappas.insert(0, plan.path.kappas[0])
+    path = ReferencePath.build(starts, kappas, plan.path.origin, plan.path.heading0)
+    return _assemble(request, config, path, placements, kept, t_next, side, None)
+
+
+def _snap(t: float, dt: float) -> float:
+    """Phase boundaries on the control grid, so every control cycle lies in one phase."""
+    return round(t / dt) * dt
+
+
+def _assemble(
+    request: WalkRequest,
+    config: Config,
+    path: ReferencePath,
+    placements: list[tuple[str, float]],
+    kept: list[Swing],
+    t_first_lift: float,
+    first_side: str,
+    pad_s: float | None,
+) -> FootstepPlan:
+    """Add ``request.steps`` steps (the last one closing the feet) after the kept ones."""
+    robot, mpc = config.robot, config.mpc
+    dt = mpc.control_period_s
+    ds_t = request.step_duration_s * config.gait.double_support_ratio
+    ss_t = request.step_duration_s - ds_t
+    other = "left" if first_side == "right" else "right"
+    y_base = max(y for _, y in placements)
+    placements = list(placements)
+    for k in range(1, request.steps + 1):
+        side = first_side if k % 2 == 1 else other
+        placements.append(
+            (side, y_base + (min(k, request.steps - 1) if request.steps > 1 else 0) * request.step_length_m)
+        )
+    last_index: dict[str, int] = {}
+    for i, (side, _) in enumerate(placements[: len(placements) - request.steps]):
+        last_index[side] = i
+    swings = list(kept)
+    starts = [0.0, 0.0] + [sw.t_end for sw in kept]
+    ends = [math.inf] * len(starts)
+    for sw in kept:
+        ends[sw.from_index] = sw.t_start
+    t = t_first_lift
+    group = kept[-1].group + 1 if kept else 0
+    for k in range(len(placements) - request.steps, len(placements)):
+        side = placements[k][0]
+        t_lift, t_land = t, _snap(t + ss_t, dt)
+        ends[last_index[side]] = t_lift
+        swings.append(Swing(side, t_lift, t_land, last_index[side], k, group))
+        starts.append(t_land)
+        ends.append(math.inf)
+        last_index[side] = k
+        t = _snap(t_land + ds_t, dt)
+    duration = _snap(t - ds_t + config.gait.end_duration_s, dt)
+    ends = [min(e, duration) for e in ends]
+    footholds = []
+    for (side, y), t_start, t_end in zip(placements, starts, ends, strict=True):
+        x_irf = _SIDE_SIGN[side] * robot.hip_width_m / 2
+        xy = path.to_world(x_irf, y)
+        footholds.append(
+            Foothold(side, x_irf, y, float(xy[0]), float(xy[1]), float(path.heading(y)), t_start, t_end)
+        )
+    pad = pad_s if pad_s is not None else mpc.horizon_s + mpc.tail_duration_s + mpc.horizon_sample_s
+    n = round((duration + pad) / dt) + 1
+    plan = FootstepPlan(
+        config=config,
+        request=request,
+        path=path,
+        footholds=footholds,
+        swings=swings,
+        duration_s=duration,
+        dt=dt,
+        support=np.zeros(n, np.int8),
+        zmp_lo=np.zeros((n, 2)),
+        zmp_hi=np.zeros((n, 2)),
+        zmp_ref=np.zeros((n, 2)),
+        vel_ref=np.zeros((n, 2)),
+        kappa_ref=np.zeros(n),
+    )
+    _fill_timeline(plan)
+    return plan
+
+
+def _fill_timeline(plan: FootstepPlan) -> None:
+    """Per control cycle: support, the AZR box in the IRF (fitted to the world polygon), references."""
+    config, path = plan.config, plan.path
+    robot, margin = config.robot, config.mpc.zmp_margin_m
+    # Nominal boxes start inside the soles by the margin (exact for a straight walk); the fit then
+    # removes what the IRF's bend adds. IRF x is lateral (sole width), y forward (sole length).
+    half = np.array([robot.foot_width_m / 2, robot.foot_length_m / 2]) - margin
+    forward_extra = config.mpc.zmp_margin_forward_m - margin
+    rect = {}
+
+    def foot_box(i: int) -> tuple[FloatArray, FloatArray]:
+        f = plan.footholds[i]
+        corners = foot_rectangle((f.x, f.y), f.yaw, robot.foot_length_m, robot.foot_width_m)
+        rect[i] = corners
+        c = np.array([f.x_irf, f.y_irf])
+        lo, hi = fit_irf_box(path, c - half, c + half, halfplanes(corners), margin)
+        extra = np.array([0.0, forward_extra])  # toe and heel keep a larger margin than the sides
+        return lo + extra, hi - extra
+
+    def pair_box(i: int, j: int) -> tuple[FloatArray, FloatArray]:
+        """Box spanning two side-by-side footholds (start and end of the walk), fitted to their hull."""
+        a, b = plan.footholds[i], plan.footholds[j]
+        lo = np.minimum([a.x_irf, a.y_irf], [b.x_irf, b.y_irf]) - half
+        hi = np.maximum([a.x_irf, a.y_irf], [b.x_irf, b.y_irf]) + half
+        foot_box(i), foot_box(j)
+        return fit_irf_box(
+            path, lo, hi, halfplanes(convex_polygon(np.concatenate([rect[i], rect[j]]))), margin
+        )
+
+    boxes = {i: foot_box(i) for i in range(len(plan.footholds))}
+    # Key frames (time, box, support): the box moves linearly between them (Minkowski interpolation,
+    # which stays inside the hull of the two feet), then each interpolated box is checked again.
+    ds_t = plan.request.step_duration_s * config.gait.double_support_ratio
+    start_box = pair_box(0, 1)
+    first_stance = plan.swings[0].from_index ^ 1  # the foothold that is not lifted first (0 <-> 1)
+    keys: list[tuple[float, tuple[FloatArray, FloatArray], tuple[int, ...]]] = [
+        (0.0, start_box, (0, 1)),
+        (plan.swings[0].t_start - ds_t, start_box, (0, 1)),
+    ]
+    stance = first_stance
+    for swing in plan.swings:
+        keys.append((swing.t_start, boxes[stance], (stance,)))
+        keys.append((swing.t_end, boxes[stance], (stance,)))
+        stance = swing.to_index
+    last = plan.swings[-1].to_index
+    partner = max(
+        i for i in range(len(plan.footholds)) if plan.footholds[i].side != plan.footholds[last].side
+    )
+    end_box = pair_box(last, partner)
+    keys.append((plan.swings[-1].t_end + ds_t, end_box, (last, partner)))
+    dt = plan.dt
+    n = plan.support.size
+    t_grid = np.arange(n) * dt
+    key_t = np.array([k[0] for k in keys])
+    for i, t in enumerate(t_grid):
+        j = int(np.searchsorted(key_t, t + 1e-9, side="right")) - 1
+        on = plan.on_ground(t) if t <= plan.duration_s else None
+        if j >= len(keys) - 1:
+            lo, hi = keys[-1][1]
+        else:
+            (t0, (lo0, hi0), _), (t1, (lo1, hi1), _) = keys[j], keys[j + 1]
+            lam = 0.0 if t1 <= t0 else min(max((t - t0) / (t1 - t0), 0.0), 1.0)
+            lo, hi = (1 - lam) * lo0 + lam * lo1, (1 - lam) * hi0 + lam * hi1
+            moving = np.any(lo0 != lo1) or np.any(hi0 != hi1)
+            if moving and on is not None and len(on) > 1:
+                lo, hi = fit_irf_box(path, lo, hi, halfplanes(plan.support_polygon(t)), margin)
+        plan.zmp_lo[i], plan.zmp_hi[i] = lo, hi
+        if on is None or len(on) != 1:
+            plan.support[i] = SUPPORT_DOUBLE
+        else:
+            plan.support[i] = SUPPORT_LEFT if on[0].side == "left" else SUPPORT_RIGHT
+    plan.zmp_ref[:] = 0.5 * (plan.zmp_lo + plan.zmp_hi)
+    # Reference forward speed: per command (group of swings), its advance over its duration.
+    for group in sorted({sw.group for sw in plan.swings}):
+        members = [sw for sw in plan.swings if sw.group == group]
+        later = [sw for sw in plan.swings if sw.group > group]
+        t0 = members[0].t_start
+        t1 = later[0].t_start if later else members[-1].t_end
+        y0 = max(plan.footholds[i].y_irf for i in range(members[0].to_index))
+        y1 = plan.footholds[members[-1].to_index].y_irf
+        span = (t_grid >= t0 - 1e-9) & (t_grid <= t1 + 1e-9)
+        plan.vel_ref[span, 1] = (y1 - y0) / (t1 - t0)
+    plan.kappa_ref[:] = path.kappa(plan.zmp_ref[:, 1])

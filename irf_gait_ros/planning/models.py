@@ -1,0 +1,301 @@
+"""The planner models as strategies behind one interface: ``irf``, ``lip`` and ``world``.
+
+Each model owns its state and its QPs; :class:`~irf_gait_ros.planning.planner.TurningWalkPlanner`
+runs the Sec. 4 cycle with whichever it is given and never asks which one it has.
+
+* :class:`LipModel`: the paper's "previous LIP": both IRF axes are plain LIPs (Eq 5), the turn is
+  only bent onto the arc.
+* :class:`IrfModel`: the paper's method: the lateral axis gets the centrifugal ZMP shift of
+  Eqs 6-7, computed along the horizon from the forward plan's speed.
+* :class:`WorldModel`: the baseline: one coupled 2-D LIP in the world, the rotated support polygons
+  as half-planes.
+
+States are ``(2, 3)`` arrays, rows lateral/forward (IRF) or X/Y (world), columns ``(c, cdot, p)``
+in m, m/s, m.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from irf_gait_ros.config import Config
+from irf_gait_ros.planning.azr import halfplanes
+from irf_gait_ros.planning.footsteps import FootstepPlan
+from irf_gait_ros.planning.lip import LipStep, centrifugal_shift
+from irf_gait_ros.planning.mpc import AxisMpc, Horizon, MpcSolution, Weights, WorldMpc
+
+FloatArray = NDArray[np.float64]
+_POLYGON_ROWS = 8  # the hull of two rectangles has at most 8 edges
+
+
+@dataclass(frozen=True)
+class ModelSetup:
+    """What every model is built from: the walk, the horizon and the MPC settings."""
+
+    config: Config
+    footsteps: FootstepPlan
+    omega: float  # LIP natural frequency, 1/s
+    dt: float  # control period, s
+    horizon: Horizon
+    tail_weights: FloatArray  # Eq 14's anticipative tail, per control period past the horizon
+    step: LipStep  # exact LIP integration over one control period
+
+    @property
+    def weights(self) -> Weights:
+        mpc = self.config.mpc
+        return Weights(mpc.weight_com_velocity, mpc.weight_zmp_velocity, mpc.weight_zmp_reference)
+
+
+@dataclass(frozen=True)
+class StateView:
+    """The model's state in both frames (IRF rows lateral/forward; world X/Y), m and m/s."""
+
+    com_irf: FloatArray
+    com_vel_irf: FloatArray
+    zmp_irf: FloatArray
+    com: FloatArray
+    com_vel: FloatArray
+    zmp: FloatArray
+
+
+class PlanModel(ABC):
+    """One planner model: its state, its solve over the horizon and its one-period integration."""
+
+    name: str
+
+    def __init__(self, setup: ModelSetup) -> None:
+        self.setup = setup
+        self.footsteps = setup.footsteps
+        self.path = setup.footsteps.path
+        self.state_irf = np.zeros((2, 3))
+        start = self.path.to_world(0.0, 0.0)
+        self.state_world = np.zeros((2, 3))
+        self.state_world[:, 0] = start
+        self.state_world[:, 2] = start
+
+    @abstractmethod
+    def solve(
+        self, idx: NDArray[np.intp], tail: NDArray[np.intp], state_irf: FloatArray, state_world: FloatArray
+    ) -> list[MpcSolution]:
+        """The QP(s) over the horizon from the given state; ``idx`` the timeline index of each
+        horizon sample, ``tail`` that of each control period of the anticipative tail."""
+
+    @abstractmethod
+    def input_at(self, solutions: list[MpcSolution], j: int) -> FloatArray:
+        """The ZMP velocity of horizon interval ``j`` (m/s)."""
+
+    @abstractmethod
+    def apply(self, u: FloatArray) -> None:
+        """Integrate the LIP exactly over one control period with ZMP velocity ``u``."""
+
+    @abstractmethod
+    def view(self) -> StateView:
+        """The state in both frames."""
+
+    @abstractmethod
+    def with_com(self, com_world: FloatArray, com_vel_world: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Copies of the (IRF, world) states with the COM position and velocity (world) replaced."""
+
+    @abstractmethod
+    def predicted_com_world(self, solutions: list[MpcSolution]) -> FloatArray:
+        """The COM the solution predicts at the horizon samples, world (N, 2), m."""
+
+    def com_world(self) -> tuple[FloatArray, FloatArray]:
+        """The model's own COM position and velocity (world, m and m/s)."""
+        v = self.view()
+        return v.com, v.com_vel
+
+
+class _IrfAxesModel(PlanModel):
+    """Two decoupled IRF axes, each a 1-D box-constrained QP; subclasses give the lateral drift."""
+
+    def __init__(self, setup: ModelSetup) -> None:
+        super().__init__(setup)
+        mpc = setup.config.mpc
+        self.axes = [
+            AxisMpc(setup.omega, setup.horizon, setup.weights, mpc.solver_eps_abs, mpc.solver_max_iter, name)
+            for name in ("lateral", "forward")
+        ]
+
+    @abstractmethod
+    def lateral_drift(self, forward_state: FloatArray, forward: MpcSolution | None) -> FloatArray:
+        """The lateral ZMP shift ``d`` (m) per horizon interval (``forward`` given) or now (None)."""
+
+    @abstractmethod
+    def tail_drift(self, tail: NDArray[np.intp]) -> FloatArray:
+        """The lateral shift over the anticipative tail (m), at the reference speed."""
+
+    def solve(
+        self, idx: NDArray[np.intp], tail: NDArray[np.intp], state_irf: FloatArray, state_world: FloatArray
+    ) -> list[MpcSolution]:
+        fs, tail_w = self.footsteps, self.setup.tail_weights
+        lateral, forward = self.axes
+        sy = state_irf[1]
+        sol_y = forward.solve(
+            sy,
+            np.zeros(idx.size),
+            fs.vel_ref[idx, 1],
+            fs.zmp_ref[idx, 1],
+            fs.zmp_lo[idx, 1],
+            fs.zmp_hi[idx, 1],
+            float(tail_w @ fs.zmp_ref[tail, 1]),
+        )
+        sol_x = lateral.solve(
+            state_irf[0],
+            self.lateral_drift(sy, sol_y),
+            np.zeros(idx.size),
+            fs.zmp_ref[idx, 0],
+            fs.zmp_lo[idx, 0],
+            fs.zmp_hi[idx, 0],
+            float(tail_w @ (fs.zmp_ref[tail, 0] + self.tail_drift(tail))),
+        )
+        return [sol_x, sol_y]
+
+    def input_at(self, solutions: list[MpcSolution], j: int) -> FloatArray:
+        return np.array([s.u[j] for s in solutions])
+
+    def apply(self, u: FloatArray) -> None:
+        sy = self.state_irf[1]
+        shift = float(self.lateral_drift(sy, None))
+        step = self.setup.step
+        self.state_irf[0] = step(self.state_irf[0], u[0], shift)
+        self.state_irf[1] = step(sy, u[1], 0.0)
+
+    def view(self) -> StateView:
+        s, path = self.state_irf, self.path
+        com_irf, vel_irf, zmp_irf = s[:, 0].copy(), s[:, 1].copy(), s[:, 2].copy()
+        return StateView(
+            com_irf,
+            vel_irf,
+            zmp_irf,
+            path.to_world(com_irf[0], com_irf[1]),
+            path.velocity_to_world(com_irf[0], com_irf[1], vel_irf[0], vel_irf[1]),
+            path.to_world(zmp_irf[0], zmp_irf[1]),
+        )
+
+    def with_com(self, com_world: FloatArray, com_vel_world: FloatArray) -> tuple[FloatArray, FloatArray]:
+        state_irf = self.state_irf.copy()
+        xy = self.path.to_irf(com_world, state_irf[1, 0])
+        state_irf[:, 0], state_irf[:, 1] = xy, self.path.velocity_to_irf(xy[0], xy[1], com_vel_world)
+        return state_irf, self.state_world.copy()
+
+    def predicted_com_world(self, solutions: list[MpcSolution]) -> FloatArray:
+        lateral, forward = solutions
+        return self.path.to_world(lateral.com, forward.com)
+
+
+class LipModel(_IrfAxesModel):
+    """The paper's "previous LIP": Eq 5 on both IRF axes, no centrifugal shift."""
+
+    name = "lip"
+
+    def lateral_drift(self, forward_state: FloatArray, forward: MpcSolution | None) -> FloatArray:
+        return np.zeros(self.setup.horizon.h.size) if forward is not None else np.zeros(())
+
+    def tail_drift(self, tail: NDArray[np.intp]) -> FloatArray:
+        return np.zeros(tail.size)
+
+
+class IrfModel(_IrfAxesModel):
+    """The paper's method: the lateral LIP with Eq 7's centrifugal shift ``v^2 kappa / omega^2`` (m)."""
+
+    name = "irf"
+
+    def __init__(self, setup: ModelSetup) -> None:
+        super().__init__(setup)
+        fs = self.footsteps
+        self.shift_ref = centrifugal_shift(fs.vel_ref[:, 1], fs.kappa_ref, setup.omega)
+
+    def lateral_drift(self, forward_state: FloatArray, forward: MpcSolution | None) -> FloatArray:
+        omega, kappa = self.setup.omega, self.path.kappa
+        if forward is None:  # now: the current forward speed and curvature
+            return centrifugal_shift(forward_state[1], kappa(forward_state[0]), omega)
+        # Eq 7 along the horizon from the forward plan: speed and curvature at each interval start.
+        speed = np.concatenate([[forward_state[1]], forward.com_vel[:-1]])
+        where = np.concatenate([[forward_state[0]], forward.com[:-1]])
+        return centrifugal_shift(speed, kappa(where), omega)
+
+    def tail_drift(self, tail: NDArray[np.intp]) -> FloatArray:
+        return self.shift_ref[tail]
+
+
+class WorldModel(PlanModel):
+    """The ``world`` baseline: one coupled 2-D QP with the support polygons' half-planes."""
+
+    name = "world"
+
+    def __init__(self, setup: ModelSetup) -> None:
+        super().__init__(setup)
+        mpc = setup.config.mpc
+        self.qp = WorldMpc(
+            setup.omega, setup.horizon, setup.weights, mpc.solver_eps_abs, mpc.solver_max_iter, _POLYGON_ROWS
+        )
+        self._prepare()
+
+    def _prepare(self) -> None:
+        """Support polygons (with margin) as padded half-planes, and world references, per cycle."""
+        fs, dt = self.footsteps, self.setup.dt
+        n = fs.support.size
+        self.normals = np.zeros((n, _POLYGON_ROWS, 2))
+        self.offsets = np.ones((n, _POLYGON_ROWS))  # padding rows 0 . p <= 1 always hold
+        margin = self.setup.config.mpc.zmp_margin_m
+        cache: dict[tuple[int, ...], tuple[FloatArray, FloatArray]] = {}
+        for i in range(n):
+            t = min(i * dt, fs.duration_s)
+            key = tuple(j for j, f in enumerate(fs.footholds) if f.t_start - 1e-9 <= t <= f.t_end + 1e-9)
+            if key not in cache:
+                cache[key] = halfplanes(fs.support_polygon(t))
+            A, b = cache[key]
+            self.normals[i, : len(b)] = A
+            self.offsets[i, : len(b)] = b - margin
+        self.zmp_ref_world = fs.path.to_world(fs.zmp_ref[:, 0], fs.zmp_ref[:, 1])
+        arc = np.cumsum(fs.vel_ref[:, 1]) * dt
+        heading = fs.path.heading(arc)
+        self.vel_ref_world = fs.vel_ref[:, 1, None] * np.stack([np.cos(heading), np.sin(heading)], axis=1)
+
+    def solve(
+        self, idx: NDArray[np.intp], tail: NDArray[np.intp], state_irf: FloatArray, state_world: FloatArray
+    ) -> list[MpcSolution]:
+        tail_value = self.setup.tail_weights @ self.zmp_ref_world[tail]
+        sol = self.qp.solve(
+            state_world,
+            self.vel_ref_world[idx],
+            self.zmp_ref_world[idx],
+            self.normals[idx],
+            self.offsets[idx],
+            tail_value,
+        )
+        return [sol]
+
+    def input_at(self, solutions: list[MpcSolution], j: int) -> FloatArray:
+        return solutions[0].u[j]
+
+    def apply(self, u: FloatArray) -> None:
+        self.state_world = self.setup.step(self.state_world.T, u).T
+
+    def view(self) -> StateView:
+        """The world state, and its IRF view; the view's arc length is kept as the next Newton hint."""
+        sw, path = self.state_world, self.path
+        com_irf = path.to_irf(sw[:, 0], self.state_irf[1, 0])
+        zmp_irf = path.to_irf(sw[:, 2], com_irf[1])
+        vel_irf = path.velocity_to_irf(com_irf[0], com_irf[1], sw[:, 1])
+        self.state_irf[:, 0], self.state_irf[:, 1], self.state_irf[:, 2] = com_irf, vel_irf, zmp_irf
+        return StateView(com_irf, vel_irf, zmp_irf, sw[:, 0].copy(), sw[:, 1].copy(), sw[:, 2].copy())
+
+    def com_world(self) -> tuple[FloatArray, FloatArray]:
+        return self.state_world[:, 0].copy(), self.state_world[:, 1].copy()
+
+    def with_com(self, com_world: FloatArray, com_vel_world: FloatArray) -> tuple[FloatArray, FloatArray]:
+        state_world = self.state_world.copy()
+        state_world[:, 0], state_world[:, 1] = com_world, com_vel_world
+        return self.state_irf.copy(), state_world
+
+    def predicted_com_world(self, solutions: list[MpcSolution]) -> FloatArray:
+        return solutions[0].com
+
+
+MODELS: dict[str, type[PlanModel]] = {m.name: m for m in (IrfModel, LipModel, WorldModel)}

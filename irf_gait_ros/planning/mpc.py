@@ -1,0 +1,321 @@
+"""Receding-horizon, intrinsically stable MPC of the ZMP velocity (Eqs 9, 14-17), solved by proxsuite.
+
+Two problems share the same horizon, the same exact LIP prediction (``lip.py``) and the same
+stability constraint:
+
+* :class:`AxisMpc`: one IRF axis (the paper's method: two small decoupled QPs with box constraints).
+* :class:`WorldMpc`: the ``world`` baseline, one coupled 2-D QP in the world frame with the support
+  polygon's half-planes (rotated feet) as general linear constraints.
+
+Like ``qpmpc``, each QP is built once (Hessian, prediction matrices, stability row); every control
+cycle only the initial state, the references, the bounds and the cost vector change; the solver is
+warm-started from the previous solution and returns a small :class:`MpcSolution`.
+
+Horizon: ``N`` intervals, the first one control period long (so the input that is applied for 4 ms
+is exactly the optimised one), the rest ``horizon_sample_s`` long. ``p`` is piecewise linear.
+
+Cost (Eqs 16-17 with the method notes' completion), per axis, over samples ``j = 1..N`` weighted by
+the length of the interval before them:
+``w_v (cdot_j - v_avg_j)^2 + w_p (p_j - p_ref_j)^2``, plus ``w_u h_j u_j^2``.
+
+Stability constraint (Eq 14, corrected; IS-MPC of Scianca et al.): with ``x_u = c + cdot/omega``,
+
+    x_u(t_k) = omega * int_0^inf exp(-omega tau) (p(tau) + d(tau)) dtau,
+
+split into the horizon (linear in ``p_0`` and ``u``, integrated exactly for piecewise-linear ``p``
+and piecewise-constant ``d``) and the anticipative tail past the horizon, where ``p`` follows the
+reference ZMP of the known future footsteps and ``d`` the shift at the reference speed.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from proxsuite import proxqp
+
+from irf_gait_ros.errors import InfeasibleError, InvalidRequestError
+from irf_gait_ros.planning.lip import LipStep, discretize
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Horizon:
+    """Interval lengths ``h`` (s) of the horizon and the derived sample times ``t`` (0..N)."""
+
+    h: FloatArray
+    t: FloatArray
+    control_steps: NDArray[np.intp]  # sample j's time in control periods from now (j = 1..N)
+
+    @classmethod
+    def build(cls, control_period_s: float, sample_s: float, samples: int) -> Horizon:
+        h = np.full(samples, sample_s)
+        h[0] = control_period_s
+        t = np.concatenate([[0.0], np.cumsum(h)])
+        steps = np.rint(t[1:] / control_period_s).astype(np.intp)
+        if not np.allclose(steps * control_period_s, t[1:], atol=1e-9):
+            raise InvalidRequestError("horizon_sample_s must be a whole number of control periods")
+        return cls(h, t, steps)
+
+    @property
+    def length_s(self) -> float:
+        return float(self.t[-1])
+
+
+@dataclass(frozen=True)
+class MpcSolution:
+    """What one solve returns: the inputs and the predicted trajectory at the horizon samples."""
+
+    u: FloatArray  # (N,) or (N, 2): ZMP velocity per interval, m/s
+    com: FloatArray  # predicted COM at samples 1..N, m
+    com_vel: FloatArray  # predicted COM velocity, m/s
+    zmp: FloatArray  # predicted ZMP, m
+    solve_time_s: float
+    iterations: int
+
+
+class _Prediction:
+    """Stacked exact predictions ``s_j = Phi_j s0 + G_j u + Psi_j d`` for j = 1..N (one axis)."""
+
+    def __init__(self, omega: float, horizon: Horizon) -> None:
+        n = horizon.h.size
+        self.steps: list[LipStep] = []
+        cache: dict[float, LipStep] = {}
+        for h in horizon.h:
+            cache.setdefault(float(h), discretize(omega, float(h)))
+            self.steps.append(cache[float(h)])
+        self.Phi = np.zeros((n, 3, 3))
+        self.G = np.zeros((n, 3, n))
+        self.Psi = np.zeros((n, 3, n))
+        Phi, G, Psi = np.eye(3), np.zeros((3, n)), np.zeros((3, n))
+        for j, step in enumerate(self.steps):
+            Phi, G, Psi = step.Ad @ Phi, step.Ad @ G, step.Ad @ Psi
+            G[:, j] += step.Bd
+            Psi[:, j] += step.Ed
+            self.Phi[j], self.G[j], self.Psi[j] = Phi, G, Psi
+
+    def row(self, k: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Component ``k`` (0: COM, 1: COM velocity, 2: ZMP) of every sample, as contiguous arrays."""
+        return tuple(np.ascontiguousarray(m[:, k, :]) for m in (self.Phi, self.G, self.Psi))
+
+
+def _stability_terms(omega: float, horizon: Horizon) -> tuple[FloatArray, float, FloatArray]:
+    """Coefficients of Eq 14's horizon part: ``coef . u + p0 * c_p0 + w_d . d``.
+
+    Over interval ``j`` (from ``t_j``, length ``h_j``), ``p = p_j + u_j (tau - t_j)``:
+    ``omega int e^{-omega tau} p_j = p_j (e_j - e_{j+1})`` with ``e_j = e^{-omega t_j}``, and
+    ``omega int e^{-omega tau} (tau - t_j) = e_j (1 - e^{-omega h_j} (1 + omega h_j)) / omega``.
+    """
+    e = np.exp(-omega * horizon.t)
+    n = horizon.h.size
+    w_d = e[:-1] - e[1:]
+    ramp = e[:-1] * (1.0 - np.exp(-omega * horizon.h) * (1.0 + omega * horizon.h)) / omega
+    coef = np.zeros(n)
+    for i in range(n):
+        # u_i raises p_j by h_i for every later interval j > i, and ramps p within interval i.
+        coef[i] = horizon.h[i] * (e[i + 1] - e[-1]) + ramp[i]
+    return coef, float(1.0 - e[-1]), w_d
+
+
+def tail_weights(omega: float, horizon_s: float, dt: float, count: int) -> FloatArray:
+    """Weights of ``omega int_{T_H}^inf e^{-omega tau} f(tau) dtau`` for ``f`` on a grid of step ``dt``.
+
+    ``f`` is held over each grid interval; the last value is held to infinity.
+    """
+    edges = np.exp(-omega * (horizon_s + dt * np.arange(count + 1)))
+    w = edges[:-1] - edges[1:]
+    w[-1] = edges[-2]
+    return w
+
+
+def _make_qp(n: int, n_eq: int, n_in: int, eps_abs: float, max_iter: int) -> proxqp.dense.QP:
+    qp = proxqp.dense.QP(n, n_eq, n_in)
+    qp.settings.eps_abs = eps_abs
+    qp.settings.eps_rel = 0.0
+    qp.settings.max_iter = max_iter
+    qp.settings.verbose = False
+    return qp
+
+
+def _enable_warm_start(qp: proxqp.dense.QP) -> None:
+    """Solve once cold, then warm-start every later solve from the previous result.
+
+    proxsuite 0.8 crashes when WARM_START_WITH_PREVIOUS_RESULT is asked for before any result exists.
+    """
+    qp.solve()
+    qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+
+
+def _solve(qp: proxqp.dense.QP, what: str) -> tuple[FloatArray, float, int]:
+    start = time.perf_counter()
+    qp.solve()
+    elapsed = time.perf_counter() - start
+    status = qp.results.info.status
+    if status != proxqp.QPSolverOutput.PROXQP_SOLVED:
+        name = str(status).rsplit(".", 1)[-1]
+        raise InfeasibleError(
+            f"{what}: the QP has no solution ({name}): the support polygon cannot carry this motion"
+        )
+    return np.array(qp.results.x), elapsed, int(qp.results.info.iter)
+
+
+@dataclass(frozen=True)
+class Weights:
+    com_velocity: float
+    zmp_velocity: float
+    zmp_reference: float
+
+
+class AxisMpc:
+    """One IRF axis: ``N`` ZMP velocities, ``N`` box rows on the ZMP, one stability row (Eq 14)."""
+
+    def __init__(
+        self, omega: float, horizon: Horizon, weights: Weights, eps_abs: float, max_iter: int, name: str
+    ) -> None:
+        self.omega, self.horizon, self.name = omega, horizon, name
+        n = horizon.h.size
+        self.pred = _Prediction(omega, horizon)
+        self.coef, self.c_p0, self.w_d = _stability_terms(omega, horizon)
+        w_sample = horizon.h  # sample j (1..N) is weighted by the interval before it
+        self.Phiv, self.Gv, self.Psiv = self.pred.row(1)
+        self.Phip, self.Gp, _ = self.pred.row(2)
+        self.Phic, self.Gc, self.Psic = self.pred.row(0)
+        self.Qv = weights.com_velocity * w_sample
+        self.Qp = weights.zmp_reference * w_sample
+        H = 2.0 * (
+            self.Gv.T @ (self.Qv[:, None] * self.Gv)
+            + self.Gp.T @ (self.Qp[:, None] * self.Gp)
+            + np.diag(weights.zmp_velocity * horizon.h)
+        )
+        self.qp = _make_qp(n, 1, n, eps_abs, max_iter)
+        self.qp.init(H, np.zeros(n), self.coef[None, :], np.zeros(1), self.Gp, -np.ones(n), np.ones(n))
+        _enable_warm_start(self.qp)
+
+    def solve(
+        self,
+        state: FloatArray,
+        shift: FloatArray,
+        vel_ref: FloatArray,
+        zmp_ref: FloatArray,
+        zmp_lo: FloatArray,
+        zmp_hi: FloatArray,
+        tail: float,
+    ) -> MpcSolution:
+        """One receding-horizon solve from ``state = (c, cdot, p)``.
+
+        ``shift`` (N,): Eq 7's ``d`` per interval; ``vel_ref``, ``zmp_ref``, ``zmp_lo``, ``zmp_hi`` (N,) at
+        samples 1..N; ``tail``: the anticipative tail integral (m) of ``p_ref + d`` past the horizon.
+        """
+        s0 = np.asarray(state, float)
+        if not np.all(np.isfinite(s0)) or not np.all(np.isfinite(shift)):
+            raise InvalidRequestError(f"{self.name} MPC: the state or the ZMP shift is not finite")
+        if np.any(zmp_lo > zmp_hi + 1e-12):
+            raise InfeasibleError(f"{self.name} MPC: the allowable ZMP region is empty")
+        free_v = self.Phiv @ s0 + self.Psiv @ shift - vel_ref
+        free_p = self.Phip @ s0 - zmp_ref
+        g = 2.0 * (self.Gv.T @ (self.Qv * free_v) + self.Gp.T @ (self.Qp * free_p))
+        x_u = s0[0] + s0[1] / self.omega
+        b = np.array([x_u - s0[2] * self.c_p0 - self.w_d @ shift - tail])
+        self.qp.update(g=g, b=b, l=zmp_lo - s0[2], u=zmp_hi - s0[2])
+        u, elapsed, iters = _solve(self.qp, f"{self.name} MPC")
+        com = self.Phic @ s0 + self.Gc @ u + self.Psic @ shift
+        com_vel = free_v + vel_ref + self.Gv @ u
+        zmp = s0[2] + self.Gp @ u
+        return MpcSolution(u, com, com_vel, zmp, elapsed, iters)
+
+
+class WorldMpc:
+    """The ``world`` baseline: (X, Y) coupled through the rotated support polygons' half-planes.
+
+    Variables ``[u_X (N), u_Y (N)]``; ``K`` half-plane rows per sample (padded with rows that are
+    always satisfied), rebuilt every cycle because the polygons rotate with the walk.
+    """
+
+    def __init__(
+        self,
+        omega: float,
+        horizon: Horizon,
+        weights: Weights,
+        eps_abs: float,
+        max_iter: int,
+        rows_per_sample: int,
+    ) -> None:
+        self.omega, self.horizon, self.K = omega, horizon, rows_per_sample
+        n = horizon.h.size
+        self.pred = _Prediction(omega, horizon)
+        self.coef, self.c_p0, _ = _stability_terms(omega, horizon)
+        self.Phic, self.Gc, _ = self.pred.row(0)
+        self.Phiv, self.Gv, _ = self.pred.row(1)
+        self.Phip, self.Gp, _ = self.pred.row(2)
+        self.Qv = weights.com_velocity * horizon.h
+        self.Qp = weights.zmp_reference * horizon.h
+        Hax = 2.0 * (
+            self.Gv.T @ (self.Qv[:, None] * self.Gv)
+            + self.Gp.T @ (self.Qp[:, None] * self.Gp)
+            + np.diag(weights.zmp_velocity * horizon.h)
+        )
+        self.H = np.zeros((2 * n, 2 * n))
+        self.H[:n, :n] = Hax
+        self.H[n:, n:] = Hax
+        A = np.zeros((2, 2 * n))
+        A[0, :n] = self.coef
+        A[1, n:] = self.coef
+        self.A = A
+        self.n = n
+        self.qp = _make_qp(2 * n, 2, n * rows_per_sample, eps_abs, max_iter)
+        self.qp.init(
+            self.H,
+            np.zeros(2 * n),
+            A,
+            np.zeros(2),
+            np.zeros((n * rows_per_sample, 2 * n)),
+            np.full(n * rows_per_sample, -1e20),
+            np.ones(n * rows_per_sample),
+        )
+        _enable_warm_start(self.qp)
+
+    def solve(
+        self,
+        state: FloatArray,
+        vel_ref: FloatArray,
+        zmp_ref: FloatArray,
+        normals: FloatArray,
+        offsets: FloatArray,
+        tail: FloatArray,
+    ) -> MpcSolution:
+        """One solve from ``state`` (2, 3) = world X and Y rows of ``(c, cdot, p)``.
+
+        ``vel_ref``, ``zmp_ref`` (N, 2); ``normals`` (N, K, 2) and ``offsets`` (N, K): the support
+        polygon with margin, ``n . p <= o``, at samples 1..N; ``tail`` (2,): anticipative tail per axis.
+        """
+        s = np.asarray(state, float)
+        if not np.all(np.isfinite(s)):
+            raise InvalidRequestError("world MPC: the state is not finite")
+        n = self.n
+        g = np.zeros(2 * n)
+        b = np.zeros(2)
+        p_free = np.zeros((n, 2))
+        for axis in range(2):
+            free_v = self.Phiv @ s[axis] - vel_ref[:, axis]
+            free_p = self.Phip @ s[axis] - zmp_ref[:, axis]
+            g[axis * n : (axis + 1) * n] = 2.0 * (
+                self.Gv.T @ (self.Qv * free_v) + self.Gp.T @ (self.Qp * free_p)
+            )
+            b[axis] = s[axis, 0] + s[axis, 1] / self.omega - s[axis, 2] * self.c_p0 - tail[axis]
+            p_free[:, axis] = s[axis, 2]
+        # Row (j, k): n_jk . (p_free_j + [Gp_j u_X, Gp_j u_Y]) <= o_jk.
+        C = np.concatenate(
+            [normals[:, :, 0, None] * self.Gp[:, None, :], normals[:, :, 1, None] * self.Gp[:, None, :]],
+            axis=2,
+        ).reshape(n * self.K, 2 * n)
+        upper = (offsets - np.einsum("jkd,jd->jk", normals, p_free)).reshape(-1)
+        self.qp.update(g=g, b=b, C=C, u=upper)
+        u, elapsed, iters = _solve(self.qp, "world MPC")
+        uu = np.stack([u[:n], u[n:]], axis=1)
+        com = np.stack([self.Phic @ s[a] + self.Gc @ uu[:, a] for a in range(2)], axis=1)
+        com_vel = np.stack([self.Phiv @ s[a] + self.Gv @ uu[:, a] for a in range(2)], axis=1)
+        zmp = np.stack([s[a, 2] + self.Gp @ uu[:, a] for a in range(2)], axis=1)
+        return MpcSolution(uu, com, com_vel, zmp, elapsed, iters)

@@ -1,0 +1,223 @@
+"""The turning-walk planner: footsteps, AZR and MPC run cycle by cycle (the Sec. 4 algorithm).
+
+Each 4 ms control cycle ``k`` (Sec. 4, "The general k-th iteration"):
+
+1. The model (``planning/models.py``: ``irf``, ``lip``, ``world``) solves its QPs over the horizon.
+   ``irf``: the forward (``y``) QP of the plain LIP; from its predicted forward speed the
+   centrifugal shift of Eq 7 along the horizon; the lateral (``x``) QP with that shift.
+2. Apply the first ZMP velocity for one control period, integrating the LIP exactly.
+3. Map the COM, its velocity and the ZMP to the world (heading ``alpha`` from the IRF, Eqs 21-22
+   in closed form, see ``irf_frame``).
+
+The planner can run open loop (its own model is the plant, ``irf-gait plan``) or closed loop: every
+cycle the COM state may be replaced by a measurement (the simulator, the ROS bridge) while the ZMP
+state stays the planner's own. A failed QP mid-walk falls back to the previous solution, shifted
+in time, and says so; beyond that solution's horizon it raises InfeasibleError.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from irf_gait_ros.config import Config
+from irf_gait_ros.errors import InfeasibleError, InvalidRequestError
+from irf_gait_ros.planning.footsteps import SUPPORT_NAMES, FootstepPlan, plan_footsteps
+from irf_gait_ros.planning.lip import centrifugal_shift, discretize
+from irf_gait_ros.planning.models import MODELS, ModelSetup, PlanModel
+from irf_gait_ros.planning.mpc import Horizon, MpcSolution, tail_weights
+from irf_gait_ros.planning.request import WalkRequest
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class CycleOutput:
+    """The setpoint of one control cycle, for the time ``t`` (s) at its end."""
+
+    t: float
+    com: FloatArray  # world (x, y), m
+    com_vel: FloatArray  # world, m/s
+    zmp: FloatArray  # world, m
+    com_irf: FloatArray  # IRF (x, y), m
+    com_vel_irf: FloatArray  # IRF, m/s
+    zmp_irf: FloatArray  # IRF, m
+    alpha: float  # COM heading, rad
+    dzmp: float  # |Eq 7 shift| at the current forward speed, m
+    support: int  # SUPPORT_DOUBLE / LEFT / RIGHT at t
+    solve_s: float  # MPC solve time of this cycle (all QPs), s
+    cycle_s: float  # everything the planner did this cycle, s
+    fallback: str = ""  # why the previous solution was reused, when it was
+
+
+@dataclass
+class PlanLog:
+    """Per-cycle arrays of a whole walk (open or closed loop)."""
+
+    rows: list[CycleOutput] = field(default_factory=list)
+
+    def array(self, name: str) -> FloatArray:
+        return np.array([getattr(r, name) for r in self.rows])
+
+
+def make_model(name: str, config: Config, footsteps: FootstepPlan) -> PlanModel:
+    """The model ``name`` on ``footsteps``, or InvalidRequestError naming the known ones."""
+    if name not in MODELS:
+        raise InvalidRequestError(f"unknown model {name!r}: use one of {', '.join(MODELS)}")
+    mpc, omega = config.mpc, config.robot.omega
+    dt = mpc.control_period_s
+    horizon = Horizon.build(dt, mpc.horizon_sample_s, mpc.horizon_samples)
+    tail = tail_weights(omega, horizon.length_s, dt, round(mpc.tail_duration_s / dt))
+    setup = ModelSetup(config, footsteps, omega, dt, horizon, tail, discretize(omega, dt))
+    return MODELS[name](setup)
+
+
+class TurningWalkPlanner:
+    """One walk, as ``request`` asks (its footsteps and its model), with the robot of ``config``."""
+
+    def __init__(self, config: Config, request: WalkRequest, footsteps: FootstepPlan | None = None) -> None:
+        self.config, self.request = config, request
+        self.footsteps = footsteps if footsteps is not None else plan_footsteps(request, config)
+        self.impl = make_model(request.model, config, self.footsteps)
+        self.model = self.impl.name
+        setup = self.impl.setup
+        self.omega, self.dt, self.horizon = setup.omega, setup.dt, setup.horizon
+        self.tail_count = setup.tail_weights.size
+        self.tail_start = int(self.horizon.control_steps[-1])
+        self.k = 0
+        self.fallbacks = 0
+        self.last_solution: tuple[int, list[MpcSolution]] | None = None  # (cycle, solutions)
+        self._measured: tuple[FloatArray, FloatArray] | None = None
+
+    # ----- state -------------------------------------------------------------------------------
+    @property
+    def t(self) -> float:
+        return self.k * self.dt
+
+    @property
+    def done(self) -> bool:
+        return self.k >= self.footsteps.samples - 1
+
+    def com_world(self) -> tuple[FloatArray, FloatArray]:
+        """The planner's own COM position and velocity (world, m and m/s)."""
+        return self.impl.com_world()
+
+    def heading(self) -> float:
+        """COM heading alpha (rad) of the current state."""
+        return float(self.footsteps.path.heading(self.impl.state_irf[1, 0]))
+
+    def continue_from(self, previous: TurningWalkPlanner) -> None:
+        """Take over a walk in progress: its cycle count and state (its COM, for another model)."""
+        if previous.model == self.model:
+            self.impl.state_irf = previous.impl.state_irf.copy()
+            self.impl.state_world = previous.impl.state_world.copy()
+        else:
+            com, vel = previous.com_world()
+            self.impl.state_irf, self.impl.state_world = self.impl.with_com(*_finite_com(com, vel))
+        self.k = previous.k
+
+    def measure_com(self, com_world: FloatArray, com_vel_world: FloatArray, gain: float) -> None:
+        """Start the next cycle's MPC from the measured COM state (world, m and m/s), blended as
+        ``model + gain (measured - model)``; the planner's own state is not overwritten.
+
+        The QP's initial COM state is the (blended) measurement, so its first ZMP rate answers the
+        robot's real deviation; that rate is then applied to the planner's own LIP state, whose COM
+        the joint servos track. Overwriting the state instead would make the COM target follow the
+        servo's lag, and no corrective ZMP would ever be executed.
+        """
+        model_com, model_vel = self.com_world()
+        com = model_com + gain * (np.asarray(com_world, float)[:2] - model_com)
+        vel = model_vel + gain * (np.asarray(com_vel_world, float)[:2] - model_vel)
+        self._measured = _finite_com(com, vel) if gain > 0.0 else None
+
+    def _solve_state(self) -> tuple[FloatArray, FloatArray]:
+        """(IRF, world) states the QP starts from: the planner's own, or with the measured COM."""
+        if self._measured is None:
+            return self.impl.state_irf, self.impl.state_world
+        measured, self._measured = self._measured, None
+        return self.impl.with_com(*measured)
+
+    def predicted_com_world(self) -> FloatArray:
+        """The last solution's predicted COM at the horizon samples (world, (N, 2), m); empty before."""
+        if self.last_solution is None:
+            return np.zeros((0, 2))
+        return self.impl.predicted_com_world(self.last_solution[1])
+
+    # ----- one cycle ---------------------------------------------------------------------------
+    def cycle(self) -> CycleOutput:
+        """Plan and apply one control period; returns the setpoint at its end."""
+        start = time.perf_counter()
+        n = self.footsteps.support.size
+        idx = np.minimum(self.k + self.horizon.control_steps, n - 1)
+        tail = np.minimum(self.k + self.tail_start + np.arange(self.tail_count), n - 1)
+        fallback = ""
+        try:
+            solutions = self.impl.solve(idx, tail, *self._solve_state())
+            self.last_solution = (self.k, solutions)
+            u = self.impl.input_at(solutions, 0)
+            solve_s = sum(s.solve_time_s for s in solutions)
+        except InfeasibleError as exc:
+            u, fallback = self._fallback_input(exc), str(exc)
+            solve_s = 0.0
+        self.impl.apply(u)
+        self.k += 1
+        return self._output(solve_s, start, fallback)
+
+    def _fallback_input(self, exc: InfeasibleError) -> FloatArray:
+        """The previous solution's input for this moment, when this cycle's QP failed."""
+        if self.last_solution is None:
+            raise exc
+        k0, solutions = self.last_solution
+        elapsed = (self.k - k0) * self.dt
+        j = int(np.searchsorted(self.horizon.t, elapsed + 1e-12, side="right")) - 1
+        if j >= self.horizon.h.size:
+            raise InfeasibleError(f"{exc}; the previous solution ran out after {elapsed:.3f} s") from exc
+        self.fallbacks += 1
+        return self.impl.input_at(solutions, j)
+
+    def setpoint(self) -> CycleOutput:
+        """The setpoint of the current state, without planning (the standstill before a walk)."""
+        return self._output(0.0, time.perf_counter(), "")
+
+    def _output(self, solve_s: float, start: float, fallback: str) -> CycleOutput:
+        path, fs = self.footsteps.path, self.footsteps
+        v = self.impl.view()
+        dzmp = abs(float(centrifugal_shift(v.com_vel_irf[1], path.kappa(v.com_irf[1]), self.omega)))
+        k = min(self.k, fs.support.size - 1)
+        return CycleOutput(
+            t=self.t,
+            com=v.com,
+            com_vel=v.com_vel,
+            zmp=v.zmp,
+            com_irf=v.com_irf,
+            com_vel_irf=v.com_vel_irf,
+            zmp_irf=v.zmp_irf,
+            alpha=float(path.heading(v.com_irf[1])),
+            dzmp=dzmp,
+            support=int(fs.support[k]),
+            solve_s=solve_s,
+            cycle_s=time.perf_counter() - start,
+            fallback=fallback,
+        )
+
+    def run(self) -> PlanLog:
+        """Open loop to the end of the walk; the first row is the initial standstill."""
+        log = PlanLog()
+        log.rows.append(self.setpoint())
+        while not self.done:
+            log.rows.append(self.cycle())
+        return log
+
+
+def _finite_com(com: FloatArray, vel: FloatArray) -> tuple[FloatArray, FloatArray]:
+    com, vel = np.asarray(com, float)[:2], np.asarray(vel, float)[:2]
+    if not (np.all(np.isfinite(com)) and np.all(np.isfinite(vel))):
+        raise InvalidRequestError("measured COM state is not finite")
+    return com, vel
+
+
+def support_names(log: PlanLog) -> list[str]:
+    return [SUPPORT_NAMES[int(s)] for s in log.array("support")]

@@ -1,0 +1,65 @@
+"""A walk request: what to walk (steps, step length and time, radius, direction, model).
+
+It travels beside the configuration (how the robot is built and tuned), not inside it: footsteps,
+planner and session each take the request for what to walk and the configuration for the rest.
+``config/gait.yaml`` gives the defaults of a request; every field is validated with the same ranges
+and messages as the YAML, a CLI flag or a ROS parameter.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from irf_gait_ros.config import GaitConfig, check_value, field_specs
+from irf_gait_ros.errors import ConfigError
+
+REQUEST_FIELDS = ("steps", "step_length_m", "step_duration_s", "radius_m", "direction", "model")
+
+
+@dataclass(frozen=True)
+class WalkRequest:
+    """One walk: ``steps`` swing phases of ``step_length_m`` (COM arc, m) in ``step_duration_s`` (s)
+    along a circle of COM radius ``radius_m`` (inf = straight) turning ``direction``, by ``model``."""
+
+    steps: int
+    step_length_m: float
+    step_duration_s: float
+    radius_m: float
+    direction: str
+    model: str
+
+    @classmethod
+    def from_defaults(cls, gait: GaitConfig, **changes: Any) -> WalkRequest:
+        """The request of ``gait.yaml``'s defaults with ``changes``, each validated like the YAML.
+
+        A radius of 0 means straight (the contract: 0 or inf)."""
+        values = {name: getattr(gait, name) for name in REQUEST_FIELDS}
+        specs = field_specs(GaitConfig)
+        for name, value in changes.items():
+            if name not in REQUEST_FIELDS:
+                raise ConfigError(f"gait: unknown setting {name}")
+            if name == "radius_m" and value == 0.0:
+                value = math.inf
+            values[name] = check_value("gait", name, value, specs[name])
+        return cls(**values)
+
+    def replace(self, **changes: Any) -> WalkRequest:
+        return WalkRequest.from_defaults(self, **changes)  # type: ignore[arg-type]
+
+    @property
+    def curvature(self) -> float:
+        """Signed path curvature in 1/m: positive for a left (counter-clockwise) turn, 0 when straight."""
+        if math.isinf(self.radius_m):
+            return 0.0
+        return (1.0 if self.direction == "left" else -1.0) / self.radius_m
+
+    @property
+    def speed_mps(self) -> float:
+        """Average COM speed along the path, m/s."""
+        return self.step_length_m / self.step_duration_s
+
+    def as_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)

@@ -1,0 +1,212 @@
+"""The planner's state machine between commands and control cycles (no ROS; the node wires it).
+
+States follow ``PlannerStatus``: IDLE (standing), WALKING, DONE (the last walk ended), REJECTED (the
+last command was refused; whatever was going on goes on), FAULT (the COM state stopped arriving:
+motion stops, the planner stays up and walks again after the state returns and a new command).
+
+Every request is validated before anything changes; a refused request leaves the walk in progress
+(or the standstill) untouched. A command during a walk changes the gait from the next step on
+(``replan_footsteps``) without stopping. Before a plan is accepted its first steps are planned
+ahead open loop, so a speed the support polygon cannot carry is refused up front with the QP's reason.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from irf_gait_ros.config import MODEL_NAMES, Config
+from irf_gait_ros.errors import IrfGaitError, RequestError
+from irf_gait_ros.planning.footsteps import FootstepPlan, plan_footsteps, replan_footsteps
+from irf_gait_ros.planning.planner import CycleOutput, TurningWalkPlanner
+from irf_gait_ros.planning.request import WalkRequest
+
+FloatArray = NDArray[np.float64]
+SoleTargets = dict[str, tuple[FloatArray, float]]  # side -> (sole centre xyz, yaw), world
+
+IDLE, WALKING, DONE, REJECTED, FAULT = 0, 1, 2, 3, 4
+STATE_NAMES = {IDLE: "IDLE", WALKING: "WALKING", DONE: "DONE", REJECTED: "REJECTED", FAULT: "FAULT"}
+MAX_MODEL_NAME = 16
+# How far a new plan is run ahead open loop before it is accepted: a whole first step from a
+# standstill; a quarter second for a change mid-walk (the control cycle waits meanwhile).
+LOOKAHEAD_STEPS = 1
+LOOKAHEAD_MIDWALK_S = 0.25
+
+
+@dataclass
+class SessionStep:
+    """What one control cycle gives the controller: the setpoint while walking, else standing."""
+
+    walking: bool
+    output: CycleOutput | None  # the setpoint while walking
+    soles: SoleTargets  # both soles, world
+    com: FloatArray  # (3,) COM target, world
+    yaw: float  # torso yaw, rad
+    message: str = ""  # fallback or completion notes
+
+
+def command_request(
+    defaults: Config,
+    steps: int,
+    step_length: float,
+    step_duration: float,
+    radius: float,
+    direction: int,
+    model: str = "",
+) -> WalkRequest:
+    """A walk as a TurnCommand (or the walk action) asks for it, in SI units (radius 0 or inf =
+    straight, direction +1 left / -1 right, model empty = irf), as a validated WalkRequest, or
+    RequestError with a one-line reason."""
+    model = model or "irf"
+    if len(model) > MAX_MODEL_NAME:
+        raise RequestError(f"model name is {len(model)} characters long (at most {MAX_MODEL_NAME})")
+    if model not in MODEL_NAMES:
+        raise RequestError(f"unknown model {model!r}: use one of {', '.join(MODEL_NAMES)}")
+    for name, value in (("step_length", step_length), ("step_duration", step_duration), ("radius", radius)):
+        if isinstance(value, float) and math.isnan(value):
+            raise RequestError(f"{name} is NaN")
+    if radius == 0.0 or (math.isinf(radius) and radius > 0):
+        radius = math.inf
+    if direction not in (-1, 1) and not math.isinf(radius):
+        raise RequestError(f"direction must be +1 (left) or -1 (right), got {direction}")
+    try:
+        return WalkRequest.from_defaults(
+            defaults.gait,
+            steps=steps,
+            step_length_m=step_length,
+            step_duration_s=step_duration,
+            radius_m=radius,
+            direction="left" if direction == 1 else "right",
+            model=model,
+        )
+    except IrfGaitError as exc:
+        raise RequestError(str(exc).replace("gait.", "")) from None
+
+
+class WalkSession:
+    """One robot's walking: the current plan, the standstill pose, faults."""
+
+    def __init__(self, config: Config) -> None:
+        self.config = config
+        self.state = IDLE
+        self.planner: TurningWalkPlanner | None = None
+        self.message = "standing"
+        self.steps_done = 0
+        self._origin = np.zeros(2)
+        self._heading = 0.0
+        self._stand_soles = self._side_by_side(self._origin, self._heading)
+
+    @property
+    def walking(self) -> bool:
+        return self.state == WALKING and self.planner is not None
+
+    # ----- requests ---------------------------------------------------------------------------
+    def request(self, request: WalkRequest) -> str:
+        """Accept (start or change a walk) or raise RequestError; returns the status message."""
+        if self.state == FAULT:
+            raise RequestError(f"planner is in FAULT ({self.message}); waiting for the COM state")
+        walking = self.planner is not None and self.state == WALKING and not self.planner.done
+        try:
+            if walking:
+                footsteps = replan_footsteps(self.planner.footsteps, self.planner.t, request)
+            else:
+                footsteps = plan_footsteps(request, self.config, tuple(self._origin), self._heading)
+            planner = self._checked_planner(request, footsteps)
+        except RequestError:
+            raise
+        except IrfGaitError as exc:
+            raise RequestError(str(exc)) from None
+        self.planner = planner
+        self.state = WALKING
+        g = request
+        radius = "straight" if math.isinf(g.radius_m) else f"r={g.radius_m:g} m {g.direction}"
+        self.message = (
+            f"{'changed' if walking else 'walking'}: {g.steps} steps of {g.step_length_m:g} m in "
+            f"{g.step_duration_s:g} s, {radius}, model {g.model}"
+        )
+        return self.message
+
+    def _checked_planner(self, request: WalkRequest, footsteps: FootstepPlan) -> TurningWalkPlanner:
+        """A planner on ``footsteps`` continuing from the current state, checked a few steps ahead."""
+
+        def fresh() -> TurningWalkPlanner:
+            planner = TurningWalkPlanner(self.config, request, footsteps)
+            if self.planner is not None and self.state == WALKING and not self.planner.done:
+                planner.continue_from(self.planner)
+            return planner
+
+        probe = fresh()
+        midwalk = self.planner is not None and self.state == WALKING
+        ahead = (
+            LOOKAHEAD_MIDWALK_S
+            if midwalk
+            else self.config.gait.start_duration_s + LOOKAHEAD_STEPS * request.step_duration_s
+        )
+        horizon = probe.k + round(ahead / probe.dt)
+        while not probe.done and probe.k < horizon:
+            out = probe.cycle()
+            if out.fallback:
+                raise RequestError(f"the support polygon cannot carry this walk: {out.fallback}")
+        return fresh()
+
+    # ----- cycles -----------------------------------------------------------------------------
+    def standing(self) -> SessionStep:
+        """The standstill: feet side by side, the COM over their middle at the COM height."""
+        com = np.array([*self._origin, self.config.robot.com_height_m])
+        return SessionStep(False, None, self._stand_soles, com, self._heading)
+
+    def cycle(self) -> SessionStep:
+        """One control period: the next setpoint while walking, the standing pose otherwise."""
+        if self.state != WALKING or self.planner is None:
+            return self.standing()
+        height = self.config.robot.com_height_m
+        planner = self.planner
+        out = planner.cycle()
+        fs = planner.footsteps
+        soles = {side: fs.foot_state(side, out.t) for side in ("left", "right")}
+        self.steps_done = sum(1 for sw in fs.swings if sw.t_end <= out.t + 1e-9)
+        message = out.fallback and f"MPC fallback to the previous solution: {out.fallback}"
+        if planner.done:
+            self._finish(fs)
+        return SessionStep(True, out, soles, np.array([out.com[0], out.com[1], height]), out.alpha, message)
+
+    def _finish(self, fs: FootstepPlan) -> None:
+        last, partner = fs.footholds[-1], fs.footholds[-2]
+        self._origin = 0.5 * (np.array([last.x, last.y]) + np.array([partner.x, partner.y]))
+        self._heading = last.yaw
+        self._stand_soles = self._side_by_side(self._origin, self._heading)
+        self.state = DONE
+        self.message = f"done: {self.steps_done} steps"
+
+    def _side_by_side(self, centre: FloatArray, heading: float) -> dict[str, tuple[FloatArray, float]]:
+        half = self.config.robot.hip_width_m / 2
+        left = np.array([-math.sin(heading), math.cos(heading)]) * half
+        return {
+            "left": (np.array([*(centre + left), 0.0]), heading),
+            "right": (np.array([*(centre - left), 0.0]), heading),
+        }
+
+    # ----- faults -----------------------------------------------------------------------------
+    def fault(self, reason: str) -> None:
+        """Stop commanding motion; the robot is held where the plan is now (it stops walking)."""
+        if self.state == WALKING and self.planner is not None:
+            fs, t = self.planner.footsteps, self.planner.t
+            left, right = fs.foot_state("left", t), fs.foot_state("right", t)
+            self._stand_soles = {
+                "left": (left[0] * [1, 1, 0], left[1]),
+                "right": (right[0] * [1, 1, 0], right[1]),
+            }
+            com, _ = self.planner.com_world()
+            self._origin, self._heading = com, self.planner.heading()
+        self.planner = None
+        self.state = FAULT
+        self.message = reason
+
+    def recover(self) -> None:
+        """The COM state is back: accept commands again (standing until one comes)."""
+        if self.state == FAULT:
+            self.state = IDLE
+            self.message = "COM state is back; standing, waiting for a command"

@@ -1,0 +1,86 @@
+"""What every node shares: QoS profiles, stamps, and message <-> numpy conversions."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point, Pose, Quaternion, Vector3, Wrench
+from numpy.typing import NDArray
+from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
+from sensor_msgs.msg import Imu
+
+from irf_gait_ros.robot.interface import PelvisState
+
+FloatArray = NDArray[np.float64]
+
+RELIABLE = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
+LATCHED = QoSProfile(
+    depth=10, reliability=QoSReliabilityPolicy.RELIABLE, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL
+)
+
+
+def stamp_of(seconds: float) -> Time:
+    """A builtin_interfaces/Time for ``seconds`` (rounded to the nanosecond, carry included)."""
+    total = round(seconds * 1e9)
+    return Time(sec=total // 1_000_000_000, nanosec=total % 1_000_000_000)
+
+
+def seconds_of(stamp: Time) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def point(xyz: FloatArray) -> Point:
+    v = [float(a) for a in xyz] + [0.0] * (3 - len(xyz))
+    return Point(x=v[0], y=v[1], z=v[2])
+
+
+def vector(xyz: FloatArray) -> Vector3:
+    v = [float(a) for a in xyz] + [0.0] * (3 - len(xyz))
+    return Vector3(x=v[0], y=v[1], z=v[2])
+
+
+def array_of(msg: Point | Vector3) -> FloatArray:
+    return np.array([msg.x, msg.y, msg.z])
+
+
+def yaw_quaternion(yaw: float) -> Quaternion:
+    return Quaternion(z=math.sin(yaw / 2), w=math.cos(yaw / 2))
+
+
+def yaw_of(q: Quaternion) -> float:
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+def sole_pose(position: FloatArray, yaw: float) -> Pose:
+    return Pose(position=point(position), orientation=yaw_quaternion(yaw))
+
+
+def wrench(values: FloatArray) -> Wrench:
+    """``[fx, fy, fz, tx, ty, tz]`` as a geometry_msgs/Wrench."""
+    return Wrench(force=vector(values[:3]), torque=vector(values[3:]))
+
+
+def wrench_array(msg: Wrench) -> FloatArray:
+    return np.concatenate([array_of(msg.force), array_of(msg.torque)])
+
+
+def imu_of(pelvis: PelvisState) -> Imu:
+    """The pelvis state as sensor_msgs/Imu: orientation, and the body-frame rate an IMU gives."""
+    imu = Imu()
+    quat = pin.Quaternion(pelvis.rotation)
+    imu.orientation = Quaternion(x=quat.x, y=quat.y, z=quat.z, w=quat.w)
+    imu.angular_velocity = vector(pelvis.rotation.T @ pelvis.angular_velocity)
+    return imu
+
+
+def pelvis_of(imu: Imu) -> PelvisState | None:
+    """A sensor_msgs/Imu as a world-axes PelvisState; None when it is not finite or not set."""
+    q, w = imu.orientation, imu.angular_velocity
+    values = [q.x, q.y, q.z, q.w, w.x, w.y, w.z]
+    if not all(math.isfinite(v) for v in values) or not any(values[:4]):
+        return None
+    rotation = pin.Quaternion(q.w, q.x, q.y, q.z).normalized().toRotationMatrix()
+    return PelvisState(rotation, rotation @ np.array(values[4:]))

@@ -1,0 +1,211 @@
+"""`irf-gait`: the command-line tool.
+
+Subcommands (see the contract): ``plan`` (offline plan and the paper's figures for one walk),
+``paper`` (the four cases of Sec. 5 and a table beside the paper's values), ``bench`` (the three
+planners timed on the same walk), ``sim`` (closed loop in PyBullet). Every subcommand takes
+``--out DIR``, writes its JSON there, prints where, and exits 2 with a one-line reason on bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, NoReturn
+
+from irf_gait_ros.config import MODEL_NAMES, Config, load_config
+from irf_gait_ros.errors import IrfGaitError
+from irf_gait_ros.planning.request import WalkRequest
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error instead of usage + message."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _add_gait_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--model", choices=MODEL_NAMES, default=None, help="planner model (default irf)")
+    p.add_argument("--radius", type=float, default=None, help="COM turning radius in m (inf = straight)")
+    p.add_argument("--direction", choices=("left", "right"), default=None)
+    p.add_argument("--step-length", type=float, default=None, help="m of COM arc per step")
+    p.add_argument("--step-time", type=float, default=None, help="s per step")
+    p.add_argument("--steps", type=float, default=None, help="number of steps")
+    p.add_argument("--out", type=Path, required=True, help="output folder (created if missing)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="irf-gait", description="Turning-walk planning in the involute reference frame.")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
+    _add_gait_flags(sub.add_parser("plan", help="offline plan of a walk (no simulator, no ROS)"))
+    paper = sub.add_parser("paper", help="the paper's four Sec. 5 cases, figures and table")
+    paper.add_argument("--out", type=Path, required=True)
+    bench = sub.add_parser("bench", help="time the irf, lip and world planners on the same walk")
+    _add_gait_flags(bench)
+    soak = sub.add_parser("soak", help="a long walk through the planner session: memory over the steps")
+    _add_gait_flags(soak)
+    demo = sub.add_parser("demo", help="the ROS 2 demo: planner and bridge nodes, a scripted walk")
+    demo.add_argument("--out", type=Path, required=True)
+    sim = sub.add_parser("sim", help="closed-loop walk of the simulated robot in PyBullet")
+    _add_gait_flags(sim)
+    sim.add_argument("--gui", action="store_true", help="open the PyBullet window")
+    return parser
+
+
+def walk_request(args: argparse.Namespace, config: Config) -> WalkRequest:
+    """The walk the gait flags ask for, over gait.yaml's defaults (each validated like the YAML)."""
+    changes: dict[str, Any] = {}
+    for flag, name in (
+        ("model", "model"),
+        ("radius", "radius_m"),
+        ("direction", "direction"),
+        ("step_length", "step_length_m"),
+        ("step_time", "step_duration_s"),
+        ("steps", "steps"),
+    ):
+        value = getattr(args, flag, None)
+        if value is not None:
+            changes[name] = value
+    return WalkRequest.from_defaults(config.gait, **changes)
+
+
+def _write_json(out: Path, name: str, data: dict[str, Any]) -> Path:
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / name
+    path.write_text(json.dumps(data, indent=1, allow_nan=False))
+    return path
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    from irf_gait_ros.tools.plots import plan_figures
+    from irf_gait_ros.tools.report import plan_json, plan_walk
+
+    config = load_config()
+    walk = plan_walk(walk_request(args, config), config)
+    data = plan_json(walk)
+    path = _write_json(args.out, "plan.json", data)
+    plan_figures(walk, args.out)
+    s = data["summary"]
+    print(
+        f"plan ({s['model']}): {s['speed_kmh']:.2f} km/h, radius {s['radius_m']} m, "
+        f"COM shift mean {s['com_shift_mean_m'] * 100:.2f} cm / max {s['com_shift_max_m'] * 100:.2f} cm, "
+        f"dzmp max {s['dzmp_max_m'] * 100:.2f} cm"
+    )
+    print(f"wrote {path} and figures in {args.out}")
+    return 0
+
+
+def cmd_paper(args: argparse.Namespace) -> int:
+    from irf_gait_ros.tools.paper import run_paper_cases
+
+    path = run_paper_cases(load_config(), args.out)
+    print(f"wrote {path} (table: {args.out / 'paper.md'}) and figures in {args.out}")
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from irf_gait_ros.tools.bench import run_bench
+
+    config = load_config()
+    data = run_bench(walk_request(args, config), config)
+    path = _write_json(args.out, "bench.json", data)
+    for model in MODEL_NAMES:
+        m = data[model]
+        print(
+            f"{model:5s} mpc solve p50 {m['mpc_solve_ms']['p50']:.3f} / "
+            f"p99 {m['mpc_solve_ms']['p99']:.3f} ms, "
+            f"cycle p50 {m['cycle_ms']['p50']:.3f} / p99 {m['cycle_ms']['p99']:.3f} ms"
+        )
+    print(f"{data['cycles']} cycles per model, horizon {data['horizon_s']:.3f} s; wrote {path}")
+    return 0
+
+
+def cmd_soak(args: argparse.Namespace) -> int:
+    from irf_gait_ros.tools.bench import run_soak
+
+    config = load_config()
+    data = run_soak(walk_request(args, config), config)
+    path = _write_json(args.out, "soak.json", data)
+    print(
+        f"soak: {data['steps']} steps ({data['cycles']} cycles) in {data['wall_s']:.0f} s; RSS "
+        f"{data['rss_mb_after_warmup']:.1f} MB after warm-up, {data['rss_mb_last']:.1f} MB at the end "
+        f"(growth {data['growth_after_warmup_mb']:+.1f} MB); wrote {path}"
+    )
+    return 0
+
+
+def cmd_sim(args: argparse.Namespace) -> int:
+    from irf_gait_ros.tools.report import plan_walk
+    from irf_gait_ros.tools.sim_report import sim_json, top_view_figure, wrench_figure, zmp_tracking_figure
+    from irf_gait_ros.tools.sim_run import compare_lateral, run_sim
+
+    config = load_config()
+    request = walk_request(args, config)
+    result = run_sim(config, request, gui=args.gui)
+    results = [result]
+    if result.model != "lip":  # Figs 18/19 side by side: the same walk planned by the plain LIP
+        results.append(run_sim(config, request.replace(model="lip")))
+    data = sim_json(result)
+    if len(results) > 1:  # the paper's claim, measured: how much further the plain LIP's ZMP strays
+        data["summary"]["comparison_with_lip"] = compare_lateral(result, results[1])
+    path = _write_json(args.out, "sim.json", data)
+    if len(results) > 1:
+        _write_json(args.out, "sim_lip.json", sim_json(results[1]))
+    zmp_tracking_figure(results, args.out / "fig18_19_zmp_tracking.png")
+    top_view_figure(result, plan_walk(request, config), args.out / "sim_top_view.png")
+    wrench_figure(result, args.out / "sim_wrenches.png")
+    for r in results:
+        s = sim_json(r)["summary"]
+        print(
+            f"sim ({s['model']}): fell {s['fell']}{' (' + s['fall_reason'] + ')' if s['fell'] else ''}, "
+            f"{s['steps_completed']}/{s['steps']} steps, lateral ZMP error RMS "
+            f"{s['zmp_err_lateral_rms_m'] * 100:.2f} cm, forward {s['zmp_err_forward_rms_m'] * 100:.2f} cm, "
+            f"realtime factor {s['realtime_factor']:.2f}"
+            + (f"; planner stopped: {s['planner_error']}" if s["planner_error"] else "")
+        )
+    if "comparison_with_lip" in data["summary"]:
+        c = data["summary"]["comparison_with_lip"]
+        print(
+            f"lateral ZMP error RMS over the first {c['window_end_s']:.2f} s (both walks): "
+            f"{result.model} {c[result.model + '_lateral_rms_m'] * 100:.2f} cm, "
+            f"lip {c['lip_lateral_rms_m'] * 100:.2f} cm, ratio {c['ratio']:.2f}"
+        )
+    print(f"wrote {path} and figures in {args.out}")
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from irf_gait_ros.tools.demo import run_demo
+
+    summary = run_demo(args.out)
+    print(
+        f"demo: {summary['steps_total']} steps, {summary['falls']} falls, realtime factor "
+        f"{summary['realtime_factor']:.2f}; wrote {args.out / 'summary.md'}, summary.json and demo.png"
+    )
+    return 0
+
+
+COMMANDS = {
+    "plan": cmd_plan,
+    "paper": cmd_paper,
+    "bench": cmd_bench,
+    "sim": cmd_sim,
+    "demo": cmd_demo,
+    "soak": cmd_soak,
+}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except (IrfGaitError, OSError) as exc:
+        print(f"irf-gait {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

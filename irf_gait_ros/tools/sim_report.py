@@ -1,0 +1,114 @@
+"""`irf-gait sim` output: sim.json (contract) and the plots of Figs 18/19, top view and wrenches."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from irf_gait_ros.tools.plots import draw_footprints
+from irf_gait_ros.tools.report import PlannedWalk, gait_summary
+from irf_gait_ros.tools.sim_run import SimResult, walk_zmp_errors
+
+
+def _rows(values: list) -> list:
+    return np.round(np.array(values, dtype=float), 6).tolist()
+
+
+def sim_summary(result: SimResult) -> dict[str, Any]:
+    return {
+        "model": result.model,
+        **gait_summary(result.request),
+        "fell": result.fell,
+        "fall_reason": result.fall_reason,
+        "planner_error": result.planner_error,
+        "steps_completed": result.steps_completed,
+        **walk_zmp_errors(result),
+        "realtime_factor": result.realtime_factor,
+        "sim_time_s": result.sim_s,
+        "ik_position_error_max_m": float(np.max(result.log.ik_position_error_m)) if result.log.t else 0.0,
+        "ik_orientation_error_max_rad": float(np.max(result.log.ik_orientation_error_rad))
+        if result.log.t
+        else 0.0,
+    }
+
+
+def sim_json(result: SimResult) -> dict[str, Any]:
+    log = result.log
+    data: dict[str, Any] = {"summary": sim_summary(result), "dt": result.config.mpc.control_period_s}
+    for name in (
+        "t", "zmp_ref", "zmp_meas", "cop_contact", "com", "base_pos", "wrench_left", "wrench_right",
+        "sole_left", "sole_right", "zmp_ref_irf", "zmp_meas_irf", "com_ref",
+    ):  # fmt: skip
+        data[name] = _rows(getattr(log, name))
+    data["support"] = list(log.support)
+    # JSON has no NaN: samples without a measurement (no foot loaded) are null.
+    for name in ("zmp_meas", "cop_contact", "zmp_meas_irf"):
+        data[name] = [None if any(map(math.isnan, v)) else v for v in data[name]]
+    return data
+
+
+def zmp_tracking_figure(results: list[SimResult], path: Path) -> None:
+    """Figs 18/19: planned vs measured ZMP in the IRF, lateral and forward, one column per model."""
+    fig, axes = plt.subplots(2, len(results), figsize=(7 * len(results), 6), squeeze=False)
+    for col, result in enumerate(results):
+        t = np.array(result.log.t)
+        ref, meas = np.array(result.log.zmp_ref_irf), np.array(result.log.zmp_meas_irf)
+        err = walk_zmp_errors(result)
+        for row, (axis, name) in enumerate(((0, "lateral x"), (1, "forward y"))):
+            ax = axes[row, col]
+            ax.plot(t, ref[:, axis] * 100 if axis == 0 else ref[:, axis], "k-", lw=1, label="planned")
+            ax.plot(
+                t, meas[:, axis] * 100 if axis == 0 else meas[:, axis], "r-", lw=0.7, label="measured (F/T)"
+            )
+            ax.set_ylabel(f"IRF {name} [{'cm' if axis == 0 else 'm'}]")
+            ax.legend(fontsize=8)
+        axes[0, col].set_title(
+            f"{result.model}: lateral RMS error {err['zmp_err_lateral_rms_m'] * 100:.1f} cm"
+            + (" (fell)" if result.fell else ""),
+            fontsize=10,
+        )
+        axes[1, col].set_xlabel("t [s]")
+    fig.suptitle("Figs 18/19: ZMP reference vs measured, in the IRF")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def top_view_figure(result: SimResult, planned: PlannedWalk, path: Path) -> None:
+    fig, ax = plt.subplots(figsize=(7, 6))
+    draw_footprints(ax, planned)
+    com, meas, ref = np.array(result.log.com), np.array(result.log.zmp_meas), np.array(result.log.zmp_ref)
+    ax.plot(ref[:, 0], ref[:, 1], "k-", lw=0.8, label="planned ZMP")
+    ax.plot(meas[:, 0], meas[:, 1], "r.", ms=1, label="measured ZMP")
+    ax.plot(com[:, 0], com[:, 1], "g-", lw=1.2, label="COM (sim)")
+    ax.set_aspect("equal")
+    ax.legend(fontsize=8)
+    ax.set_title(
+        f"top view, {result.model}" + (f" - fell: {result.fall_reason}" if result.fell else ""), fontsize=9
+    )
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def wrench_figure(result: SimResult, path: Path) -> None:
+    t = np.array(result.log.t)
+    fig, axes = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
+    for ax, side in zip(axes, ("left", "right"), strict=True):
+        w = np.array(getattr(result.log, f"wrench_{side}"))
+        for k, name in enumerate(("fx", "fy", "fz")):
+            ax.plot(t, w[:, k], lw=0.8, label=name)
+        ax.set_ylabel(f"{side} foot [N]")
+        ax.legend(fontsize=8, ncol=3)
+    axes[-1].set_xlabel("t [s]")
+    fig.suptitle("ground wrench on each foot (ankle F/T sensors)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)

@@ -1,0 +1,217 @@
+"""The closed loop of `irf-gait sim`: controller -> PyBullet -> sensors -> controller, every 4 ms.
+
+The controller is the robot's own (``control.GaitController``, the same object the planner node
+runs): each cycle it plans (the walk session's MPC), solves the IK and feedforward, and adds the
+pelvis wrench from the newest measurement. The simulator (``sim_bridge``) stands in for the
+hardware: it is placed in the controller's standing posture and settles, then steps one control
+period per command, and its force/torque sensors give the measured ZMP.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from irf_gait_ros.config import Config
+from irf_gait_ros.control.gait_controller import ControlCycle, GaitController, Measurement, PreparedCycle
+from irf_gait_ros.control.on_plan import zmp_on_plan
+from irf_gait_ros.errors import IrfGaitError
+from irf_gait_ros.planning.footsteps import SUPPORT_NAMES, FootstepPlan
+from irf_gait_ros.planning.request import WalkRequest
+from irf_gait_ros.tools.metrics import fall_reason, to_irf_batch, zmp_errors
+from sim_bridge.physics_process import PhysicsProcess
+from sim_bridge.simulation import SimSample, SimulatedRobot
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass
+class SimLog:
+    t: list[float] = field(default_factory=list)
+    zmp_ref: list[FloatArray] = field(default_factory=list)
+    zmp_ref_irf: list[FloatArray] = field(default_factory=list)
+    zmp_meas: list[FloatArray] = field(default_factory=list)
+    zmp_meas_irf: list[FloatArray] = field(default_factory=list)  # filled after the walk
+    zmp_meas_on_plan: list[FloatArray] = field(default_factory=list)  # world, placed on the plan
+    cop_contact: list[FloatArray] = field(default_factory=list)
+    com: list[FloatArray] = field(default_factory=list)
+    com_ref: list[FloatArray] = field(default_factory=list)
+    base_pos: list[FloatArray] = field(default_factory=list)
+    wrench_left: list[FloatArray] = field(default_factory=list)
+    wrench_right: list[FloatArray] = field(default_factory=list)
+    sole_left: list[FloatArray] = field(default_factory=list)
+    sole_right: list[FloatArray] = field(default_factory=list)
+    support: list[str] = field(default_factory=list)
+    ik_position_error_m: list[float] = field(default_factory=list)
+    ik_orientation_error_rad: list[float] = field(default_factory=list)
+    joint_torque: list[FloatArray] = field(default_factory=list)
+    pelvis_tilt: list[float] = field(default_factory=list)
+
+
+@dataclass
+class SimResult:
+    config: Config
+    request: WalkRequest
+    footsteps: FootstepPlan
+    log: SimLog
+    fell: bool
+    fall_reason: str
+    steps_completed: int
+    wall_s: float
+    sim_s: float
+    planner_error: str = ""  # why the walk stopped early without a fall (the MPC had no solution)
+
+    @property
+    def model(self) -> str:
+        return self.request.model
+
+    @property
+    def realtime_factor(self) -> float:
+        return self.sim_s / self.wall_s if self.wall_s > 0 else math.inf
+
+
+def measurement_of(sample: SimSample) -> Measurement:
+    """What the controller reads of the simulated robot (its ground truth, until the estimator)."""
+    return Measurement(
+        pelvis=sample.pelvis,
+        com=sample.com,
+        com_velocity=sample.com_vel,
+        soles={s: (sample.sole[s], sample.sole_rotation[s]) for s in sample.sole},
+        sole_forces={s: float(w[2]) for s, w in sample.wrench.items()},
+    )
+
+
+class ClosedLoop:
+    """The robot's controller and the simulated robot wired together for one walk."""
+
+    def __init__(self, config: Config, request: WalkRequest, gui: bool = False) -> None:
+        self.config, self.request = config, request
+        self.controller = GaitController(config)
+        # Physics beside the controller (physics_process.py) unless the MPC needs each new state first.
+        parallel = config.sim.parallel_physics and not self.controller.needs_state_before_planning
+        self.sim: SimulatedRobot | PhysicsProcess = (
+            PhysicsProcess(config, gui) if parallel else SimulatedRobot(config, gui=gui)
+        )
+
+    def _next(self, sample: SimSample | None) -> PreparedCycle | str | None:
+        """The next cycle planned up to its feedback; None at the end of the walk, or the reason the
+        planner failed. ``sample`` is the state the MPC may start from."""
+        if not self.controller.session.walking:
+            return None
+        try:
+            return self.controller.prepare(measurement_of(sample) if sample is not None else None)
+        except IrfGaitError as exc:  # the walk stops here; the log up to now stays valid
+            return str(exc)
+
+    def close(self) -> None:
+        self.sim.close()
+
+    def run(self) -> SimResult:
+        """The walk, one control cycle after the other.
+
+        Cycle k+1 is prepared (MPC, IK, feedforward) while the physics of cycle k runs, and finished
+        (pelvis wrench) with the state cycle k returns. With the MPC fed back on the measured COM,
+        it waits for that state first.
+        """
+        config, sim, controller = self.config, self.sim, self.controller
+        log = SimLog()
+        start = time.perf_counter()
+        stand = controller.standing_command()
+        if stand.ik.position_error_m > 1e-3:
+            raise IrfGaitError("the standing posture is out of reach of the IK")
+        sample = sim.place_and_settle(stand.joints)
+        controller.request(self.request)
+        footsteps = controller.session.planner.footsteps
+        fall, planner_error = "", ""
+        sim_s = 0.0
+        feedback = controller.needs_state_before_planning
+        upcoming = self._next(sample)
+        while isinstance(upcoming, PreparedCycle):
+            cycle = controller.finish(upcoming, measurement_of(sample))
+            sim.start(cycle.command.joints)
+            if feedback:
+                sample = sim.wait()
+                upcoming = self._next(sample)
+            else:
+                upcoming = self._next(None)
+                sample = sim.wait()
+            sim_s += sim.dt
+            self._record(log, cycle, sample)
+            fall = fall_reason(float(sample.base_pos[2]), sample.pelvis.tilt_rad, config)
+            if fall:
+                break
+        if isinstance(upcoming, str) and not fall:
+            planner_error = upcoming
+        wall = time.perf_counter() - start  # the control loop only: the IRF log is made after it
+        log.zmp_meas_irf = list(
+            to_irf_batch(footsteps.path, np.array(log.zmp_meas_on_plan), np.array(log.zmp_ref_irf)[:, 1])
+        ) if log.t else []  # fmt: skip
+        return SimResult(
+            config, self.request, footsteps, log, bool(fall), fall, controller.session.steps_done, wall,
+            sim_s + config.sim.settle_s, planner_error,
+        )  # fmt: skip
+
+    def _record(self, log: SimLog, cycle: ControlCycle, sample: SimSample) -> None:
+        out, ik = cycle.setpoint, cycle.command.ik
+        nan2 = np.full(2, np.nan)
+        zmp = zmp_on_plan(sample.wrench_sole, cycle.step.soles)
+        log.t.append(out.t)
+        log.zmp_ref.append(out.zmp)
+        log.zmp_ref_irf.append(out.zmp_irf)
+        log.zmp_meas.append(sample.zmp if sample.zmp is not None else nan2)
+        log.zmp_meas_on_plan.append(zmp if zmp is not None else nan2)
+        log.cop_contact.append(sample.cop_contact if sample.cop_contact is not None else nan2)
+        log.com.append(sample.com)
+        log.com_ref.append(out.com)
+        log.base_pos.append(sample.base_pos)
+        log.wrench_left.append(sample.wrench["left"])
+        log.wrench_right.append(sample.wrench["right"])
+        log.sole_left.append(sample.sole["left"])
+        log.sole_right.append(sample.sole["right"])
+        log.support.append(SUPPORT_NAMES[out.support])
+        log.ik_position_error_m.append(ik.position_error_m)
+        log.ik_orientation_error_rad.append(ik.orientation_error_rad)
+        log.joint_torque.append(sample.joint_torque)
+        log.pelvis_tilt.append(sample.pelvis.tilt_rad)
+
+
+def run_sim(config: Config, request: WalkRequest, gui: bool = False) -> SimResult:
+    loop = ClosedLoop(config, request, gui)
+    try:
+        return loop.run()
+    finally:
+        loop.close()
+
+
+def walk_zmp_errors(result: SimResult, t_end: float = math.inf) -> dict[str, float]:
+    """Measured minus planned ZMP in the IRF (``metrics.zmp_errors``) up to ``t_end`` (s)."""
+    mask = np.array(result.log.t) <= t_end
+    return zmp_errors(np.array(result.log.zmp_ref_irf), np.array(result.log.zmp_meas_irf), mask)
+
+
+def upright_until(result: SimResult) -> float:
+    """Time (s) of the last sample before the pelvis first tilted past ``sim.upright_tilt_rad``."""
+    limit = result.config.sim.upright_tilt_rad
+    t = result.log.t
+    for i, tilt in enumerate(result.log.pelvis_tilt):
+        if tilt > limit:
+            return t[i - 1] if i > 0 else 0.0
+    return t[-1] if t else 0.0
+
+
+def compare_lateral(result: SimResult, baseline: SimResult) -> dict[str, float]:
+    """Lateral ZMP error RMS of two walks over the time both were upright (a robot that tips over has
+    its ZMP at a sole edge whatever was planned, and a walk that falls ends early)."""
+    t_end = min(upright_until(result), upright_until(baseline))
+    mine = walk_zmp_errors(result, t_end)["zmp_err_lateral_rms_m"]
+    theirs = walk_zmp_errors(baseline, t_end)["zmp_err_lateral_rms_m"]
+    return {
+        "window_end_s": t_end,
+        f"{result.model}_lateral_rms_m": mine,
+        f"{baseline.model}_lateral_rms_m": theirs,
+        "ratio": theirs / mine if mine > 0 else math.nan,
+    }

@@ -1,0 +1,143 @@
+"""The MPC planners on whole walks: AZR at every sample, bounded COM, the shift, and the physics."""
+
+import math
+
+import numpy as np
+import pytest
+
+from irf_gait_ros.config import load_config
+from irf_gait_ros.errors import InfeasibleError, InvalidRequestError
+from irf_gait_ros.planning.azr import halfplanes, signed_distance_inside
+from irf_gait_ros.planning.mpc import AxisMpc, Horizon, Weights
+from irf_gait_ros.planning.planner import TurningWalkPlanner
+from irf_gait_ros.planning.request import WalkRequest
+
+CONFIG = load_config()
+FAST = {"steps": 8, "radius_m": 0.67, "step_duration_s": 0.6, "direction": "right"}
+
+
+def _request(**gait) -> WalkRequest:
+    return WalkRequest.from_defaults(CONFIG.gait, **{**FAST, **gait})
+
+
+def _run(model: str, **gait):
+    planner = TurningWalkPlanner(CONFIG, _request(model=model, **gait))
+    return planner, planner.run()
+
+
+@pytest.fixture(scope="module")
+def fast_plans():
+    return {model: _run(model) for model in ("irf", "lip", "world")}
+
+
+def _world_lip_residual(log, omega: float, mask) -> float:
+    """RMS (m) of zmp - (com - comddot / omega^2) in the world: 0 for an exact point-mass LIP."""
+    com, zmp, dt = log.array("com"), log.array("zmp"), CONFIG.mpc.control_period_s
+    acc = np.gradient(np.gradient(com, dt, axis=0), dt, axis=0)
+    res = np.linalg.norm(zmp - (com - acc / omega**2), axis=1)
+    return float(np.sqrt(np.mean(res[mask] ** 2)))
+
+
+@pytest.mark.parametrize("model", ["irf", "lip", "world"])
+def test_zmp_inside_the_support_polygon_at_every_sample(fast_plans, model) -> None:
+    planner, log = fast_plans[model]
+    fs = planner.footsteps
+    margin = CONFIG.mpc.zmp_margin_m
+    worst = math.inf
+    for row in log.rows:
+        A, b = halfplanes(fs.support_polygon(row.t))
+        worst = min(worst, float(signed_distance_inside(A, b, row.zmp)))
+    assert worst >= margin - 1e-5, worst
+
+
+@pytest.mark.parametrize("model", ["irf", "lip", "world"])
+def test_com_stays_bounded_and_comes_to_rest(fast_plans, model) -> None:
+    planner, log = fast_plans[model]
+    com_irf, com_vel = log.array("com_irf"), log.array("com_vel")
+    assert np.max(np.abs(com_irf[:, 0])) < 0.1  # never leaves the band between the feet
+    end = planner.footsteps.footholds[-1].y_irf
+    assert com_irf[-1, 1] == pytest.approx(end, abs=0.02)
+    assert np.linalg.norm(com_vel[-1]) < 0.05
+    assert planner.fallbacks == 0
+
+
+def test_straight_walk_irf_equals_lip_exactly() -> None:
+    irf_planner, irf = _run("irf", radius_m=math.inf, steps=6)
+    _, lip = _run("lip", radius_m=math.inf, steps=6)
+    # Same QP data to the bit: the shift of Eq 7 vanishes identically for r = inf ...
+    assert np.all(irf_planner.impl.shift_ref == 0.0) and np.all(irf.array("dzmp") == 0.0)
+    # ... so the plans agree up to proxsuite's run-to-run rounding (two solves of one QP in one
+    # process can differ by ~1e-13 m with the memory alignment of the solver's workspace).
+    for name in ("com", "com_vel", "zmp", "com_irf", "zmp_irf"):
+        assert np.max(np.abs(irf.array(name) - lip.array(name))) < 1e-9, name
+
+
+def test_shift_along_the_plan_is_v2h_over_gr(fast_plans) -> None:
+    planner, log = fast_plans["irf"]
+    robot = CONFIG.robot
+    v = log.array("com_vel_irf")[:, 1]
+    assert np.allclose(log.array("dzmp"), v**2 * robot.com_height_m / (robot.gravity_mps2 * 0.67), atol=1e-12)
+    t = log.array("t")
+    steady = (t > planner.footsteps.swings[0].t_end) & (t < planner.footsteps.swings[-1].t_start)
+    mean_v = CONFIG.gait.step_length_m / FAST["step_duration_s"]
+    expected = mean_v**2 * robot.com_height_m / (robot.gravity_mps2 * 0.67)
+    assert np.mean(log.array("dzmp")[steady]) == pytest.approx(expected, rel=0.1)
+
+
+def test_irf_plan_obeys_the_world_lip_far_better_than_lip(fast_plans) -> None:
+    planner, log = fast_plans["irf"]
+    t = log.array("t")
+    steady = (t > planner.footsteps.swings[0].t_end) & (t < planner.footsteps.swings[-1].t_start)
+    omega = CONFIG.robot.omega
+    irf = _world_lip_residual(log, omega, steady)
+    lip = _world_lip_residual(fast_plans["lip"][1], omega, steady)
+    world = _world_lip_residual(fast_plans["world"][1], omega, steady)
+    assert lip > 0.02  # the ignored shift, ~ v^2 h / (g r) = 3.7 cm
+    assert irf < 0.35 * lip
+    assert world < 0.1 * lip  # the point-mass model in the world is exact
+
+
+def test_irf_com_shifts_towards_the_centre(fast_plans) -> None:
+    _, irf = fast_plans["irf"]
+    _, lip = fast_plans["lip"]
+    shift = irf.array("com_irf")[:, 0] - lip.array("com_irf")[:, 0]  # right turn: centre at +x
+    assert 0.025 < np.median(shift[300:-300]) < 0.05
+
+
+def test_left_turn_is_the_mirror_of_the_right_turn(fast_plans) -> None:
+    _, right = fast_plans["irf"]
+    _, left = _run("irf", direction="left")
+    r, m = right.array("com"), left.array("com")
+    assert np.allclose(r[:, 0], m[:, 0], atol=1e-6) and np.allclose(r[:, 1], -m[:, 1], atol=1e-6)
+
+
+def test_unknown_model_and_bad_state_are_typed_errors() -> None:
+    with pytest.raises(InvalidRequestError, match="unknown model 'bogus'"):
+        TurningWalkPlanner(CONFIG, WalkRequest(**{**_request().as_dict(), "model": "bogus"}))
+    planner = TurningWalkPlanner(CONFIG, _request(model="irf"))
+    with pytest.raises(InvalidRequestError, match="not finite"):
+        planner.measure_com(np.array([np.nan, 0.0]), np.zeros(2), 1.0)
+
+
+def test_infeasible_qp_raises_with_a_reason() -> None:
+    mpc = CONFIG.mpc
+    horizon = Horizon.build(mpc.control_period_s, mpc.horizon_sample_s, mpc.horizon_samples)
+    axis = AxisMpc(CONFIG.robot.omega, horizon, Weights(1.0, 1e-4, 1.0), 1e-7, 200, "lateral")
+    n = horizon.h.size
+    zeros = np.zeros(n)
+    # A COM running sideways at 3 m/s cannot be caught by a ZMP held within +-5 cm.
+    with pytest.raises(InfeasibleError, match="lateral MPC: the QP has no solution"):
+        axis.solve(np.array([0.0, 3.0, 0.0]), zeros, zeros, zeros, zeros - 0.05, zeros + 0.05, 0.0)
+    with pytest.raises(InfeasibleError, match="empty"):
+        axis.solve(np.zeros(3), zeros, zeros, zeros, zeros + 0.1, zeros - 0.1, 0.0)
+
+
+def test_failed_qp_mid_walk_falls_back_to_the_shifted_previous_solution() -> None:
+    planner = TurningWalkPlanner(CONFIG, _request(model="irf"))
+    for _ in range(400):
+        planner.cycle()
+    com, _ = planner.com_world()
+    planner.measure_com(com, np.array([0.0, -3.0]), 1.0)  # a push no ZMP in the feet can absorb
+    out = planner.cycle()
+    assert "no solution" in out.fallback
+    assert planner.fallbacks == 1

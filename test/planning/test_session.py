@@ -1,0 +1,93 @@
+"""The planner's session without ROS: validation, mid-walk changes from the next step, faults."""
+
+import math
+
+import numpy as np
+import pytest
+
+from irf_gait_ros.config import load_config
+from irf_gait_ros.errors import RequestError
+from irf_gait_ros.planning.footsteps import plan_footsteps, replan_footsteps
+from irf_gait_ros.planning.request import WalkRequest
+from irf_gait_ros.planning.session import DONE, FAULT, IDLE, WALKING, WalkSession, command_request
+
+CONFIG = load_config()
+TURN = command_request(CONFIG, steps=4, step_length=0.33, step_duration=0.6, radius=0.67, direction=-1)
+
+
+def _request(**gait) -> WalkRequest:
+    return WalkRequest.from_defaults(CONFIG.gait, **gait)
+
+
+def test_replan_keeps_the_past_and_changes_from_the_next_step() -> None:
+    old = plan_footsteps(_request(steps=8), CONFIG)
+    new_gait = _request(steps=5, radius_m=1.06, direction="left", step_duration_s=0.8, step_length_m=0.25)
+    t_now = 2.9  # during the fourth swing (lift 2.8, land 3.28)
+    new = replan_footsteps(old, t_now, new_gait)
+    started = [sw for sw in old.swings if sw.t_start <= t_now]
+    kept = 2 + len(started)
+    for a, b in zip(old.footholds[:kept], new.footholds[:kept], strict=True):
+        assert (a.side, a.x, a.y, a.yaw) == (b.side, b.x, b.y, b.yaw)
+    assert new.swings[len(started)].t_start == old.swings[len(started)].t_start  # no stop in between
+    y_change = old.footholds[kept - 1].y_irf
+    assert new.path.starts[-1] == pytest.approx(y_change) and new.path.kappas[-1] == pytest.approx(1 / 1.06)
+    ys = [f.y_irf for f in new.footholds[kept:-1]]
+    assert np.allclose(np.diff([y_change, *ys]), 0.25)
+    # The IRF of the past is unchanged: the same point maps to the same world position.
+    y = np.linspace(0, y_change, 20)
+    assert np.allclose(old.path.to_world(0.05, y), new.path.to_world(0.05, y), atol=1e-12)
+
+
+def test_session_walks_changes_and_finishes() -> None:
+    session = WalkSession(CONFIG)
+    assert session.state == IDLE
+    assert "walking" in session.request(TURN)
+    for _ in range(400):
+        step = session.cycle()
+    assert step.walking and session.state == WALKING
+    com_before = step.com.copy()
+    assert "changed" in session.request(command_request(CONFIG, 3, 0.25, 0.8, math.inf, 1))
+    step = session.cycle()
+    assert np.linalg.norm(step.com - com_before) < 0.01  # continuous across the change
+    while session.state == WALKING:
+        step = session.cycle()
+    assert session.state == DONE
+    assert session.steps_done == len(session.planner.footsteps.swings)
+
+
+@pytest.mark.parametrize(
+    ("command", "reason"),
+    [
+        ((4, 0.33, 0.6, math.nan, -1), "radius is NaN"),
+        ((4, -0.1, 0.6, 0.67, -1), "step_length_m must be > 0.0 m"),
+        ((4, 0.33, 0.6, 0.67, 0), "direction must be +1 (left) or -1 (right)"),
+        ((4, 0.33, 0.6, 0.67, -1, "world" * 10), "model name is 50 characters long"),
+        ((4, 0.33, 0.6, 0.67, -1, "bogus"), "unknown model 'bogus'"),
+        ((4, 0.6, 0.25, 1.0, -1), "the support polygon cannot carry this speed"),
+    ],
+)
+def test_refused_requests_change_nothing(command, reason) -> None:
+    session = WalkSession(CONFIG)
+    session.request(TURN)
+    for _ in range(100):
+        session.cycle()
+    k = session.planner.k
+    with pytest.raises(RequestError) as info:
+        session.request(command_request(CONFIG, *command))
+    assert reason in str(info.value)
+    assert session.state == WALKING and session.planner.k == k  # the walk in progress goes on
+
+
+def test_fault_stops_walking_and_recovery_needs_a_new_command() -> None:
+    session = WalkSession(CONFIG)
+    session.request(TURN)
+    for _ in range(300):
+        session.cycle()
+    session.fault("com_state silent")
+    assert session.state == FAULT and not session.cycle().walking
+    with pytest.raises(RequestError, match="FAULT"):
+        session.request(TURN)
+    session.recover()
+    assert session.state == IDLE
+    session.request(TURN)
+    assert session.state == WALKING

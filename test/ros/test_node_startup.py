@@ -1,0 +1,98 @@
+"""The console-script nodes start for real, log their configuration, and exit cleanly on Ctrl-C."""
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+BIN = Path(sys.executable).parent
+
+
+def _start(script: str, *args: str) -> subprocess.Popen:
+    return subprocess.Popen(
+        [str(BIN / script), *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env=dict(os.environ, PYTHONUNBUFFERED="1", RCUTILS_LOGGING_BUFFERED_STREAM="0"),
+    )
+
+
+class _Output:
+    """Collects a child's merged output on a thread, so the test can wait for a line with a deadline."""
+
+    def __init__(self, proc: subprocess.Popen) -> None:
+        self.text = ""
+        self._thread = threading.Thread(target=self._pump, args=(proc,), daemon=True)
+        self._thread.start()
+
+    def _pump(self, proc: subprocess.Popen) -> None:
+        for line in proc.stdout:
+            self.text += line
+
+    def wait_for(self, needle: str, timeout_s: float) -> str:
+        deadline = time.monotonic() + timeout_s
+        while needle not in self.text and time.monotonic() < deadline:
+            time.sleep(0.05)
+        return self.text
+
+    def finish(self) -> str:
+        self._thread.join(timeout=5)
+        return self.text
+
+
+@pytest.mark.parametrize("script", ["irf_planner", "irf_sim_bridge"])
+def test_node_starts_logs_config_and_stops_on_sigint(script: str) -> None:
+    proc = _start(script)
+    output = _Output(proc)
+    try:
+        out = output.wait_for("com_height_m=0.8", timeout_s=30.0)
+        assert "loaded configuration" in out and "hip_width_m=0.15" in out, out
+        proc.send_signal(signal.SIGINT)
+        rc = proc.wait(timeout=15)
+    finally:
+        proc.kill()
+    out = output.finish()
+    assert rc == 0, out
+    assert "Traceback" not in out, out
+
+
+def test_invalid_parameter_override_is_a_one_line_error() -> None:
+    proc = _start("irf_planner", "--ros-args", "-p", "gait.steps:=0")
+    out, _ = proc.communicate(timeout=30)
+    assert proc.returncode != 0
+    assert "Traceback" not in out, out
+    # The descriptor's range refuses it before the node starts: one line that names the parameter.
+    assert out.strip().count("\n") == 0 and "gait.steps" in out and "range" in out, out
+
+
+def test_cli_help_lists_subcommands() -> None:
+    out = subprocess.run([str(BIN / "irf-gait"), "--help"], capture_output=True, text=True, check=True).stdout
+    for command in ("plan", "bench", "sim"):
+        assert command in out
+
+
+def test_parameters_are_validated_when_set() -> None:
+    from rclpy.parameter import Parameter
+    from ros_fixtures import ros_context
+
+    from irf_gait_ros.ros.planner_node import PlannerNode
+
+    with ros_context() as (context, _executor):
+        node = PlannerNode(context=context)
+        try:
+            bad = node.set_parameters([Parameter("gait.step_duration_s", Parameter.Type.DOUBLE, -1.0)])[0]
+            assert not bad.successful and "gait.step_duration_s" in bad.reason and "range" in bad.reason
+            bad = node.set_parameters([Parameter("gait.radius_m", Parameter.Type.DOUBLE, 0.0)])[0]
+            assert not bad.successful and bad.reason == "gait.radius_m must be > 0.0 m, got 0.0"
+            read_only = node.set_parameters([Parameter("robot.com_height_m", Parameter.Type.DOUBLE, 0.7)])[0]
+            assert not read_only.successful  # the model of the robot does not change under a walk
+            good = node.set_parameters([Parameter("gait.steps", Parameter.Type.INTEGER, 6)])[0]
+            assert good.successful and node.get_parameter("gait.steps").value == 6
+        finally:
+            node.destroy_node()

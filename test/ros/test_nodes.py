@@ -1,0 +1,208 @@
+"""The ROS 2 system, launch-free: planner + bridge + probe nodes on one executor, own Context."""
+
+import math
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import PointStamped, Twist
+from irf_gait_msgs.msg import ComState, GaitSetpoint, PlannerStatus, TurnCommand
+from nav_msgs.msg import Path
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from ros_fixtures import ros_context, spin_until
+from sensor_msgs.msg import Imu, JointState
+from visualization_msgs.msg import MarkerArray
+
+from irf_gait_ros.ros.planner_node import LATCHED, RELIABLE, PlannerNode
+from sim_bridge.bridge_node import BridgeNode
+
+FAST_TURN = {
+    "steps": 4,
+    "step_length": 0.33,
+    "step_duration": 0.6,
+    "radius": 0.67,
+    "direction": -1,
+    "model": "irf",
+}
+
+
+class Probe:
+    """A user/monitor node: sends commands, records status, setpoints, joint commands and ZMP."""
+
+    def __init__(self, context) -> None:
+        self.node = Node("probe", context=context)
+        self.status: list[tuple[int, str]] = []
+        self.setpoints: list[float] = []
+        self.joint_commands: list[float] = []
+        self.command_efforts: list[int] = []  # feedforward torques per joint command
+        self.com_heights: list[float] = []
+        self.imu = 0
+        self.zmp = 0
+        self.paths: list[int] = []
+        self.markers: list[int] = []
+        n = self.node
+        n.create_subscription(Path, "planned_com_path", lambda m: self.paths.append(len(m.poses)), RELIABLE)
+        n.create_subscription(
+            MarkerArray, "footprints", lambda m: self.markers.append(len(m.markers)), RELIABLE
+        )
+        n.create_subscription(
+            PlannerStatus, "planner_status", lambda m: self.status.append((m.state, m.message)), LATCHED
+        )
+        n.create_subscription(GaitSetpoint, "gait_setpoint", lambda m: self.setpoints.append(_t(m)), RELIABLE)
+        n.create_subscription(JointState, "joint_commands", self._on_joint_command, RELIABLE)
+        heights = self.com_heights
+        n.create_subscription(ComState, "com_state", lambda m: heights.append(m.position.z), RELIABLE)
+        n.create_subscription(Imu, "imu", self._on_imu, RELIABLE)
+        n.create_subscription(PointStamped, "zmp_measured", self._on_zmp, RELIABLE)
+        self.commands = n.create_publisher(TurnCommand, "turn_command", RELIABLE)
+        self.cmd_vel = n.create_publisher(Twist, "cmd_vel", RELIABLE)
+
+    def _on_zmp(self, _msg) -> None:
+        self.zmp += 1
+
+    def _on_imu(self, _msg) -> None:
+        self.imu += 1
+
+    def _on_joint_command(self, msg: JointState) -> None:
+        self.joint_commands.append(_t(msg))
+        self.command_efforts.append(sum(1 for e in msg.effort if e != 0.0))
+
+    def send(self, **fields) -> None:
+        self.commands.publish(TurnCommand(**{**FAST_TURN, **fields}))
+
+    def states_since(self, mark: int) -> list[int]:
+        return [s for s, _ in self.status[mark:]]
+
+
+def _t(msg) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+@pytest.fixture
+def system():
+    with ros_context() as (context, executor):
+        bridge = BridgeNode(context=context)
+        planner = PlannerNode(
+            context=context, parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, True)]
+        )
+        probe = Probe(context)
+        for node in (bridge, planner, probe.node):
+            executor.add_node(node)
+        assert spin_until(executor, lambda: probe.status and probe.zmp > 0, 20.0)
+        yield {"context": context, "executor": executor, "bridge": bridge, "planner": planner, "probe": probe}
+        for node in executor.get_nodes():
+            executor.remove_node(node)
+            node.destroy_node()
+
+
+def _wait_state(system, state: int, mark: int, timeout_s: float) -> bool:
+    probe = system["probe"]
+    return spin_until(system["executor"], lambda: state in probe.states_since(mark), timeout_s)
+
+
+def test_walk_to_done_with_one_setpoint_per_control_cycle(system) -> None:
+    probe = system["probe"]
+    mark, zmp_before, heights_before = len(probe.status), probe.zmp, len(probe.com_heights)
+    probe.send()
+    assert _wait_state(system, PlannerStatus.WALKING, mark, 10.0)
+    assert _wait_state(system, PlannerStatus.DONE, mark, 120.0), probe.status[-3:]
+    stamps = np.array(probe.setpoints)
+    gaps = np.diff(stamps)
+    assert len(stamps) > 1000  # ~4.7 s of walk at 4 ms
+    assert np.mean(np.abs(gaps - 0.004) < 0.0005) >= 0.99
+    commands = np.array(probe.joint_commands)
+    assert np.mean(np.abs(np.diff(commands) - 0.004) < 0.0005) >= 0.99
+    assert probe.zmp - zmp_before > 200  # published whenever a foot carries load
+    # The robot walked over topics without falling: its COM stayed at the walking height, driven by
+    # joint-impedance commands with feedforward torques, with the pelvis IMU in the loop.
+    assert min(probe.com_heights[heights_before:]) > 0.75
+    assert min(probe.command_efforts[-1000:]) >= 12 and probe.imu > 1000
+    # For RViz while walking: the MPC's predicted COM (one pose per horizon sample) and the
+    # footholds (4 steps + 2 initial) plus the current AZR.
+    assert probe.paths and max(probe.paths) == 31
+    assert probe.markers and max(probe.markers) == 4 + 2 + 1
+    assert "done: 4 steps" in probe.status[-1][1] or any("done" in m for _, m in probe.status[mark:])
+
+
+@pytest.mark.parametrize(
+    ("fields", "reason"),
+    [
+        ({"radius": math.nan}, "radius is NaN"),
+        ({"step_duration": -1.0}, "step_duration_s must be >= 0.2 s, got -1.0"),
+        ({"radius": 0.01}, "radius 0.01 m is too tight for the feet"),
+        ({"model": "bogus"}, "unknown model 'bogus'"),
+        ({"step_length": math.inf}, "step_length_m must be finite"),
+        ({"steps": 0}, "steps must be >= 1"),
+        ({"steps": 4_000_000}, "steps must be <= 10000"),
+        ({"model": "x" * 500}, "model name is 500 characters long"),
+        (
+            {"step_length": 0.6, "step_duration": 0.25, "radius": 1.0},
+            "the support polygon cannot carry this speed",
+        ),
+    ],
+)
+def test_bad_commands_are_rejected_and_a_valid_one_walks_after(system, fields, reason) -> None:
+    probe = system["probe"]
+    mark = len(probe.status)
+    probe.send(**fields)
+    assert _wait_state(system, PlannerStatus.REJECTED, mark, 20.0)
+    rejected = [m for s, m in probe.status[mark:] if s == PlannerStatus.REJECTED]
+    assert reason in rejected[0], rejected
+    mark = len(probe.status)
+    probe.send(steps=2)
+    assert _wait_state(system, PlannerStatus.WALKING, mark, 20.0), probe.status[-2:]
+
+
+def test_bridge_loss_gives_fault_within_a_second_and_the_planner_recovers(system) -> None:
+    probe, executor, bridge = system["probe"], system["executor"], system["bridge"]
+    mark = len(probe.status)
+    probe.send(steps=6)
+    assert _wait_state(system, PlannerStatus.WALKING, mark, 10.0)
+    spin_until(executor, lambda: len(probe.setpoints) > 300, 30.0)
+    executor.remove_node(bridge)
+    bridge.destroy_node()
+    mark = len(probe.status)
+    import time
+
+    start = time.monotonic()
+    assert _wait_state(system, PlannerStatus.FAULT, mark, 5.0)
+    assert time.monotonic() - start < 1.0
+    fault = next(m for s, m in probe.status[mark:] if s == PlannerStatus.FAULT)
+    assert "com_state silent" in fault
+    # A new bridge: the state returns, the planner stands by, and a new command walks.
+    new_bridge = BridgeNode(context=system["context"])
+    executor.add_node(new_bridge)
+    mark = len(probe.status)
+    assert _wait_state(system, PlannerStatus.IDLE, mark, 20.0)
+    mark = len(probe.status)
+    probe.send(steps=2)
+    assert _wait_state(system, PlannerStatus.WALKING, mark, 20.0)
+
+
+def test_new_command_mid_walk_changes_the_gait_from_the_next_step(system) -> None:
+    probe, executor, planner = system["probe"], system["executor"], system["planner"]
+    mark = len(probe.status)
+    probe.send(steps=6)
+    assert _wait_state(system, PlannerStatus.WALKING, mark, 10.0)
+    spin_until(executor, lambda: len(probe.setpoints) > 400, 40.0)  # 1.6 s: the first step is on
+    probe.send(steps=3, radius=1.06, direction=1, step_duration=0.8)
+    assert spin_until(executor, lambda: any("changed" in m for _, m in probe.status[mark:]), 20.0)
+    path = planner.session.planner.footsteps.path
+    assert len(path.kappas) == 2 and path.kappas[1] == pytest.approx(1 / 1.06)
+    assert PlannerStatus.DONE not in probe.states_since(mark)  # it did not stop in between
+    assert _wait_state(system, PlannerStatus.DONE, mark, 120.0)
+
+
+def test_cmd_vel_walks_while_it_keeps_coming(system) -> None:
+    probe, executor = system["probe"], system["executor"]
+    mark = len(probe.status)
+    twist = Twist()
+    twist.linear.x, twist.angular.z = 0.3, -0.3  # 0.3 m/s, radius 1 m to the right
+    import time
+
+    end = time.monotonic() + 3.0
+    while time.monotonic() < end:
+        probe.cmd_vel.publish(twist)
+        spin_until(executor, lambda: False, 0.1)
+    assert PlannerStatus.WALKING in probe.states_since(mark)
+    assert _wait_state(system, PlannerStatus.DONE, mark, 120.0)  # stops at a standstill after

@@ -1,0 +1,186 @@
+"""The simulated BHR-6: Table 1 figures, ankle F/T sensing against the contact points, and the IK."""
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from irf_gait_ros.config import load_config
+from irf_gait_ros.control.whole_body import WholeBodyController, make_ik
+from irf_gait_ros.planning.request import WalkRequest
+from irf_gait_ros.robot.description import actuated_joint_names
+from sim_bridge.sensors import zmp_from_wrenches
+from sim_bridge.simulation import SimulatedRobot
+
+CONFIG = load_config()
+SOLES = {"left": (np.array([0.0, 0.075, 0.0]), 0.0), "right": (np.array([0.0, -0.075, 0.0]), 0.0)}
+
+
+def _request(**gait) -> WalkRequest:
+    return WalkRequest.from_defaults(CONFIG.gait, **gait)
+
+
+@pytest.fixture(scope="module")
+def ik():
+    return make_ik(CONFIG)
+
+
+def test_model_matches_table1(ik) -> None:
+    model = ik.model
+    assert model.nv - 6 == len(actuated_joint_names()) == 23
+    assert pin.computeTotalMass(model) == pytest.approx(50.0, abs=1e-9)
+    data = model.createData()
+    q = pin.neutral(model)  # straight legs, arms down
+    pin.framesForwardKinematics(model, data, q)
+    head = (
+        data.oMf[model.getFrameId("head")].translation[2]
+        + CONFIG.sim.head_offset_m
+        + CONFIG.sim.head_radius_m
+    )
+    sole = ik.sole_pose(q, "left").translation
+    assert head - sole[2] == pytest.approx(1.65, abs=1e-9)
+    right = ik.sole_pose(q, "right").translation
+    assert np.linalg.norm(sole - right) == pytest.approx(0.15, abs=1e-12)  # feet 15 cm apart
+    assert all(i.mass > 0 for i in model.inertias[1:])  # every link has mass and inertia
+    assert all(np.all(np.linalg.eigvalsh(i.inertia) > 0) for i in model.inertias[1:])
+
+
+def test_stance_at_the_com_height_with_bent_knees(ik) -> None:
+    result = ik.solve(np.array([0.0, 0.0, CONFIG.robot.com_height_m]), 0.0, SOLES, max_iterations=100)
+    assert result.position_error_m < 1e-3 and result.orientation_error_rad < 0.01
+    assert ik.com(result.q)[2] == pytest.approx(0.80, abs=1e-3)
+    names = actuated_joint_names()
+    assert result.joints[names.index("left_knee")] > 0.3  # the knees are bent
+
+
+def test_ik_round_trip_on_a_turning_step(ik) -> None:
+    stand = ik.solve(np.array([0.0, 0.0, 0.8]), 0.0, SOLES, max_iterations=100)
+    soles = {"left": (np.array([0.2, 0.1, 0.04]), 0.35), "right": (np.array([-0.02, -0.07, 0.0]), -0.05)}
+    com, yaw = np.array([0.06, -0.02, 0.8]), 0.15
+    result = ik.solve(com, yaw, soles, q_start=stand.q, max_iterations=50)
+    assert result.position_error_m < 1e-3 and result.orientation_error_rad < 0.01
+    assert np.linalg.norm(ik.com(result.q) - com) < 1e-3
+    for side, (p, y) in soles.items():
+        pose = ik.sole_pose(result.q, side)
+        assert np.linalg.norm(pose.translation - p) < 1e-3
+        assert abs(np.arctan2(pose.rotation[1, 0], pose.rotation[0, 0]) - y) < 0.01
+
+
+@pytest.fixture(scope="module")
+def standing_robot():
+    controller = WholeBodyController(CONFIG)
+    stand = controller.stand(np.array([0.0, 0.0, 0.8]), 0.0, SOLES)
+    robot = SimulatedRobot(CONFIG)
+    robot.place_and_settle(stand.joints)
+    yield robot, stand.joints, controller
+    robot.close()
+
+
+def test_force_sensor_zmp_matches_contact_cop_standing_and_shifting(standing_robot) -> None:
+    robot, stand, controller = standing_robot
+    for _ in range(300):  # let the contact settle
+        robot.command(stand)
+        sample = robot.step()
+    total = sample.wrench["left"][2] + sample.wrench["right"][2]
+    assert total == pytest.approx(
+        CONFIG.robot.mass_kg * CONFIG.robot.gravity_mps2, rel=0.03
+    )  # all the weight
+    assert abs(sample.joint_pos - stand.positions).max() < 0.01  # the feedforward carries the weight
+    errors, lateral = [], []
+    for k in range(500):  # shift the weight slowly over the left foot and back
+        com = np.array([0.0, 0.06 * np.sin(np.pi * k / 500) ** 2, 0.8])
+        pending = controller.prepare(com, com[:2], 0.0, SOLES, None)
+        robot.command(controller.finish(pending, sample.pelvis).joints)
+        sample = robot.step()
+        recomputed = zmp_from_wrenches([sample.wrench["left"], sample.wrench["right"]],
+                                       [sample.sole["left"], sample.sole["right"]])  # fmt: skip
+        assert np.allclose(recomputed, sample.zmp)
+        errors.append(sample.zmp - sample.cop_contact)
+        lateral.append(sample.zmp[1])
+    rms = np.sqrt(np.mean(np.sum(np.array(errors) ** 2, axis=1)))
+    assert rms < 0.01, rms
+    assert max(lateral) > 0.03  # the weight did move over the left foot
+
+
+def test_closed_loop_turning_walk_stands_and_its_log_is_self_consistent() -> None:
+    """A short closed-loop 2 km/h turn (r 0.67 m) that does not fall; the logged wrenches give
+    zmp_meas, and it agrees with the contact points in single support."""
+    from irf_gait_ros.tools.sim_report import sim_json
+    from irf_gait_ros.tools.sim_run import run_sim
+
+    data = sim_json(run_sim(CONFIG, _request(steps=4, step_duration_s=0.6, radius_m=0.67, model="irf")))
+    assert not data["summary"]["fell"] and data["summary"]["steps_completed"] == 4
+    assert min(p[2] for p in data["base_pos"]) > 0.65  # upright the whole walk
+    assert {"model", "fell", "steps_completed", "zmp_err_lateral_rms_m", "zmp_err_forward_rms_m",
+            "realtime_factor"} <= set(data["summary"])  # fmt: skip
+    n = len(data["t"])
+    assert n > 500 and all(len(data[k]) == n for k in ("zmp_ref", "zmp_meas", "cop_contact", "wrench_left"))
+    errors = []
+    for i in range(n):
+        meas = data["zmp_meas"][i]
+        if meas is None:
+            continue
+        wrenches = [data["wrench_left"][i], data["wrench_right"][i]]
+        soles = [data["sole_left"][i], data["sole_right"][i]]
+        assert np.allclose(zmp_from_wrenches(wrenches, soles), meas, atol=1e-5)  # rounding of the log
+        single = sum(1 for w in wrenches if w[2] > 10.0) == 1
+        if single and data["cop_contact"][i] is not None and data["base_pos"][i][2] > 0.65:
+            errors.append(np.subtract(meas, data["cop_contact"][i]))
+    rms = np.sqrt(np.mean(np.sum(np.array(errors) ** 2, axis=1)))
+    assert len(errors) > 100 and rms < 0.01, (len(errors), rms)
+
+
+def test_plain_lip_strays_at_least_twice_as_far_laterally_on_the_fast_turn() -> None:
+    """The paper's Figs 18/19 on the simulated robot: at 2 km/h, r 0.67 m, the measured lateral ZMP
+    follows the IRF plan, and strays from the LIP plan by about v^2 h / (g r)."""
+    from irf_gait_ros.tools.sim_run import compare_lateral, run_sim
+
+    # Five steps: the walk reaches its full speed (a shorter one slows down for its end).
+    request = _request(steps=5, step_duration_s=0.6, radius_m=0.67, model="irf")
+    irf, lip = run_sim(CONFIG, request), run_sim(CONFIG, request.replace(model="lip"))
+    assert not irf.fell
+    comparison = compare_lateral(irf, lip)
+    assert comparison["window_end_s"] > 2.5
+    assert comparison["ratio"] >= 2.0, comparison
+
+
+@pytest.mark.parametrize(
+    ("radius_m", "direction", "step_duration_s"),
+    [
+        (1.06, "right", 1.2),
+        (1.06, "left", 1.2),
+        (0.67, "right", 0.6),
+        (0.67, "left", 0.6),
+        (math.inf, "right", 0.6),
+    ],
+    ids=["1kmh-r1.06-right", "1kmh-r1.06-left", "2kmh-r0.67-right", "2kmh-r0.67-left", "2kmh-straight"],
+)
+def test_irf_walks_twelve_steps_upright(radius_m: float, direction: str, step_duration_s: float) -> None:
+    """Issue 4's acceptance walks: 12 steps of 0.33 m, closed loop, without falling or tipping."""
+    from irf_gait_ros.tools.sim_run import run_sim
+
+    request = _request(
+        steps=12, step_length_m=0.33, step_duration_s=step_duration_s, radius_m=radius_m,
+        direction=direction, model="irf",
+    )  # fmt: skip
+    result = run_sim(CONFIG, request)
+    assert not result.fell and not result.planner_error and result.steps_completed == 12
+    assert max(result.log.pelvis_tilt) < CONFIG.sim.upright_tilt_rad
+
+
+def test_physics_in_its_own_process_gives_the_same_walk() -> None:
+    """The pipelined loop (physics beside the controller) does the serial loop's work, in its order:
+    the walks agree to rounding (two serial runs differ by ~1e-11 m too: proxsuite's last bits)."""
+    import dataclasses
+
+    from irf_gait_ros.tools.sim_run import run_sim
+
+    request = _request(steps=2, step_duration_s=0.6, radius_m=0.67, model="irf")
+    sims = [dataclasses.replace(CONFIG.sim, parallel_physics=flag) for flag in (True, False)]
+    parallel, serial = (run_sim(dataclasses.replace(CONFIG, sim=sim), request).log for sim in sims)
+    assert len(parallel.t) == len(serial.t) > 500
+    for name in ("zmp_meas", "com", "wrench_left", "wrench_right", "joint_torque"):
+        a, b = np.array(getattr(parallel, name)), np.array(getattr(serial, name))
+        assert np.array_equal(np.isnan(a), np.isnan(b)), name
+        assert np.nanmax(np.abs(a - b)) < 1e-6, name
