@@ -74,7 +74,8 @@ class RobotConfig:
 
 @dataclass(frozen=True)
 class GaitConfig:
-    """One turning walk: the defaults in gait.yaml, overridden per walk by flags or commands."""
+    """gait.yaml: a walk request's defaults (``planning.request.WalkRequest``, overridden per walk by
+    flags or commands) and the gait's tuning (double support, swing height, standstills)."""
 
     step_length_m: float = field(metadata=_num(0.0, 0.6, "m", "COM arc length per step", lo_open=True))
     step_duration_s: float = field(metadata=_num(0.2, 5.0, "s", "duration of one step"))
@@ -88,18 +89,6 @@ class GaitConfig:
     swing_height_m: float = field(metadata=_num(0.0, 0.3, "m", "swing-foot apex height"))
     start_duration_s: float = field(metadata=_num(0.2, 10.0, "s", "initial double support"))
     end_duration_s: float = field(metadata=_num(0.2, 10.0, "s", "final double support"))
-
-    @property
-    def curvature(self) -> float:
-        """Signed path curvature in 1/m: positive for a left (counter-clockwise) turn, 0 when straight."""
-        if math.isinf(self.radius_m):
-            return 0.0
-        return (1.0 if self.direction == "left" else -1.0) / self.radius_m
-
-    @property
-    def speed_mps(self) -> float:
-        """Average COM speed along the path, m/s."""
-        return self.step_length_m / self.step_duration_s
 
 
 @dataclass(frozen=True)
