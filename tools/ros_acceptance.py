@@ -21,13 +21,13 @@ from irf_gait_msgs.msg import GaitSetpoint, PlannerStatus, TurnCommand
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from irf_gait_ros.ros.planner_node import LATCHED, RELIABLE
+from irf_gait_ros.ros.common import LATCHED, RELIABLE, seconds_of
 
 BIN = Path(sys.executable).parent
 
 
 def stamp(msg) -> float:
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+    return seconds_of(msg.header.stamp)
 
 
 class User(Node):
