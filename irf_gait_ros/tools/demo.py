@@ -98,8 +98,8 @@ class DemoScript:
 
     def on_setpoint(self, msg: GaitSetpoint) -> None:
         rec = self.current
-        if rec is None:
-            return
+        if rec is None or self.state != PlannerStatus.WALKING:
+            return  # before this walk was accepted: a late setpoint of the walk before
         rec.t.append(seconds_of(msg.header.stamp))
         rec.zmp_ref.append([msg.zmp.x, msg.zmp.y])
         rec.zmp_ref_irf.append([msg.zmp_irf.x, msg.zmp_irf.y])
