@@ -129,7 +129,7 @@ class BridgeNode(Node):
 
     def step_once(self) -> None:
         self._apply()
-        self.sample = self.robot.step()
+        self.sample = self.robot.advance()
         self.steps += 1
         self.publish(self.sample)
 

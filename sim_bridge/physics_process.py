@@ -49,7 +49,7 @@ def _serve(conn: Connection, config: Config, gui: bool) -> None:
                 break
             if op == "step":
                 robot.command_arrays(*args)
-                conn.send(("ok", robot.step()))
+                conn.send(("ok", robot.advance()))
             elif op == "place_and_settle":
                 conn.send(("ok", robot.place_and_settle(*args)))
             elif op == "read":

@@ -159,7 +159,7 @@ class SimulatedRobot:
         self.reset(*base_pose_on_floor(self.config, command.positions), command)
         sample = self.read()
         for _ in range(round(self.config.sim.settle_s / self.dt)):
-            sample = self.step()
+            sample = self.advance()
         self.t = 0.0
         return sample
 
@@ -190,7 +190,7 @@ class SimulatedRobot:
         self.command(command)
 
     def wait(self) -> SimSample:
-        return self.step()
+        return self.advance()
 
     def command_arrays(self, positions: FloatArray, velocities: FloatArray, efforts: FloatArray) -> None:
         self._targets = np.asarray(positions, float).copy()
@@ -209,7 +209,7 @@ class SimulatedRobot:
         )
 
     # ----- stepping and sensing ---------------------------------------------------------------
-    def step(self) -> SimSample:
+    def advance(self) -> SimSample:
         """Advance one control period and read the sensors.
 
         The force/torque sensors and the contact points are sampled after every physics step and

@@ -28,7 +28,7 @@ from irf_gait_ros.errors import ConfigError
 from irf_gait_ros.planning.footsteps import SUPPORT_LEFT, SUPPORT_RIGHT
 from irf_gait_ros.planning.planner import CycleOutput
 from irf_gait_ros.planning.request import WalkRequest
-from irf_gait_ros.planning.session import WALKING, SessionStep, WalkSession
+from irf_gait_ros.planning.session import WALKING, SessionCycle, WalkSession
 from irf_gait_ros.robot.description import SIDES
 from irf_gait_ros.robot.interface import PelvisState
 
@@ -51,7 +51,7 @@ class Measurement:
 class PreparedCycle:
     """A cycle planned and solved up to the feedback that needs the newest measurement."""
 
-    step: SessionStep
+    planned: SessionCycle
     pending: PendingCommand | None  # None while standing (the standing command is held)
 
 
@@ -60,15 +60,15 @@ class ControlCycle:
     """One cycle's result: the command to send and the setpoint it realizes."""
 
     command: WholeBodyCommand
-    step: SessionStep
+    planned: SessionCycle
 
     @property
     def walking(self) -> bool:
-        return self.step.walking
+        return self.planned.walking
 
     @property
     def setpoint(self) -> CycleOutput | None:
-        return self.step.output
+        return self.planned.output
 
 
 def stance_side(support: int) -> str | None:
@@ -98,10 +98,10 @@ class GaitController:
 
     def standing_command(self) -> WholeBodyCommand:
         """The standing pose of the session's current standstill (solved once per pose)."""
-        step = self.session.standing()
-        key = (tuple(step.com), step.yaw, *((tuple(p), y) for p, y in step.soles.values()))
+        planned = self.session.standing()
+        key = (tuple(planned.com), planned.yaw, *((tuple(p), y) for p, y in planned.soles.values()))
         if self._standing is None or self._standing[0] != key:
-            self._standing = (key, self.whole_body.stand(step.com, step.yaw, step.soles))
+            self._standing = (key, self.whole_body.stand(planned.com, planned.yaw, planned.soles))
         return self._standing[1]
 
     def prepare(self, measurement: Measurement | None = None) -> PreparedCycle:
@@ -109,22 +109,22 @@ class GaitController:
         MPC is fed back on the measured COM, ``control.com_feedback_gain``)."""
         if self.needs_state_before_planning and measurement is not None:
             self._feed_back(measurement)
-        step = self.session.cycle()
-        out = step.output
+        planned = self.session.cycle()
+        out = planned.output
         if out is None:
-            return PreparedCycle(step, None)
+            return PreparedCycle(planned, None)
         pending = self.whole_body.prepare(
-            step.com, out.zmp, step.yaw, step.soles, stance_side(out.support), out.com_vel
+            planned.com, out.zmp, planned.yaw, planned.soles, stance_side(out.support), out.com_vel
         )
-        return PreparedCycle(step, pending)
+        return PreparedCycle(planned, pending)
 
     def finish(self, prepared: PreparedCycle, measurement: Measurement | None = None) -> ControlCycle:
         """Add the feedback of the newest measurement (pelvis wrench) to a prepared cycle."""
         if prepared.pending is None:
-            return ControlCycle(self.standing_command(), prepared.step)
+            return ControlCycle(self.standing_command(), prepared.planned)
         pelvis = measurement.pelvis if measurement is not None else None
         velocity = measurement.com_velocity if measurement is not None else None
-        return ControlCycle(self.whole_body.finish(prepared.pending, pelvis, velocity), prepared.step)
+        return ControlCycle(self.whole_body.finish(prepared.pending, pelvis, velocity), prepared.planned)
 
     def cycle(self, measurement: Measurement | None = None) -> ControlCycle:
         """One whole cycle, for callers that have the measurement before planning (the nodes)."""

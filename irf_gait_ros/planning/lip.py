@@ -29,7 +29,7 @@ FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)
-class LipStep:
+class LipTransition:
     """Exact one-interval map ``s+ = Ad s + Bd u + Ed d`` for interval ``h`` (s)."""
 
     h: float
@@ -52,13 +52,13 @@ def continuous_matrices(omega: float) -> tuple[FloatArray, FloatArray, FloatArra
     return A, B, E
 
 
-def discretize(omega: float, h: float) -> LipStep:
+def discretize(omega: float, h: float) -> LipTransition:
     """Exact zero-order-hold discretisation over ``h`` seconds via the augmented matrix exponential."""
     A, B, E = continuous_matrices(omega)
     M = np.zeros((5, 5))
     M[:3, :3], M[:3, 3], M[:3, 4] = A, B, E
     Phi = expm(M * h)
-    return LipStep(h, Phi[:3, :3], Phi[:3, 3].copy(), Phi[:3, 4].copy())
+    return LipTransition(h, Phi[:3, :3], Phi[:3, 3].copy(), Phi[:3, 4].copy())
 
 
 def divergent_component(com: FloatArray, com_vel: FloatArray, omega: float) -> FloatArray:

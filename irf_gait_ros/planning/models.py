@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 from irf_gait_ros.config import Config
 from irf_gait_ros.planning.azr import halfplanes
 from irf_gait_ros.planning.footsteps import FootstepPlan
-from irf_gait_ros.planning.lip import LipStep, centrifugal_shift
+from irf_gait_ros.planning.lip import LipTransition, centrifugal_shift
 from irf_gait_ros.planning.mpc import AxisMpc, Horizon, MpcSolution, Weights, WorldMpc
 
 FloatArray = NDArray[np.float64]
@@ -42,7 +42,7 @@ class ModelSetup:
     dt: float  # control period, s
     horizon: Horizon
     tail_weights: FloatArray  # Eq 14's anticipative tail, per control period past the horizon
-    step: LipStep  # exact LIP integration over one control period
+    advance: LipTransition  # exact LIP integration over one control period
 
     @property
     def weights(self) -> Weights:
@@ -161,9 +161,9 @@ class _IrfAxesModel(PlanModel):
     def apply(self, u: FloatArray) -> None:
         sy = self.state_irf[1]
         shift = float(self.lateral_drift(sy, None))
-        step = self.setup.step
-        self.state_irf[0] = step(self.state_irf[0], u[0], shift)
-        self.state_irf[1] = step(sy, u[1], 0.0)
+        advance = self.setup.advance
+        self.state_irf[0] = advance(self.state_irf[0], u[0], shift)
+        self.state_irf[1] = advance(sy, u[1], 0.0)
 
     def view(self) -> StateView:
         s, path = self.state_irf, self.path
@@ -275,7 +275,7 @@ class WorldModel(PlanModel):
         return solutions[0].u[j]
 
     def apply(self, u: FloatArray) -> None:
-        self.state_world = self.setup.step(self.state_world.T, u).T
+        self.state_world = self.setup.advance(self.state_world.T, u).T
 
     def view(self) -> StateView:
         """The world state, and its IRF view; the view's arc length is kept as the next Newton hint."""

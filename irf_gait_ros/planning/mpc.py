@@ -37,7 +37,7 @@ from numpy.typing import NDArray
 from proxsuite import proxqp
 
 from irf_gait_ros.errors import InfeasibleError, InvalidRequestError
-from irf_gait_ros.planning.lip import LipStep, discretize
+from irf_gait_ros.planning.lip import LipTransition, discretize
 
 FloatArray = NDArray[np.float64]
 
@@ -82,19 +82,19 @@ class _Prediction:
 
     def __init__(self, omega: float, horizon: Horizon) -> None:
         n = horizon.h.size
-        self.steps: list[LipStep] = []
-        cache: dict[float, LipStep] = {}
+        self.transitions: list[LipTransition] = []
+        cache: dict[float, LipTransition] = {}
         for h in horizon.h:
             cache.setdefault(float(h), discretize(omega, float(h)))
-            self.steps.append(cache[float(h)])
+            self.transitions.append(cache[float(h)])
         self.Phi = np.zeros((n, 3, 3))
         self.G = np.zeros((n, 3, n))
         self.Psi = np.zeros((n, 3, n))
         Phi, G, Psi = np.eye(3), np.zeros((3, n)), np.zeros((3, n))
-        for j, step in enumerate(self.steps):
-            Phi, G, Psi = step.Ad @ Phi, step.Ad @ G, step.Ad @ Psi
-            G[:, j] += step.Bd
-            Psi[:, j] += step.Ed
+        for j, transition in enumerate(self.transitions):
+            Phi, G, Psi = transition.Ad @ Phi, transition.Ad @ G, transition.Ad @ Psi
+            G[:, j] += transition.Bd
+            Psi[:, j] += transition.Ed
             self.Phi[j], self.G[j], self.Psi[j] = Phi, G, Psi
 
     def row(self, k: int) -> tuple[FloatArray, FloatArray, FloatArray]:

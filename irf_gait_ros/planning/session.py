@@ -37,7 +37,7 @@ LOOKAHEAD_MIDWALK_S = 0.25
 
 
 @dataclass
-class SessionStep:
+class SessionCycle:
     """What one control cycle gives the controller: the setpoint while walking, else standing."""
 
     walking: bool
@@ -153,12 +153,12 @@ class WalkSession:
         return fresh()
 
     # ----- cycles -----------------------------------------------------------------------------
-    def standing(self) -> SessionStep:
+    def standing(self) -> SessionCycle:
         """The standstill: feet side by side, the COM over their middle at the COM height."""
         com = np.array([*self._origin, self.config.robot.com_height_m])
-        return SessionStep(False, None, self._stand_soles, com, self._heading)
+        return SessionCycle(False, None, self._stand_soles, com, self._heading)
 
-    def cycle(self) -> SessionStep:
+    def cycle(self) -> SessionCycle:
         """One control period: the next setpoint while walking, the standing pose otherwise."""
         if self.state != WALKING or self.planner is None:
             return self.standing()
@@ -171,7 +171,7 @@ class WalkSession:
         message = out.fallback and f"MPC fallback to the previous solution: {out.fallback}"
         if planner.done:
             self._finish(fs)
-        return SessionStep(True, out, soles, np.array([out.com[0], out.com[1], height]), out.alpha, message)
+        return SessionCycle(True, out, soles, np.array([out.com[0], out.com[1], height]), out.alpha, message)
 
     def _finish(self, fs: FootstepPlan) -> None:
         last, partner = fs.footholds[-1], fs.footholds[-2]

@@ -211,12 +211,12 @@ class PlannerNode(Node):
             return
         stamp = stamp_of(t_command)
         self._publish_joints(cycle, stamp)
-        step = cycle.step
-        if step.walking and step.output is not None:
-            self.pub_setpoint.publish(self._setpoint(step, stamp))
-        if step.message:
-            self.get_logger().warn(step.message)
-            self.session.message = step.message
+        planned = cycle.planned
+        if planned.walking and planned.output is not None:
+            self.pub_setpoint.publish(self._setpoint(planned, stamp))
+        if planned.message:
+            self.get_logger().warn(planned.message)
+            self.session.message = planned.message
         self.cycles += 1
         self.cycle_times.append(time.perf_counter() - start)
         if self.session.state != before:
@@ -237,20 +237,20 @@ class PlannerNode(Node):
         """While the robot does not answer (before it starts, or after it was lost), offer it the
         standing command: a (simulated) robot starts from the posture it is first commanded."""
         if not self.have_state:
-            step = self.session.standing()
-            cycle = ControlCycle(self.controller.standing_command(), step)
+            planned = self.session.standing()
+            cycle = ControlCycle(self.controller.standing_command(), planned)
             self._publish_joints(cycle, self.get_clock().now().to_msg())
 
-    def _setpoint(self, step, stamp: Time) -> GaitSetpoint:
-        out = step.output
+    def _setpoint(self, planned, stamp: Time) -> GaitSetpoint:
+        out = planned.output
         msg = GaitSetpoint()
         msg.header.stamp, msg.header.frame_id = stamp, self.frame_id
-        msg.com = point([*out.com, step.com[2]])
+        msg.com = point([*out.com, planned.com[2]])
         msg.com_velocity = vector(out.com_vel)
         msg.zmp = point(out.zmp)
         msg.zmp_irf = point(out.zmp_irf)
-        msg.left_foot = sole_pose(*step.soles["left"])
-        msg.right_foot = sole_pose(*step.soles["right"])
+        msg.left_foot = sole_pose(*planned.soles["left"])
+        msg.right_foot = sole_pose(*planned.soles["right"])
         msg.support = int(out.support)
         msg.alpha = float(out.alpha)
         msg.dzmp = float(out.dzmp)

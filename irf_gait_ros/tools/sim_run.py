@@ -158,7 +158,7 @@ class ClosedLoop:
     def _record(self, log: SimLog, cycle: ControlCycle, sample: SimSample) -> None:
         out, ik = cycle.setpoint, cycle.command.ik
         nan2 = np.full(2, np.nan)
-        zmp = zmp_on_plan(sample.wrench_sole, cycle.step.soles)
+        zmp = zmp_on_plan(sample.wrench_sole, cycle.planned.soles)
         log.t.append(out.t)
         log.zmp_ref.append(out.zmp)
         log.zmp_ref_irf.append(out.zmp_irf)

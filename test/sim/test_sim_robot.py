@@ -81,7 +81,7 @@ def test_force_sensor_zmp_matches_contact_cop_standing_and_shifting(standing_rob
     robot, stand, controller = standing_robot
     for _ in range(300):  # let the contact settle
         robot.command(stand)
-        sample = robot.step()
+        sample = robot.advance()
     total = sample.wrench["left"][2] + sample.wrench["right"][2]
     assert total == pytest.approx(
         CONFIG.robot.mass_kg * CONFIG.robot.gravity_mps2, rel=0.03
@@ -92,7 +92,7 @@ def test_force_sensor_zmp_matches_contact_cop_standing_and_shifting(standing_rob
         com = np.array([0.0, 0.06 * np.sin(np.pi * k / 500) ** 2, 0.8])
         pending = controller.prepare(com, com[:2], 0.0, SOLES, None)
         robot.command(controller.finish(pending, sample.pelvis).joints)
-        sample = robot.step()
+        sample = robot.advance()
         recomputed = zmp_from_wrenches([sample.wrench["left"], sample.wrench["right"]],
                                        [sample.sole["left"], sample.sole["right"]])  # fmt: skip
         assert np.allclose(recomputed, sample.zmp)
