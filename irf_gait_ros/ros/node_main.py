@@ -6,6 +6,7 @@ import sys
 from collections.abc import Callable
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -22,6 +23,11 @@ def spin_main(make_node: Callable[[], Node], args: list[str] | None = None) -> i
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:
+        # SIGINT shuts the context down while the executor builds its wait set (an rclpy race):
+        # that is a shutdown, not a failure. Any other RCL error is re-raised.
+        if rclpy.ok():
+            raise
     except (IrfGaitError, ParameterException) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
