@@ -19,5 +19,11 @@ mpc:
   # Not in the paper: how far (IRF x) the COM may sit from the ZMP towards the turn centre, which
   # the legs can follow with the feet at +-w_hip/2; a turn whose v^2 h / (g r) needs more is refused.
   com_lateral_limit_m: 0.20
+  # Not in the paper: the LIP's ZMP misses the legs' angular momentum about the COM (the swing leg
+  # sweeping forward below it), some 5 cm at 2 km/h on this robot. With this on, every model plans
+  # with that momentum as a known ZMP shift (planning/momentum.py), so the ZMP it plans is the one
+  # the feet must make. Off: the paper's plain LIP (irf-gait paper always plans so).
+  leg_momentum: true
+  hip_height_m: 0.74           # the hip joints' height in the standing IK posture (a test checks it)
   solver_eps_abs: 1.0e-7
   solver_max_iter: 200

@@ -117,6 +117,10 @@ class MpcConfig:
             0.0, 1.0, "m", "largest centrifugal COM offset (legs' reach)", lo_open=True, read_only=True
         )
     )
+    leg_momentum: bool = field(metadata=_flag("plan with the legs' angular momentum (planning/momentum.py)"))
+    hip_height_m: float = field(
+        metadata=_num(0.0, 2.0, "m", "hip joint height of the standing posture", lo_open=True, read_only=True)
+    )
     solver_eps_abs: float = field(metadata=_num(1e-12, 1e-2, "", "proxsuite eps_abs", read_only=True))
     solver_max_iter: int = field(metadata=_num(1, 100000, "", "proxsuite max iterations", read_only=True))
 
@@ -202,6 +206,28 @@ class ControlConfig:
     )
     ik_iterations_per_cycle: int = field(
         metadata=_num(1, 100, "", "Gauss-Newton IK iterations per control cycle", read_only=True)
+    )
+    stabilizer: bool = field(metadata=_flag("DCM feedback on the planned ZMP (control/stabilizer.py)"))
+    dcm_gain: float = field(
+        metadata=_num(
+            1.0, 20.0, "", "k_p: commanded ZMP = planned + k_p DCM error", lo_open=True, read_only=True
+        )
+    )
+    dcm_integral_gain: float = field(
+        metadata=_num(0.0, 100.0, "1/s", "k_i: integral of the DCM error", read_only=True)
+    )
+    dcm_integral_leak_s: float = field(
+        metadata=_num(
+            0.0, 100.0, "s", "time constant the DCM error integral leaks with", lo_open=True, read_only=True
+        )
+    )
+    stabilizer_sole_margin_m: float = field(
+        metadata=_num(0.0, 0.05, "m", "the commanded CoP stays this far inside each sole", read_only=True)
+    )
+    ankle_torque_blend: float = field(
+        metadata=_num(
+            0.0, 1.0, "", "loaded ankles: share of torque control over position control", read_only=True
+        )
     )
 
 

@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 
 from irf_gait_ros.config import Config
 from irf_gait_ros.control.on_plan import point_on_plan
+from irf_gait_ros.control.stabilizer import DcmStabilizer, StabilizerOutput, dcm
 from irf_gait_ros.control.whole_body import PendingCommand, WholeBodyCommand, WholeBodyController
 from irf_gait_ros.errors import ConfigError
 from irf_gait_ros.planning.footsteps import SUPPORT_LEFT, SUPPORT_RIGHT
@@ -42,9 +43,18 @@ class Measurement:
     pelvis: PelvisState | None = None  # IMU
     com: FloatArray | None = None  # (3,) m
     com_velocity: FloatArray | None = None  # (3,) m/s
-    # For the COM feedback into the MPC only: each sole's (centre, rotation) and vertical force (N).
+    # Each sole's (centre, rotation) and its share of the weight (contact weight, 0..1, or N): they
+    # place the COM on the planned footholds (the stabilizer, the COM feedback into the MPC).
     soles: dict[str, tuple[FloatArray, FloatArray]] | None = None
     sole_forces: dict[str, float] | None = None
+    joint_positions: FloatArray | None = None  # (23,) rad, encoders, actuated-joint order
+    joint_velocities: FloatArray | None = None  # (23,) rad/s
+
+    @property
+    def loaded(self) -> dict[str, bool] | None:
+        if self.sole_forces is None:
+            return None
+        return {side: force > 0.0 for side, force in self.sole_forces.items()}
 
 
 @dataclass(frozen=True)
@@ -61,6 +71,7 @@ class ControlCycle:
 
     command: WholeBodyCommand
     planned: SessionCycle
+    stabilizer: StabilizerOutput | None = None  # None while standing
 
     @property
     def walking(self) -> bool:
@@ -85,6 +96,7 @@ class GaitController:
         self.whole_body = WholeBodyController(config)
         self.joint_names = self.whole_body.joint_names
         self.com_feedback_gain = config.control.com_feedback_gain
+        self.stabilizer = DcmStabilizer(config)
         self._standing: tuple[tuple, WholeBodyCommand] | None = None
 
     @property
@@ -119,12 +131,40 @@ class GaitController:
         return PreparedCycle(planned, pending)
 
     def finish(self, prepared: PreparedCycle, measurement: Measurement | None = None) -> ControlCycle:
-        """Add the feedback of the newest measurement (pelvis wrench) to a prepared cycle."""
+        """Add the feedback of the newest measurement to a prepared cycle: the stabilizer's
+        commanded ZMP (DCM feedback) and the pelvis wrench."""
         if prepared.pending is None:
+            self.stabilizer.reset()
             return ControlCycle(self.standing_command(), prepared.planned)
-        pelvis = measurement.pelvis if measurement is not None else None
-        velocity = measurement.com_velocity if measurement is not None else None
-        return ControlCycle(self.whole_body.finish(prepared.pending, pelvis, velocity), prepared.planned)
+        m = measurement if measurement is not None else Measurement()
+        planned, out = prepared.planned, prepared.planned.output
+        placed = self._on_plan(m, planned)
+        omega = self.config.robot.omega
+        stabilized = self.stabilizer.update(
+            out.zmp,
+            dcm(out.com, out.com_vel, omega),
+            dcm(*placed, omega) if placed is not None else None,
+            planned.soles,
+            stance_side(out.support),
+        )
+        joints = None
+        if m.joint_positions is not None and m.joint_velocities is not None:
+            joints = (m.joint_positions, m.joint_velocities)
+        command = self.whole_body.finish(
+            prepared.pending,
+            m.pelvis,
+            m.com_velocity,
+            stabilized.cops if self.stabilizer.enabled else None,
+            joints if self.stabilizer.enabled else None,
+            m.loaded,
+        )
+        return ControlCycle(command, planned, stabilized)
+
+    def _on_plan(self, m: Measurement, planned: SessionCycle) -> tuple[FloatArray, FloatArray] | None:
+        """The measured COM and its velocity placed on the planned footholds (None: not measured)."""
+        if m.com is None or m.com_velocity is None or m.soles is None or m.sole_forces is None:
+            return None
+        return point_on_plan(m.com, m.com_velocity, m.soles, m.sole_forces, planned.soles)
 
     def cycle(self, measurement: Measurement | None = None) -> ControlCycle:
         """One whole cycle, for callers that have the measurement before planning (the nodes)."""

@@ -132,6 +132,27 @@ class FootstepPlan:
         f = latest[-1]
         return np.array([f.x, f.y, 0.0]), f.yaw
 
+    def foot_trajectory(self, side: str) -> tuple[FloatArray, FloatArray]:
+        """:meth:`foot_state` at every timeline sample ``i dt`` (the padding included): positions
+        (n, 3) and yaws (n,)."""
+        t = np.arange(self.support.size) * self.dt
+        position, yaw = np.zeros((t.size, 3)), np.zeros(t.size)
+        for f in sorted((f for f in self.footholds if f.side == side), key=lambda f: f.t_start):
+            later = t + 1e-9 >= f.t_start
+            position[later, :2] = (f.x, f.y)
+            yaw[later] = f.yaw
+        for swing in self.swings:
+            inside = (t > swing.t_start) & (t < swing.t_end)
+            if swing.side != side or not np.any(inside):
+                continue
+            a = self.footholds[swing.from_index]
+            along, height = self._swing_splines(swing)
+            y = along(t[inside] - swing.t_start)
+            position[inside, :2] = self.path.to_world(np.full(y.size, a.x_irf), y)
+            position[inside, 2] = height(t[inside] - swing.t_start)
+            yaw[inside] = self.path.heading(y)
+        return position, yaw
+
 
 def _check_request(request: WalkRequest, config: Config) -> None:
     robot = config.robot

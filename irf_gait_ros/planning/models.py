@@ -26,6 +26,7 @@ from irf_gait_ros.config import Config
 from irf_gait_ros.planning.azr import halfplanes
 from irf_gait_ros.planning.footsteps import FootstepPlan
 from irf_gait_ros.planning.lip import LipTransition, centrifugal_shift
+from irf_gait_ros.planning.momentum import MomentumShift, leg_momentum_shift
 from irf_gait_ros.planning.mpc import AxisMpc, Horizon, MpcSolution, Weights, WorldMpc
 
 FloatArray = NDArray[np.float64]
@@ -76,6 +77,28 @@ class PlanModel(ABC):
         self.state_world = np.zeros((2, 3))
         self.state_world[:, 0] = start
         self.state_world[:, 2] = start
+        # The legs' angular momentum as a known ZMP shift (momentum.py), when the config asks for it.
+        if setup.config.mpc.leg_momentum:
+            self.momentum = leg_momentum_shift(setup.footsteps, setup.config)
+        else:
+            self.momentum = MomentumShift.none(setup.footsteps.support.size)
+
+        self._momentum_sums = {
+            frame: np.concatenate([np.zeros((1, 2)), np.cumsum(values, axis=0)])
+            for frame, values in (("irf", self.momentum.irf), ("world", self.momentum.world))
+        }
+
+    def momentum_over(self, idx: NDArray[np.intp], frame: str) -> FloatArray:
+        """The legs' shift averaged over each horizon interval (N, 2): it changes within the 40 ms
+        intervals (touch-down, lift-off), and the interval's mean is what the pendulum integrates.
+        Interval j runs over the control periods from sample j-1 (the first: one period from now)
+        to sample j; past the end of the timeline the last value holds."""
+        sums, values = self._momentum_sums[frame], getattr(self.momentum, frame)
+        ends = np.asarray(idx, np.intp)
+        starts = np.concatenate([[max(int(ends[0]) - 1, 0)], ends[:-1]])
+        count = (ends - starts)[:, None]
+        mean = (sums[ends] - sums[starts]) / np.maximum(count, 1)
+        return np.where(count > 0, mean, values[starts])
 
     @abstractmethod
     def solve(
@@ -89,8 +112,8 @@ class PlanModel(ABC):
         """The ZMP velocity of horizon interval ``j`` (m/s)."""
 
     @abstractmethod
-    def apply(self, u: FloatArray) -> None:
-        """Integrate the LIP exactly over one control period with ZMP velocity ``u``."""
+    def apply(self, u: FloatArray, k: int) -> None:
+        """Integrate the LIP exactly over control period ``k`` (timeline index) with ZMP velocity ``u``."""
 
     @abstractmethod
     def view(self) -> StateView:
@@ -135,35 +158,37 @@ class _IrfAxesModel(PlanModel):
         fs, tail_w = self.footsteps, self.setup.tail_weights
         lateral, forward = self.axes
         sy = state_irf[1]
+        legs, over = self.momentum.irf, self.momentum_over(idx, "irf")
         sol_y = forward.solve(
             sy,
-            np.zeros(idx.size),
+            over[:, 1],
             fs.vel_ref[idx, 1],
             fs.zmp_ref[idx, 1],
             fs.zmp_lo[idx, 1],
             fs.zmp_hi[idx, 1],
-            float(tail_w @ fs.zmp_ref[tail, 1]),
+            float(tail_w @ (fs.zmp_ref[tail, 1] + legs[tail, 1])),
         )
         sol_x = lateral.solve(
             state_irf[0],
-            self.lateral_drift(sy, sol_y),
+            self.lateral_drift(sy, sol_y) + over[:, 0],
             np.zeros(idx.size),
             fs.zmp_ref[idx, 0],
             fs.zmp_lo[idx, 0],
             fs.zmp_hi[idx, 0],
-            float(tail_w @ (fs.zmp_ref[tail, 0] + self.tail_drift(tail))),
+            float(tail_w @ (fs.zmp_ref[tail, 0] + self.tail_drift(tail) + legs[tail, 0])),
         )
         return [sol_x, sol_y]
 
     def input_at(self, solutions: list[MpcSolution], j: int) -> FloatArray:
         return np.array([s.u[j] for s in solutions])
 
-    def apply(self, u: FloatArray) -> None:
+    def apply(self, u: FloatArray, k: int) -> None:
         sy = self.state_irf[1]
-        shift = float(self.lateral_drift(sy, None))
+        legs = self.momentum.irf[min(k, self.momentum.irf.shape[0] - 1)]
+        shift = float(self.lateral_drift(sy, None)) + legs[0]
         advance = self.setup.advance
         self.state_irf[0] = advance(self.state_irf[0], u[0], shift)
-        self.state_irf[1] = advance(sy, u[1], 0.0)
+        self.state_irf[1] = advance(sy, u[1], legs[1])
 
     def view(self) -> StateView:
         s, path = self.state_irf, self.path
@@ -260,9 +285,11 @@ class WorldModel(PlanModel):
     def solve(
         self, idx: NDArray[np.intp], tail: NDArray[np.intp], state_irf: FloatArray, state_world: FloatArray
     ) -> list[MpcSolution]:
-        tail_value = self.setup.tail_weights @ self.zmp_ref_world[tail]
+        legs = self.momentum.world
+        tail_value = self.setup.tail_weights @ (self.zmp_ref_world[tail] + legs[tail])
         sol = self.qp.solve(
             state_world,
+            self.momentum_over(idx, "world"),
             self.vel_ref_world[idx],
             self.zmp_ref_world[idx],
             self.normals[idx],
@@ -274,8 +301,9 @@ class WorldModel(PlanModel):
     def input_at(self, solutions: list[MpcSolution], j: int) -> FloatArray:
         return solutions[0].u[j]
 
-    def apply(self, u: FloatArray) -> None:
-        self.state_world = self.setup.advance(self.state_world.T, u).T
+    def apply(self, u: FloatArray, k: int) -> None:
+        legs = self.momentum.world[min(k, self.momentum.world.shape[0] - 1)]
+        self.state_world = self.setup.advance(self.state_world.T, u, legs).T
 
     def view(self) -> StateView:
         """The world state, and its IRF view; the view's arc length is kept as the next Newton hint."""

@@ -246,9 +246,9 @@ class WorldMpc:
         self.omega, self.horizon, self.K = omega, horizon, rows_per_sample
         n = horizon.h.size
         self.pred = _Prediction(omega, horizon)
-        self.coef, self.c_p0, _ = _stability_terms(omega, horizon)
-        self.Phic, self.Gc, _ = self.pred.row(0)
-        self.Phiv, self.Gv, _ = self.pred.row(1)
+        self.coef, self.c_p0, self.w_d = _stability_terms(omega, horizon)
+        self.Phic, self.Gc, self.Psic = self.pred.row(0)
+        self.Phiv, self.Gv, self.Psiv = self.pred.row(1)
         self.Phip, self.Gp, _ = self.pred.row(2)
         self.Qv = weights.com_velocity * horizon.h
         self.Qp = weights.zmp_reference * horizon.h
@@ -280,6 +280,7 @@ class WorldMpc:
     def solve(
         self,
         state: FloatArray,
+        shift: FloatArray,
         vel_ref: FloatArray,
         zmp_ref: FloatArray,
         normals: FloatArray,
@@ -288,23 +289,30 @@ class WorldMpc:
     ) -> MpcSolution:
         """One solve from ``state`` (2, 3) = world X and Y rows of ``(c, cdot, p)``.
 
+        ``shift`` (N, 2): a known ZMP shift ``d`` per interval (the legs' momentum; ``lip.py``);
         ``vel_ref``, ``zmp_ref`` (N, 2); ``normals`` (N, K, 2) and ``offsets`` (N, K): the support
         polygon with margin, ``n . p <= o``, at samples 1..N; ``tail`` (2,): anticipative tail per axis.
         """
         s = np.asarray(state, float)
-        if not np.all(np.isfinite(s)):
-            raise InvalidRequestError("world MPC: the state is not finite")
+        if not np.all(np.isfinite(s)) or not np.all(np.isfinite(shift)):
+            raise InvalidRequestError("world MPC: the state or the ZMP shift is not finite")
         n = self.n
         g = np.zeros(2 * n)
         b = np.zeros(2)
         p_free = np.zeros((n, 2))
         for axis in range(2):
-            free_v = self.Phiv @ s[axis] - vel_ref[:, axis]
+            free_v = self.Phiv @ s[axis] + self.Psiv @ shift[:, axis] - vel_ref[:, axis]
             free_p = self.Phip @ s[axis] - zmp_ref[:, axis]
             g[axis * n : (axis + 1) * n] = 2.0 * (
                 self.Gv.T @ (self.Qv * free_v) + self.Gp.T @ (self.Qp * free_p)
             )
-            b[axis] = s[axis, 0] + s[axis, 1] / self.omega - s[axis, 2] * self.c_p0 - tail[axis]
+            b[axis] = (
+                s[axis, 0]
+                + s[axis, 1] / self.omega
+                - s[axis, 2] * self.c_p0
+                - self.w_d @ shift[:, axis]
+                - tail[axis]
+            )
             p_free[:, axis] = s[axis, 2]
         # Row (j, k): n_jk . (p_free_j + [Gp_j u_X, Gp_j u_Y]) <= o_jk.
         C = np.concatenate(
@@ -315,7 +323,11 @@ class WorldMpc:
         self.qp.update(g=g, b=b, C=C, u=upper)
         u, elapsed, iters = _solve(self.qp, "world MPC")
         uu = np.stack([u[:n], u[n:]], axis=1)
-        com = np.stack([self.Phic @ s[a] + self.Gc @ uu[:, a] for a in range(2)], axis=1)
-        com_vel = np.stack([self.Phiv @ s[a] + self.Gv @ uu[:, a] for a in range(2)], axis=1)
+        com = np.stack(
+            [self.Phic @ s[a] + self.Gc @ uu[:, a] + self.Psic @ shift[:, a] for a in range(2)], axis=1
+        )
+        com_vel = np.stack(
+            [self.Phiv @ s[a] + self.Gv @ uu[:, a] + self.Psiv @ shift[:, a] for a in range(2)], axis=1
+        )
         zmp = np.stack([s[a, 2] + self.Gp @ uu[:, a] for a in range(2)], axis=1)
         return MpcSolution(uu, com, com_vel, zmp, elapsed, iters)

@@ -162,7 +162,7 @@ class TurningWalkPlanner:
         except InfeasibleError as exc:
             u, fallback = self._fallback_input(exc), str(exc)
             solve_s = 0.0
-        self.impl.apply(u)
+        self.impl.apply(u, self.k)
         self.k += 1
         return self._output(solve_s, start, fallback)
 

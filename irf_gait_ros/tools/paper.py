@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 from typing import Any
@@ -58,7 +59,11 @@ def _within(value_cm: float, paper_cm: float | None) -> str:
 
 
 def run_paper_cases(config: Config, out: Path) -> Path:
-    """Plan the four cases (irf and lip, right turns, 12 steps), write figures, paper.json and paper.md."""
+    """Plan the four cases (irf and lip, right turns, 12 steps), write figures, paper.json and paper.md.
+
+    The paper's own model: the plain LIP of Eqs 5-6, without the legs' momentum (``mpc.leg_momentum``).
+    """
+    config = dataclasses.replace(config, mpc=dataclasses.replace(config.mpc, leg_momentum=False))
     out.mkdir(parents=True, exist_ok=True)
     walks: list[PlannedWalk] = []
     rows = []

@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 
 from irf_gait_ros.config import Config
 from irf_gait_ros.control.gait_controller import ControlCycle, GaitController, Measurement, PreparedCycle
-from irf_gait_ros.control.on_plan import zmp_on_plan
+from irf_gait_ros.control.on_plan import CONTACT_FZ_N, zmp_on_plan
 from irf_gait_ros.errors import IrfGaitError
 from irf_gait_ros.planning.footsteps import SUPPORT_NAMES, FootstepPlan
 from irf_gait_ros.planning.request import WalkRequest
@@ -50,6 +50,8 @@ class SimLog:
     ik_orientation_error_rad: list[float] = field(default_factory=list)
     joint_torque: list[FloatArray] = field(default_factory=list)
     pelvis_tilt: list[float] = field(default_factory=list)
+    zmp_cmd: list[FloatArray] = field(default_factory=list)  # world, the stabilizer's commanded ZMP
+    dcm_error: list[FloatArray] = field(default_factory=list)  # measured (on plan) minus planned, m
 
 
 @dataclass
@@ -81,7 +83,9 @@ def measurement_of(sample: SimSample) -> Measurement:
         com=sample.com,
         com_velocity=sample.com_vel,
         soles={s: (sample.sole[s], sample.sole_rotation[s]) for s in sample.sole},
-        sole_forces={s: float(w[2]) for s, w in sample.wrench.items()},
+        sole_forces={s: float(w[2]) if w[2] > CONTACT_FZ_N else 0.0 for s, w in sample.wrench.items()},
+        joint_positions=sample.joint_pos,
+        joint_velocities=sample.joint_vel,
     )
 
 
@@ -177,6 +181,9 @@ class ClosedLoop:
         log.ik_orientation_error_rad.append(ik.orientation_error_rad)
         log.joint_torque.append(sample.joint_torque)
         log.pelvis_tilt.append(sample.pelvis.tilt_rad)
+        stabilized = cycle.stabilizer
+        log.zmp_cmd.append(stabilized.zmp_cmd if stabilized is not None else nan2)
+        log.dcm_error.append(stabilized.dcm_error if stabilized is not None else nan2)
 
 
 def run_sim(config: Config, request: WalkRequest, gui: bool = False) -> SimResult:

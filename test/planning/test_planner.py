@@ -1,5 +1,6 @@
 """The MPC planners on whole walks: AZR at every sample, bounded COM, the shift, and the physics."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -13,6 +14,8 @@ from irf_gait_ros.planning.planner import TurningWalkPlanner
 from irf_gait_ros.planning.request import WalkRequest
 
 CONFIG = load_config()
+# The paper's own model: the plain LIP of Eqs 5-6, without the legs' momentum (planning/momentum.py).
+PAPER = dataclasses.replace(CONFIG, mpc=dataclasses.replace(CONFIG.mpc, leg_momentum=False))
 FAST = {"steps": 8, "radius_m": 0.67, "step_duration_s": 0.6, "direction": "right"}
 
 
@@ -20,8 +23,8 @@ def _request(**gait) -> WalkRequest:
     return WalkRequest.from_defaults(CONFIG.gait, **{**FAST, **gait})
 
 
-def _run(model: str, **gait):
-    planner = TurningWalkPlanner(CONFIG, _request(model=model, **gait))
+def _run(model: str, config=CONFIG, **gait):
+    planner = TurningWalkPlanner(config, _request(model=model, **gait))
     return planner, planner.run()
 
 
@@ -30,11 +33,23 @@ def fast_plans():
     return {model: _run(model) for model in ("irf", "lip", "world")}
 
 
-def _world_lip_residual(log, omega: float, mask) -> float:
-    """RMS (m) of zmp - (com - comddot / omega^2) in the world: 0 for an exact point-mass LIP."""
+@pytest.fixture(scope="module")
+def paper_plans():
+    return {model: _run(model, PAPER) for model in ("irf", "lip")}
+
+
+def _world_lip_residual(log, omega: float, mask, planner=None) -> float:
+    """RMS (m) of (zmp + d) - (com - comddot / omega^2) in the world: 0 for an exact LIP whose
+    pendulum point is shifted by the legs' momentum ``d`` of the plan (``planning/momentum.py``)."""
     com, zmp, dt = log.array("com"), log.array("zmp"), CONFIG.mpc.control_period_s
     acc = np.gradient(np.gradient(com, dt, axis=0), dt, axis=0)
-    res = np.linalg.norm(zmp - (com - acc / omega**2), axis=1)
+    shift = np.zeros_like(zmp)
+    if planner is not None:
+        # The row at t_k is where period k-1 (shift d_{k-1}) meets period k (d_k): the central
+        # difference of the COM sees their mean.
+        k, legs = np.round(log.array("t") / dt).astype(int), planner.impl.momentum.world
+        shift = 0.5 * (legs[np.clip(k - 1, 0, None)] + legs[np.minimum(k, len(legs) - 1)])
+    res = np.linalg.norm(zmp + shift - (com - acc / omega**2), axis=1)
     return float(np.sqrt(np.mean(res[mask] ** 2)))
 
 
@@ -72,8 +87,8 @@ def test_straight_walk_irf_equals_lip_exactly() -> None:
         assert np.max(np.abs(irf.array(name) - lip.array(name))) < 1e-9, name
 
 
-def test_shift_along_the_plan_is_v2h_over_gr(fast_plans) -> None:
-    planner, log = fast_plans["irf"]
+def test_shift_along_the_plan_is_v2h_over_gr(paper_plans) -> None:
+    planner, log = paper_plans["irf"]
     robot = CONFIG.robot
     v = log.array("com_vel_irf")[:, 1]
     assert np.allclose(log.array("dzmp"), v**2 * robot.com_height_m / (robot.gravity_mps2 * 0.67), atol=1e-12)
@@ -89,17 +104,17 @@ def test_irf_plan_obeys_the_world_lip_far_better_than_lip(fast_plans) -> None:
     t = log.array("t")
     steady = (t > planner.footsteps.swings[0].t_end) & (t < planner.footsteps.swings[-1].t_start)
     omega = CONFIG.robot.omega
-    irf = _world_lip_residual(log, omega, steady)
-    lip = _world_lip_residual(fast_plans["lip"][1], omega, steady)
-    world = _world_lip_residual(fast_plans["world"][1], omega, steady)
+    irf = _world_lip_residual(log, omega, steady, planner)
+    lip = _world_lip_residual(fast_plans["lip"][1], omega, steady, fast_plans["lip"][0])
+    world = _world_lip_residual(fast_plans["world"][1], omega, steady, fast_plans["world"][0])
     assert lip > 0.02  # the ignored shift, ~ v^2 h / (g r) = 3.7 cm
     assert irf < 0.35 * lip
     assert world < 0.1 * lip  # the point-mass model in the world is exact
 
 
-def test_irf_com_shifts_towards_the_centre(fast_plans) -> None:
-    _, irf = fast_plans["irf"]
-    _, lip = fast_plans["lip"]
+def test_irf_com_shifts_towards_the_centre(paper_plans) -> None:
+    _, irf = paper_plans["irf"]
+    _, lip = paper_plans["lip"]
     shift = irf.array("com_irf")[:, 0] - lip.array("com_irf")[:, 0]  # right turn: centre at +x
     assert 0.025 < np.median(shift[300:-300]) < 0.05
 
