@@ -21,15 +21,12 @@ control:
   ik_iterations_per_cycle: 2
   # The stabilizer (control/stabilizer.py): the MPC's plan runs open loop from its own state, as the
   # anchors' MPCs do, and the commanded ZMP is the planned one plus k_p times the DCM error
-  # (Murooka's BaselineWalkingController; Englsberger 2015). k_p must exceed 1 for the DCM error to
-  # decay (rate omega (k_p - 1)); 2 is the anchors' choice.
-  stabilizer: false
+  # (Murooka's BaselineWalkingController; Englsberger 2015), realized as the pelvis force
+  # -m omega^2 (p_cmd - p_plan) beside the COM damping above. k_p must exceed 1 for the DCM error
+  # to decay (rate omega (k_p - 1)); 2 is the anchors' choice, and 1.5 and 3 measured no better.
+  stabilizer: true
   dcm_gain: 2.0
   dcm_integral_gain: 0.0
   dcm_integral_leak_s: 1.0
   # The commanded centre of pressure of each foot is clipped this far inside its sole.
   stabilizer_sole_margin_m: 0.01
-  # A loaded ankle is torque controlled (its position target follows the encoder), so the sole's
-  # centre of pressure is the commanded one and not what the ankle's position servo makes of the
-  # body's tracking error; a foot in the air keeps its position servo. 0: position servo always.
-  ankle_torque_blend: 0.0

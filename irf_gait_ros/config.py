@@ -224,11 +224,6 @@ class ControlConfig:
     stabilizer_sole_margin_m: float = field(
         metadata=_num(0.0, 0.05, "m", "the commanded CoP stays this far inside each sole", read_only=True)
     )
-    ankle_torque_blend: float = field(
-        metadata=_num(
-            0.0, 1.0, "", "loaded ankles: share of torque control over position control", read_only=True
-        )
-    )
 
 
 @dataclass(frozen=True)

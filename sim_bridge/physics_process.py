@@ -52,6 +52,9 @@ def _serve(conn: Connection, config: Config, gui: bool) -> None:
                 conn.send(("ok", robot.advance()))
             elif op == "place_and_settle":
                 conn.send(("ok", robot.place_and_settle(*args)))
+            elif op == "push":
+                robot.push(*args)
+                conn.send(("ok", None))
             elif op == "read":
                 conn.send(("ok", robot.read()))
             elif op == "info":
@@ -102,6 +105,9 @@ class PhysicsProcess:
 
     def read(self) -> SimSample:
         return self._call("read")
+
+    def push(self, force_world: FloatArray, t_start: float, duration_s: float) -> None:
+        self._call("push", force_world, t_start, duration_s)
 
     def start(self, command: JointCommand) -> None:
         """Send the command for the next control period; the physics runs while the caller works."""

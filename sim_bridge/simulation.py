@@ -146,6 +146,7 @@ class SimulatedRobot:
         self._applied, self._torque_mean = np.zeros(n), np.zeros(n)
         self._sensor_mean: dict[str, FloatArray] = {}
         self._cop: FloatArray | None = None
+        self._push: tuple[FloatArray, float, float] | None = None  # force (N, world), start, end (s)
 
     def close(self) -> None:
         if self.client is not None:
@@ -208,6 +209,11 @@ class SimulatedRobot:
             self.robot, self.joints, pybullet.TORQUE_CONTROL, forces=self._applied.tolist()
         )
 
+    def push(self, force_world: FloatArray, t_start: float, duration_s: float) -> None:
+        """A constant force (N, world) on the pelvis's centre of mass over ``[t_start, t_start +
+        duration_s)`` of sim time: the evaluation's push, not a helper (nothing else touches the body)."""
+        self._push = (np.asarray(force_world, float).copy(), float(t_start), float(t_start + duration_s))
+
     # ----- stepping and sensing ---------------------------------------------------------------
     def advance(self) -> SimSample:
         """Advance one control period and read the sensors.
@@ -218,9 +224,15 @@ class SimulatedRobot:
         raw = {s: np.zeros(6) for s in SIDES}
         cop_sum, fn_sum = np.zeros(2), 0.0
         applied = np.zeros(len(self.joints))
-        for _ in range(self.substeps):
+        h = self.dt / self.substeps
+        for i in range(self.substeps):
             self._servo()
             applied += self._applied
+            if self._push is not None and self._push[1] - 1e-9 <= self.t + i * h < self._push[2] - 1e-9:
+                position = self.client.getBasePositionAndOrientation(self.robot)[0]
+                self.client.applyExternalForce(
+                    self.robot, -1, self._push[0].tolist(), list(position), pybullet.WORLD_FRAME
+                )
             self.client.stepSimulation()
             for s in SIDES:
                 raw[s] += np.array(self.client.getJointState(self.robot, self.sensor[s])[2])

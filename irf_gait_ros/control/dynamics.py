@@ -133,19 +133,6 @@ class InverseDynamics:
             tau -= jac[side].T @ wrench
         return FeedForward(tau[self.v_index], wrenches, residual)
 
-    def wrench_torques(self, q: FloatArray, side: str, wrench: FloatArray) -> FloatArray:
-        """Joint torques (actuated order) equivalent to an extra ground wrench ``[f, m]`` (world axes,
-        about the sole centre) on ``side``'s sole: ``-J^T w``, on that leg's joints only."""
-        tau = np.zeros(len(self.v_index))
-        cols = self.leg_columns[side]
-        tau[cols] = -(self._jacobians(q)[side][:, self.v_index[cols]].T @ np.asarray(wrench, float))
-        return tau
-
-    def sole_position(self, q: FloatArray, side: str) -> FloatArray:
-        """The sole centre (world, m) at ``q`` (the frame placements of the last Jacobians)."""
-        self._jacobians(q)
-        return self.data.oMf[self.sole_frames[side]].translation.copy()
-
     def pelvis_torques(
         self, q: FloatArray, shares: dict[str, float], force: FloatArray, moment: FloatArray
     ) -> FloatArray:

@@ -5,7 +5,8 @@ driven the same way wherever it runs. A cycle is:
 
 1. plan: the walk session's next setpoint (the MPC; ``planning/``), or the standing pose;
 2. IK and inverse-dynamics feedforward of that setpoint (``whole_body``);
-3. feedback: the pelvis wrench from the newest IMU reading and COM velocity.
+3. feedback: the stabilizer's DCM feedback (``stabilizer.py``) and the pelvis wrench from the
+   newest IMU reading and COM velocity.
 
 Steps 1-2 do not need the robot's newest state, so they run in :meth:`GaitController.prepare`, and
 3 in :meth:`GaitController.finish`: a caller may let the physics (or the hardware) run between the
@@ -43,18 +44,10 @@ class Measurement:
     pelvis: PelvisState | None = None  # IMU
     com: FloatArray | None = None  # (3,) m
     com_velocity: FloatArray | None = None  # (3,) m/s
-    # Each sole's (centre, rotation) and its share of the weight (contact weight, 0..1, or N): they
-    # place the COM on the planned footholds (the stabilizer, the COM feedback into the MPC).
+    # Each sole's (centre, rotation) and its weight in the contact (0: in the air; N or a 0..1
+    # weight): they place the COM on the planned footholds (the stabilizer, the MPC's COM feedback).
     soles: dict[str, tuple[FloatArray, FloatArray]] | None = None
     sole_forces: dict[str, float] | None = None
-    joint_positions: FloatArray | None = None  # (23,) rad, encoders, actuated-joint order
-    joint_velocities: FloatArray | None = None  # (23,) rad/s
-
-    @property
-    def loaded(self) -> dict[str, bool] | None:
-        if self.sole_forces is None:
-            return None
-        return {side: force > 0.0 for side, force in self.sole_forces.items()}
 
 
 @dataclass(frozen=True)
@@ -131,8 +124,7 @@ class GaitController:
         return PreparedCycle(planned, pending)
 
     def finish(self, prepared: PreparedCycle, measurement: Measurement | None = None) -> ControlCycle:
-        """Add the feedback of the newest measurement to a prepared cycle: the stabilizer's
-        commanded ZMP (DCM feedback) and the pelvis wrench."""
+        """Add the feedback of the newest measurement (pelvis wrench) to a prepared cycle."""
         if prepared.pending is None:
             self.stabilizer.reset()
             return ControlCycle(self.standing_command(), prepared.planned)
@@ -147,17 +139,8 @@ class GaitController:
             planned.soles,
             stance_side(out.support),
         )
-        joints = None
-        if m.joint_positions is not None and m.joint_velocities is not None:
-            joints = (m.joint_positions, m.joint_velocities)
-        command = self.whole_body.finish(
-            prepared.pending,
-            m.pelvis,
-            m.com_velocity,
-            stabilized.cops if self.stabilizer.enabled else None,
-            joints if self.stabilizer.enabled else None,
-            m.loaded,
-        )
+        force = stabilized.force if self.stabilizer.enabled and placed is not None else None
+        command = self.whole_body.finish(prepared.pending, m.pelvis, m.com_velocity, force)
         return ControlCycle(command, planned, stabilized)
 
     def _on_plan(self, m: Measurement, planned: SessionCycle) -> tuple[FloatArray, FloatArray] | None:

@@ -20,6 +20,15 @@ where it falls between the soles), and each foot's centre of pressure is clipped
 margin inside the edges. The commanded ZMP reported is what those clipped CoPs add up to. Frames:
 world axes, m; the measured DCM is the estimate placed on the planned footholds
 (``on_plan.point_on_plan``), so a drift of the robot over the floor is not an error to correct.
+
+How the robot realizes it (measured on the simulated BHR-6, README "The stabilizer"): the ZMP moves
+by ``dp`` when the ground pushes the body with the horizontal force ``f = -m omega^2 dp`` (Eq 5), so
+the whole-body controller puts that force on the pelvis through the stance legs' torques
+(``whole_body.finish``), split between the feet by the load shares, beside its COM velocity damping.
+Two other realizations were measured and dropped: torque-controlled stance ankles (the CoP followed
+the command within 1 cm, but the position-servoed hips and knees then fight the body's motion in
+double support, and the walk fell) and moving the IK's COM target along the commanded ZMP's LIP (it
+gives way to a push and cannot come back while the ZMP is clipped: a 15 N s push felled it).
 """
 
 from __future__ import annotations
@@ -48,6 +57,7 @@ class StabilizerOutput:
     cops: dict[str, FloatArray]  # side -> commanded centre of pressure (2,), world, feet with load
     shares: dict[str, float]  # side -> share of the vertical load
     clipped: bool
+    force: FloatArray  # (2,) N, world: the horizontal force on the body that moves the ZMP so
 
 
 def split_zmp(
@@ -91,6 +101,7 @@ class DcmStabilizer:
         margin = control.stabilizer_sole_margin_m
         robot = config.robot
         self.half_size = (robot.foot_length_m / 2 - margin, robot.foot_width_m / 2 - margin)
+        self.stiffness_n_per_m = robot.mass_kg * self.omega**2  # f = -m omega^2 dp (Eq 5)
         self.integral = np.zeros(2)
 
     def reset(self) -> None:
@@ -116,4 +127,5 @@ class DcmStabilizer:
         clipped = bool(np.linalg.norm(zmp_cmd - wanted) > 1e-6)
         if self.enabled and dcm_measured is not None and not clipped:
             self.integral = self.leak * self.integral + error * self.dt
-        return StabilizerOutput(zmp_cmd, error, cops, shares, clipped)
+        force = -self.stiffness_n_per_m * (zmp_cmd - np.asarray(zmp_plan, float)[:2])
+        return StabilizerOutput(zmp_cmd, error, cops, shares, clipped, force if self.enabled else np.zeros(2))

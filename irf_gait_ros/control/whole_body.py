@@ -48,7 +48,6 @@ class PendingCommand:
     shares: dict[str, float]
     yaw: float
     com_velocity: FloatArray  # (2,) planned COM velocity, world, m/s
-    wrenches: dict[str, FloatArray]  # side -> feedforward ground wrench [f, m], world, about the sole
 
 
 def _yaw_matrix(yaw: float) -> FloatArray:
@@ -67,11 +66,6 @@ class WholeBodyController:
         self.ik_iterations = config.control.ik_iterations_per_cycle
         robot = config.robot
         self.sole_half_size = (robot.foot_length_m / 2, robot.foot_width_m / 2)
-        self.ankle_columns = {
-            side: np.array([i for i, n in enumerate(self.joint_names) if n.startswith(f"{side}_ankle")])
-            for side in SIDES
-        }
-        self.ankle_torque_blend = config.control.ankle_torque_blend
         self._q_last: FloatArray | None = None
         self._v_last = np.zeros(self.ik.model.nv)
 
@@ -107,26 +101,15 @@ class WholeBodyController:
         pending: PendingCommand,
         pelvis: PelvisState | None,
         measured_com_velocity: FloatArray | None = None,
-        cops: dict[str, FloatArray] | None = None,
-        joints_measured: tuple[FloatArray, FloatArray] | None = None,
-        loaded: dict[str, bool] | None = None,
+        stabilizer_force: FloatArray | None = None,
     ) -> WholeBodyCommand:
-        """Add what needs the robot's newest state, as torques of the legs on the ground (each left
-        out without its measurement):
-
-        - a pelvis attitude moment from the IMU;
-        - a horizontal force that damps the COM velocity's deviation from the plan;
-        - the stabilizer's centres of pressure ``cops`` (side -> world xy, m): the joint torques of
-          moving each loaded foot's feedforward ground force from its planned CoP to the commanded
-          one (``-J^T dw``, ``dw`` the change of moment about the sole);
-        - on the feet measured ``loaded`` that the plan loads too, the ankle's position target
-          follows the encoders (``joints_measured``: positions, velocities) by
-          ``control.ankle_torque_blend``, so its torque, and with it the CoP, is the commanded one.
-        """
-        c = pending.command
+        """Add what needs the robot's newest state, as torques of the legs on the ground: a pelvis
+        attitude moment from the IMU, a horizontal force that damps the COM velocity's deviation
+        from the plan, and the stabilizer's force (N, world xy; ``stabilizer.py``), each left out
+        without its measurement."""
+        if pelvis is None and measured_com_velocity is None and stabilizer_force is None:
+            return pending.command
         gains = self.config.control
-        efforts = c.joints.efforts.copy()
-        positions, velocities = c.joints.positions.copy(), c.joints.velocities.copy()
         force, moment = np.zeros(3), np.zeros(3)
         if pelvis is not None:
             target = _yaw_matrix(pending.yaw)
@@ -136,42 +119,12 @@ class WholeBodyController:
         if measured_com_velocity is not None:
             error = np.asarray(measured_com_velocity, float)[:2] - pending.com_velocity
             force[:2] = -gains.com_damping_ns_per_m * error
-        torque_mode = {
-            side: joints_measured is not None
-            and loaded is not None
-            and loaded.get(side, False)
-            and pending.shares.get(side, 0.0) > 0.0
-            and self.ankle_torque_blend > 0.0
-            for side in SIDES
-        }
-        if pelvis is not None or measured_com_velocity is not None:
-            pelvis_tau = self.dynamics.pelvis_torques(c.ik.q, pending.shares, force, moment)
-            for side, cols in self.ankle_columns.items():
-                if torque_mode[side]:  # its torque makes the commanded CoP; the hips carry the rest
-                    pelvis_tau[cols] = 0.0
-            efforts += pelvis_tau
-        for side, cop in (cops or {}).items():
-            wrench = pending.wrenches.get(side)
-            if wrench is None or wrench[2] <= 0.0:
-                continue
-            shift = np.array([*(np.asarray(cop, float)[:2] - self._cop_of(wrench, c.ik.q, side)), 0.0])
-            change = np.concatenate([np.zeros(3), pin.skew(shift) @ wrench[:3]])
-            efforts += self.dynamics.wrench_torques(c.ik.q, side, change)
-        if joints_measured is not None:
-            q_meas, v_meas = (np.asarray(a, float) for a in joints_measured)
-            for side, cols in self.ankle_columns.items():
-                if torque_mode[side]:
-                    b = self.ankle_torque_blend
-                    positions[cols] += b * (q_meas[cols] - positions[cols])
-                    velocities[cols] += b * (v_meas[cols] - velocities[cols])
-        return WholeBodyCommand(JointCommand(positions, velocities, efforts), c.ik, c.base_residual)
-
-    def _cop_of(self, wrench: FloatArray, q: FloatArray, side: str) -> FloatArray:
-        """Where a ground wrench about the sole centre acts on the floor (world xy, m)."""
-        centre = self.dynamics.sole_position(q, side)
-        f, m = wrench[:3], wrench[3:]
-        arm_z = -centre[2]  # from the sole centre down to the floor
-        return centre[:2] + np.array([(arm_z * f[0] - m[1]) / f[2], (m[0] + arm_z * f[1]) / f[2]])
+        if stabilizer_force is not None:
+            force[:2] += np.asarray(stabilizer_force, float)[:2]
+        c = pending.command
+        torques = self.dynamics.pelvis_torques(c.ik.q, pending.shares, force, moment)
+        joints = JointCommand(c.joints.positions, c.joints.velocities, c.joints.efforts + torques)
+        return WholeBodyCommand(joints, c.ik, c.base_residual)
 
     def _prepare(
         self,
@@ -199,4 +152,4 @@ class WholeBodyController:
         ff = self.dynamics.feedforward(q, v, a, reference)
         joints = JointCommand(result.joints, v[self.dynamics.v_index], ff.torques)
         command = WholeBodyCommand(joints, result, ff.base_residual)
-        return PendingCommand(command, shares, yaw, com_velocity, ff.wrenches)
+        return PendingCommand(command, shares, yaw, com_velocity)

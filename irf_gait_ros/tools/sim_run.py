@@ -66,6 +66,7 @@ class SimResult:
     wall_s: float
     sim_s: float
     planner_error: str = ""  # why the walk stopped early without a fall (the MPC had no solution)
+    push: dict[str, float | int | str] | None = None  # the push given (Push.as_dict), if any
 
     @property
     def model(self) -> str:
@@ -76,6 +77,42 @@ class SimResult:
         return self.sim_s / self.wall_s if self.wall_s > 0 else math.inf
 
 
+PUSH_DIRECTIONS = ("left", "right", "forward", "backward")
+
+
+@dataclass(frozen=True)
+class Push:
+    """An evaluation push: ``impulse_ns`` (N s) as a constant force ``impulse / duration`` on the
+    pelvis, ``direction`` in the robot's heading frame, from the middle of step ``step``'s single
+    support (steps counted from 1)."""
+
+    impulse_ns: float
+    direction: str = "left"
+    step: int = 4
+    duration_s: float = 0.1
+
+    def timing(self, footsteps: FootstepPlan) -> tuple[FloatArray, float]:
+        """The force (N, world) and its start time (s) on this walk's plan."""
+        if not 1 <= self.step <= len(footsteps.swings):
+            raise IrfGaitError(f"--push-step must be within 1..{len(footsteps.swings)}, got {self.step}")
+        swing = footsteps.swings[self.step - 1]
+        t_start = 0.5 * (swing.t_start + swing.t_end)
+        heading = float(footsteps.path.heading(footsteps.zmp_ref[footsteps.index(t_start), 1]))
+        c, s = math.cos(heading), math.sin(heading)
+        unit = {"forward": (c, s), "backward": (-c, -s), "left": (-s, c), "right": (s, -c)}[self.direction]
+        force = self.impulse_ns / self.duration_s * np.array([unit[0], unit[1], 0.0])
+        return force, t_start
+
+    def as_dict(self, t_start: float) -> dict[str, float | int | str]:
+        return {
+            "impulse_ns": self.impulse_ns,
+            "direction": self.direction,
+            "step": self.step,
+            "duration_s": self.duration_s,
+            "t_start_s": t_start,
+        }
+
+
 def measurement_of(sample: SimSample) -> Measurement:
     """What the controller reads of the simulated robot (its ground truth, until the estimator)."""
     return Measurement(
@@ -84,16 +121,17 @@ def measurement_of(sample: SimSample) -> Measurement:
         com_velocity=sample.com_vel,
         soles={s: (sample.sole[s], sample.sole_rotation[s]) for s in sample.sole},
         sole_forces={s: float(w[2]) if w[2] > CONTACT_FZ_N else 0.0 for s, w in sample.wrench.items()},
-        joint_positions=sample.joint_pos,
-        joint_velocities=sample.joint_vel,
     )
 
 
 class ClosedLoop:
     """The robot's controller and the simulated robot wired together for one walk."""
 
-    def __init__(self, config: Config, request: WalkRequest, gui: bool = False) -> None:
-        self.config, self.request = config, request
+    def __init__(
+        self, config: Config, request: WalkRequest, gui: bool = False, push: Push | None = None
+    ) -> None:
+        self.config, self.request, self.push = config, request, push
+        self.push_start_s = math.nan
         self.controller = GaitController(config)
         # Physics beside the controller (physics_process.py) unless the MPC needs each new state first.
         parallel = config.sim.parallel_physics and not self.controller.needs_state_before_planning
@@ -130,6 +168,9 @@ class ClosedLoop:
         sample = sim.place_and_settle(stand.joints)
         controller.request(self.request)
         footsteps = controller.session.planner.footsteps
+        if self.push is not None:
+            force, self.push_start_s = self.push.timing(footsteps)
+            sim.push(force, self.push_start_s, self.push.duration_s)
         fall, planner_error = "", ""
         sim_s = 0.0
         feedback = controller.needs_state_before_planning
@@ -157,6 +198,7 @@ class ClosedLoop:
         return SimResult(
             config, self.request, footsteps, log, bool(fall), fall, controller.session.steps_done, wall,
             sim_s + config.sim.settle_s, planner_error,
+            self.push.as_dict(self.push_start_s) if self.push is not None else None,
         )  # fmt: skip
 
     def _record(self, log: SimLog, cycle: ControlCycle, sample: SimSample) -> None:
@@ -186,8 +228,8 @@ class ClosedLoop:
         log.dcm_error.append(stabilized.dcm_error if stabilized is not None else nan2)
 
 
-def run_sim(config: Config, request: WalkRequest, gui: bool = False) -> SimResult:
-    loop = ClosedLoop(config, request, gui)
+def run_sim(config: Config, request: WalkRequest, gui: bool = False, push: Push | None = None) -> SimResult:
+    loop = ClosedLoop(config, request, gui, push)
     try:
         return loop.run()
     finally:
