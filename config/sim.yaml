@@ -61,3 +61,21 @@ sim:
   # that is tipping over has its ZMP at a sole edge whatever was planned (measured: a walking robot
   # stays within 0.05 rad; one that falls passes 0.2 rad some 0.3 s before its pelvis drops).
   upright_tilt_rad: 0.2
+  # Sensor noise, white and Gaussian per 4 ms sample (1 sigma), on what the simulated hardware gives
+  # the robot stack (the ground truth for evaluation stays exact). Levels of the parts a robot of
+  # this size carries:
+  sensor_noise: true
+  noise_seed: 7
+  # 17-bit absolute joint encoders (2 pi / 2^17 = 4.8e-5 rad per count), and their velocity by
+  # differences filtered to the 4 ms cycle.
+  encoder_noise_rad: 5.0e-5
+  joint_velocity_noise_radps: 0.01
+  joint_effort_noise_nm: 0.5     # joint torque from motor current, ~1 % of the leg torques
+  # An industrial MEMS IMU (Xsens MTi-300 class): gyro 0.01 deg/s/sqrt(Hz) and accelerometer
+  # 60 ug/sqrt(Hz) over the 125 Hz of a 4 ms sample; its attitude filter's sample-to-sample noise.
+  gyro_noise_radps: 0.0020
+  accelerometer_noise_mps2: 0.0066
+  imu_orientation_noise_rad: 0.001
+  # Six-axis ankle F/T sensors (ATI Mini85 class: resolution 1/8 N and 1/80 N m; noise a few counts).
+  ft_force_noise_n: 0.5
+  ft_moment_noise_nm: 0.03

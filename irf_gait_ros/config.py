@@ -186,6 +186,22 @@ class SimConfig:
     fall_height_m: float = _len("base height below which the robot has fallen")
     fall_tilt_rad: float = _pos("pelvis tilt beyond which the robot has fallen", "rad", hi=3.2)
     upright_tilt_rad: float = _pos("pelvis tilt within which the robot counts as upright", "rad", hi=3.2)
+    sensor_noise: bool = field(metadata=_flag("noise on what the simulated hardware measures"))
+    noise_seed: int = field(metadata=_num(0, 2**31 - 1, "", "seed of the sensor noise", read_only=True))
+    encoder_noise_rad: float = field(metadata=_num(0.0, 0.1, "rad", "joint angle noise", read_only=True))
+    joint_velocity_noise_radps: float = field(
+        metadata=_num(0.0, 10.0, "rad/s", "joint velocity noise (1 sigma)", read_only=True)
+    )
+    joint_effort_noise_nm: float = field(metadata=_num(0.0, 100.0, "N m", "torque noise", read_only=True))
+    gyro_noise_radps: float = field(metadata=_num(0.0, 1.0, "rad/s", "gyro noise (1 sigma)", read_only=True))
+    accelerometer_noise_mps2: float = field(
+        metadata=_num(0.0, 10.0, "m/s^2", "accelerometer noise (1 sigma)", read_only=True)
+    )
+    imu_orientation_noise_rad: float = field(
+        metadata=_num(0.0, 0.1, "rad", "IMU orientation noise per axis (1 sigma)", read_only=True)
+    )
+    ft_force_noise_n: float = field(metadata=_num(0.0, 100.0, "N", "F/T force noise", read_only=True))
+    ft_moment_noise_nm: float = field(metadata=_num(0.0, 10.0, "N m", "F/T moment noise", read_only=True))
 
 
 @dataclass(frozen=True)
@@ -227,6 +243,21 @@ class ControlConfig:
 
 
 @dataclass(frozen=True)
+class EstimationConfig:
+    """The robot's state estimator (estimation.yaml)."""
+
+    contact_on_n: float = field(
+        metadata=_num(0.0, 1e4, "N", "a foot above this is in contact", read_only=True)
+    )
+    contact_off_n: float = field(
+        metadata=_num(0.0, 1e4, "N", "a foot below this leaves contact", read_only=True)
+    )
+    com_velocity_time_constant_s: float = field(
+        metadata=_num(0.0, 1.0, "s", "low-pass of the kinematic COM velocity (0: none)", read_only=True)
+    )
+
+
+@dataclass(frozen=True)
 class Config:
     """Everything the planner and the simulator need; one instance serves every case."""
 
@@ -235,6 +266,7 @@ class Config:
     mpc: MpcConfig
     control: ControlConfig
     sim: SimConfig
+    estimation: EstimationConfig
 
 
 SECTIONS: dict[str, type] = {
@@ -243,6 +275,7 @@ SECTIONS: dict[str, type] = {
     "mpc": MpcConfig,
     "control": ControlConfig,
     "sim": SimConfig,
+    "estimation": EstimationConfig,
 }
 
 
@@ -319,7 +352,7 @@ def default_config_dir() -> Path:
 
 
 def load_config(config_dir: Path | str | None = None) -> Config:
-    """Load robot.yaml, gait.yaml, mpc.yaml, control.yaml and sim.yaml from one folder, validated."""
+    """Load robot, gait, mpc, control, sim and estimation .yaml from one folder, validated."""
     folder = Path(config_dir) if config_dir is not None else default_config_dir()
     sections: dict[str, Any] = {}
     for section in SECTIONS:

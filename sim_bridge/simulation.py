@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pybullet
 import pybullet_data
 from numpy.typing import NDArray
@@ -37,7 +38,7 @@ from irf_gait_ros.robot.description import (
     sensor_joint,
     write_urdf,
 )
-from irf_gait_ros.robot.interface import JointCommand, PelvisState
+from irf_gait_ros.robot.interface import ImuReading, JointCommand, PelvisState, SensorReadings
 from irf_gait_ros.robot.placement import base_pose_on_floor
 from sim_bridge.sensors import ground_wrench, to_sole_frame, zmp_from_wrenches
 
@@ -63,6 +64,7 @@ class SimSample:
     sole_rotation: dict[str, FloatArray]  # side -> (3, 3) sole orientation, world
     zmp: FloatArray | None  # force-sensor ZMP (x, y), world; None when no foot carries load
     cop_contact: FloatArray | None  # contact-point centre of pressure (x, y) from the simulator
+    sensors: SensorReadings  # what the hardware measures (with noise when sim.sensor_noise is on)
 
 
 class _Client(BulletClient):
@@ -147,6 +149,8 @@ class SimulatedRobot:
         self._sensor_mean: dict[str, FloatArray] = {}
         self._cop: FloatArray | None = None
         self._push: tuple[FloatArray, float, float] | None = None  # force (N, world), start, end (s)
+        self._noise = np.random.default_rng(sim.noise_seed) if sim.sensor_noise else None
+        self._imu_velocity: FloatArray | None = None  # the pelvis origin's velocity, last read
 
     def close(self) -> None:
         if self.client is not None:
@@ -178,6 +182,7 @@ class SimulatedRobot:
         self.t = 0.0
         self._foot_vel = {s: np.zeros(3) for s in SIDES}
         self._sensor_mean = {}
+        self._imu_velocity = None
 
     def _base_inertial_offset(self) -> FloatArray:
         return np.array(self.client.getDynamicsInfo(self.robot, -1)[3])
@@ -278,17 +283,21 @@ class SimulatedRobot:
             )
             wrench_sole[s] = to_sole_frame(wrench[s], rot)
         zmp = zmp_from_wrenches([wrench[s] for s in SIDES], [sole[s] for s in SIDES])
+        pelvis_rotation = np.array(c.getMatrixFromQuaternion(base_quat)).reshape(3, 3)
+        joint_pos = np.array([st[0] for st in states])
+        joint_vel = np.array([st[1] for st in states])
+        sensors = self._sensors(
+            pelvis_rotation, np.array(base_omega), np.array(base_vel), joint_pos, joint_vel, wrench_sole
+        )
         return SimSample(
             t=self.t,
             com=com,
             com_vel=com_vel,
             base_pos=self._base_frame(base_pos, base_quat),
             base_yaw=float(c.getEulerFromQuaternion(base_quat)[2]),
-            pelvis=PelvisState(
-                np.array(c.getMatrixFromQuaternion(base_quat)).reshape(3, 3), np.array(base_omega)
-            ),
-            joint_pos=np.array([st[0] for st in states]),
-            joint_vel=np.array([st[1] for st in states]),
+            pelvis=PelvisState(pelvis_rotation, np.array(base_omega)),
+            joint_pos=joint_pos,
+            joint_vel=joint_vel,
             joint_torque=self._torque_mean.copy(),
             wrench=wrench,
             wrench_sole=wrench_sole,
@@ -296,6 +305,44 @@ class SimulatedRobot:
             sole_rotation=sole_rot,
             zmp=zmp,
             cop_contact=self._cop if self._sensor_mean else self.contact_cop(),
+            sensors=sensors,
+        )
+
+    def _sensors(
+        self,
+        rotation: FloatArray,
+        omega_world: FloatArray,
+        base_com_velocity: FloatArray,
+        joint_pos: FloatArray,
+        joint_vel: FloatArray,
+        wrench_sole: dict[str, FloatArray],
+    ) -> SensorReadings:
+        """The hardware's readings of this state: encoders, the pelvis IMU (at the pelvis frame's
+        origin), the F/T sensors, each with its noise (``sim.yaml``) when ``sim.sensor_noise`` is on."""
+        # The pelvis origin's velocity from the base's centre of mass; its change over the period is
+        # the IMU's acceleration (zero on the first reading).
+        velocity = base_com_velocity - pin.skew(omega_world) @ (rotation @ self._base_inertial_offset())
+        previous, self._imu_velocity = self._imu_velocity, velocity
+        acceleration = (velocity - previous) / self.dt if previous is not None else np.zeros(3)
+        specific_force = rotation.T @ (acceleration - self.gravity)
+        gyro = rotation.T @ omega_world
+        efforts = self._torque_mean.copy()
+        wrenches = {side: w.copy() for side, w in wrench_sole.items()}
+        rng, sim = self._noise, self.config.sim
+        if rng is not None:
+            n = len(joint_pos)
+            joint_pos = joint_pos + rng.normal(0.0, sim.encoder_noise_rad, n)
+            joint_vel = joint_vel + rng.normal(0.0, sim.joint_velocity_noise_radps, n)
+            efforts = efforts + rng.normal(0.0, sim.joint_effort_noise_nm, n)
+            rotation = rotation @ pin.exp3(rng.normal(0.0, sim.imu_orientation_noise_rad, 3))
+            gyro = gyro + rng.normal(0.0, sim.gyro_noise_radps, 3)
+            specific_force = specific_force + rng.normal(0.0, sim.accelerometer_noise_mps2, 3)
+            for side in SIDES:
+                wrenches[side] = wrenches[side] + np.concatenate(
+                    [rng.normal(0.0, sim.ft_force_noise_n, 3), rng.normal(0.0, sim.ft_moment_noise_nm, 3)]
+                )
+        return SensorReadings(
+            self.t, joint_pos, joint_vel, efforts, ImuReading(rotation, gyro, specific_force), wrenches
         )
 
     def _base_frame(self, base_pos: tuple, base_quat: tuple) -> FloatArray:

@@ -18,6 +18,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from irf_gait_ros.errors import InvalidRequestError
+from irf_gait_ros.robot.model import add_sole_frames
 
 FloatArray = NDArray[np.float64]
 
@@ -56,14 +57,7 @@ class WholeBodyIk:
         self.data = self.model.createData()
         self.joint_names = list(joint_names)
         self.q_index = np.array([self.model.joints[self.model.getJointId(n)].idx_q for n in joint_names])
-        self.sole_ids: dict[str, int] = {}
-        for side, (link, depth) in sole_frames.items():
-            parent = self.model.getFrameId(link)
-            frame = self.model.frames[parent]
-            placement = frame.placement * pin.SE3(np.eye(3), np.array([0.0, 0.0, -depth]))
-            self.sole_ids[side] = self.model.addFrame(
-                pin.Frame(f"{side}_sole", frame.parentJoint, parent, placement, pin.FrameType.OP_FRAME)
-            )
+        self.sole_ids = add_sole_frames(self.model, sole_frames)
         self.data = self.model.createData()
         self.base_id = self.model.getFrameId("pelvis")
         self.q_nominal = pin.neutral(self.model)

@@ -17,16 +17,16 @@ from numpy.typing import NDArray
 from irf_gait_ros.config import Config
 from irf_gait_ros.control.dynamics import InverseDynamics, SoleTargets, reference_wrenches, support_shares
 from irf_gait_ros.control.kinematics import IkResult, WholeBodyIk
-from irf_gait_ros.robot.description import NOMINAL_POSTURE, SIDES, actuated_joint_names, build_urdf, foot_link
+from irf_gait_ros.robot.description import NOMINAL_POSTURE, actuated_joint_names, build_urdf
 from irf_gait_ros.robot.interface import JointCommand, PelvisState
+from irf_gait_ros.robot.model import sole_frames_of
 
 FloatArray = NDArray[np.float64]
 
 
 def make_ik(config: Config) -> WholeBodyIk:
     """The IK of the robot description, starting near the nominal posture."""
-    soles = {s: (foot_link(s), config.sim.ankle_height_m) for s in SIDES}
-    ik = WholeBodyIk(build_urdf(config), actuated_joint_names(), soles, NOMINAL_POSTURE)
+    ik = WholeBodyIk(build_urdf(config), actuated_joint_names(), sole_frames_of(config), NOMINAL_POSTURE)
     ik.q[2] = config.robot.com_height_m - 0.05
     return ik
 

@@ -35,3 +35,27 @@ class PelvisState:
     def tilt_rad(self) -> float:
         """Angle between the pelvis's z axis and the vertical."""
         return float(np.arccos(np.clip(self.rotation[2, 2], -1.0, 1.0)))
+
+
+@dataclass(frozen=True)
+class ImuReading:
+    """The pelvis IMU: attitude (its filter's output), body-frame rate and specific force."""
+
+    orientation: FloatArray  # (3, 3) world <- pelvis
+    angular_velocity: FloatArray  # (3,) rad/s, pelvis axes
+    linear_acceleration: FloatArray  # (3,) m/s^2, pelvis axes: acceleration minus gravity
+
+    def pelvis_state(self) -> PelvisState:
+        return PelvisState(self.orientation, self.orientation @ self.angular_velocity)
+
+
+@dataclass(frozen=True)
+class SensorReadings:
+    """Everything the robot's hardware measures in one control cycle, and nothing else."""
+
+    t: float  # s
+    joint_positions: FloatArray  # (23,) rad, encoders, in actuated_joint_names() order
+    joint_velocities: FloatArray  # (23,) rad/s
+    joint_efforts: FloatArray  # (23,) N m
+    imu: ImuReading
+    foot_wrenches: dict[str, FloatArray]  # side -> ankle F/T [f, m] in the sole frame, about its centre

@@ -9,6 +9,7 @@ planners timed on the same walk), ``sim`` (closed loop in PyBullet). Every subco
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from collections.abc import Sequence
@@ -18,6 +19,7 @@ from typing import Any, NoReturn
 from irf_gait_ros.config import MODEL_NAMES, Config, load_config
 from irf_gait_ros.errors import IrfGaitError
 from irf_gait_ros.planning.request import WalkRequest
+from irf_gait_ros.tools.push import PUSH_DIRECTIONS
 
 
 class _Parser(argparse.ArgumentParser):
@@ -51,8 +53,42 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--out", type=Path, required=True)
     sim = sub.add_parser("sim", help="closed-loop walk of the simulated robot in PyBullet")
     _add_gait_flags(sim)
+    _add_loop_flags(sim)
+    sim.add_argument(
+        "--push-impulse", type=float, default=None, help="N s: push the pelvis (see the contract)"
+    )
+    sim.add_argument(
+        "--push-dir", choices=PUSH_DIRECTIONS, default="left", help="in the robot's heading frame"
+    )
+    sim.add_argument("--push-step", type=int, default=4, help="from the middle of this step's single support")
+    sim.add_argument(
+        "--push-duration", type=float, default=0.1, help="s (a constant force impulse / duration)"
+    )
     sim.add_argument("--gui", action="store_true", help="open the PyBullet window")
+    push = sub.add_parser("push", help="the largest push survived in each direction, stabilizer on and off")
+    _add_gait_flags(push)
+    push.add_argument("--estimator", choices=("on", "off"), default="on")
+    push.add_argument("--push-step", type=int, default=4)
+    push.add_argument("--push-duration", type=float, default=0.1)
+    push.add_argument("--max-impulse", type=float, default=60.0, help="N s: the bisection's upper end")
+    push.add_argument("--tolerance", type=float, default=1.0, help="N s: the bisection stops this close")
     return parser
+
+
+def _add_loop_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--stabilizer", choices=("on", "off"), default="on", help="DCM stabilizer (default on)")
+    p.add_argument(
+        "--estimator",
+        choices=("on", "off"),
+        default="on",
+        help="state estimator (off: the simulator's truth)",
+    )
+
+
+def loop_config(args: argparse.Namespace, config: Config) -> Config:
+    """The configuration with the closed-loop flags applied (``--stabilizer``)."""
+    control = dataclasses.replace(config.control, stabilizer=args.stabilizer == "on")
+    return dataclasses.replace(config, control=control)
 
 
 def walk_request(args: argparse.Namespace, config: Config) -> WalkRequest:
@@ -139,15 +175,27 @@ def cmd_soak(args: argparse.Namespace) -> int:
 
 def cmd_sim(args: argparse.Namespace) -> int:
     from irf_gait_ros.tools.report import plan_walk
-    from irf_gait_ros.tools.sim_report import sim_json, top_view_figure, wrench_figure, zmp_tracking_figure
-    from irf_gait_ros.tools.sim_run import compare_lateral, run_sim
+    from irf_gait_ros.tools.sim_report import (
+        closed_loop_figure,
+        sim_json,
+        top_view_figure,
+        wrench_figure,
+        zmp_tracking_figure,
+    )
+    from irf_gait_ros.tools.sim_run import Push, compare_lateral, run_sim
 
-    config = load_config()
+    config = loop_config(args, load_config())
     request = walk_request(args, config)
-    result = run_sim(config, request, gui=args.gui)
+    push = None
+    if args.push_impulse is not None:
+        if not (args.push_impulse >= 0.0 and args.push_duration > 0.0):
+            raise IrfGaitError("--push-impulse must be >= 0 and --push-duration > 0")
+        push = Push(args.push_impulse, args.push_dir, args.push_step, args.push_duration)
+    estimator = args.estimator == "on"
+    result = run_sim(config, request, gui=args.gui, push=push, estimator=estimator)
     results = [result]
     if result.model != "lip":  # Figs 18/19 side by side: the same walk planned by the plain LIP
-        results.append(run_sim(config, request.replace(model="lip")))
+        results.append(run_sim(config, request.replace(model="lip"), push=push, estimator=estimator))
     data = sim_json(result)
     if len(results) > 1:  # the paper's claim, measured: how much further the plain LIP's ZMP strays
         data["summary"]["comparison_with_lip"] = compare_lateral(result, results[1])
@@ -157,13 +205,18 @@ def cmd_sim(args: argparse.Namespace) -> int:
     zmp_tracking_figure(results, args.out / "fig18_19_zmp_tracking.png")
     top_view_figure(result, plan_walk(request, config), args.out / "sim_top_view.png")
     wrench_figure(result, args.out / "sim_wrenches.png")
+    closed_loop_figure(result, args.out / "sim_dcm_estimator.png")
     for r in results:
         s = sim_json(r)["summary"]
         print(
             f"sim ({s['model']}): fell {s['fell']}{' (' + s['fall_reason'] + ')' if s['fell'] else ''}, "
-            f"{s['steps_completed']}/{s['steps']} steps, lateral ZMP error RMS "
-            f"{s['zmp_err_lateral_rms_m'] * 100:.2f} cm, forward {s['zmp_err_forward_rms_m'] * 100:.2f} cm, "
-            f"realtime factor {s['realtime_factor']:.2f}"
+            f"{s['steps_completed']}/{s['steps']} steps, ZMP error RMS lateral "
+            f"{s['zmp_err_lateral_rms_m'] * 100:.2f} cm, forward {s['zmp_err_forward_rms_m'] * 100:.2f} cm; "
+            f"DCM {s['dcm_err_rms_m'] * 100:.2f} cm, measured - commanded ZMP "
+            f"{s['zmp_cmd_err_rms_m'] * 100:.2f} cm, stabilizer effort "
+            f"{s['stabilizer_effort_rms_m'] * 100:.2f} cm; "
+            f"estimator COM {s['estimator_com_err_rms_m'] * 1000:.1f} mm, velocity "
+            f"{s['estimator_com_vel_err_rms_mps'] * 100:.2f} cm/s; realtime factor {s['realtime_factor']:.2f}"
             + (f"; planner stopped: {s['planner_error']}" if s["planner_error"] else "")
         )
     if "comparison_with_lip" in data["summary"]:
@@ -171,9 +224,27 @@ def cmd_sim(args: argparse.Namespace) -> int:
         print(
             f"lateral ZMP error RMS over the first {c['window_end_s']:.2f} s (both walks): "
             f"{result.model} {c[result.model + '_lateral_rms_m'] * 100:.2f} cm, "
-            f"lip {c['lip_lateral_rms_m'] * 100:.2f} cm, ratio {c['ratio']:.2f}"
+            f"lip {c['lip_lateral_rms_m'] * 100:.2f} cm, ratio {c['ratio']:.2f}; stabilizer effort "
+            f"{result.model} {c[result.model + '_stabilizer_effort_rms_m'] * 100:.2f} cm, "
+            f"lip {c['lip_stabilizer_effort_rms_m'] * 100:.2f} cm"
         )
     print(f"wrote {path} and figures in {args.out}")
+    return 0
+
+
+def cmd_push(args: argparse.Namespace) -> int:
+    from irf_gait_ros.tools.push import run_push_search
+
+    config = load_config()
+    request = walk_request(args, config)
+    if not (args.max_impulse > 0 and args.tolerance > 0 and args.push_duration > 0):
+        raise IrfGaitError("--max-impulse, --tolerance and --push-duration must be > 0")
+    path = run_push_search(
+        config, request, args.out, args.push_step, args.push_duration, args.max_impulse, args.tolerance,
+        args.estimator == "on",
+    )  # fmt: skip
+    print((args.out / "push.md").read_text())
+    print(f"wrote {path}, push.md and push.png in {args.out}")
     return 0
 
 
@@ -191,6 +262,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 COMMANDS = {
     "plan": cmd_plan,
     "paper": cmd_paper,
+    "push": cmd_push,
     "bench": cmd_bench,
     "sim": cmd_sim,
     "demo": cmd_demo,

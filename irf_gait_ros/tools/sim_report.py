@@ -12,9 +12,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from irf_gait_ros.tools.metrics import to_irf_batch
 from irf_gait_ros.tools.plots import draw_footprints
 from irf_gait_ros.tools.report import PlannedWalk, gait_summary
-from irf_gait_ros.tools.sim_run import SimResult, walk_zmp_errors
+from irf_gait_ros.tools.sim_run import SimResult, closed_loop_errors, walk_zmp_errors
 
 
 def _rows(values: list) -> list:
@@ -30,6 +31,12 @@ def sim_summary(result: SimResult) -> dict[str, Any]:
         "planner_error": result.planner_error,
         "steps_completed": result.steps_completed,
         **walk_zmp_errors(result),
+        **closed_loop_errors(result),
+        "stabilizer": result.config.control.stabilizer,
+        "estimator": result.estimator,
+        "sensor_noise": result.config.sim.sensor_noise,
+        "step_length_used_m": result.request.step_length_m,
+        **({"push": result.push} if result.push is not None else {}),
         "realtime_factor": result.realtime_factor,
         "sim_time_s": result.sim_s,
         "ik_position_error_max_m": float(np.max(result.log.ik_position_error_m)) if result.log.t else 0.0,
@@ -44,12 +51,13 @@ def sim_json(result: SimResult) -> dict[str, Any]:
     data: dict[str, Any] = {"summary": sim_summary(result), "dt": result.config.mpc.control_period_s}
     for name in (
         "t", "zmp_ref", "zmp_meas", "cop_contact", "com", "base_pos", "wrench_left", "wrench_right",
-        "sole_left", "sole_right", "zmp_ref_irf", "zmp_meas_irf", "com_ref",
+        "sole_left", "sole_right", "zmp_ref_irf", "zmp_meas_irf", "com_ref", "zmp_cmd", "com_est",
+        "com_vel_est", "com_vel", "dcm_error",
     ):  # fmt: skip
         data[name] = _rows(getattr(log, name))
     data["support"] = list(log.support)
-    # JSON has no NaN: samples without a measurement (no foot loaded) are null.
-    for name in ("zmp_meas", "cop_contact", "zmp_meas_irf"):
+    # JSON has no NaN: samples without a measurement (no foot loaded, no estimator) are null.
+    for name in ("zmp_meas", "cop_contact", "zmp_meas_irf", "zmp_cmd", "com_est", "com_vel_est", "dcm_error"):
         data[name] = [None if any(map(math.isnan, v)) else v for v in data[name]]
     return data
 
@@ -60,13 +68,15 @@ def zmp_tracking_figure(results: list[SimResult], path: Path) -> None:
     for col, result in enumerate(results):
         t = np.array(result.log.t)
         ref, meas = np.array(result.log.zmp_ref_irf), np.array(result.log.zmp_meas_irf)
+        cmd = to_irf_batch(result.footsteps.path, np.array(result.log.zmp_cmd), ref[:, 1])
         err = walk_zmp_errors(result)
         for row, (axis, name) in enumerate(((0, "lateral x"), (1, "forward y"))):
             ax = axes[row, col]
             ax.plot(t, ref[:, axis] * 100 if axis == 0 else ref[:, axis], "k-", lw=1, label="planned")
-            ax.plot(
-                t, meas[:, axis] * 100 if axis == 0 else meas[:, axis], "r-", lw=0.7, label="measured (F/T)"
-            )
+            scale = 100 if axis == 0 else 1
+            if result.config.control.stabilizer:
+                ax.plot(t, cmd[:, axis] * scale, "b-", lw=0.7, label="commanded (stabilizer)")
+            ax.plot(t, meas[:, axis] * scale, "r-", lw=0.7, label="measured (F/T)")
             ax.set_ylabel(f"IRF {name} [{'cm' if axis == 0 else 'm'}]")
             ax.legend(fontsize=8)
         axes[0, col].set_title(
@@ -109,6 +119,40 @@ def wrench_figure(result: SimResult, path: Path) -> None:
         ax.legend(fontsize=8, ncol=3)
     axes[-1].set_xlabel("t [s]")
     fig.suptitle("ground wrench on each foot (ankle F/T sensors)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def closed_loop_figure(result: SimResult, path: Path) -> None:
+    """DCM tracking (the estimate placed on the plan minus the plan) and the estimator against the
+    simulator's ground truth: COM position and velocity errors, world axes."""
+    t = np.array(result.log.t)
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    panels = (
+        (np.array(result.log.dcm_error) * 100, "DCM error [cm]"),
+        (
+            (np.array(result.log.com_est) - np.array(result.log.com))[:, :2] * 1000,
+            "COM estimate - truth [mm]",
+        ),
+        (
+            (np.array(result.log.com_vel_est) - np.array(result.log.com_vel))[:, :2] * 100,
+            "COM velocity [cm/s]",
+        ),
+    )
+    for ax, (values, label) in zip(axes, panels, strict=True):
+        for k, name in enumerate(("x", "y")):
+            ax.plot(t, values[:, k], lw=0.8, label=name)
+        ax.set_ylabel(label)
+        ax.legend(fontsize=8, ncol=2)
+    axes[-1].set_xlabel("t [s]")
+    errors = closed_loop_errors(result)
+    fig.suptitle(
+        f"{result.model}: DCM error RMS {errors['dcm_err_rms_m'] * 100:.2f} cm; estimator COM "
+        f"{errors['estimator_com_err_rms_m'] * 1000:.1f} mm, velocity "
+        f"{errors['estimator_com_vel_err_rms_mps'] * 100:.2f} cm/s RMS",
+        fontsize=10,
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)

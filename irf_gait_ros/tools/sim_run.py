@@ -20,9 +20,11 @@ from irf_gait_ros.config import Config
 from irf_gait_ros.control.gait_controller import ControlCycle, GaitController, Measurement, PreparedCycle
 from irf_gait_ros.control.on_plan import CONTACT_FZ_N, zmp_on_plan
 from irf_gait_ros.errors import IrfGaitError
+from irf_gait_ros.estimation.kinematic_inertial import Estimate, KinematicInertialEstimator
 from irf_gait_ros.planning.footsteps import SUPPORT_NAMES, FootstepPlan
 from irf_gait_ros.planning.request import WalkRequest
 from irf_gait_ros.tools.metrics import fall_reason, to_irf_batch, zmp_errors
+from irf_gait_ros.tools.push import Push
 from sim_bridge.physics_process import PhysicsProcess
 from sim_bridge.simulation import SimSample, SimulatedRobot
 
@@ -50,6 +52,9 @@ class SimLog:
     ik_orientation_error_rad: list[float] = field(default_factory=list)
     joint_torque: list[FloatArray] = field(default_factory=list)
     pelvis_tilt: list[float] = field(default_factory=list)
+    com_est: list[FloatArray] = field(default_factory=list)  # world (odometry), the estimator's
+    com_vel_est: list[FloatArray] = field(default_factory=list)
+    com_vel: list[FloatArray] = field(default_factory=list)  # world, ground truth
     zmp_cmd: list[FloatArray] = field(default_factory=list)  # world, the stabilizer's commanded ZMP
     dcm_error: list[FloatArray] = field(default_factory=list)  # measured (on plan) minus planned, m
 
@@ -67,6 +72,7 @@ class SimResult:
     sim_s: float
     planner_error: str = ""  # why the walk stopped early without a fall (the MPC had no solution)
     push: dict[str, float | int | str] | None = None  # the push given (Push.as_dict), if any
+    estimator: bool = True  # the controller saw the estimator's state (False: the ground truth)
 
     @property
     def model(self) -> str:
@@ -77,44 +83,19 @@ class SimResult:
         return self.sim_s / self.wall_s if self.wall_s > 0 else math.inf
 
 
-PUSH_DIRECTIONS = ("left", "right", "forward", "backward")
-
-
-@dataclass(frozen=True)
-class Push:
-    """An evaluation push: ``impulse_ns`` (N s) as a constant force ``impulse / duration`` on the
-    pelvis, ``direction`` in the robot's heading frame, from the middle of step ``step``'s single
-    support (steps counted from 1)."""
-
-    impulse_ns: float
-    direction: str = "left"
-    step: int = 4
-    duration_s: float = 0.1
-
-    def timing(self, footsteps: FootstepPlan) -> tuple[FloatArray, float]:
-        """The force (N, world) and its start time (s) on this walk's plan."""
-        if not 1 <= self.step <= len(footsteps.swings):
-            raise IrfGaitError(f"--push-step must be within 1..{len(footsteps.swings)}, got {self.step}")
-        swing = footsteps.swings[self.step - 1]
-        t_start = 0.5 * (swing.t_start + swing.t_end)
-        heading = float(footsteps.path.heading(footsteps.zmp_ref[footsteps.index(t_start), 1]))
-        c, s = math.cos(heading), math.sin(heading)
-        unit = {"forward": (c, s), "backward": (-c, -s), "left": (-s, c), "right": (s, -c)}[self.direction]
-        force = self.impulse_ns / self.duration_s * np.array([unit[0], unit[1], 0.0])
-        return force, t_start
-
-    def as_dict(self, t_start: float) -> dict[str, float | int | str]:
-        return {
-            "impulse_ns": self.impulse_ns,
-            "direction": self.direction,
-            "step": self.step,
-            "duration_s": self.duration_s,
-            "t_start_s": t_start,
-        }
+def measurement_of_estimate(estimate: Estimate) -> Measurement:
+    """What the controller reads of the robot: the estimator's state (IMU attitude and rate)."""
+    return Measurement(
+        pelvis=estimate.pelvis,
+        com=estimate.com,
+        com_velocity=estimate.com_velocity,
+        soles=estimate.soles,
+        sole_forces=estimate.contact_weights,
+    )
 
 
 def measurement_of(sample: SimSample) -> Measurement:
-    """What the controller reads of the simulated robot (its ground truth, until the estimator)."""
+    """The simulator's ground truth as a measurement (``--estimator off``: the paper's open loop)."""
     return Measurement(
         pelvis=sample.pelvis,
         com=sample.com,
@@ -128,10 +109,18 @@ class ClosedLoop:
     """The robot's controller and the simulated robot wired together for one walk."""
 
     def __init__(
-        self, config: Config, request: WalkRequest, gui: bool = False, push: Push | None = None
+        self,
+        config: Config,
+        request: WalkRequest,
+        gui: bool = False,
+        push: Push | None = None,
+        estimator: bool = True,
     ) -> None:
         self.config, self.request, self.push = config, request, push
         self.push_start_s = math.nan
+        self.estimator = KinematicInertialEstimator(config) if estimator else None
+        self.estimate: Estimate | None = None
+        self._estimated: SimSample | None = None
         self.controller = GaitController(config)
         # Physics beside the controller (physics_process.py) unless the MPC needs each new state first.
         parallel = config.sim.parallel_physics and not self.controller.needs_state_before_planning
@@ -145,9 +134,18 @@ class ClosedLoop:
         if not self.controller.session.walking:
             return None
         try:
-            return self.controller.prepare(measurement_of(sample) if sample is not None else None)
+            return self.controller.prepare(self._measure(sample) if sample is not None else None)
         except IrfGaitError as exc:  # the walk stops here; the log up to now stays valid
             return str(exc)
+
+    def _measure(self, sample: SimSample) -> Measurement:
+        """The controller's view of this sample: the estimate of its sensor readings (the estimate is
+        made once per sample), or the ground truth with the estimator off."""
+        if self.estimator is None:
+            return measurement_of(sample)
+        if self._estimated is not sample:
+            self.estimate, self._estimated = self.estimator.update(sample.sensors), sample
+        return measurement_of_estimate(self.estimate)
 
     def close(self) -> None:
         self.sim.close()
@@ -176,7 +174,7 @@ class ClosedLoop:
         feedback = controller.needs_state_before_planning
         upcoming = self._next(sample)
         while isinstance(upcoming, PreparedCycle):
-            cycle = controller.finish(upcoming, measurement_of(sample))
+            cycle = controller.finish(upcoming, self._measure(sample))
             sim.start(cycle.command.joints)
             if feedback:
                 sample = sim.wait()
@@ -199,12 +197,13 @@ class ClosedLoop:
             config, self.request, footsteps, log, bool(fall), fall, controller.session.steps_done, wall,
             sim_s + config.sim.settle_s, planner_error,
             self.push.as_dict(self.push_start_s) if self.push is not None else None,
+            self.estimator is not None,
         )  # fmt: skip
 
     def _record(self, log: SimLog, cycle: ControlCycle, sample: SimSample) -> None:
         out, ik = cycle.setpoint, cycle.command.ik
         nan2 = np.full(2, np.nan)
-        zmp = zmp_on_plan(sample.wrench_sole, cycle.planned.soles)
+        zmp = zmp_on_plan(sample.sensors.foot_wrenches, cycle.planned.soles)  # the robot's F/T sensors
         log.t.append(out.t)
         log.zmp_ref.append(out.zmp)
         log.zmp_ref_irf.append(out.zmp_irf)
@@ -225,11 +224,17 @@ class ClosedLoop:
         log.pelvis_tilt.append(sample.pelvis.tilt_rad)
         stabilized = cycle.stabilizer
         log.zmp_cmd.append(stabilized.zmp_cmd if stabilized is not None else nan2)
+        nan3 = np.full(3, np.nan)
+        log.com_est.append(self.estimate.com if self.estimate is not None else nan3)
+        log.com_vel_est.append(self.estimate.com_velocity if self.estimate is not None else nan3)
+        log.com_vel.append(sample.com_vel)
         log.dcm_error.append(stabilized.dcm_error if stabilized is not None else nan2)
 
 
-def run_sim(config: Config, request: WalkRequest, gui: bool = False, push: Push | None = None) -> SimResult:
-    loop = ClosedLoop(config, request, gui, push)
+def run_sim(
+    config: Config, request: WalkRequest, gui: bool = False, push: Push | None = None, estimator: bool = True
+) -> SimResult:
+    loop = ClosedLoop(config, request, gui, push, estimator)
     try:
         return loop.run()
     finally:
@@ -240,6 +245,38 @@ def walk_zmp_errors(result: SimResult, t_end: float = math.inf) -> dict[str, flo
     """Measured minus planned ZMP in the IRF (``metrics.zmp_errors``) up to ``t_end`` (s)."""
     mask = np.array(result.log.t) <= t_end
     return zmp_errors(np.array(result.log.zmp_ref_irf), np.array(result.log.zmp_meas_irf), mask)
+
+
+def _rms(vectors: FloatArray) -> float:
+    """RMS length of the finite rows of ``vectors`` (NaN when none is)."""
+    v = np.asarray(vectors, float)
+    ok = np.all(np.isfinite(v), axis=1) if v.size else np.zeros(0, bool)
+    return float(np.sqrt(np.mean(np.sum(v[ok] ** 2, axis=1)))) if np.any(ok) else math.nan
+
+
+def closed_loop_errors(result: SimResult) -> dict[str, float]:
+    """The closed loop's figures (m, m/s; horizontal unless named): the DCM error (estimate placed
+    on the plan minus planned), measured minus commanded ZMP in single support, the stabilizer's
+    effort (commanded minus planned ZMP) and the estimator's error against the ground truth."""
+    log = result.log
+    if not log.t:
+        nan = math.nan
+        names = ("dcm_err_rms_m", "zmp_cmd_err_rms_m", "stabilizer_effort_rms_m")
+        return {
+            **dict.fromkeys(names, nan),
+            "estimator_com_err_rms_m": nan,
+            "estimator_com_vel_err_rms_mps": nan,
+        }
+    single = np.array(log.support) != "double"
+    cmd, meas, ref = np.array(log.zmp_cmd), np.array(log.zmp_meas_on_plan), np.array(log.zmp_ref)
+    com_est, com = np.array(log.com_est), np.array(log.com)
+    return {
+        "dcm_err_rms_m": _rms(np.array(log.dcm_error)),
+        "zmp_cmd_err_rms_m": _rms((meas - cmd)[single]),
+        "stabilizer_effort_rms_m": _rms(cmd - ref),
+        "estimator_com_err_rms_m": _rms(com_est - com),
+        "estimator_com_vel_err_rms_mps": _rms(np.array(log.com_vel_est) - np.array(log.com_vel)),
+    }
 
 
 def upright_until(result: SimResult) -> float:
@@ -258,9 +295,16 @@ def compare_lateral(result: SimResult, baseline: SimResult) -> dict[str, float]:
     t_end = min(upright_until(result), upright_until(baseline))
     mine = walk_zmp_errors(result, t_end)["zmp_err_lateral_rms_m"]
     theirs = walk_zmp_errors(baseline, t_end)["zmp_err_lateral_rms_m"]
+
+    def effort(r: SimResult) -> float:  # commanded minus planned ZMP over the shared window
+        mask = np.array(r.log.t) <= t_end
+        return _rms((np.array(r.log.zmp_cmd) - np.array(r.log.zmp_ref))[mask])
+
     return {
         "window_end_s": t_end,
         f"{result.model}_lateral_rms_m": mine,
         f"{baseline.model}_lateral_rms_m": theirs,
         "ratio": theirs / mine if mine > 0 else math.nan,
+        f"{result.model}_stabilizer_effort_rms_m": effort(result),
+        f"{baseline.model}_stabilizer_effort_rms_m": effort(baseline),
     }

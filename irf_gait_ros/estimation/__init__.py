@@ -1,0 +1,1 @@
+"""The robot's state estimation: pure (numpy, Pinocchio), no ROS."""
