@@ -11,11 +11,13 @@ every ``resend_period_s`` of wall time (a planner that starts later still gets t
 Real-time mode: a wall timer steps the physics every control period with the latest command.
 
 A command is a joint-impedance command (sensor_msgs/JointState): per joint the target angle, velocity
-and feedforward torque, run by the simulated joint servos at every physics step. The pelvis IMU
-(orientation and body-frame rate) is published on ``imu``, each foot's F/T wrench on
-``foot_wrench/<side>`` in the sole's own frame (``<side>_sole``: moment about the sole centre, as
-the sensor gives it after its fixed transform), and the simulator's ground truth on
-``ground_truth/com_state`` and ``ground_truth/pelvis`` for evaluation only.
+and feedforward torque, run by the simulated joint servos at every physics step. It publishes what
+the robot's hardware measures, with the sensors' noise (``sim.yaml``): the encoders on
+``joint_states``, the pelvis IMU (orientation, body-frame rate, specific force) on ``imu``, each
+foot's F/T wrench on ``foot_wrench/<side>`` in the sole's own frame (``<side>_sole``: moment about
+the sole centre, as the sensor gives it after its fixed transform) and the F/T ZMP on
+``zmp_measured``. The COM state is the estimator's (``irf_state_estimator``): the simulator's
+ground truth goes to ``ground_truth/com_state`` and ``ground_truth/pelvis``, for evaluation only.
 """
 
 from __future__ import annotations
@@ -38,7 +40,7 @@ from irf_gait_ros.config import load_config
 from irf_gait_ros.errors import ConfigError
 from irf_gait_ros.robot.description import SIDES, actuated_joint_names, sole_frame
 from irf_gait_ros.robot.interface import JointCommand
-from irf_gait_ros.ros.common import RELIABLE, imu_of, point, stamp_of, vector, wrench
+from irf_gait_ros.ros.common import RELIABLE, imu_of, imu_reading_msg, point, stamp_of, vector, wrench
 from irf_gait_ros.ros.node_main import spin_main
 from irf_gait_ros.ros.params import declare_config, describe, read_config
 from sim_bridge.simulation import SimSample, SimulatedRobot
@@ -74,7 +76,6 @@ class BridgeNode(Node):
         self.index = {name: i for i, name in enumerate(self.names)}
         if self.mode == "lockstep":  # the bridge is the clock: its stamps are its sim time
             self.pub_clock = self.create_publisher(ClockMsg, "/clock", 10)
-        self.pub_com = self.create_publisher(ComState, "com_state", RELIABLE)
         self.pub_joints = self.create_publisher(JointState, "joint_states", RELIABLE)
         self.pub_zmp = self.create_publisher(PointStamped, "zmp_measured", RELIABLE)
         self.pub_imu = self.create_publisher(Imu, "imu", RELIABLE)
@@ -146,30 +147,31 @@ class BridgeNode(Node):
         stamp = stamp_of(sample.t) if self.mode == "lockstep" else self.get_clock().now().to_msg()
         if self.mode == "lockstep":
             self.pub_clock.publish(ClockMsg(clock=stamp))
+        sensors = sample.sensors
         joints = JointState(
             name=self.names,
-            position=sample.joint_pos.tolist(),
-            velocity=sample.joint_vel.tolist(),
-            effort=sample.joint_torque.tolist(),
+            position=sensors.joint_positions.tolist(),
+            velocity=sensors.joint_velocities.tolist(),
+            effort=sensors.joint_efforts.tolist(),
         )
         joints.header.stamp = stamp
+        # Ground truth first: the sensor readings that follow trigger the robot stack's cycle.
+        com = ComState(position=point(sample.com), velocity=vector(sample.com_vel))
+        com.header.stamp, com.header.frame_id = stamp, self.frame_id
+        self.pub_true_com.publish(com)
+        self.pub_true_pelvis.publish(self._pelvis_odometry(sample, stamp))
         for side in SIDES:
-            msg = WrenchStamped(wrench=wrench(sample.wrench_sole[side]))
+            msg = WrenchStamped(wrench=wrench(sensors.foot_wrenches[side]))
             msg.header.stamp, msg.header.frame_id = stamp, sole_frame(side)
             self.pub_wrench[side].publish(msg)
         if sample.zmp is not None:
             zmp = PointStamped(point=point(sample.zmp))
             zmp.header.stamp, zmp.header.frame_id = stamp, self.frame_id
             self.pub_zmp.publish(zmp)
-        imu = imu_of(sample.pelvis)
+        imu = imu_reading_msg(sensors.imu)
         imu.header.stamp, imu.header.frame_id = stamp, "pelvis"
         self.pub_imu.publish(imu)
         self.pub_joints.publish(joints)
-        com = ComState(position=point(sample.com), velocity=vector(sample.com_vel))
-        com.header.stamp, com.header.frame_id = stamp, self.frame_id
-        self.pub_true_com.publish(com)
-        self.pub_true_pelvis.publish(self._pelvis_odometry(sample, stamp))
-        self.pub_com.publish(com)  # last: it triggers the planner's next cycle
 
     def _pelvis_odometry(self, sample: SimSample, stamp) -> Odometry:
         odom = Odometry()

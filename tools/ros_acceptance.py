@@ -1,4 +1,5 @@
-"""Three processes, as a user would run them: irf_sim_bridge, irf_planner (sim time), and this one.
+"""Four processes, as a user would run them: irf_sim_bridge, irf_state_estimator, irf_planner (sim
+time), and this one.
 
 It sends a TurnCommand and measures the stamp gaps, then bad commands and a valid one, then kills
 the bridge mid-walk and times the FAULT. Run with the venv's python; prints one line per check.
@@ -69,6 +70,7 @@ def start(script: str, *args: str) -> subprocess.Popen:
 
 def main() -> int:
     bridge = start("irf_sim_bridge")
+    estimator = start("irf_state_estimator")
     planner = start("irf_planner", "--ros-args", "-p", "use_sim_time:=true")
     rclpy.init()
     user = User()
@@ -88,6 +90,9 @@ def main() -> int:
             f"within 0.5 ms of 4 ms; joint_commands {cgood:.4f}; zmp_measured messages {user.zmp}"
         )
         ok &= walking and done and good >= 0.99 and cgood >= 0.99 and user.zmp > 0
+        sources = [p.node_name for p in user.get_publishers_info_by_topic("com_state")]
+        print(f"com_state published by {sources}")
+        ok &= sources == ["irf_state_estimator"]
         for fields in (
             {"radius": math.nan},
             {"step_duration": -1.0},
@@ -109,11 +114,11 @@ def main() -> int:
             reason = next((m for _, s, m in user.status[mark:] if s == PlannerStatus.REJECTED), "")
             print(f"bad {fields}: REJECTED {rejected}: {reason}")
             ok &= rejected
-        alive = bridge.poll() is None and planner.poll() is None
+        alive = bridge.poll() is None and planner.poll() is None and estimator.poll() is None
         mark = len(user.status)
         user.pub.publish(TurnCommand(steps=6, step_length=0.33, step_duration=0.6, radius=0.67, direction=-1))
         walks = user.wait_state(PlannerStatus.WALKING, mark, 20.0)
-        print(f"both nodes up after the bad commands: {alive}; a valid command afterwards walks: {walks}")
+        print(f"all nodes up after the bad commands: {alive}; a valid command afterwards walks: {walks}")
         ok &= alive and walks
         user.spin_until(lambda: False, 2.0)
         mark = len(user.status)
@@ -130,7 +135,7 @@ def main() -> int:
     finally:
         user.destroy_node()
         rclpy.try_shutdown()
-        for proc in (bridge, planner):
+        for proc in (bridge, estimator, planner):
             if proc.poll() is None:
                 proc.send_signal(signal.SIGINT)
                 try:

@@ -35,6 +35,10 @@ from irf_gait_ros.robot.description import SIDES
 from irf_gait_ros.robot.interface import PelvisState
 
 FloatArray = NDArray[np.float64]
+# A walk starts from the measured pose when the robot stands measurably away from the plan's: more
+# than the estimator's own error (~2 mm RMS, README) and the IMU's heading noise.
+REANCHOR_M = 0.005
+REANCHOR_RAD = 0.01
 
 
 @dataclass(frozen=True)
@@ -75,6 +79,14 @@ class ControlCycle:
         return self.planned.output
 
 
+def stance_pose(soles: dict[str, tuple[FloatArray, FloatArray]]) -> tuple[FloatArray, float]:
+    """The soles' midpoint (x, y) and mean heading (rad) from their measured poses."""
+    centre = 0.5 * (np.asarray(soles["left"][0], float)[:2] + np.asarray(soles["right"][0], float)[:2])
+    yaws = [float(np.arctan2(rot[1, 0], rot[0, 0])) for _, rot in (soles["left"], soles["right"])]
+    mean = yaws[0] + 0.5 * float(np.angle(np.exp(1j * (yaws[1] - yaws[0]))))
+    return centre, mean
+
+
 def stance_side(support: int) -> str | None:
     """The side carrying the robot in single support (None in double support)."""
     return {SUPPORT_LEFT: "left", SUPPORT_RIGHT: "right"}.get(support)
@@ -97,8 +109,16 @@ class GaitController:
         """With COM feedback the MPC starts from the newest measurement, so prepare() must wait."""
         return self.com_feedback_gain > 0.0
 
-    def request(self, request: WalkRequest) -> str:
-        """Start (or change) a walk; RequestError with the reason when refused."""
+    def request(self, request: WalkRequest, measurement: Measurement | None = None) -> str:
+        """Start (or change) a walk; RequestError with the reason when refused. A walk that starts
+        from standing starts where ``measurement`` puts the soles (re-anchoring), when given."""
+        if not self.session.walking and measurement is not None and measurement.soles is not None:
+            origin, heading = stance_pose(measurement.soles)
+            standing = self.session.standing()
+            moved = np.linalg.norm(origin - standing.com[:2])
+            turned = abs(float(np.angle(np.exp(1j * (heading - standing.yaw)))))
+            if moved > REANCHOR_M or turned > REANCHOR_RAD:
+                self.session.anchor(origin, heading)
         return self.session.request(request)
 
     def standing_command(self) -> WholeBodyCommand:

@@ -104,6 +104,18 @@ class WalkSession:
         return self.state == WALKING and self.planner is not None
 
     # ----- requests ---------------------------------------------------------------------------
+    def anchor(self, origin: FloatArray, heading: float) -> None:
+        """Re-anchor the standstill where the robot measures itself (the soles' midpoint (x, y), m,
+        and heading, rad, in the world): the next walk starts there, so the drift of one walk does
+        not add to the next. Only while not walking; the standing pose moves rigidly with it."""
+        if self.walking:
+            return
+        if not (np.all(np.isfinite(origin)) and math.isfinite(heading)):
+            return
+        self._origin = np.asarray(origin, float)[:2].copy()
+        self._heading = float(heading)
+        self._stand_soles = self._side_by_side(self._origin, self._heading)
+
     def request(self, request: WalkRequest) -> str:
         """Accept (start or change a walk) or raise RequestError; returns the status message."""
         if self.state == FAULT:

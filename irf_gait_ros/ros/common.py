@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 from sensor_msgs.msg import Imu
 
-from irf_gait_ros.robot.interface import PelvisState
+from irf_gait_ros.robot.interface import ImuReading, PelvisState
 
 FloatArray = NDArray[np.float64]
 
@@ -70,10 +70,45 @@ def wrench_array(msg: Wrench) -> FloatArray:
 def imu_of(pelvis: PelvisState) -> Imu:
     """The pelvis state as sensor_msgs/Imu: orientation, and the body-frame rate an IMU gives."""
     imu = Imu()
-    quat = pin.Quaternion(pelvis.rotation)
-    imu.orientation = Quaternion(x=quat.x, y=quat.y, z=quat.z, w=quat.w)
+    imu.orientation = rotation_quaternion(pelvis.rotation)
     imu.angular_velocity = vector(pelvis.rotation.T @ pelvis.angular_velocity)
     return imu
+
+
+def imu_reading_msg(reading: ImuReading) -> Imu:
+    """An IMU reading as sensor_msgs/Imu (orientation, body-frame rate, specific force)."""
+    imu = Imu()
+    imu.orientation = rotation_quaternion(reading.orientation)
+    imu.angular_velocity = vector(reading.angular_velocity)
+    imu.linear_acceleration = vector(reading.linear_acceleration)
+    return imu
+
+
+def imu_reading_of(imu: Imu) -> ImuReading | None:
+    """A sensor_msgs/Imu as an ImuReading; None when it is not finite or not set."""
+    q = imu.orientation
+    values = [q.x, q.y, q.z, q.w, *array_of(imu.angular_velocity), *array_of(imu.linear_acceleration)]
+    if not all(math.isfinite(v) for v in values) or not any(values[:4]):
+        return None
+    rotation = pin.Quaternion(q.w, q.x, q.y, q.z).normalized().toRotationMatrix()
+    return ImuReading(rotation, array_of(imu.angular_velocity), array_of(imu.linear_acceleration))
+
+
+def rotation_quaternion(rotation: FloatArray) -> Quaternion:
+    quat = pin.Quaternion(np.asarray(rotation, float))
+    return Quaternion(x=quat.x, y=quat.y, z=quat.z, w=quat.w)
+
+
+def pose_of(position: FloatArray, rotation: FloatArray) -> Pose:
+    return Pose(position=point(position), orientation=rotation_quaternion(rotation))
+
+
+def pose_arrays(pose: Pose) -> tuple[FloatArray, FloatArray]:
+    """A geometry_msgs/Pose as (position (3,), rotation (3, 3))."""
+    q = pose.orientation
+    quat = pin.Quaternion(q.w, q.x, q.y, q.z)
+    rotation = quat.normalized().toRotationMatrix() if quat.norm() > 0 else np.eye(3)
+    return array_of(pose.position), rotation
 
 
 def pelvis_of(imu: Imu) -> PelvisState | None:

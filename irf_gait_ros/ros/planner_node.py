@@ -1,5 +1,9 @@
 """The `irf_planner` node: thin ROS 2 wiring around the robot's GaitController (plan, IK, feedback).
 
+The robot's state comes from the estimator (``irf_state_estimator``: ``com_state``, with the sole
+poses and contact weights it stands on) and the IMU; it never reads the simulator's truth. A walk
+that starts from standing starts where the estimate puts the feet (re-anchoring).
+
 Cycle trigger: on sim time (``use_sim_time``) one control cycle runs per ``com_state`` of a new sim
 time, which is the lock-step handshake with the bridge (the bridge steps 4 ms per ``joint_commands``),
 so no cycle is ever dropped; on wall time a 4 ms timer runs the cycle. A steady-clock watchdog reports
@@ -29,7 +33,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from irf_gait_ros.config import load_config
 from irf_gait_ros.control.gait_controller import ControlCycle, GaitController, Measurement
-from irf_gait_ros.errors import ConfigError, IrfGaitError, RequestError
+from irf_gait_ros.errors import IrfGaitError, RequestError
 from irf_gait_ros.planning.azr import box_boundary
 from irf_gait_ros.planning.session import FAULT, WALKING, command_request
 from irf_gait_ros.ros.common import (
@@ -38,6 +42,7 @@ from irf_gait_ros.ros.common import (
     array_of,
     pelvis_of,
     point,
+    pose_arrays,
     seconds_of,
     sole_pose,
     stamp_of,
@@ -69,8 +74,6 @@ class PlannerNode(Node):
         defaults = load_config()
         declare_config(self, defaults, SECTIONS)
         self.config = read_config(self, defaults, SECTIONS)
-        if self.config.control.com_feedback_gain > 0.0:
-            raise ConfigError("control.com_feedback_gain > 0 needs measured sole poses (the estimator)")
         self.com_timeout_s = _param(
             self, "com_timeout_s", 0.5, "FAULT when com_state stops this long [s]", 0.02, 10.0
         )
@@ -104,7 +107,7 @@ class PlannerNode(Node):
         if not self.use_sim:
             self.create_timer(self.dt, self.on_timer)
         self.pelvis = None  # PelvisState from the IMU; none yet: no attitude control
-        self.com_velocity: np.ndarray | None = None  # measured (com_state); none yet: no COM damping
+        self.state: Measurement | None = None  # the estimator's (com_state); none yet: no feedback
         self.zmp_measured: np.ndarray | None = None
         self.joint_positions: dict[str, float] = {}
         self.last_state_wall = time.monotonic()
@@ -125,7 +128,7 @@ class PlannerNode(Node):
     def _apply(self, *command, quiet: bool = False) -> bool:
         """A TurnCommand's fields (SI) as a walk: accepted, or REJECTED with the reason."""
         try:
-            message = self.controller.request(command_request(self.config, *command))
+            message = self.controller.request(command_request(self.config, *command), self._measurement())
         except RequestError as exc:
             self._busy_done()
             self.get_logger().warn(f"rejected: {exc}")
@@ -168,9 +171,9 @@ class PlannerNode(Node):
                 self.session.recover()
                 self.publish_status()
         stamp = seconds_of(msg.header.stamp)
-        vel = array_of(msg.velocity)
-        if np.all(np.isfinite(vel)):
-            self.com_velocity = vel
+        state = self._state_of(msg)
+        if state is not None:
+            self.state = state
         if not self.use_sim:
             return
         if stamp < self.last_stamp - 1e-9:
@@ -182,6 +185,24 @@ class PlannerNode(Node):
         self.last_stamp = stamp
         self.sim_time = stamp
         self.control_cycle(stamp + self.dt)
+
+    @staticmethod
+    def _state_of(msg: ComState) -> Measurement | None:
+        """The estimator's COM state and what it stands on (None when not finite)."""
+        com, vel = array_of(msg.position), array_of(msg.velocity)
+        weights = {"left": float(msg.left_contact), "right": float(msg.right_contact)}
+        soles = {"left": pose_arrays(msg.left_sole), "right": pose_arrays(msg.right_sole)}
+        values = [*com, *vel, *weights.values(), *(x for p, r in soles.values() for x in (*p, *r.ravel()))]
+        if not all(math.isfinite(v) for v in values):
+            return None
+        if not any(weights.values()):  # nothing stands on the ground (or an older estimator)
+            return Measurement(com=com, com_velocity=vel)
+        return Measurement(com=com, com_velocity=vel, soles=soles, sole_forces=weights)
+
+    def _measurement(self) -> Measurement:
+        """This cycle's measurement: the estimator's state with the newest IMU reading."""
+        state = self.state if self.state is not None else Measurement()
+        return Measurement(self.pelvis, state.com, state.com_velocity, state.soles, state.sole_forces)
 
     def on_joint_states(self, msg: JointState) -> None:
         self.joint_positions = dict(zip(msg.name, msg.position, strict=False))
@@ -203,7 +224,7 @@ class PlannerNode(Node):
         start = time.perf_counter()
         before = self.session.state
         try:
-            cycle = self.controller.cycle(Measurement(pelvis=self.pelvis, com_velocity=self.com_velocity))
+            cycle = self.controller.cycle(self._measurement())
         except IrfGaitError as exc:  # nothing returns garbage: stop walking, keep standing
             self.session.fault(f"planner failed mid-walk: {exc}")
             self.get_logger().error(self.session.message)

@@ -1,8 +1,9 @@
-"""`make demo` / `irf-gait demo`: both nodes in one process, a scripted walk sent over topics.
+"""`make demo` / `irf-gait demo`: the three nodes in one process, a scripted walk sent over topics.
 
 The sequence (a right turn at 2 km/h on r_c = 0.67 m, a straight walk, a left turn at 1 km/h on
 r_c = 1.06 m) is published as TurnCommands by a script node that waits for each walk's DONE; the
-planner and the PyBullet bridge run in lock-step on sim time. At the end: plots, summary.md and
+PyBullet bridge (the hardware), the state estimator and the planner run in lock-step on sim time.
+Each walk starts where the estimator puts the robot (re-anchoring). At the end: plots, summary.md and
 summary.json under the output folder.
 """
 
@@ -143,10 +144,15 @@ def walk_errors(rec: WalkRecord) -> dict[str, float]:
 
 
 def run_demo(out: Path, timeout_per_walk_s: float = 240.0) -> dict[str, Any]:
+    from irf_gait_ros.ros.estimator_node import EstimatorNode
     from sim_bridge.bridge_node import BridgeNode
 
     out.mkdir(parents=True, exist_ok=True)
-    for name in ("irf_planner", "irf_sim_bridge"):  # the demo prints its own progress lines
+    for name in (
+        "irf_planner",
+        "irf_sim_bridge",
+        "irf_state_estimator",
+    ):  # the demo prints its own progress lines
         rclpy.logging.set_logger_level(name, rclpy.logging.LoggingSeverity.WARN)
     context = Context()
     rclpy.init(context=context)
@@ -155,11 +161,12 @@ def run_demo(out: Path, timeout_per_walk_s: float = 240.0) -> dict[str, Any]:
     started = time.perf_counter()
     try:
         bridge = BridgeNode(context=context)
+        estimator = EstimatorNode(context=context)
         planner = PlannerNode(
             context=context, parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, True)]
         )
         script = DemoScript(context, load_config())
-        nodes = [bridge, planner, script.node]
+        nodes = [bridge, estimator, planner, script.node]
         for node in nodes:
             executor.add_node(node)
         deadline = time.monotonic() + 20.0

@@ -164,7 +164,7 @@ class ClosedLoop:
         if stand.ik.position_error_m > 1e-3:
             raise IrfGaitError("the standing posture is out of reach of the IK")
         sample = sim.place_and_settle(stand.joints)
-        controller.request(self.request)
+        controller.request(self.request, self._measure(sample))
         footsteps = controller.session.planner.footsteps
         if self.push is not None:
             force, self.push_start_s = self.push.timing(footsteps)

@@ -46,7 +46,7 @@ class _Output:
         return self.text
 
 
-@pytest.mark.parametrize("script", ["irf_planner", "irf_sim_bridge"])
+@pytest.mark.parametrize("script", ["irf_planner", "irf_sim_bridge", "irf_state_estimator"])
 def test_node_starts_logs_config_and_stops_on_sigint(script: str) -> None:
     proc = _start(script)
     output = _Output(proc)

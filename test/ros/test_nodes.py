@@ -13,6 +13,7 @@ from ros_fixtures import ros_context, spin_until
 from sensor_msgs.msg import Imu, JointState
 from visualization_msgs.msg import MarkerArray
 
+from irf_gait_ros.ros.estimator_node import EstimatorNode
 from irf_gait_ros.ros.planner_node import LATCHED, RELIABLE, PlannerNode
 from sim_bridge.bridge_node import BridgeNode
 
@@ -50,12 +51,20 @@ class Probe:
         )
         n.create_subscription(GaitSetpoint, "gait_setpoint", lambda m: self.setpoints.append(_t(m)), RELIABLE)
         n.create_subscription(JointState, "joint_commands", self._on_joint_command, RELIABLE)
-        heights = self.com_heights
-        n.create_subscription(ComState, "com_state", lambda m: heights.append(m.position.z), RELIABLE)
+        self.estimates: dict[float, np.ndarray] = {}
+        self.truths: dict[float, np.ndarray] = {}
+        n.create_subscription(ComState, "com_state", self._on_com, RELIABLE)
+        n.create_subscription(
+            ComState, "ground_truth/com_state", lambda m: self.truths.__setitem__(_t(m), _xyz(m)), RELIABLE
+        )
         n.create_subscription(Imu, "imu", self._on_imu, RELIABLE)
         n.create_subscription(PointStamped, "zmp_measured", self._on_zmp, RELIABLE)
         self.commands = n.create_publisher(TurnCommand, "turn_command", RELIABLE)
         self.cmd_vel = n.create_publisher(Twist, "cmd_vel", RELIABLE)
+
+    def _on_com(self, msg: ComState) -> None:
+        self.com_heights.append(msg.position.z)
+        self.estimates[_t(msg)] = _xyz(msg)
 
     def _on_zmp(self, _msg) -> None:
         self.zmp += 1
@@ -78,15 +87,20 @@ def _t(msg) -> float:
     return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
 
+def _xyz(msg: ComState) -> np.ndarray:
+    return np.array([msg.position.x, msg.position.y, msg.position.z])
+
+
 @pytest.fixture
 def system():
     with ros_context() as (context, executor):
         bridge = BridgeNode(context=context)
+        estimator = EstimatorNode(context=context)
         planner = PlannerNode(
             context=context, parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, True)]
         )
         probe = Probe(context)
-        for node in (bridge, planner, probe.node):
+        for node in (bridge, estimator, planner, probe.node):
             executor.add_node(node)
         assert spin_until(executor, lambda: probe.status and probe.zmp > 0, 20.0)
         yield {"context": context, "executor": executor, "bridge": bridge, "planner": planner, "probe": probe}
@@ -122,6 +136,14 @@ def test_walk_to_done_with_one_setpoint_per_control_cycle(system) -> None:
     assert probe.paths and max(probe.paths) == 31
     assert probe.markers and max(probe.markers) == 4 + 2 + 1
     assert "done: 4 steps" in probe.status[-1][1] or any("done" in m for _, m in probe.status[mark:])
+    # com_state is the estimator's alone (the bridge publishes the ground truth elsewhere), and it
+    # follows the simulator's ground truth to millimetres over the walk.
+    publishers = system["planner"].get_publishers_info_by_topic("com_state")
+    assert [p.node_name for p in publishers] == ["irf_state_estimator"]
+    common = sorted(set(probe.estimates) & set(probe.truths))
+    assert len(common) > 1000
+    errors = np.array([probe.estimates[t] - probe.truths[t] for t in common])
+    assert np.sqrt(np.mean(np.sum(errors**2, axis=1))) < 0.01
 
 
 @pytest.mark.parametrize(

@@ -10,6 +10,7 @@ from ros_fixtures import ros_context, spin_until
 from irf_gait_ros.config import load_config
 from irf_gait_ros.planning.session import command_request
 from irf_gait_ros.ros.common import LATCHED, RELIABLE
+from irf_gait_ros.ros.estimator_node import EstimatorNode
 from irf_gait_ros.ros.planner_node import PlannerNode
 from irf_gait_ros.tools.sim_run import run_sim
 from sim_bridge.bridge_node import BridgeNode
@@ -24,6 +25,7 @@ def test_ros_lockstep_and_in_process_loop_give_the_same_setpoints() -> None:
     in_process = np.array(result.log.zmp_ref_irf[:CYCLES]), np.array(result.log.com_ref[:CYCLES])
     with ros_context() as (context, executor):
         bridge = BridgeNode(context=context)
+        estimator = EstimatorNode(context=context)
         planner = PlannerNode(
             context=context, parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, True)]
         )
@@ -33,12 +35,12 @@ def test_ros_lockstep_and_in_process_loop_give_the_same_setpoints() -> None:
         probe.create_subscription(GaitSetpoint, "gait_setpoint", setpoints.append, RELIABLE)
         probe.create_subscription(PlannerStatus, "planner_status", lambda m: states.append(m.state), LATCHED)
         commands = probe.create_publisher(TurnCommand, "turn_command", RELIABLE)
-        for node in (bridge, planner, probe):
+        for node in (bridge, estimator, planner, probe):
             executor.add_node(node)
         assert spin_until(executor, lambda: planner.have_state, 20.0)
         commands.publish(TurnCommand(**TURN, model="irf"))
         assert spin_until(executor, lambda: len(setpoints) >= CYCLES, 120.0), len(setpoints)
-        for node in (bridge, planner, probe):
+        for node in (bridge, estimator, planner, probe):
             executor.remove_node(node)
             node.destroy_node()
     over_ros = (

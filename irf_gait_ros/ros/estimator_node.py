@@ -1,0 +1,144 @@
+"""The `irf_state_estimator` node: thin ROS 2 wiring around the robot's state estimator.
+
+It reads what the robot's hardware measures (``joint_states``, ``imu``, ``foot_wrench/left`` and
+``foot_wrench/right``) and, once the four readings of one control cycle (one stamp) are in, runs
+``estimation.KinematicInertialEstimator`` on them and publishes ``com_state`` (the estimated COM,
+the sole poses and contact weights it stands on) and ``odom`` (the pelvis, nav_msgs/Odometry). A
+reading sent again with the same stamp (the simulator re-sends its state while it waits in
+lock-step) is answered with the same estimate, not estimated twice. It never reads the
+simulator's truth (evaluation only).
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+from geometry_msgs.msg import WrenchStamped
+from irf_gait_msgs.msg import ComState
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from sensor_msgs.msg import Imu, JointState
+
+from irf_gait_ros.config import load_config
+from irf_gait_ros.estimation.kinematic_inertial import Estimate, KinematicInertialEstimator
+from irf_gait_ros.robot.description import SIDES, actuated_joint_names
+from irf_gait_ros.robot.interface import ImuReading, SensorReadings
+from irf_gait_ros.ros.common import (
+    RELIABLE,
+    imu_reading_of,
+    point,
+    pose_of,
+    seconds_of,
+    vector,
+    wrench_array,
+)
+from irf_gait_ros.ros.node_main import spin_main
+from irf_gait_ros.ros.params import declare_config, describe, read_config
+
+SECTIONS = ("robot", "mpc", "sim", "estimation")  # sim: the body the kinematic model is built of
+
+
+class EstimatorNode(Node):
+    """Sensor readings in; com_state and odom out, once per control cycle."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__("irf_state_estimator", **kwargs)
+        defaults = load_config()
+        declare_config(self, defaults, SECTIONS)
+        self.config = read_config(self, defaults, SECTIONS)
+        self.frame_id = self.declare_parameter("frame_id", "world").value
+        self.estimator = KinematicInertialEstimator(self.config)
+        self.names = actuated_joint_names()
+        self.index = {name: i for i, name in enumerate(self.names)}
+        self.pub_com = self.create_publisher(ComState, "com_state", RELIABLE)
+        self.pub_odom = self.create_publisher(Odometry, "odom", RELIABLE)
+        self.joints: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None
+        self.imu: tuple[float, ImuReading] | None = None
+        self.wrenches: dict[str, tuple[float, np.ndarray]] = {}
+        self.last: tuple[float, Estimate, object] | None = None  # stamp, estimate, header stamp
+        self.create_subscription(JointState, "joint_states", self.on_joints, RELIABLE)
+        self.create_subscription(Imu, "imu", self.on_imu, RELIABLE)
+        for side in SIDES:
+            self.create_subscription(
+                WrenchStamped, f"foot_wrench/{side}", lambda msg, s=side: self.on_wrench(s, msg), RELIABLE
+            )
+        self.get_logger().info("loaded configuration:\n" + describe(self.config, SECTIONS))
+
+    # ----- inputs -----------------------------------------------------------------------------
+    def on_joints(self, msg: JointState) -> None:
+        n = len(self.names)
+        q, v, e = np.full(n, np.nan), np.zeros(n), np.zeros(n)
+        for k, name in enumerate(msg.name):
+            i = self.index.get(name)
+            if i is None:
+                continue
+            q[i] = msg.position[k] if k < len(msg.position) else np.nan
+            v[i] = msg.velocity[k] if k < len(msg.velocity) else 0.0
+            e[i] = msg.effort[k] if k < len(msg.effort) else 0.0
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v)) and np.all(np.isfinite(e))):
+            self.get_logger().warn(
+                "joint_states: a joint is missing or not finite", throttle_duration_sec=1.0
+            )
+            return
+        self.joints = (seconds_of(msg.header.stamp), q, v, e)
+        self.try_estimate(msg.header.stamp)
+
+    def on_imu(self, msg: Imu) -> None:
+        reading = imu_reading_of(msg)
+        if reading is None:
+            self.get_logger().warn("imu: not finite or not set", throttle_duration_sec=1.0)
+            return
+        self.imu = (seconds_of(msg.header.stamp), reading)
+        self.try_estimate(msg.header.stamp)
+
+    def on_wrench(self, side: str, msg: WrenchStamped) -> None:
+        values = wrench_array(msg.wrench)
+        if not np.all(np.isfinite(values)):
+            self.get_logger().warn(f"foot_wrench/{side}: not finite", throttle_duration_sec=1.0)
+            return
+        self.wrenches[side] = (seconds_of(msg.header.stamp), values)
+        self.try_estimate(msg.header.stamp)
+
+    # ----- one estimate per control cycle -----------------------------------------------------
+    def try_estimate(self, header_stamp) -> None:
+        """Estimate once all four readings of one stamp are in (and publish again on a re-send)."""
+        if self.joints is None or self.imu is None or len(self.wrenches) < len(SIDES):
+            return
+        t = self.joints[0]
+        if self.imu[0] != t or any(self.wrenches[s][0] != t for s in SIDES):
+            return
+        if self.last is not None and self.last[0] == t:
+            self.publish(*self.last[1:])
+            return
+        if self.last is not None and t < self.last[0]:  # a restarted robot (or simulator)
+            self.get_logger().info(f"time went back ({self.last[0]:.3f} -> {t:.3f} s): new odometry")
+            self.estimator.reset()
+        _, q, v, e = self.joints
+        readings = SensorReadings(t, q, v, e, self.imu[1], {s: self.wrenches[s][1] for s in SIDES})
+        estimate = self.estimator.update(readings)
+        self.last = (t, estimate, header_stamp)
+        self.publish(estimate, header_stamp)
+
+    def publish(self, estimate: Estimate, stamp) -> None:
+        odom = Odometry()
+        odom.header.stamp, odom.header.frame_id, odom.child_frame_id = stamp, self.frame_id, "pelvis"
+        odom.pose.pose = pose_of(estimate.base_position, estimate.base_rotation)
+        odom.twist.twist.linear = vector(estimate.base_rotation.T @ estimate.base_velocity)
+        odom.twist.twist.angular = vector(estimate.base_rotation.T @ estimate.base_angular_velocity)
+        self.pub_odom.publish(odom)
+        com = ComState(position=point(estimate.com), velocity=vector(estimate.com_velocity))
+        com.header.stamp, com.header.frame_id = stamp, self.frame_id
+        com.left_sole = pose_of(*estimate.soles["left"])
+        com.right_sole = pose_of(*estimate.soles["right"])
+        com.left_contact = float(estimate.contact_weights["left"])
+        com.right_contact = float(estimate.contact_weights["right"])
+        self.pub_com.publish(com)  # last: it triggers the planner's cycle
+
+
+def main(args: list[str] | None = None) -> None:
+    sys.exit(spin_main(EstimatorNode, args))
+
+
+if __name__ == "__main__":
+    main()
