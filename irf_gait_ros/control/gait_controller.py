@@ -117,8 +117,24 @@ class GaitController:
             standing = self.session.standing()
             moved = np.linalg.norm(origin - standing.com[:2])
             turned = abs(float(np.angle(np.exp(1j * (heading - standing.yaw)))))
+            print(
+                "DEBUG anchor",
+                origin,
+                heading,
+                standing.com,
+                standing.yaw,
+                measurement.com,
+                measurement.sole_forces,
+                flush=True,
+            )
             if moved > REANCHOR_M or turned > REANCHOR_RAD:
                 self.session.anchor(origin, heading)
+                # The whole-body controller's IK and its finite differences start over in the new
+                # frame (a warm start 3 cm away would read as a 7 m/s jump of the base).
+                self.standing_command()
+                message = self.session.request(request)
+                shift = f"{moved * 100:.1f} cm and {turned:.3f} rad"
+                return f"{message} (from the measured pose, {shift} off the plan)"
         return self.session.request(request)
 
     def standing_command(self) -> WholeBodyCommand:

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 import rclpy
 from geometry_msgs.msg import PointStamped, WrenchStamped
-from irf_gait_msgs.msg import GaitSetpoint, PlannerStatus, TurnCommand
+from irf_gait_msgs.msg import ComState, GaitSetpoint, PlannerStatus, TurnCommand
 from nav_msgs.msg import Odometry
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
@@ -59,6 +59,9 @@ class WalkRecord:
     alpha: list[float] = field(default_factory=list)
     zmp_meas: list[list[float]] = field(default_factory=list)  # world, as zmp_measured gives it
     zmp_on_plan: list[list[float]] = field(default_factory=list)  # the F/T ZMP placed on the plan
+    accepted: str = ""  # the planner's status when it accepted the walk
+    com_est: dict[float, list[float]] = field(default_factory=dict)  # stamp -> the estimator's COM
+    com_true: dict[float, list[float]] = field(default_factory=dict)  # stamp -> the simulator's
     com: list[list[float]] = field(default_factory=list)
     steps_done: int = 0
     fell: bool = False
@@ -78,6 +81,10 @@ class DemoScript:
         self.node.create_subscription(GaitSetpoint, "gait_setpoint", self.on_setpoint, RELIABLE)
         self.node.create_subscription(PointStamped, "zmp_measured", self.on_zmp, RELIABLE)
         self.node.create_subscription(Odometry, "ground_truth/pelvis", self.on_pelvis, RELIABLE)
+        self.node.create_subscription(ComState, "com_state", lambda m: self.on_com(m, "com_est"), RELIABLE)
+        self.node.create_subscription(
+            ComState, "ground_truth/com_state", lambda m: self.on_com(m, "com_true"), RELIABLE
+        )
         for side in SIDES:
             self.node.create_subscription(
                 WrenchStamped, f"foot_wrench/{side}", lambda m, s=side: self.on_wrench(s, m), RELIABLE
@@ -96,6 +103,8 @@ class DemoScript:
         self.state, self.message, self.steps_done = msg.state, msg.message, msg.steps_done
         if self.current is not None:
             self.current.steps_done, self.current.status = msg.steps_done, msg.message
+            if msg.state == PlannerStatus.WALKING and not self.current.accepted:
+                self.current.accepted = msg.message.split(" | ")[0]
 
     def on_setpoint(self, msg: GaitSetpoint) -> None:
         rec = self.current
@@ -113,6 +122,10 @@ class DemoScript:
         placed = zmp_on_plan(self.wrenches, soles)
         rec.zmp_on_plan.append(list(placed) if placed is not None else [math.nan, math.nan])
         rec.com.append([msg.com.x, msg.com.y])
+
+    def on_com(self, msg: ComState, which: str) -> None:
+        if self.current is not None and self.state == PlannerStatus.WALKING:
+            getattr(self.current, which)[seconds_of(msg.header.stamp)] = list(array_of(msg.position))
 
     def on_zmp(self, msg: PointStamped) -> None:
         self.last_zmp = [msg.point.x, msg.point.y]
@@ -140,7 +153,10 @@ def walk_errors(rec: WalkRecord) -> dict[str, float]:
     ref, hints = np.array(rec.zmp_ref_irf), np.array(rec.zmp_ref_irf)[:, 1]
     on_plan = zmp_errors(ref, to_irf_batch(rec.path, np.array(rec.zmp_on_plan), hints))
     world = zmp_errors(ref, to_irf_batch(rec.path, np.array(rec.zmp_meas), hints))
-    return {**on_plan, **{f"world_{k}": v for k, v in world.items()}}
+    common = sorted(set(rec.com_est) & set(rec.com_true))
+    error = np.array([np.subtract(rec.com_est[t], rec.com_true[t]) for t in common]).reshape(-1, 3)
+    estimator = float(np.sqrt(np.mean(np.sum(error**2, axis=1)))) if common else math.nan
+    return {**on_plan, **{f"world_{k}": v for k, v in world.items()}, "estimator_com_err_rms_m": estimator}
 
 
 def run_demo(out: Path, timeout_per_walk_s: float = 240.0) -> dict[str, Any]:
@@ -193,6 +209,7 @@ def run_demo(out: Path, timeout_per_walk_s: float = 240.0) -> dict[str, Any]:
             rec = script.current
             if planner.session.planner is not None:
                 rec.path = planner.session.planner.footsteps.path
+            print(f"[demo]   accepted: {rec.accepted}", flush=True)
             print(f"[demo]   {'FELL, ' if rec.fell else ''}status: {script.message}", flush=True)
         cycle_ms = np.array(planner.cycle_times) * 1e3
         summary = _summary(script, bridge, cycle_ms, time.perf_counter() - started)
@@ -217,6 +234,7 @@ def _summary(script: DemoScript, bridge, cycle_ms: np.ndarray, wall_s: float) ->
                 "setpoints": len(rec.t),
                 **walk_errors(rec),
                 "fall_reason": rec.fall_reason,
+                "accepted": rec.accepted,
                 "status": rec.status,
             }
         )
@@ -243,13 +261,14 @@ def _write(out: Path, script: DemoScript, summary: dict[str, Any]) -> None:
 
     (out / "summary.json").write_text(json.dumps(summary, indent=1, allow_nan=True))
     lines = ["# irf_gait_ros demo", "",
-             "| walk | steps | fell | ZMP err RMS lateral / forward [cm] | world: lateral / forward [cm] |",
-             "| --- | --- | --- | --- | --- |"]  # fmt: skip
+             "| walk | steps | fell | ZMP err RMS lateral / forward [cm] | world: lateral / forward [cm] "
+             "| estimator COM err [mm] |",
+             "| --- | --- | --- | --- | --- | --- |"]  # fmt: skip
     for w in summary["walks"]:
         lines.append(
             f"| {w['walk']} | {w['steps_done']} | {w['fell']} | {w['zmp_err_lateral_rms_m'] * 100:.2f} / "
             f"{w['zmp_err_forward_rms_m'] * 100:.2f} | {w['world_zmp_err_lateral_rms_m'] * 100:.2f} / "
-            f"{w['world_zmp_err_forward_rms_m'] * 100:.2f} |"
+            f"{w['world_zmp_err_forward_rms_m'] * 100:.2f} | {w['estimator_com_err_rms_m'] * 1000:.1f} |"
         )
     c = summary["planner_cycle_ms"]
     lines += [
