@@ -30,3 +30,12 @@ control:
   dcm_integral_leak_s: 1.0
   # The commanded centre of pressure of each foot is clipped this far inside its sole.
   stabilizer_sole_margin_m: 0.01
+  # Foot damping (Kajita 2010; lipm_walking_controller's foot damping control), in single support:
+  # the stance ankle's target angle moves at A times the torque error of its CoP (commanded minus
+  # measured by the F/T sensor, times the normal force), and leaks back with foot_damping_leak_s.
+  # Off (0) by default, measured at 2 km/h, r 0.67 m: A = 0.025 rad/(N m s) (a 50 ms loop on the
+  # 800 N m/rad ankle servo) halves the mid-swing measured-minus-commanded error (0.4-0.6 cm), but
+  # the touch-downs, which dominate it, do not follow, and the forward error grows from 1.88 to
+  # 2.06 cm RMS. Without the leak its offsets wind up and the forward error reaches 2.8 cm.
+  foot_damping_rad_per_nms: 0.0
+  foot_damping_leak_s: 0.05

@@ -237,6 +237,14 @@ class ControlConfig:
             0.0, 100.0, "s", "time constant the DCM error integral leaks with", lo_open=True, read_only=True
         )
     )
+    foot_damping_rad_per_nms: float = field(
+        metadata=_num(0.0, 1.0, "rad/(N m s)", "ankle admittance on the CoP torque error", read_only=True)
+    )
+    foot_damping_leak_s: float = field(
+        metadata=_num(
+            0.0, 10.0, "s", "the ankle offset of an unloaded foot returns in", lo_open=True, read_only=True
+        )
+    )
     stabilizer_sole_margin_m: float = field(
         metadata=_num(0.0, 0.05, "m", "the commanded CoP stays this far inside each sole", read_only=True)
     )

@@ -38,6 +38,7 @@ FloatArray = NDArray[np.float64]
 # A walk starts from the measured pose when the robot stands measurably away from the plan's: more
 # than the estimator's own error (~2 mm RMS, README) and the IMU's heading noise.
 REANCHOR_M = 0.005
+FOOT_DAMPING_MIN_FZ_N = 50.0  # a foot carrying less has no centre of pressure worth following
 REANCHOR_RAD = 0.01
 
 
@@ -52,6 +53,8 @@ class Measurement:
     # weight): they place the COM on the planned footholds (the stabilizer, the MPC's COM feedback).
     soles: dict[str, tuple[FloatArray, FloatArray]] | None = None
     sole_forces: dict[str, float] | None = None
+    # Each ankle F/T sensor's wrench [f, m] in its sole frame, about the sole centre (N, N m).
+    sole_wrenches: dict[str, FloatArray] | None = None
 
 
 @dataclass(frozen=True)
@@ -117,16 +120,6 @@ class GaitController:
             standing = self.session.standing()
             moved = np.linalg.norm(origin - standing.com[:2])
             turned = abs(float(np.angle(np.exp(1j * (heading - standing.yaw)))))
-            print(
-                "DEBUG anchor",
-                origin,
-                heading,
-                standing.com,
-                standing.yaw,
-                measurement.com,
-                measurement.sole_forces,
-                flush=True,
-            )
             if moved > REANCHOR_M or turned > REANCHOR_RAD:
                 self.session.anchor(origin, heading)
                 # The whole-body controller's IK and its finite differences start over in the new
@@ -134,7 +127,8 @@ class GaitController:
                 self.standing_command()
                 message = self.session.request(request)
                 shift = f"{moved * 100:.1f} cm and {turned:.3f} rad"
-                return f"{message} (from the measured pose, {shift} off the plan)"
+                self.session.message = f"{message} (from the measured pose, {shift} off the plan)"
+                return self.session.message
         return self.session.request(request)
 
     def standing_command(self) -> WholeBodyCommand:
@@ -163,7 +157,8 @@ class GaitController:
         """Add the feedback of the newest measurement (pelvis wrench) to a prepared cycle."""
         if prepared.pending is None:
             self.stabilizer.reset()
-            return ControlCycle(self.standing_command(), prepared.planned)
+            # The foot damping's ankle offsets of the walk fade out (foot_damping_leak_s).
+            return ControlCycle(self.whole_body.release(self.standing_command()), prepared.planned)
         m = measurement if measurement is not None else Measurement()
         planned, out = prepared.planned, prepared.planned.output
         placed = self._on_plan(m, planned)
@@ -176,8 +171,32 @@ class GaitController:
             stance_side(out.support),
         )
         force = stabilized.force if self.stabilizer.enabled and placed is not None else None
-        command = self.whole_body.finish(prepared.pending, m.pelvis, m.com_velocity, force)
+        cop_errors = self._cop_errors(m, planned, stabilized) if self.stabilizer.enabled else None
+        command = self.whole_body.finish(prepared.pending, m.pelvis, m.com_velocity, force, cop_errors)
         return ControlCycle(command, planned, stabilized)
+
+    @staticmethod
+    def _cop_errors(
+        m: Measurement, planned: SessionCycle, stabilized: StabilizerOutput
+    ) -> dict[str, tuple[FloatArray, float]] | None:
+        """The stance foot's commanded minus measured centre of pressure in its sole frame (m, x
+        forward, y left) and its normal force (N), for the foot damping; in single support only
+        (in double support the CoP of each foot depends on how the weight splits, which the ZMP
+        does not fix)."""
+        if m.sole_wrenches is None:
+            return None
+        errors = {}
+        for side, cop in stabilized.cops.items():
+            if stabilized.shares[side] < 1.0:  # double support: the normal forces split as they may
+                continue
+            w = np.asarray(m.sole_wrenches[side], float)
+            if w[2] <= FOOT_DAMPING_MIN_FZ_N:
+                continue
+            centre, yaw = planned.soles[side]
+            c, s = np.cos(yaw), np.sin(yaw)
+            wanted = np.array([[c, s], [-s, c]]) @ (np.asarray(cop, float) - np.asarray(centre, float)[:2])
+            errors[side] = (wanted - np.array([-w[4], w[3]]) / w[2], float(w[2]))
+        return errors
 
     def _on_plan(self, m: Measurement, planned: SessionCycle) -> tuple[FloatArray, FloatArray] | None:
         """The measured COM and its velocity placed on the planned footholds (None: not measured)."""

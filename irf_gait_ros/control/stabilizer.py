@@ -127,5 +127,7 @@ class DcmStabilizer:
         clipped = bool(np.linalg.norm(zmp_cmd - wanted) > 1e-6)
         if self.enabled and dcm_measured is not None and not clipped:
             self.integral = self.leak * self.integral + error * self.dt
+        if not self.enabled:  # the plan is the command: the paper's open loop
+            return StabilizerOutput(wanted, error, cops, shares, False, np.zeros(2))
         force = -self.stiffness_n_per_m * (zmp_cmd - np.asarray(zmp_plan, float)[:2])
-        return StabilizerOutput(zmp_cmd, error, cops, shares, clipped, force if self.enabled else np.zeros(2))
+        return StabilizerOutput(zmp_cmd, error, cops, shares, clipped, force)

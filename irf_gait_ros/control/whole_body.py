@@ -17,11 +17,12 @@ from numpy.typing import NDArray
 from irf_gait_ros.config import Config
 from irf_gait_ros.control.dynamics import InverseDynamics, SoleTargets, reference_wrenches, support_shares
 from irf_gait_ros.control.kinematics import IkResult, WholeBodyIk
-from irf_gait_ros.robot.description import NOMINAL_POSTURE, actuated_joint_names, build_urdf
+from irf_gait_ros.robot.description import NOMINAL_POSTURE, SIDES, actuated_joint_names, build_urdf
 from irf_gait_ros.robot.interface import JointCommand, PelvisState
 from irf_gait_ros.robot.model import sole_frames_of
 
 FloatArray = NDArray[np.float64]
+MAX_ANKLE_OFFSET_RAD = 0.1  # the foot damping's reach: a CoP across the sole is a few hundredths
 
 
 def make_ik(config: Config) -> WholeBodyIk:
@@ -66,6 +67,11 @@ class WholeBodyController:
         self.ik_iterations = config.control.ik_iterations_per_cycle
         robot = config.robot
         self.sole_half_size = (robot.foot_length_m / 2, robot.foot_width_m / 2)
+        names = self.joint_names
+        self.ankle_joints = {
+            s: (names.index(f"{s}_ankle_pitch"), names.index(f"{s}_ankle_roll")) for s in SIDES
+        }
+        self.ankle_offsets = {s: np.zeros(2) for s in SIDES}  # foot damping: pitch, roll (rad)
         self._q_last: FloatArray | None = None
         self._v_last = np.zeros(self.ik.model.nv)
 
@@ -102,11 +108,49 @@ class WholeBodyController:
         pelvis: PelvisState | None,
         measured_com_velocity: FloatArray | None = None,
         stabilizer_force: FloatArray | None = None,
+        cop_errors: dict[str, tuple[FloatArray, float]] | None = None,
     ) -> WholeBodyCommand:
         """Add what needs the robot's newest state, as torques of the legs on the ground: a pelvis
         attitude moment from the IMU, a horizontal force that damps the COM velocity's deviation
         from the plan, and the stabilizer's force (N, world xy; ``stabilizer.py``), each left out
-        without its measurement."""
+        without its measurement; then the foot damping of the loaded feet's ``cop_errors``."""
+        command = self._pelvis_wrench(pending, pelvis, measured_com_velocity, stabilizer_force)
+        return self._foot_damping(command, cop_errors or {})
+
+    def release(self, command: WholeBodyCommand) -> WholeBodyCommand:
+        """``command`` with the foot damping's offsets leaking away (standing, no CoP to follow)."""
+        return self._foot_damping(command, {})
+
+    def _foot_damping(
+        self, command: WholeBodyCommand, cop_errors: dict[str, tuple[FloatArray, float]]
+    ) -> WholeBodyCommand:
+        """Each loaded foot's ankle angle moves at ``A`` times its CoP torque error (commanded minus
+        measured CoP in the sole frame, times the normal force): +pitch (toes down) moves the CoP
+        forward, +roll (about x) moves it to the right. Unloaded feet let the offset leak away."""
+        gain, dt = self.config.control.foot_damping_rad_per_nms, self.dt
+        if gain <= 0.0:
+            return command
+        leak = float(np.exp(-dt / self.config.control.foot_damping_leak_s))
+        positions = command.joints.positions.copy()
+        for side, (pitch, roll) in self.ankle_joints.items():
+            offset = self.ankle_offsets[side]
+            offset *= leak
+            if side in cop_errors:
+                error, fz = cop_errors[side]
+                offset += dt * gain * fz * np.array([error[0], -error[1]])
+                np.clip(offset, -MAX_ANKLE_OFFSET_RAD, MAX_ANKLE_OFFSET_RAD, out=offset)
+            positions[pitch] += offset[0]
+            positions[roll] += offset[1]
+        joints = JointCommand(positions, command.joints.velocities, command.joints.efforts)
+        return WholeBodyCommand(joints, command.ik, command.base_residual)
+
+    def _pelvis_wrench(
+        self,
+        pending: PendingCommand,
+        pelvis: PelvisState | None,
+        measured_com_velocity: FloatArray | None,
+        stabilizer_force: FloatArray | None,
+    ) -> WholeBodyCommand:
         if pelvis is None and measured_com_velocity is None and stabilizer_force is None:
             return pending.command
         gains = self.config.control

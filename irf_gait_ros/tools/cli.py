@@ -72,6 +72,11 @@ def build_parser() -> argparse.ArgumentParser:
     push.add_argument("--push-duration", type=float, default=0.1)
     push.add_argument("--max-impulse", type=float, default=60.0, help="N s: the bisection's upper end")
     push.add_argument("--tolerance", type=float, default=1.0, help="N s: the bisection stops this close")
+    push.add_argument(
+        "--directions",
+        default=",".join(PUSH_DIRECTIONS),
+        help="comma-separated subset of the push directions",
+    )
     return parser
 
 
@@ -212,11 +217,12 @@ def cmd_sim(args: argparse.Namespace) -> int:
             f"sim ({s['model']}): fell {s['fell']}{' (' + s['fall_reason'] + ')' if s['fell'] else ''}, "
             f"{s['steps_completed']}/{s['steps']} steps, ZMP error RMS lateral "
             f"{s['zmp_err_lateral_rms_m'] * 100:.2f} cm, forward {s['zmp_err_forward_rms_m'] * 100:.2f} cm; "
-            f"DCM {s['dcm_err_rms_m'] * 100:.2f} cm, measured - commanded ZMP "
-            f"{s['zmp_cmd_err_rms_m'] * 100:.2f} cm, stabilizer effort "
-            f"{s['stabilizer_effort_rms_m'] * 100:.2f} cm; "
-            f"estimator COM {s['estimator_com_err_rms_m'] * 1000:.1f} mm, velocity "
-            f"{s['estimator_com_vel_err_rms_mps'] * 100:.2f} cm/s; realtime factor {s['realtime_factor']:.2f}"
+            f"DCM {_figure(s['dcm_err_rms_m'], 100, 'cm')}, measured - commanded ZMP "
+            f"{_figure(s['zmp_cmd_err_rms_m'], 100, 'cm')}, stabilizer effort "
+            f"{_figure(s['stabilizer_effort_rms_m'], 100, 'cm')}; estimator COM "
+            f"{_figure(s['estimator_com_err_rms_m'], 1000, 'mm', 1)}, velocity "
+            f"{_figure(s['estimator_com_vel_err_rms_mps'], 100, 'cm/s')}; "
+            f"realtime factor {s['realtime_factor']:.2f}"
             + (f"; planner stopped: {s['planner_error']}" if s["planner_error"] else "")
         )
     if "comparison_with_lip" in data["summary"]:
@@ -232,6 +238,11 @@ def cmd_sim(args: argparse.Namespace) -> int:
     return 0
 
 
+def _figure(value: float | None, scale: float, unit: str, digits: int = 2) -> str:
+    """A figure of the summary for the console; "-" when it was not measured (null in the JSON)."""
+    return "-" if value is None else f"{value * scale:.{digits}f} {unit}"
+
+
 def cmd_push(args: argparse.Namespace) -> int:
     from irf_gait_ros.tools.push import run_push_search
 
@@ -239,9 +250,13 @@ def cmd_push(args: argparse.Namespace) -> int:
     request = walk_request(args, config)
     if not (args.max_impulse > 0 and args.tolerance > 0 and args.push_duration > 0):
         raise IrfGaitError("--max-impulse, --tolerance and --push-duration must be > 0")
+    directions = tuple(d.strip() for d in args.directions.split(",") if d.strip())
+    unknown = sorted(set(directions) - set(PUSH_DIRECTIONS))
+    if unknown or not directions:
+        raise IrfGaitError(f"--directions takes {', '.join(PUSH_DIRECTIONS)}; got {args.directions!r}")
     path = run_push_search(
         config, request, args.out, args.push_step, args.push_duration, args.max_impulse, args.tolerance,
-        args.estimator == "on",
+        args.estimator == "on", directions,
     )  # fmt: skip
     print((args.out / "push.md").read_text())
     print(f"wrote {path}, push.md and push.png in {args.out}")

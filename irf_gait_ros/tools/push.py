@@ -112,6 +112,7 @@ def run_push_search(
     max_impulse: float,
     tolerance: float,
     estimator: bool = True,
+    directions: tuple[str, ...] = PUSH_DIRECTIONS,
 ) -> Path:
     """Every (walk, stabilizer, direction) bisection; writes push.json, push.md and push.png."""
     out.mkdir(parents=True, exist_ok=True)
@@ -126,7 +127,7 @@ def run_push_search(
             cfg = dataclasses.replace(
                 config, control=dataclasses.replace(config.control, stabilizer=stabilizer)
             )
-            for direction in PUSH_DIRECTIONS:
+            for direction in directions:
                 key = (name, stabilizer, direction)
                 jobs.append(
                     (
@@ -150,7 +151,7 @@ def run_push_search(
     rows = []
     for name, walk in walks.items():
         for stabilizer in (True, False):
-            for direction in PUSH_DIRECTIONS:
+            for direction in directions:
                 r = results[(name, stabilizer, direction)]
                 rows.append({
                     "walk": name, "radius_m": walk.radius_m if math.isfinite(walk.radius_m) else "inf",
@@ -162,8 +163,8 @@ def run_push_search(
     path.write_text(
         json.dumps({"tolerance_ns": tolerance, "max_impulse_ns": max_impulse, "rows": rows}, indent=1)
     )
-    _write_table(rows, out / "push.md", max_impulse)
-    _plot(rows, out / "push.png")
+    _write_table(rows, out / "push.md", max_impulse, directions)
+    _plot(rows, out / "push.png", directions)
     return path
 
 
@@ -175,15 +176,17 @@ def _cell(rows: list[dict[str, Any]], walk: str, stabilizer: bool, direction: st
     )
 
 
-def _write_table(rows: list[dict[str, Any]], path: Path, max_impulse: float) -> None:
+def _write_table(
+    rows: list[dict[str, Any]], path: Path, max_impulse: float, directions: tuple[str, ...]
+) -> None:
     lines = [
-        "| walk | stabilizer | " + " | ".join(PUSH_DIRECTIONS) + " |",
-        "| --- | --- | " + " | ".join("---" for _ in PUSH_DIRECTIONS) + " |",
+        "| walk | stabilizer | " + " | ".join(directions) + " |",
+        "| --- | --- | " + " | ".join("---" for _ in directions) + " |",
     ]
     for walk in dict.fromkeys(r["walk"] for r in rows):
         for stabilizer in (True, False):
             cells = []
-            for direction in PUSH_DIRECTIONS:
+            for direction in directions:
                 v = _cell(rows, walk, stabilizer, direction)
                 cells.append(f">= {v:.0f}" if v >= max_impulse else f"{v:.1f}")
             label = f"{walk} (r {next(x['radius_m'] for x in rows if x['walk'] == walk)} m)"
@@ -198,7 +201,7 @@ def _write_table(rows: list[dict[str, Any]], path: Path, max_impulse: float) -> 
     path.write_text("\n".join(lines) + "\n")
 
 
-def _plot(rows: list[dict[str, Any]], path: Path) -> None:
+def _plot(rows: list[dict[str, Any]], path: Path, directions: tuple[str, ...]) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -206,12 +209,12 @@ def _plot(rows: list[dict[str, Any]], path: Path) -> None:
 
     walks = list(dict.fromkeys(r["walk"] for r in rows))
     fig, axes = plt.subplots(1, len(walks), figsize=(6 * len(walks), 4), squeeze=False)
-    x = np.arange(len(PUSH_DIRECTIONS))
+    x = np.arange(len(directions))
     for ax, walk in zip(axes[0], walks, strict=True):
         for k, stabilizer in enumerate((True, False)):
-            values = [_cell(rows, walk, stabilizer, d) for d in PUSH_DIRECTIONS]
+            values = [_cell(rows, walk, stabilizer, d) for d in directions]
             ax.bar(x + (k - 0.5) * 0.38, values, 0.38, label=f"stabilizer {'on' if stabilizer else 'off'}")
-        ax.set_xticks(x, PUSH_DIRECTIONS)
+        ax.set_xticks(x, directions)
         ax.set_ylabel("largest impulse survived [N s]")
         ax.set_title(walk)
         ax.legend(fontsize=8)

@@ -31,7 +31,8 @@ def sim_summary(result: SimResult) -> dict[str, Any]:
         "planner_error": result.planner_error,
         "steps_completed": result.steps_completed,
         **walk_zmp_errors(result),
-        **closed_loop_errors(result),
+        # JSON has no NaN: a figure that was not measured (no estimator, no sample) is null.
+        **{k: (None if math.isnan(v) else v) for k, v in closed_loop_errors(result).items()},
         "stabilizer": result.config.control.stabilizer,
         "estimator": result.estimator,
         "sensor_noise": result.config.sim.sensor_noise,
@@ -137,7 +138,7 @@ def closed_loop_figure(result: SimResult, path: Path) -> None:
         ),
         (
             (np.array(result.log.com_vel_est) - np.array(result.log.com_vel))[:, :2] * 100,
-            "COM velocity [cm/s]",
+            "COM velocity estimate - truth [cm/s]",
         ),
     )
     for ax, (values, label) in zip(axes, panels, strict=True):

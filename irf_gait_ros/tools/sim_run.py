@@ -83,14 +83,16 @@ class SimResult:
         return self.sim_s / self.wall_s if self.wall_s > 0 else math.inf
 
 
-def measurement_of_estimate(estimate: Estimate) -> Measurement:
-    """What the controller reads of the robot: the estimator's state (IMU attitude and rate)."""
+def measurement_of_estimate(estimate: Estimate, wrenches: dict[str, FloatArray]) -> Measurement:
+    """What the controller reads of the robot: the estimator's state (IMU attitude and rate) and
+    the F/T wrenches."""
     return Measurement(
         pelvis=estimate.pelvis,
         com=estimate.com,
         com_velocity=estimate.com_velocity,
         soles=estimate.soles,
         sole_forces=estimate.contact_weights,
+        sole_wrenches=wrenches,
     )
 
 
@@ -102,6 +104,7 @@ def measurement_of(sample: SimSample) -> Measurement:
         com_velocity=sample.com_vel,
         soles={s: (sample.sole[s], sample.sole_rotation[s]) for s in sample.sole},
         sole_forces={s: float(w[2]) if w[2] > CONTACT_FZ_N else 0.0 for s, w in sample.wrench.items()},
+        sole_wrenches=sample.wrench_sole,
     )
 
 
@@ -145,7 +148,7 @@ class ClosedLoop:
             return measurement_of(sample)
         if self._estimated is not sample:
             self.estimate, self._estimated = self.estimator.update(sample.sensors), sample
-        return measurement_of_estimate(self.estimate)
+        return measurement_of_estimate(self.estimate, sample.sensors.foot_wrenches)
 
     def close(self) -> None:
         self.sim.close()

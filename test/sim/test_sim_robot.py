@@ -157,8 +157,11 @@ def test_plain_lip_strays_at_least_twice_as_far_laterally_on_the_fast_turn() -> 
     ids=["1kmh-r1.06-right", "1kmh-r1.06-left", "2kmh-r0.67-right", "2kmh-r0.67-left", "2kmh-straight"],
 )
 def test_irf_walks_twelve_steps_upright(radius_m: float, direction: str, step_duration_s: float) -> None:
-    """Issue 4's acceptance walks: 12 steps of 0.33 m, closed loop, without falling or tipping."""
-    from irf_gait_ros.tools.sim_run import run_sim
+    """The acceptance walks: 12 steps of 0.33 m, closed loop on the estimator (sensor noise on) with
+    the stabilizer, without falling or tipping; the measured ZMP follows the plan, the DCM follows
+    its plan, and the estimate follows the ground truth (figures of the closed-loop issue; the
+    README has the measured values)."""
+    from irf_gait_ros.tools.sim_run import closed_loop_errors, run_sim, walk_zmp_errors
 
     request = _request(
         steps=12, step_length_m=0.33, step_duration_s=step_duration_s, radius_m=radius_m,
@@ -167,6 +170,10 @@ def test_irf_walks_twelve_steps_upright(radius_m: float, direction: str, step_du
     result = run_sim(CONFIG, request)
     assert not result.fell and not result.planner_error and result.steps_completed == 12
     assert max(result.log.pelvis_tilt) < CONFIG.sim.upright_tilt_rad
+    zmp, loop = walk_zmp_errors(result), closed_loop_errors(result)
+    assert zmp["zmp_err_lateral_rms_m"] <= 0.015 and zmp["zmp_err_forward_rms_m"] <= 0.02, zmp
+    assert loop["dcm_err_rms_m"] <= 0.015, loop
+    assert loop["estimator_com_err_rms_m"] <= 0.005 and loop["estimator_com_vel_err_rms_mps"] <= 0.03, loop
 
 
 def test_physics_in_its_own_process_gives_the_same_walk() -> None:
@@ -184,3 +191,18 @@ def test_physics_in_its_own_process_gives_the_same_walk() -> None:
         a, b = np.array(getattr(parallel, name)), np.array(getattr(serial, name))
         assert np.array_equal(np.isnan(a), np.isnan(b)), name
         assert np.nanmax(np.abs(a - b)) < 1e-6, name
+
+
+@pytest.mark.parametrize(("direction", "impulse_ns"), [("left", 15.0), ("forward", 20.0)])
+def test_the_fast_turn_walks_on_after_the_issue_pushes(direction: str, impulse_ns: float) -> None:
+    """Pushed for 0.1 s from the middle of step 4's single support, 2 km/h r 0.67 m right: 15 N s
+    outward (left) and 20 N s forward, and the robot walks all 12 steps."""
+    from irf_gait_ros.tools.push import Push
+    from irf_gait_ros.tools.sim_run import run_sim
+
+    request = _request(steps=12, step_length_m=0.33, step_duration_s=0.6, radius_m=0.67, direction="right")
+    result = run_sim(CONFIG, request, push=Push(impulse_ns, direction, step=4, duration_s=0.1))
+    assert result.push is not None and result.push["impulse_ns"] == impulse_ns
+    assert not result.fell and result.steps_completed == 12
+    # The push did move the robot: its DCM left the plan by several centimetres.
+    assert np.nanmax(np.linalg.norm(np.array(result.log.dcm_error), axis=1)) > 0.04

@@ -86,3 +86,68 @@ def test_sim_window_without_a_display_is_a_one_line_error(tmp_path: Path) -> Non
         "irf-gait sim: error: the PyBullet window (--gui) needs a display, and DISPLAY is not set"
     ]
     assert "Traceback" not in proc.stderr
+
+
+def test_sim_writes_the_closed_loop_fields_and_figures(tmp_path: Path) -> None:
+    """`irf-gait sim` with a push: the contract's summary fields and arrays, and the figures."""
+    args = [
+        "--steps",
+        "3",
+        "--model",
+        "lip",
+        "--push-impulse",
+        "5",
+        "--push-dir",
+        "forward",
+        "--push-step",
+        "2",
+    ]
+    assert main(["sim", *args, "--out", str(tmp_path)]) == 0
+    data = json.loads((tmp_path / "sim.json").read_text())
+    s = data["summary"]
+    for key in ("dcm_err_rms_m", "zmp_cmd_err_rms_m", "stabilizer_effort_rms_m", "estimator_com_err_rms_m",
+                "estimator_com_vel_err_rms_mps", "step_length_used_m"):  # fmt: skip
+        assert isinstance(s[key], float) and s[key] >= 0.0, key
+    assert s["push"]["impulse_ns"] == 5.0 and s["push"]["direction"] == "forward" and s["push"]["step"] == 2
+    assert s["stabilizer"] and s["estimator"]
+    n = len(data["t"])
+    for key in ("zmp_cmd", "com_est", "com_vel_est", "com_vel", "zmp_ref_irf", "zmp_meas_irf"):
+        assert len(data[key]) == n, key
+    for fig in ("fig18_19_zmp_tracking", "sim_dcm_estimator"):
+        assert (tmp_path / f"{fig}.png").stat().st_size > 10_000
+
+
+def test_sim_open_loop_is_the_papers_experiment(tmp_path: Path) -> None:
+    """`--stabilizer off --estimator off`: the commanded ZMP is the plan and the controller sees
+    the simulator's truth."""
+    assert main(["sim", "--steps", "2", "--model", "lip", "--stabilizer", "off", "--estimator", "off",
+                 "--out", str(tmp_path)]) == 0  # fmt: skip
+    data = json.loads((tmp_path / "sim.json").read_text())
+    assert data["summary"]["stabilizer_effort_rms_m"] < 1e-9
+    assert not data["summary"]["stabilizer"] and not data["summary"]["estimator"]
+    assert all(v is None for v in data["com_est"])
+
+
+def test_push_bisects_and_writes_its_table(tmp_path: Path, capsys) -> None:
+    args = ["--steps", "3", "--radius", "inf", "--directions", "backward", "--max-impulse", "30",
+            "--tolerance", "10", "--push-step", "2"]  # fmt: skip
+    assert main(["push", *args, "--out", str(tmp_path)]) == 0
+    data = json.loads((tmp_path / "push.json").read_text())
+    assert {(r["stabilizer"], r["push_direction"]) for r in data["rows"]} == {
+        (True, "backward"),
+        (False, "backward"),
+    }
+    for row in data["rows"]:
+        assert 0.0 <= row["max_survived_ns"] <= 30.0 and row["runs"][0] == [0.0, True]
+    assert "| walk (r inf m) | on |" in (tmp_path / "push.md").read_text()
+    assert (tmp_path / "push.png").stat().st_size > 5_000
+    assert "stabilizer" in capsys.readouterr().out
+
+
+def test_push_with_an_unknown_direction_is_a_one_line_error(tmp_path: Path) -> None:
+    proc = subprocess.run(
+        [str(BIN), "push", "--directions", "up", "--out", str(tmp_path)], capture_output=True, text=True
+    )
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "--directions" in proc.stderr, (
+        proc.stderr
+    )
