@@ -83,6 +83,12 @@ def build_parser() -> argparse.ArgumentParser:
 def _add_loop_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--stabilizer", choices=("on", "off"), default="on", help="DCM stabilizer (default on)")
     p.add_argument(
+        "--leg-momentum",
+        choices=("on", "off"),
+        default="on",
+        help="plan with the legs' momentum (off: Eq 6 as is)",
+    )
+    p.add_argument(
         "--estimator",
         choices=("on", "off"),
         default="on",
@@ -91,9 +97,10 @@ def _add_loop_flags(p: argparse.ArgumentParser) -> None:
 
 
 def loop_config(args: argparse.Namespace, config: Config) -> Config:
-    """The configuration with the closed-loop flags applied (``--stabilizer``)."""
+    """The configuration with the closed-loop flags applied (``--stabilizer``, ``--leg-momentum``)."""
     control = dataclasses.replace(config.control, stabilizer=args.stabilizer == "on")
-    return dataclasses.replace(config, control=control)
+    mpc = dataclasses.replace(config.mpc, leg_momentum=args.leg_momentum == "on")
+    return dataclasses.replace(config, control=control, mpc=mpc)
 
 
 def walk_request(args: argparse.Namespace, config: Config) -> WalkRequest:
