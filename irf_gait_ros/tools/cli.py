@@ -189,6 +189,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
     from irf_gait_ros.tools.report import plan_walk
     from irf_gait_ros.tools.sim_report import (
         closed_loop_figure,
+        phase_figure,
         sim_json,
         top_view_figure,
         wrench_figure,
@@ -218,6 +219,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
     top_view_figure(result, plan_walk(request, config), args.out / "sim_top_view.png")
     wrench_figure(result, args.out / "sim_wrenches.png")
     closed_loop_figure(result, args.out / "sim_dcm_estimator.png")
+    phase_figure(result, args.out / "sim_phase_errors.png")
     for r in results:
         s = sim_json(r)["summary"]
         print(

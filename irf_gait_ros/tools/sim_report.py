@@ -11,11 +11,14 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from numpy.typing import NDArray
 
 from irf_gait_ros.tools.metrics import to_irf_batch
 from irf_gait_ros.tools.plots import draw_footprints
 from irf_gait_ros.tools.report import PlannedWalk, gait_summary
 from irf_gait_ros.tools.sim_run import SimResult, closed_loop_errors, walk_zmp_errors
+
+FloatArray = NDArray[np.float64]
 
 
 def _rows(values: list) -> list:
@@ -154,6 +157,46 @@ def closed_loop_figure(result: SimResult, path: Path) -> None:
         f"{errors['estimator_com_vel_err_rms_mps'] * 100:.2f} cm/s RMS",
         fontsize=10,
     )
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def phase_errors(result: SimResult, bins: int = 10) -> dict[str, FloatArray]:
+    """RMS over the inner swings (the first and last left out) of measured minus planned and
+    measured minus commanded ZMP, in the IRF (lateral, forward), per tenth of single support (m):
+    where in a step the tracking error is made."""
+    t = np.array(result.log.t)
+    ref = np.array(result.log.zmp_ref_irf)
+    meas = np.array(result.log.zmp_meas_irf)
+    cmd = to_irf_batch(result.footsteps.path, np.array(result.log.zmp_cmd), ref[:, 1])
+    sums = {"planned": np.zeros((bins, 2)), "commanded": np.zeros((bins, 2))}
+    counts = np.zeros(bins)
+    for swing in result.footsteps.swings[1:-1]:
+        inside = (t > swing.t_start) & (t < swing.t_end) & np.all(np.isfinite(meas), axis=1)
+        phase = (
+            ((t[inside] - swing.t_start) / (swing.t_end - swing.t_start) * bins).astype(int).clip(0, bins - 1)
+        )
+        np.add.at(counts, phase, 1.0)
+        np.add.at(sums["planned"], phase, (meas[inside] - ref[inside]) ** 2)
+        np.add.at(sums["commanded"], phase, (meas[inside] - cmd[inside]) ** 2)
+    with np.errstate(invalid="ignore"):
+        return {k: np.sqrt(v / counts[:, None]) for k, v in sums.items()}
+
+
+def phase_figure(result: SimResult, path: Path) -> None:
+    """The ZMP errors of ``phase_errors`` as bars: lift-off on the left, touch-down on the right."""
+    errors = phase_errors(result)
+    x = (np.arange(10) + 0.5) / 10
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
+    for ax, (axis, name) in zip(axes, ((0, "lateral"), (1, "forward")), strict=True):
+        ax.bar(x - 0.02, errors["planned"][:, axis] * 100, 0.04, label="measured - planned")
+        ax.bar(x + 0.02, errors["commanded"][:, axis] * 100, 0.04, label="measured - commanded")
+        ax.set_xlabel("phase of single support (0: lift-off, 1: touch-down)")
+        ax.set_title(f"{name} ZMP error RMS")
+        ax.legend(fontsize=8)
+    axes[0].set_ylabel("[cm]")
+    fig.suptitle(f"{result.model}: where in a step the ZMP error is made (inner swings)", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)

@@ -113,7 +113,7 @@ def test_sim_writes_the_closed_loop_fields_and_figures(tmp_path: Path) -> None:
     n = len(data["t"])
     for key in ("zmp_cmd", "com_est", "com_vel_est", "com_vel", "zmp_ref_irf", "zmp_meas_irf"):
         assert len(data[key]) == n, key
-    for fig in ("fig18_19_zmp_tracking", "sim_dcm_estimator"):
+    for fig in ("fig18_19_zmp_tracking", "sim_dcm_estimator", "sim_phase_errors"):
         assert (tmp_path / f"{fig}.png").stat().st_size > 10_000
 
 
