@@ -18,7 +18,7 @@ import yaml
 
 from irf_gait_ros.errors import ConfigError
 
-MODEL_NAMES = ("irf", "lip", "world")  # planning/models.py has one strategy per name
+MODEL_NAMES = ("irf", "irf_full", "lip", "world")  # planning/models.py has one strategy per name
 _DIRECTIONS = ("left", "right")
 
 

@@ -7,6 +7,8 @@ runs the Sec. 4 cycle with whichever it is given and never asks which one it has
   only bent onto the arc.
 * :class:`IrfModel`: the paper's method: the lateral axis gets the centrifugal ZMP shift of
   Eqs 6-7, computed along the horizon from the forward plan's speed.
+* :class:`IrfFullModel`: the IRF LIP with every inertial term of the rotating frame (the COM's own
+  radius, the Coriolis term), linearized each cycle about the last solution.
 * :class:`WorldModel`: the baseline: one coupled 2-D LIP in the world, the rotated support polygons
   as half-planes.
 
@@ -23,14 +25,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from irf_gait_ros.config import Config
-from irf_gait_ros.planning.azr import halfplanes
 from irf_gait_ros.planning.footsteps import FootstepPlan
 from irf_gait_ros.planning.lip import LipTransition, centrifugal_shift
 from irf_gait_ros.planning.momentum import MomentumShift, leg_momentum_shift
 from irf_gait_ros.planning.mpc import AxisMpc, Horizon, MpcSolution, Weights, WorldMpc
 
 FloatArray = NDArray[np.float64]
-_POLYGON_ROWS = 8  # the hull of two rectangles has at most 8 edges
+_BOX_ROWS = 2  # two-sided rows per sample: along and across the heading
 
 
 @dataclass(frozen=True)
@@ -77,6 +78,8 @@ class PlanModel(ABC):
         self.state_world = np.zeros((2, 3))
         self.state_world[:, 0] = start
         self.state_world[:, 2] = start
+        self.legs_now: FloatArray = np.zeros(2)
+        self.legs_world_now: FloatArray = np.zeros(2)
         # The legs' angular momentum as a known ZMP shift (momentum.py), when the config asks for it.
         if setup.config.mpc.leg_momentum:
             self.momentum = leg_momentum_shift(setup.footsteps, setup.config)
@@ -152,6 +155,13 @@ class _IrfAxesModel(PlanModel):
     def tail_drift(self, tail: NDArray[np.intp]) -> FloatArray:
         """The lateral shift over the anticipative tail (m), at the reference speed."""
 
+    def forward_drift(self, state_irf: FloatArray, now: bool) -> FloatArray:
+        """The forward ZMP shift (m) per horizon interval, or now (``now``): none in Eq 6."""
+        return np.zeros(()) if now else np.zeros(self.setup.horizon.h.size)
+
+    def remember(self, solutions: list[MpcSolution], state_irf: FloatArray) -> None:
+        """The cycle's solution, for models that linearize about it (nothing to keep in Eq 6)."""
+
     def solve(
         self, idx: NDArray[np.intp], tail: NDArray[np.intp], state_irf: FloatArray, state_world: FloatArray
     ) -> list[MpcSolution]:
@@ -159,9 +169,11 @@ class _IrfAxesModel(PlanModel):
         lateral, forward = self.axes
         sy = state_irf[1]
         legs, over = self.momentum.irf, self.momentum_over(idx, "irf")
+        # The legs' shift of each interval, for the drift terms that need it (irf_full).
+        self.legs_now, self.legs_world_now = over, self.momentum_over(idx, "world")
         sol_y = forward.solve(
             sy,
-            over[:, 1],
+            over[:, 1] + self.forward_drift(state_irf, now=False),
             fs.vel_ref[idx, 1],
             fs.zmp_ref[idx, 1],
             fs.zmp_lo[idx, 1],
@@ -177,6 +189,7 @@ class _IrfAxesModel(PlanModel):
             fs.zmp_hi[idx, 0],
             float(tail_w @ (fs.zmp_ref[tail, 0] + self.tail_drift(tail) + legs[tail, 0])),
         )
+        self.remember([sol_x, sol_y], state_irf)
         return [sol_x, sol_y]
 
     def input_at(self, solutions: list[MpcSolution], j: int) -> FloatArray:
@@ -185,10 +198,15 @@ class _IrfAxesModel(PlanModel):
     def apply(self, u: FloatArray, k: int) -> None:
         sy = self.state_irf[1]
         legs = self.momentum.irf[min(k, self.momentum.irf.shape[0] - 1)]
+        self.legs_now, self.legs_world_now = (
+            legs,
+            self.momentum.world[min(k, self.momentum.world.shape[0] - 1)],
+        )
         shift = float(self.lateral_drift(sy, None)) + legs[0]
+        forward_shift = float(self.forward_drift(self.state_irf, now=True)) + legs[1]
         advance = self.setup.advance
         self.state_irf[0] = advance(self.state_irf[0], u[0], shift)
-        self.state_irf[1] = advance(sy, u[1], legs[1])
+        self.state_irf[1] = advance(sy, u[1], forward_shift)
 
     def view(self) -> StateView:
         s, path = self.state_irf, self.path
@@ -248,6 +266,110 @@ class IrfModel(_IrfAxesModel):
         return self.shift_ref[tail]
 
 
+class IrfFullModel(IrfModel):
+    """The IRF LIP with every inertial term of the rotating frame (Sec. 4's exact kinematics).
+
+    With ``x`` lateral (right), ``y`` the arc length and ``kappa`` the path curvature (> 0 turning
+    left), the IRF of Eqs 21-22 is a polar frame about the turn centre: a point is at radius
+    ``r = (1 + kappa x) / |kappa|`` and angle ``theta = kappa y`` (its world velocity is
+    ``ydot (1 + kappa x) t + xdot e_r``). The point-mass LIP of the world, ``zmp = com - a /
+    omega^2`` (``omega^2 = g / h``), with the COM's acceleration in that frame (method notes, "The full
+    rotating-frame terms", with ``n = -x``)
+
+        a_r = xddot - kappa ydot^2 (1 + kappa x),   a_t = (1 + kappa x) yddot + 2 kappa xdot ydot
+
+    and the ZMP's polar coordinates taken exactly to second order in the COM-ZMP offset (its
+    tangential offset is ``(1 + kappa x_z)(y - y_z)`` at the ZMP's radius, and that offset lifts the
+    ZMP's radius by its square over twice the radius), gives, per axis, the LIP with a ZMP shift
+    (``lip.py``: ``cddot = omega^2 (c - (p + d))``), in m:
+
+        d_x = -kappa ydot^2 (1 + kappa x) / omega^2 - kappa (1 + kappa x_z) (y - y_z)^2 / 2
+        d_y = 2 kappa xdot ydot / ((1 + kappa x) omega^2) + kappa (x - x_z) (y - y_z) / (1 + kappa x)
+
+    Eq 6 keeps ``d_x = -kappa ydot^2 / omega^2`` (``IrfModel``): the centrifugal term at the
+    reference radius. This model adds the COM's own radius, the Coriolis term and the second-order
+    terms of the ZMP's offset, each a few millimetres at 2 km/h on r 0.67 m. The path's curvature
+    is piecewise constant, so the ``kappa_y`` term of a varying radius vanishes within each piece.
+
+    The terms couple the axes. Each cycle linearizes them about the previous cycle's solution, one
+    control period on: the forward QP takes ``d_y`` from the last lateral and forward trajectories,
+    the lateral QP takes ``d_x`` from this cycle's forward solution and the last lateral one. So
+    each cycle still solves two decoupled, warm-started 1-D box QPs.
+    """
+
+    name = "irf_full"
+
+    def __init__(self, setup: ModelSetup) -> None:
+        super().__init__(setup)
+        # The last solution per axis (lateral, forward) at its samples 0..N: (c, cdot, p) columns.
+        self._previous: tuple[FloatArray, FloatArray] | None = None
+
+    def remember(self, solutions: list[MpcSolution], state_irf: FloatArray) -> None:
+        self._previous = tuple(
+            np.column_stack(
+                [np.concatenate([[state_irf[a, k]], v]) for k, v in enumerate((s.com, s.com_vel, s.zmp))]
+            )
+            for a, s in enumerate(solutions)
+        )
+
+    def _previous_at_intervals(self, state_irf: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """The last solution's (c, cdot, p) of each axis at this cycle's interval starts (N, 3);
+        on the first cycle, the state held."""
+        h = self.setup.horizon
+        if self._previous is None:
+            return np.tile(state_irf[0], (h.h.size, 1)), np.tile(state_irf[1], (h.h.size, 1))
+        starts = h.t[:-1] + self.setup.dt  # this cycle's interval starts, on the last solve's clock
+        lateral, forward = (
+            np.stack([np.interp(starts, h.t, axis[:, k]) for k in range(3)], axis=1)
+            for axis in self._previous
+        )
+        return lateral, forward
+
+    def _legs_in_irf(self, lateral: FloatArray, forward: FloatArray) -> FloatArray:
+        """The legs' shift (world, ``momentum.py``) as the IRF sees it at the pendulum's ZMP: the
+        world point ZMP + shift taken into the IRF, minus the ZMP (the frame bends it)."""
+        zmp = np.stack([lateral[..., 2], forward[..., 2]], axis=-1)
+        if not np.any(self.legs_world_now):
+            return np.zeros_like(zmp)
+        world = self.path.to_world(zmp[..., 0], zmp[..., 1]) + np.asarray(self.legs_world_now, float)
+        return self.path.to_irf(world, zmp[..., 1]) - zmp
+
+    def _shifts(self, lateral: FloatArray, forward: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """``(d_x, d_y)`` of the docstring from (c, cdot, p) rows of both axes, each with the legs'
+        shift as the IRF sees it, minus the legs' shift the QPs already carry (m)."""
+        kappa = self.path.kappa(forward[..., 0])
+        legs = self._legs_in_irf(lateral, forward)
+        x_z, y_z = lateral[..., 2] + legs[..., 0], forward[..., 2] + legs[..., 1]  # the pendulum point
+        radius = 1.0 + kappa * lateral[..., 0]
+        omega2 = self.setup.omega**2
+        d_x = (
+            -kappa * forward[..., 1] ** 2 * radius / omega2
+            - 0.5 * kappa * (1.0 + kappa * x_z) * (forward[..., 0] - y_z) ** 2
+        )
+        d_y = 2.0 * kappa * lateral[..., 1] * forward[..., 1] / (radius * omega2)
+        d_y = d_y + kappa * (lateral[..., 0] - x_z) * (forward[..., 0] - y_z) / radius
+        carried = np.asarray(self.legs_now, float)
+        return d_x + legs[..., 0] - carried[..., 0], d_y + legs[..., 1] - carried[..., 1]
+
+    def lateral_drift(self, forward_state: FloatArray, forward: MpcSolution | None) -> FloatArray:
+        if forward is None:  # now: the current state
+            return np.asarray(self._shifts(self.state_irf[0], np.asarray(forward_state, float))[0])
+        lateral, _ = self._previous_at_intervals(self.state_irf)
+        rows = np.column_stack(
+            [
+                np.concatenate([[forward_state[0]], forward.com[:-1]]),
+                np.concatenate([[forward_state[1]], forward.com_vel[:-1]]),
+                np.concatenate([[forward_state[2]], forward.zmp[:-1]]),
+            ]
+        )
+        return self._shifts(lateral, rows)[0]
+
+    def forward_drift(self, state_irf: FloatArray, now: bool) -> FloatArray:
+        if now:
+            return np.asarray(self._shifts(state_irf[0], state_irf[1])[1])
+        return self._shifts(*self._previous_at_intervals(state_irf))[1]
+
+
 class WorldModel(PlanModel):
     """The ``world`` baseline: one coupled 2-D QP with the support polygons' half-planes."""
 
@@ -257,28 +379,39 @@ class WorldModel(PlanModel):
         super().__init__(setup)
         mpc = setup.config.mpc
         self.qp = WorldMpc(
-            setup.omega, setup.horizon, setup.weights, mpc.solver_eps_abs, mpc.solver_max_iter, _POLYGON_ROWS
+            setup.omega, setup.horizon, setup.weights, mpc.solver_eps_abs, mpc.solver_max_iter, _BOX_ROWS
         )
         self._prepare()
 
     def _prepare(self) -> None:
-        """Support polygons (with margin) as padded half-planes, and world references, per cycle."""
-        fs, dt = self.footsteps, self.setup.dt
-        n = fs.support.size
-        self.normals = np.zeros((n, _POLYGON_ROWS, 2))
-        self.offsets = np.ones((n, _POLYGON_ROWS))  # padding rows 0 . p <= 1 always hold
-        margin = self.setup.config.mpc.zmp_margin_m
-        cache: dict[tuple[int, ...], tuple[FloatArray, FloatArray]] = {}
-        for i in range(n):
-            t = min(i * dt, fs.duration_s)
-            key = tuple(j for j, f in enumerate(fs.footholds) if f.t_start - 1e-9 <= t <= f.t_end + 1e-9)
-            if key not in cache:
-                cache[key] = halfplanes(fs.support_polygon(t))
-            A, b = cache[key]
-            self.normals[i, : len(b)] = A
-            self.offsets[i, : len(b)] = b - margin
+        """The ZMP region of every cycle as a rotated box (two two-sided rows: along and across the
+        heading), and the world references.
+
+        The box is the IRF's AZR (``footsteps``: the stance sole with its margins in single support,
+        moving from one sole to the next in double support, as IS-MPC's moving constraint does) laid
+        in the world: centred on the AZR's centre, turned to the path's heading there, and narrowed
+        by the sagitta of its length on the turn so that the straight box stays inside the curved
+        one. Both models then plan on the same region of the floor, and this one's rows are four
+        per sample, as in IS-MPC (a support polygon's padded half-planes, eight rows, took proxsuite
+        thousands of iterations at the transitions: README, "The plans' physics").
+        """
+        fs = self.footsteps
+        centre = 0.5 * (fs.zmp_lo + fs.zmp_hi)
+        half = 0.5 * (fs.zmp_hi - fs.zmp_lo)  # IRF (lateral, forward) half sizes, m
+        centre_world = fs.path.to_world(centre[:, 0], centre[:, 1])
+        heading = fs.path.heading(centre[:, 1])
+        kappa = fs.path.kappa(centre[:, 1])
+        along = half[:, 1] * (1.0 + kappa * centre[:, 0])  # arc length at the centre's radius
+        sagitta = np.abs(kappa) * along**2 / (2.0 * np.maximum(1.0 + kappa * centre[:, 0], 1e-6))
+        across = np.maximum(half[:, 0] - sagitta, 0.0)
+        forward = np.stack([np.cos(heading), np.sin(heading)], axis=1)
+        right = np.stack([np.sin(heading), -np.cos(heading)], axis=1)
+        self.normals = np.stack([forward, right], axis=1)  # (n, 2, 2)
+        middle = np.einsum("nkd,nd->nk", self.normals, centre_world)
+        reach = np.stack([along, across], axis=1)
+        self.lower, self.upper = middle - reach, middle + reach
         self.zmp_ref_world = fs.path.to_world(fs.zmp_ref[:, 0], fs.zmp_ref[:, 1])
-        arc = np.cumsum(fs.vel_ref[:, 1]) * dt
+        arc = np.cumsum(fs.vel_ref[:, 1]) * self.setup.dt
         heading = fs.path.heading(arc)
         self.vel_ref_world = fs.vel_ref[:, 1, None] * np.stack([np.cos(heading), np.sin(heading)], axis=1)
 
@@ -293,7 +426,8 @@ class WorldModel(PlanModel):
             self.vel_ref_world[idx],
             self.zmp_ref_world[idx],
             self.normals[idx],
-            self.offsets[idx],
+            self.lower[idx],
+            self.upper[idx],
             tail_value,
         )
         return [sol]
@@ -326,4 +460,4 @@ class WorldModel(PlanModel):
         return solutions[0].com
 
 
-MODELS: dict[str, type[PlanModel]] = {m.name: m for m in (IrfModel, LipModel, WorldModel)}
+MODELS: dict[str, type[PlanModel]] = {m.name: m for m in (IrfModel, IrfFullModel, LipModel, WorldModel)}

@@ -228,10 +228,11 @@ class AxisMpc:
 
 
 class WorldMpc:
-    """The ``world`` baseline: (X, Y) coupled through the rotated support polygons' half-planes.
+    """The ``world`` baseline: (X, Y) coupled through the rotated ZMP regions of the walk.
 
-    Variables ``[u_X (N), u_Y (N)]``; ``K`` half-plane rows per sample (padded with rows that are
-    always satisfied), rebuilt every cycle because the polygons rotate with the walk.
+    Variables ``[u_X (N), u_Y (N)]``; ``K`` two-sided rows per sample (``lower <= n . p <= upper``),
+    whose normals rotate with the walk, so the constraint matrix is new every cycle (its sparsity
+    pattern is not: a dense block of ``K N`` rows).
     """
 
     def __init__(
@@ -272,7 +273,7 @@ class WorldMpc:
             A,
             np.zeros(2),
             np.zeros((n * rows_per_sample, 2 * n)),
-            np.full(n * rows_per_sample, -1e20),
+            -np.ones(n * rows_per_sample),
             np.ones(n * rows_per_sample),
         )
         _enable_warm_start(self.qp)
@@ -284,14 +285,16 @@ class WorldMpc:
         vel_ref: FloatArray,
         zmp_ref: FloatArray,
         normals: FloatArray,
-        offsets: FloatArray,
+        lower: FloatArray,
+        upper: FloatArray,
         tail: FloatArray,
     ) -> MpcSolution:
         """One solve from ``state`` (2, 3) = world X and Y rows of ``(c, cdot, p)``.
 
         ``shift`` (N, 2): a known ZMP shift ``d`` per interval (the legs' momentum; ``lip.py``);
-        ``vel_ref``, ``zmp_ref`` (N, 2); ``normals`` (N, K, 2) and ``offsets`` (N, K): the support
-        polygon with margin, ``n . p <= o``, at samples 1..N; ``tail`` (2,): anticipative tail per axis.
+        ``vel_ref``, ``zmp_ref`` (N, 2); ``normals`` (N, K, 2), ``lower`` and ``upper`` (N, K): the
+        allowed ZMP region, ``lower <= n . p <= upper``, at samples 1..N; ``tail`` (2,): anticipative
+        tail per axis.
         """
         s = np.asarray(state, float)
         if not np.all(np.isfinite(s)) or not np.all(np.isfinite(shift)):
@@ -319,8 +322,8 @@ class WorldMpc:
             [normals[:, :, 0, None] * self.Gp[:, None, :], normals[:, :, 1, None] * self.Gp[:, None, :]],
             axis=2,
         ).reshape(n * self.K, 2 * n)
-        upper = (offsets - np.einsum("jkd,jd->jk", normals, p_free)).reshape(-1)
-        self.qp.update(g=g, b=b, C=C, u=upper)
+        free = np.einsum("jkd,jd->jk", normals, p_free)
+        self.qp.update(g=g, b=b, C=C, l=(lower - free).reshape(-1), u=(upper - free).reshape(-1))
         u, elapsed, iters = _solve(self.qp, "world MPC")
         uu = np.stack([u[:n], u[n:]], axis=1)
         com = np.stack(
