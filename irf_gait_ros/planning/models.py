@@ -327,12 +327,25 @@ class IrfFullModel(IrfModel):
 
     def _legs_in_irf(self, lateral: FloatArray, forward: FloatArray) -> FloatArray:
         """The legs' shift (world, ``momentum.py``) as the IRF sees it at the pendulum's ZMP: the
-        world point ZMP + shift taken into the IRF, minus the ZMP (the frame bends it)."""
-        zmp = np.stack([lateral[..., 2], forward[..., 2]], axis=-1)
-        if not np.any(self.legs_world_now):
-            return np.zeros_like(zmp)
-        world = self.path.to_world(zmp[..., 0], zmp[..., 1]) + np.asarray(self.legs_world_now, float)
-        return self.path.to_irf(world, zmp[..., 1]) - zmp
+        world point ZMP + shift in IRF coordinates, minus the ZMP's (the frame bends it).
+
+        Exact on a piece of constant curvature, where the IRF is polar about the turn centre: with
+        the ZMP at signed radius ``rho = 1 / kappa + x_z`` and the shift ``(d_r, d_t)`` along
+        ``e_r`` and the heading there, the shifted point is at radius ``sqrt((rho + d_r)^2 + d_t^2)``
+        and turned by ``atan2(d_t, rho + d_r)`` (signs as ``rho``'s), i.e. ``1 / kappa`` times that
+        in arc length; straight, the shift is the IRF's as it is."""
+        legs = np.asarray(self.legs_world_now, float)
+        x_z, y_z = np.asarray(lateral[..., 2], float), np.asarray(forward[..., 2], float)
+        alpha, kappa = self.path.heading(y_z), self.path.kappa(y_z)
+        d_r = legs[..., 0] * np.sin(alpha) - legs[..., 1] * np.cos(alpha)
+        d_t = legs[..., 0] * np.cos(alpha) + legs[..., 1] * np.sin(alpha)
+        curved = np.abs(kappa) > 1e-9
+        k = np.where(curved, kappa, 1.0)
+        rho = 1.0 / k + x_z
+        sign = np.sign(rho)
+        dx = np.where(curved, sign * np.hypot(rho + d_r, d_t) - rho, d_r)
+        dy = np.where(curved, np.arctan2(sign * d_t, sign * (rho + d_r)) / k, d_t)
+        return np.stack([dx, dy], axis=-1)
 
     def _shifts(self, lateral: FloatArray, forward: FloatArray) -> tuple[FloatArray, FloatArray]:
         """``(d_x, d_y)`` of the docstring from (c, cdot, p) rows of both axes, each with the legs'

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from irf_gait_ros.config import Config
+from irf_gait_ros.planning.planner import TurningWalkPlanner
 from irf_gait_ros.planning.request import WalkRequest
 from irf_gait_ros.tools.plots import (
     fig11_zmp_footprints,
@@ -66,6 +67,7 @@ def run_paper_cases(config: Config, out: Path) -> Path:
     config = dataclasses.replace(config, mpc=dataclasses.replace(config.mpc, leg_momentum=False))
     out.mkdir(parents=True, exist_ok=True)
     walks: list[PlannedWalk] = []
+    full = []  # irf_full on the same footsteps, for Figs 12-14 (the table is the paper's irf)
     rows = []
     for case in PAPER_CASES:
         request = WalkRequest.from_defaults(
@@ -77,12 +79,13 @@ def run_paper_cases(config: Config, out: Path) -> Path:
         )
         walk = plan_walk(request, config)
         walks.append(walk)
+        full.append(TurningWalkPlanner(config, request.replace(model="irf_full"), walk.footsteps).run())
         s = summary(walk)
         rows.append({**case, **s})
     fig11_zmp_footprints(walks[0], out / "fig11_zmp_footprints.png")
-    fig12_com_world(walks, out / "fig12_com_world.png")
-    fig13_com_irf([walks[1], walks[3]], out / "fig13_com_irf.png")
-    fig14_dzmp(walks, out / "fig14_dzmp.png")
+    fig12_com_world(walks, out / "fig12_com_world.png", full)
+    fig13_com_irf([walks[1], walks[3]], out / "fig13_com_irf.png", [full[1], full[3]])
+    fig14_dzmp(walks, out / "fig14_dzmp.png", full)
     fig15_16_angles(walks[3], out / "fig15_hip_yaw.png", out / "fig16_angles.png")
     path = out / "paper.json"
     path.write_text(json.dumps({"com_height_m": config.robot.com_height_m, "cases": rows}, indent=1))

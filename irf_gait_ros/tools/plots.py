@@ -58,13 +58,17 @@ def fig11_zmp_footprints(walk: PlannedWalk, path: Path) -> None:
     _save(fig, path, dpi=110)
 
 
-def fig12_com_world(walks: list[PlannedWalk], path: Path) -> None:
-    """Fig. 12: COM trajectories in the world (irf and lip on the same footsteps), one panel per case."""
+def fig12_com_world(walks: list[PlannedWalk], path: Path, full: list | None = None) -> None:
+    """Fig. 12: COM trajectories in the world (irf and lip on the same footsteps, and irf_full's
+    plan log when ``full`` gives one per walk), one panel per case."""
     fig, axes = _grid(len(walks), 6, 5)
-    for ax, walk in zip(axes.flat, walks, strict=False):
+    for i, (ax, walk) in enumerate(zip(axes.flat, walks, strict=False)):
         draw_footprints(ax, walk)
         com, lip = walk.log.array("com"), walk.lip_log.array("com")
         ax.plot(com[:, 0], com[:, 1], "g-", lw=1.3, label=walk.model)
+        if full is not None:
+            f = full[i].array("com")
+            ax.plot(f[:, 0], f[:, 1], "b:", lw=1.2, label="irf_full")
         ax.plot(lip[:, 0], lip[:, 1], "k--", lw=1.0, label="lip")
         ax.set_aspect("equal")
         ax.set_title(_label(walk), fontsize=9)
@@ -73,13 +77,16 @@ def fig12_com_world(walks: list[PlannedWalk], path: Path) -> None:
     _save(fig, path)
 
 
-def fig13_com_irf(walks: list[PlannedWalk], path: Path) -> None:
-    """Fig. 13: lateral COM in the IRF against the arc length, irf vs lip, with the ZMP."""
+def fig13_com_irf(walks: list[PlannedWalk], path: Path, full: list | None = None) -> None:
+    """Fig. 13: lateral COM in the IRF against the arc length, irf vs lip (and irf_full), with the ZMP."""
     fig, axes = plt.subplots(len(walks), 1, figsize=(9, 3.2 * len(walks)), squeeze=False)
-    for ax, walk in zip(axes[:, 0], walks, strict=True):
+    for i, (ax, walk) in enumerate(zip(axes[:, 0], walks, strict=True)):
         com, lip, zmp = walk.log.array("com_irf"), walk.lip_log.array("com_irf"), walk.log.array("zmp_irf")
         ax.plot(zmp[:, 1], zmp[:, 0] * 100, color="0.7", lw=0.8, label="ZMP (irf)")
         ax.plot(com[:, 1], com[:, 0] * 100, "g-", lw=1.3, label=f"COM ({walk.model})")
+        if full is not None:
+            f = full[i].array("com_irf")
+            ax.plot(f[:, 1], f[:, 0] * 100, "b:", lw=1.2, label="COM (irf_full)")
         ax.plot(lip[:, 1], lip[:, 0] * 100, "k--", lw=1.0, label="COM (lip)")
         ax.set_ylabel("IRF x (right) [cm]")
         ax.set_title(_label(walk), fontsize=9)
@@ -89,13 +96,17 @@ def fig13_com_irf(walks: list[PlannedWalk], path: Path) -> None:
     _save(fig, path)
 
 
-def fig14_dzmp(walks: list[PlannedWalk], path: Path) -> None:
-    """Fig. 14: the centrifugal ZMP shift of Eq 7 along the plan, and the COM shift it causes."""
+def fig14_dzmp(walks: list[PlannedWalk], path: Path, full: list | None = None) -> None:
+    """Fig. 14: the centrifugal ZMP shift of Eq 7 along the plan, and the COM shift it causes (and
+    irf_full's COM shift from lip, when ``full`` is given)."""
     fig, axes = _grid(len(walks), 6, 3.4)
-    for ax, walk in zip(axes.flat, walks, strict=False):
+    for i, (ax, walk) in enumerate(zip(axes.flat, walks, strict=False)):
         t = walk.log.array("t")
         ax.plot(t, walk.log.array("dzmp") * 100, "m-", lw=1.2, label="dzmp (Eq 7)")
         ax.plot(t, com_shift(walk) * 100, "g-", lw=1.0, label="COM shift irf - lip")
+        if full is not None:
+            shift = full[i].array("com_irf")[:, 0] - walk.lip_log.array("com_irf")[:, 0]
+            ax.plot(t, shift * 100, "b:", lw=1.0, label="COM shift irf_full - lip")
         ax.set_xlabel("t [s]")
         ax.set_ylabel("[cm]")
         ax.set_title(_label(walk), fontsize=9)

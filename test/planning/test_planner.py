@@ -30,12 +30,12 @@ def _run(model: str, config=CONFIG, **gait):
 
 @pytest.fixture(scope="module")
 def fast_plans():
-    return {model: _run(model) for model in ("irf", "lip", "world")}
+    return {model: _run(model) for model in ("irf", "irf_full", "lip", "world")}
 
 
 @pytest.fixture(scope="module")
 def paper_plans():
-    return {model: _run(model, PAPER) for model in ("irf", "lip")}
+    return {model: _run(model, PAPER) for model in ("irf", "irf_full", "lip", "world")}
 
 
 def _world_lip_residual(log, omega: float, mask, planner=None) -> float:
@@ -53,7 +53,7 @@ def _world_lip_residual(log, omega: float, mask, planner=None) -> float:
     return float(np.sqrt(np.mean(res[mask] ** 2)))
 
 
-@pytest.mark.parametrize("model", ["irf", "lip", "world"])
+@pytest.mark.parametrize("model", ["irf", "irf_full", "lip", "world"])
 def test_zmp_inside_the_support_polygon_at_every_sample(fast_plans, model) -> None:
     planner, log = fast_plans[model]
     fs = planner.footsteps
@@ -65,7 +65,7 @@ def test_zmp_inside_the_support_polygon_at_every_sample(fast_plans, model) -> No
     assert worst >= margin - 1e-5, worst
 
 
-@pytest.mark.parametrize("model", ["irf", "lip", "world"])
+@pytest.mark.parametrize("model", ["irf", "irf_full", "lip", "world"])
 def test_com_stays_bounded_and_comes_to_rest(fast_plans, model) -> None:
     planner, log = fast_plans[model]
     com_irf, com_vel = log.array("com_irf"), log.array("com_vel")
@@ -156,3 +156,27 @@ def test_failed_qp_mid_walk_falls_back_to_the_shifted_previous_solution() -> Non
     out = planner.cycle()
     assert "no solution" in out.fallback
     assert planner.fallbacks == 1
+
+
+def test_irf_full_obeys_the_world_lip_as_well_as_the_world_model(fast_plans, paper_plans) -> None:
+    """The full rotating-frame terms close the gap Eq 6 leaves: mapped to the world, an irf_full
+    plan satisfies the point-mass LIP to within 2 mm RMS over the steady steps at 2 km/h on
+    r 0.67 m (irf: ~1 cm), on the paper's LIP and with the legs' shift alike."""
+    for plans in (paper_plans, fast_plans):
+        planner, log = plans["irf_full"]
+        t = log.array("t")
+        steady = (t > planner.footsteps.swings[0].t_end) & (t < planner.footsteps.swings[-1].t_start)
+        omega = CONFIG.robot.omega
+        full = _world_lip_residual(log, omega, steady, planner)
+        irf = _world_lip_residual(plans["irf"][1], omega, steady, plans["irf"][0])
+        world = _world_lip_residual(plans["world"][1], omega, steady, plans["world"][0])
+        assert full <= 0.002 and full < 0.25 * irf, (full, irf)
+        assert full < world + 0.0005, (full, world)
+
+
+def test_straight_irf_full_is_lip() -> None:
+    """No curvature, no rotating-frame term: irf_full plans what lip plans, to the solver's bits."""
+    _, full = _run("irf_full", radius_m=math.inf, steps=6)
+    _, lip = _run("lip", radius_m=math.inf, steps=6)
+    for name in ("com", "com_vel", "zmp", "com_irf", "zmp_irf"):
+        assert np.max(np.abs(full.array(name) - lip.array(name))) < 1e-9, name
