@@ -58,3 +58,28 @@ def zmp_errors(zmp_ref_irf: FloatArray, zmp_meas_irf: FloatArray, mask: NDArray[
         "zmp_err_forward_rms_m": float(np.sqrt(np.mean(err[:, 1] ** 2))),
         "zmp_err_lateral_mean_m": float(np.mean(err[:, 0])),
     }
+
+
+def world_lip_residual(
+    com: FloatArray, zmp: FloatArray, t: FloatArray, legs_world: FloatArray, config: Config, mask=None
+) -> float:
+    """RMS (m) over the samples of ``mask`` (all by default) of ``(zmp + d) - (com - comddot /
+    omega^2)`` in the world: zero
+    for a plan that obeys the point-mass LIP whose pendulum point is the ZMP shifted by the legs'
+    momentum ``d`` (``planning/momentum.py``; zeros for the paper's LIP). ``com``, ``zmp`` (n, 2)
+    world, m, at times ``t`` (s) of the walk's timeline, a whole walk's consecutive samples;
+    ``legs_world`` (timeline, 2), m.
+
+    The COM's acceleration is its central difference, which at ``t_k`` spans control periods
+    ``k - 1`` and ``k``: it sees the mean of their shifts."""
+    dt, omega = config.mpc.control_period_s, config.robot.omega
+    acc = np.gradient(np.gradient(np.asarray(com, float), dt, axis=0), dt, axis=0)
+    k = np.round(np.asarray(t, float) / dt).astype(int)
+    legs = np.asarray(legs_world, float)
+    shift = 0.5 * (legs[np.clip(k - 1, 0, len(legs) - 1)] + legs[np.clip(k, 0, len(legs) - 1)])
+    residual = np.linalg.norm(
+        np.asarray(zmp, float) + shift - (np.asarray(com, float) - acc / omega**2), axis=1
+    )
+    if mask is not None:
+        residual = residual[mask]
+    return float(np.sqrt(np.mean(residual**2)))

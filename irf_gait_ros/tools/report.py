@@ -12,8 +12,10 @@ from numpy.typing import NDArray
 
 from irf_gait_ros.config import Config
 from irf_gait_ros.planning.footsteps import FootstepPlan
+from irf_gait_ros.planning.momentum import MomentumShift, leg_momentum_shift
 from irf_gait_ros.planning.planner import PlanLog, TurningWalkPlanner, support_names
 from irf_gait_ros.planning.request import WalkRequest
+from irf_gait_ros.tools.metrics import world_lip_residual
 
 FloatArray = NDArray[np.float64]
 
@@ -103,7 +105,21 @@ def summary(walk: PlannedWalk) -> dict[str, Any]:
         * abs(gait.curvature),
         "duration_s": walk.footsteps.duration_s,
         "mpc_fallbacks": sum(1 for r in walk.log.rows if r.fallback),
+        "world_lip_residual_rms_m": plan_residual(walk),
+        "mpc_solve_ms_p99": float(np.percentile(walk.log.array("solve_s"), 99) * 1e3),
     }
+
+
+def plan_residual(walk: PlannedWalk) -> float:
+    """The plan's world-frame LIP residual over the steady steps (``metrics.world_lip_residual``)."""
+    config, mask = walk.config, steady_mask(walk)
+    if config.mpc.leg_momentum:
+        legs = leg_momentum_shift(walk.footsteps, config).world
+    else:
+        legs = MomentumShift.none(walk.footsteps.support.size).world
+    log = walk.log
+    com, zmp, t = log.array("com"), log.array("zmp"), log.array("t")
+    return world_lip_residual(com, zmp, t, legs, config, mask)
 
 
 def plan_json(walk: PlannedWalk) -> dict[str, Any]:

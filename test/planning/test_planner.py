@@ -12,6 +12,7 @@ from irf_gait_ros.planning.azr import halfplanes, signed_distance_inside
 from irf_gait_ros.planning.mpc import AxisMpc, Horizon, Weights
 from irf_gait_ros.planning.planner import TurningWalkPlanner
 from irf_gait_ros.planning.request import WalkRequest
+from irf_gait_ros.tools.metrics import world_lip_residual
 
 CONFIG = load_config()
 # The paper's own model: the plain LIP of Eqs 5-6, without the legs' momentum (planning/momentum.py).
@@ -38,19 +39,11 @@ def paper_plans():
     return {model: _run(model, PAPER) for model in ("irf", "irf_full", "lip", "world")}
 
 
-def _world_lip_residual(log, omega: float, mask, planner=None) -> float:
-    """RMS (m) of (zmp + d) - (com - comddot / omega^2) in the world: 0 for an exact LIP whose
-    pendulum point is shifted by the legs' momentum ``d`` of the plan (``planning/momentum.py``)."""
-    com, zmp, dt = log.array("com"), log.array("zmp"), CONFIG.mpc.control_period_s
-    acc = np.gradient(np.gradient(com, dt, axis=0), dt, axis=0)
-    shift = np.zeros_like(zmp)
-    if planner is not None:
-        # The row at t_k is where period k-1 (shift d_{k-1}) meets period k (d_k): the central
-        # difference of the COM sees their mean.
-        k, legs = np.round(log.array("t") / dt).astype(int), planner.impl.momentum.world
-        shift = 0.5 * (legs[np.clip(k - 1, 0, None)] + legs[np.minimum(k, len(legs) - 1)])
-    res = np.linalg.norm(zmp + shift - (com - acc / omega**2), axis=1)
-    return float(np.sqrt(np.mean(res[mask] ** 2)))
+def _world_lip_residual(log, omega: float, mask, planner) -> float:
+    """``metrics.world_lip_residual`` of a plan over ``mask``: 0 for an exact LIP whose pendulum
+    point is the ZMP shifted by the plan's legs' momentum (``planning/momentum.py``)."""
+    com, zmp, t = log.array("com"), log.array("zmp"), log.array("t")
+    return world_lip_residual(com, zmp, t, planner.impl.momentum.world, planner.config, mask)
 
 
 @pytest.mark.parametrize("model", ["irf", "irf_full", "lip", "world"])
