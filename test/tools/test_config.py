@@ -42,7 +42,7 @@ def _copy_with(tmp_path: Path, section: str, key: str, value: object) -> Path:
     [
         ("robot", "mass_kg", -3.0, "robot.mass_kg must be > 0.0 kg, got -3.0"),
         ("robot", "com_height_m", "tall", "robot.com_height_m must be a number, got 'tall'"),
-        ("gait", "model", "bogus", "gait.model must be one of irf, lip, world, got 'bogus'"),
+        ("gait", "model", "bogus", "gait.model must be one of irf, irf_full, lip, world, got 'bogus'"),
         ("gait", "steps", 2.5, "gait.steps must be a whole number, got 2.5"),
         ("mpc", "horizon_s", float("nan"), "mpc.horizon_s must be a number, got NaN"),
         ("mpc", "extra_knob", 1, "mpc: unknown setting(s) extra_knob"),
