@@ -11,7 +11,10 @@ every ``resend_period_s`` of wall time (a planner that starts later still gets t
 Real-time mode: a wall timer steps the physics every control period with the latest command.
 
 A command is a joint-impedance command (sensor_msgs/JointState): per joint the target angle, velocity
-and feedforward torque, run by the simulated joint servos at every physics step. It publishes what
+and feedforward torque, run by the simulated joint servos at every physics step. The bridge guards
+the robot as a hardware interface does (``robot/limits.py``): a command past a joint's position,
+velocity or effort limit by more than a small tolerance, not finite, or naming an unknown joint is
+refused whole (a warning at most once a second), and the last valid command is kept. It publishes what
 the robot's hardware measures, with the sensors' noise (``sim.yaml``): the encoders on
 ``joint_states``, the pelvis IMU (orientation, body-frame rate, specific force) on ``imu``, each
 foot's F/T wrench on ``foot_wrench/<side>`` in the sole's own frame (``<side>_sole``: moment about
@@ -40,6 +43,7 @@ from irf_gait_ros.config import load_config
 from irf_gait_ros.errors import ConfigError
 from irf_gait_ros.robot.description import SIDES, actuated_joint_names, sole_frame
 from irf_gait_ros.robot.interface import JointCommand
+from irf_gait_ros.robot.limits import JointLimits
 from irf_gait_ros.ros.common import RELIABLE, imu_of, imu_reading_msg, point, stamp_of, vector, wrench
 from irf_gait_ros.ros.node_main import spin_main
 from irf_gait_ros.ros.params import declare_config, describe, read_config
@@ -74,6 +78,8 @@ class BridgeNode(Node):
         self.target_velocities = np.zeros_like(self.targets)
         self.efforts = np.zeros_like(self.targets)
         self.index = {name: i for i, name in enumerate(self.names)}
+        self.limits = JointLimits.of(self.config)
+        self.refused = 0  # joint_commands refused (past a limit, not finite, malformed)
         if self.mode == "lockstep":  # the bridge is the clock: its stamps are its sim time
             self.pub_clock = self.create_publisher(ClockMsg, "/clock", 10)
         self.pub_joints = self.create_publisher(JointState, "joint_states", RELIABLE)
@@ -108,25 +114,53 @@ class BridgeNode(Node):
     def on_command(self, msg: JointState) -> None:
         """Position (rad) and, when given, velocity (rad/s) and feedforward effort (N m) per joint.
 
-        A joint with a non-finite value keeps its previous command; velocity and effort are optional
-        (empty: zero), as in sensor_msgs/JointState.
+        Joints not named keep their command; velocity and effort are optional (empty: zero), as in
+        sensor_msgs/JointState. A refused command changes nothing (``_refusal``).
         """
-        n = len(msg.name)
-        if len(msg.position) != n or len(msg.velocity) not in (0, n) or len(msg.effort) not in (0, n):
-            self.get_logger().warn("joint_commands: names, positions, velocities, efforts differ in length")
+        refused = self._refusal(msg)
+        if refused:
+            # The hardware keeps its last valid command (and, in lock-step, time goes on with it).
+            self.get_logger().warn(f"joint_commands refused: {refused}", throttle_duration_sec=1.0)
+            self.refused += 1
+            if self.sample is not None and self.mode == "lockstep":
+                self.step_once()
             return
-        velocities = msg.velocity if len(msg.velocity) else [0.0] * n
-        efforts = msg.effort if len(msg.effort) else [0.0] * n
-        for name, position, velocity, effort in zip(msg.name, msg.position, velocities, efforts, strict=True):
-            i = self.index.get(name)
-            if i is not None and all(math.isfinite(v) for v in (position, velocity, effort)):
-                self.targets[i], self.target_velocities[i], self.efforts[i] = position, velocity, effort
         if self.sample is None:  # the first command: the robot is placed in it and settles
             self.sample = self.robot.place_and_settle(self._command())
             self.wall_start = time.perf_counter()
             self.publish(self.sample)
         elif self.mode == "lockstep":
             self.step_once()
+
+    def _refusal(self, msg: JointState) -> str:
+        """Take ``msg`` as the held command, clamped into the joints' limits (``robot/limits.py``),
+        or return why it is refused: lengths that differ, an unknown joint, a value that is not
+        finite or past a limit by more than the tolerance."""
+        n = len(msg.name)
+        if len(msg.position) != n or len(msg.velocity) not in (0, n) or len(msg.effort) not in (0, n):
+            return "names, positions, velocities, efforts differ in length"
+        unknown = [name for name in msg.name if name not in self.index]
+        if unknown:
+            return f"unknown joint {unknown[0]!r}"
+        positions, velocities, efforts = (
+            self.targets.copy(),
+            self.target_velocities.copy(),
+            self.efforts.copy(),
+        )
+        for k, name in enumerate(msg.name):
+            i = self.index[name]
+            positions[i] = msg.position[k]
+            velocities[i] = msg.velocity[k] if len(msg.velocity) else 0.0
+            efforts[i] = msg.effort[k] if len(msg.effort) else 0.0
+        guarded, reason = self.limits.guard(JointCommand(positions, velocities, efforts))
+        if guarded is None:
+            return reason
+        self.targets, self.target_velocities, self.efforts = (
+            guarded.positions,
+            guarded.velocities,
+            guarded.efforts,
+        )
+        return ""
 
     def step_once(self) -> None:
         self._apply()
