@@ -92,14 +92,17 @@ def test_shift_along_the_plan_is_v2h_over_gr(paper_plans) -> None:
     assert np.mean(log.array("dzmp")[steady]) == pytest.approx(expected, rel=0.1)
 
 
-def test_irf_plan_obeys_the_world_lip_far_better_than_lip(fast_plans) -> None:
-    planner, log = fast_plans["irf"]
+def _steady_residuals(plans) -> dict[str, float]:
+    """Each plan's world-frame LIP residual over the steady steps of the irf plan's walk."""
+    planner, log = plans["irf"]
     t = log.array("t")
     steady = (t > planner.footsteps.swings[0].t_end) & (t < planner.footsteps.swings[-1].t_start)
-    omega = CONFIG.robot.omega
-    irf = _world_lip_residual(log, omega, steady, planner)
-    lip = _world_lip_residual(fast_plans["lip"][1], omega, steady, fast_plans["lip"][0])
-    world = _world_lip_residual(fast_plans["world"][1], omega, steady, fast_plans["world"][0])
+    return {m: _world_lip_residual(lg, CONFIG.robot.omega, steady, p) for m, (p, lg) in plans.items()}
+
+
+def test_irf_plan_obeys_the_world_lip_far_better_than_lip(fast_plans) -> None:
+    residual = _steady_residuals(fast_plans)
+    irf, lip, world = residual["irf"], residual["lip"], residual["world"]
     assert lip > 0.02  # the ignored shift, ~ v^2 h / (g r) = 3.7 cm
     assert irf < 0.35 * lip
     assert world < 0.1 * lip  # the point-mass model in the world is exact
@@ -156,13 +159,8 @@ def test_irf_full_obeys_the_world_lip_as_well_as_the_world_model(fast_plans, pap
     plan satisfies the point-mass LIP to within 2 mm RMS over the steady steps at 2 km/h on
     r 0.67 m (irf: ~1 cm), on the paper's LIP and with the legs' shift alike."""
     for plans in (paper_plans, fast_plans):
-        planner, log = plans["irf_full"]
-        t = log.array("t")
-        steady = (t > planner.footsteps.swings[0].t_end) & (t < planner.footsteps.swings[-1].t_start)
-        omega = CONFIG.robot.omega
-        full = _world_lip_residual(log, omega, steady, planner)
-        irf = _world_lip_residual(plans["irf"][1], omega, steady, plans["irf"][0])
-        world = _world_lip_residual(plans["world"][1], omega, steady, plans["world"][0])
+        residual = _steady_residuals(plans)
+        full, irf, world = residual["irf_full"], residual["irf"], residual["world"]
         assert full <= 0.002 and full < 0.25 * irf, (full, irf)
         assert full < world + 0.0005, (full, world)
 
