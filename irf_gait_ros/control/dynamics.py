@@ -50,6 +50,24 @@ def support_shares(zmp: FloatArray, soles: SoleTargets, stance: str | None) -> d
     return {"left": 1.0 - share_right, "right": share_right}
 
 
+def sole_points(
+    zmp: FloatArray, soles: SoleTargets, shares: dict[str, float], sole_half_size_m: tuple[float, float]
+) -> dict[str, FloatArray]:
+    """Each foot's point nearest ``zmp`` on its sole, as an offset (world xy, m) from the sole centre:
+    the ZMP's offset from the point of the sole segment it projects on (by ``shares``), clipped into
+    the sole's half length and width."""
+    zmp = np.asarray(zmp, float)
+    left, right = soles["left"][0], soles["right"][0]
+    base = left[:2] + shares["right"] * (right[:2] - left[:2])
+    half = np.asarray(sole_half_size_m, float)
+    out = {}
+    for side, (_, yaw) in soles.items():
+        c, s = math.cos(yaw), math.sin(yaw)
+        rot = np.array([[c, -s], [s, c]])
+        out[side] = rot @ np.clip(rot.T @ (zmp - base), -half, half)
+    return out
+
+
 def reference_wrenches(
     mass_kg: float,
     gravity_mps2: float,
@@ -61,17 +79,10 @@ def reference_wrenches(
 ) -> dict[str, FloatArray]:
     """Step 1 of the module docstring: each foot's share of ``m (g + cddot)``, at its point nearest p."""
     total = mass_kg * np.array([com_acc[0], com_acc[1], gravity_mps2])
-    zmp = np.asarray(zmp, float)
-    left, right = soles["left"][0], soles["right"][0]
-    # The point of the sole segment the ZMP projects on; each foot carries the ZMP's offset from it.
-    base = left[:2] + shares["right"] * (right[:2] - left[:2])
-    half = np.asarray(sole_half_size_m, float)
+    points = sole_points(zmp, soles, shares, sole_half_size_m)
     out = {}
-    for side, (centre, yaw) in soles.items():
-        c, s = math.cos(yaw), math.sin(yaw)
-        rot = np.array([[c, -s], [s, c]])
-        local = np.clip(rot.T @ (zmp - base), -half, half)
-        arm = np.array([*(rot @ local), -centre[2]])  # from the sole centre to the point on the ground
+    for side, (centre, _) in soles.items():
+        arm = np.array([*points[side], -centre[2]])  # from the sole centre to the point on the ground
         force = shares[side] * total
         out[side] = np.concatenate([force, pin.skew(arm) @ force])  # arm x force; np.cross is slow here
     return out

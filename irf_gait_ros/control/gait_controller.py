@@ -171,7 +171,8 @@ class GaitController:
             stance_side(out.support),
         )
         force = stabilized.force if self.stabilizer.enabled and placed is not None else None
-        cop_errors = self._cop_errors(m, planned, stabilized) if self.stabilizer.enabled else None
+        damping = self.stabilizer.enabled and self.config.control.foot_damping_rad_per_nms > 0.0
+        cop_errors = self._cop_errors(m, planned, stabilized) if damping else None
         command = self.whole_body.finish(prepared.pending, m.pelvis, m.com_velocity, force, cop_errors)
         return ControlCycle(command, planned, stabilized)
 

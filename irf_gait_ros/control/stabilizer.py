@@ -40,7 +40,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from irf_gait_ros.config import Config
-from irf_gait_ros.control.dynamics import SoleTargets, support_shares
+from irf_gait_ros.control.dynamics import SoleTargets, sole_points, support_shares
 
 FloatArray = NDArray[np.float64]
 
@@ -68,22 +68,12 @@ def split_zmp(
 ) -> tuple[dict[str, float], dict[str, FloatArray], FloatArray]:
     """Shares, each loaded foot's CoP clipped into its sole (``half_size_m``: half length, width),
     and the ZMP those CoPs make (world xy, m)."""
-    zmp = np.asarray(zmp, float)
     shares = support_shares(zmp, soles, stance)
-    left, right = soles["left"][0][:2], soles["right"][0][:2]
-    base = left + shares["right"] * (right - left)
-    half = np.asarray(half_size_m, float)
-    cops: dict[str, FloatArray] = {}
-    total = np.zeros(2)
-    for side, (centre, yaw) in soles.items():
-        if shares[side] <= 0.0:
-            continue
-        c, s = math.cos(yaw), math.sin(yaw)
-        rot = np.array([[c, -s], [s, c]])
-        target = np.asarray(centre, float)[:2] + (zmp - base)
-        local = np.clip(rot.T @ (target - np.asarray(centre, float)[:2]), -half, half)
-        cops[side] = np.asarray(centre, float)[:2] + rot @ local
-        total += shares[side] * cops[side]
+    points = sole_points(zmp, soles, shares, half_size_m)  # the feedforward's points, clipped the same
+    cops = {
+        side: np.asarray(soles[side][0], float)[:2] + points[side] for side in soles if shares[side] > 0.0
+    }
+    total = sum((shares[side] * cop for side, cop in cops.items()), np.zeros(2))
     return shares, cops, total
 
 
