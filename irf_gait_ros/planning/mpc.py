@@ -169,6 +169,48 @@ class Weights:
     zmp_reference: float
 
 
+class _AxisTerms:
+    """One axis' condensed LIP over the horizon: its prediction rows, the Eq 16 cost's Hessian and
+    gradient, and Eq 14's stability row, shared by the IRF axes and the world model's two axes."""
+
+    def __init__(self, omega: float, horizon: Horizon, weights: Weights) -> None:
+        self.omega = omega
+        self.pred = _Prediction(omega, horizon)
+        self.coef, self.c_p0, self.w_d = _stability_terms(omega, horizon)
+        w_sample = horizon.h  # sample j (1..N) is weighted by the interval before it
+        self.Phic, self.Gc, self.Psic = self.pred.row(0)
+        self.Phiv, self.Gv, self.Psiv = self.pred.row(1)
+        self.Phip, self.Gp, _ = self.pred.row(2)
+        self.Qv = weights.com_velocity * w_sample
+        self.Qp = weights.zmp_reference * w_sample
+        self.H = 2.0 * (
+            self.Gv.T @ (self.Qv[:, None] * self.Gv)
+            + self.Gp.T @ (self.Qp[:, None] * self.Gp)
+            + np.diag(weights.zmp_velocity * horizon.h)
+        )
+
+    def gradient(
+        self, s0: FloatArray, shift: FloatArray, vel_ref: FloatArray, zmp_ref: FloatArray
+    ) -> FloatArray:
+        """The cost's linear term from the state ``(c, cdot, p)`` and the references (N,)."""
+        free_v = self.Phiv @ s0 + self.Psiv @ shift - vel_ref
+        free_p = self.Phip @ s0 - zmp_ref
+        return 2.0 * (self.Gv.T @ (self.Qv * free_v) + self.Gp.T @ (self.Qp * free_p))
+
+    def stability_rhs(self, s0: FloatArray, shift: FloatArray, tail: float) -> float:
+        """Eq 14's right-hand side: ``x_u - p0 c_p0 - w_d . d - tail`` (``coef . u`` equals it)."""
+        x_u = s0[0] + s0[1] / self.omega
+        return float(x_u - s0[2] * self.c_p0 - self.w_d @ shift - tail)
+
+    def trajectory(
+        self, s0: FloatArray, u: FloatArray, shift: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The predicted COM, COM velocity and ZMP at samples 1..N for inputs ``u``."""
+        com = self.Phic @ s0 + self.Gc @ u + self.Psic @ shift
+        com_vel = self.Phiv @ s0 + self.Gv @ u + self.Psiv @ shift
+        return com, com_vel, s0[2] + self.Gp @ u
+
+
 class AxisMpc:
     """One IRF axis: ``N`` ZMP velocities, ``N`` box rows on the ZMP, one stability row (Eq 14)."""
 
@@ -177,21 +219,10 @@ class AxisMpc:
     ) -> None:
         self.omega, self.horizon, self.name = omega, horizon, name
         n = horizon.h.size
-        self.pred = _Prediction(omega, horizon)
-        self.coef, self.c_p0, self.w_d = _stability_terms(omega, horizon)
-        w_sample = horizon.h  # sample j (1..N) is weighted by the interval before it
-        self.Phiv, self.Gv, self.Psiv = self.pred.row(1)
-        self.Phip, self.Gp, _ = self.pred.row(2)
-        self.Phic, self.Gc, self.Psic = self.pred.row(0)
-        self.Qv = weights.com_velocity * w_sample
-        self.Qp = weights.zmp_reference * w_sample
-        H = 2.0 * (
-            self.Gv.T @ (self.Qv[:, None] * self.Gv)
-            + self.Gp.T @ (self.Qp[:, None] * self.Gp)
-            + np.diag(weights.zmp_velocity * horizon.h)
-        )
+        self.terms = _AxisTerms(omega, horizon, weights)
+        t = self.terms
         self.qp = _make_qp(n, 1, n, eps_abs, max_iter)
-        self.qp.init(H, np.zeros(n), self.coef[None, :], np.zeros(1), self.Gp, -np.ones(n), np.ones(n))
+        self.qp.init(t.H, np.zeros(n), t.coef[None, :], np.zeros(1), t.Gp, -np.ones(n), np.ones(n))
         _enable_warm_start(self.qp)
 
     def solve(
@@ -214,17 +245,12 @@ class AxisMpc:
             raise InvalidRequestError(f"{self.name} MPC: the state or the ZMP shift is not finite")
         if np.any(zmp_lo > zmp_hi + 1e-12):
             raise InfeasibleError(f"{self.name} MPC: the allowable ZMP region is empty")
-        free_v = self.Phiv @ s0 + self.Psiv @ shift - vel_ref
-        free_p = self.Phip @ s0 - zmp_ref
-        g = 2.0 * (self.Gv.T @ (self.Qv * free_v) + self.Gp.T @ (self.Qp * free_p))
-        x_u = s0[0] + s0[1] / self.omega
-        b = np.array([x_u - s0[2] * self.c_p0 - self.w_d @ shift - tail])
+        t = self.terms
+        g = t.gradient(s0, shift, vel_ref, zmp_ref)
+        b = np.array([t.stability_rhs(s0, shift, tail)])
         self.qp.update(g=g, b=b, l=zmp_lo - s0[2], u=zmp_hi - s0[2])
         u, elapsed, iters = _solve(self.qp, f"{self.name} MPC")
-        com = self.Phic @ s0 + self.Gc @ u + self.Psic @ shift
-        com_vel = free_v + vel_ref + self.Gv @ u
-        zmp = s0[2] + self.Gp @ u
-        return MpcSolution(u, com, com_vel, zmp, elapsed, iters)
+        return MpcSolution(u, *t.trajectory(s0, u, shift), elapsed, iters)
 
 
 class WorldMpc:
@@ -232,7 +258,7 @@ class WorldMpc:
 
     Variables ``[u_X (N), u_Y (N)]``; ``K`` two-sided rows per sample (``lower <= n . p <= upper``),
     whose normals rotate with the walk, so the constraint matrix is new every cycle (its sparsity
-    pattern is not: a dense block of ``K N`` rows).
+    pattern is not: a dense block of ``K N`` rows). Each axis is the IRF axes' LIP (``_AxisTerms``).
     """
 
     def __init__(
@@ -246,24 +272,13 @@ class WorldMpc:
     ) -> None:
         self.omega, self.horizon, self.K = omega, horizon, rows_per_sample
         n = horizon.h.size
-        self.pred = _Prediction(omega, horizon)
-        self.coef, self.c_p0, self.w_d = _stability_terms(omega, horizon)
-        self.Phic, self.Gc, self.Psic = self.pred.row(0)
-        self.Phiv, self.Gv, self.Psiv = self.pred.row(1)
-        self.Phip, self.Gp, _ = self.pred.row(2)
-        self.Qv = weights.com_velocity * horizon.h
-        self.Qp = weights.zmp_reference * horizon.h
-        Hax = 2.0 * (
-            self.Gv.T @ (self.Qv[:, None] * self.Gv)
-            + self.Gp.T @ (self.Qp[:, None] * self.Gp)
-            + np.diag(weights.zmp_velocity * horizon.h)
-        )
+        self.terms = _AxisTerms(omega, horizon, weights)
         self.H = np.zeros((2 * n, 2 * n))
-        self.H[:n, :n] = Hax
-        self.H[n:, n:] = Hax
+        self.H[:n, :n] = self.terms.H
+        self.H[n:, n:] = self.terms.H
         A = np.zeros((2, 2 * n))
-        A[0, :n] = self.coef
-        A[1, n:] = self.coef
+        A[0, :n] = self.terms.coef
+        A[1, n:] = self.terms.coef
         self.A = A
         self.n = n
         self.qp = _make_qp(2 * n, 2, n * rows_per_sample, eps_abs, max_iter)
@@ -299,38 +314,18 @@ class WorldMpc:
         s = np.asarray(state, float)
         if not np.all(np.isfinite(s)) or not np.all(np.isfinite(shift)):
             raise InvalidRequestError("world MPC: the state or the ZMP shift is not finite")
-        n = self.n
-        g = np.zeros(2 * n)
-        b = np.zeros(2)
-        p_free = np.zeros((n, 2))
-        for axis in range(2):
-            free_v = self.Phiv @ s[axis] + self.Psiv @ shift[:, axis] - vel_ref[:, axis]
-            free_p = self.Phip @ s[axis] - zmp_ref[:, axis]
-            g[axis * n : (axis + 1) * n] = 2.0 * (
-                self.Gv.T @ (self.Qv * free_v) + self.Gp.T @ (self.Qp * free_p)
-            )
-            b[axis] = (
-                s[axis, 0]
-                + s[axis, 1] / self.omega
-                - s[axis, 2] * self.c_p0
-                - self.w_d @ shift[:, axis]
-                - tail[axis]
-            )
-            p_free[:, axis] = s[axis, 2]
-        # Row (j, k): n_jk . (p_free_j + [Gp_j u_X, Gp_j u_Y]) <= o_jk.
+        n, t = self.n, self.terms
+        g = np.concatenate([t.gradient(s[a], shift[:, a], vel_ref[:, a], zmp_ref[:, a]) for a in range(2)])
+        b = np.array([t.stability_rhs(s[a], shift[:, a], tail[a]) for a in range(2)])
+        # Row (j, k): lower_jk <= n_jk . (p0 + [Gp_j u_X, Gp_j u_Y]) <= upper_jk.
         C = np.concatenate(
-            [normals[:, :, 0, None] * self.Gp[:, None, :], normals[:, :, 1, None] * self.Gp[:, None, :]],
+            [normals[:, :, 0, None] * t.Gp[:, None, :], normals[:, :, 1, None] * t.Gp[:, None, :]],
             axis=2,
         ).reshape(n * self.K, 2 * n)
-        free = np.einsum("jkd,jd->jk", normals, p_free)
+        free = normals @ s[:, 2]  # n_jk . p0
         self.qp.update(g=g, b=b, C=C, l=(lower - free).reshape(-1), u=(upper - free).reshape(-1))
         u, elapsed, iters = _solve(self.qp, "world MPC")
         uu = np.stack([u[:n], u[n:]], axis=1)
-        com = np.stack(
-            [self.Phic @ s[a] + self.Gc @ uu[:, a] + self.Psic @ shift[:, a] for a in range(2)], axis=1
-        )
-        com_vel = np.stack(
-            [self.Phiv @ s[a] + self.Gv @ uu[:, a] + self.Psiv @ shift[:, a] for a in range(2)], axis=1
-        )
-        zmp = np.stack([s[a, 2] + self.Gp @ uu[:, a] for a in range(2)], axis=1)
+        axes = [t.trajectory(s[a], uu[:, a], shift[:, a]) for a in range(2)]
+        com, com_vel, zmp = (np.stack([axis[k] for axis in axes], axis=1) for k in range(3))
         return MpcSolution(uu, com, com_vel, zmp, elapsed, iters)
