@@ -12,7 +12,6 @@ from numpy.typing import NDArray
 
 from irf_gait_ros.config import Config
 from irf_gait_ros.planning.footsteps import FootstepPlan
-from irf_gait_ros.planning.momentum import MomentumShift, leg_momentum_shift
 from irf_gait_ros.planning.planner import PlanLog, TurningWalkPlanner, support_names
 from irf_gait_ros.planning.request import WalkRequest
 from irf_gait_ros.tools.metrics import world_lip_residual
@@ -29,6 +28,7 @@ class PlannedWalk:
     footsteps: FootstepPlan
     log: PlanLog
     lip_log: PlanLog
+    legs_world: FloatArray  # the legs' ZMP shift the plan was made with (world, m; momentum.py)
 
     @cached_property
     def feet(self) -> dict[str, FloatArray]:
@@ -54,7 +54,7 @@ def plan_walk(request: WalkRequest, config: Config) -> PlannedWalk:
     log = planner.run()
     lip = request.replace(model="lip")
     lip_log = log if request.model == "lip" else TurningWalkPlanner(config, lip, planner.footsteps).run()
-    return PlannedWalk(config, request, planner.footsteps, log, lip_log)
+    return PlannedWalk(config, request, planner.footsteps, log, lip_log, planner.impl.momentum.world)
 
 
 def steady_mask(walk: PlannedWalk) -> NDArray[np.bool_]:
@@ -112,14 +112,9 @@ def summary(walk: PlannedWalk) -> dict[str, Any]:
 
 def plan_residual(walk: PlannedWalk) -> float:
     """The plan's world-frame LIP residual over the steady steps (``metrics.world_lip_residual``)."""
-    config, mask = walk.config, steady_mask(walk)
-    if config.mpc.leg_momentum:
-        legs = leg_momentum_shift(walk.footsteps, config).world
-    else:
-        legs = MomentumShift.none(walk.footsteps.support.size).world
     log = walk.log
     com, zmp, t = log.array("com"), log.array("zmp"), log.array("t")
-    return world_lip_residual(com, zmp, t, legs, config, mask)
+    return world_lip_residual(com, zmp, t, walk.legs_world, walk.config, steady_mask(walk))
 
 
 def plan_json(walk: PlannedWalk) -> dict[str, Any]:
