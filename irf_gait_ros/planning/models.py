@@ -78,8 +78,6 @@ class PlanModel(ABC):
         self.state_world = np.zeros((2, 3))
         self.state_world[:, 0] = start
         self.state_world[:, 2] = start
-        self.legs_now: FloatArray = np.zeros(2)
-        self.legs_world_now: FloatArray = np.zeros(2)
         # The legs' angular momentum as a known ZMP shift (momentum.py), when the config asks for it.
         if setup.config.mpc.leg_momentum:
             self.momentum = leg_momentum_shift(setup.footsteps, setup.config)
@@ -155,9 +153,22 @@ class _IrfAxesModel(PlanModel):
     def tail_drift(self, tail: NDArray[np.intp]) -> FloatArray:
         """The lateral shift over the anticipative tail (m), at the reference speed."""
 
-    def forward_drift(self, state_irf: FloatArray, now: bool) -> FloatArray:
-        """The forward ZMP shift (m) per horizon interval, or now (``now``): none in Eq 6."""
-        return np.zeros(()) if now else np.zeros(self.setup.horizon.h.size)
+    def lateral_shift(
+        self, state_irf: FloatArray, forward: MpcSolution, legs_irf: FloatArray, legs_world: FloatArray
+    ) -> FloatArray:
+        """The lateral ZMP shift (m) per horizon interval, beside the legs' ``legs_irf`` (N, 2) that
+        the QP carries (their world form ``legs_world``): Eq 6's ``lateral_drift`` by default."""
+        return self.lateral_drift(state_irf[1], forward)
+
+    def forward_drift(
+        self, state_irf: FloatArray, legs_irf: FloatArray, legs_world: FloatArray
+    ) -> FloatArray:
+        """The forward ZMP shift (m) per horizon interval beside the legs': none in Eq 6."""
+        return np.zeros(self.setup.horizon.h.size)
+
+    def drift_now(self, state_irf: FloatArray, legs_irf: FloatArray, legs_world: FloatArray) -> FloatArray:
+        """Both axes' shifts (m) over the control period being applied, beside the legs' (2,)."""
+        return np.array([float(self.lateral_drift(state_irf[1], None)), 0.0])
 
     def remember(self, solutions: list[MpcSolution], state_irf: FloatArray) -> None:
         """The cycle's solution, for models that linearize about it (nothing to keep in Eq 6)."""
@@ -168,12 +179,14 @@ class _IrfAxesModel(PlanModel):
         fs, tail_w = self.footsteps, self.setup.tail_weights
         lateral, forward = self.axes
         sy = state_irf[1]
-        legs, over = self.momentum.irf, self.momentum_over(idx, "irf")
-        # The legs' shift of each interval, for the drift terms that need it (irf_full).
-        self.legs_now, self.legs_world_now = over, self.momentum_over(idx, "world")
+        legs, over, over_world = (
+            self.momentum.irf,
+            self.momentum_over(idx, "irf"),
+            self.momentum_over(idx, "world"),
+        )
         sol_y = forward.solve(
             sy,
-            over[:, 1] + self.forward_drift(state_irf, now=False),
+            over[:, 1] + self.forward_drift(state_irf, over, over_world),
             fs.vel_ref[idx, 1],
             fs.zmp_ref[idx, 1],
             fs.zmp_lo[idx, 1],
@@ -182,7 +195,7 @@ class _IrfAxesModel(PlanModel):
         )
         sol_x = lateral.solve(
             state_irf[0],
-            self.lateral_drift(sy, sol_y) + over[:, 0],
+            self.lateral_shift(state_irf, sol_y, over, over_world) + over[:, 0],
             np.zeros(idx.size),
             fs.zmp_ref[idx, 0],
             fs.zmp_lo[idx, 0],
@@ -196,17 +209,12 @@ class _IrfAxesModel(PlanModel):
         return np.array([s.u[j] for s in solutions])
 
     def apply(self, u: FloatArray, k: int) -> None:
-        sy = self.state_irf[1]
-        legs = self.momentum.irf[min(k, self.momentum.irf.shape[0] - 1)]
-        self.legs_now, self.legs_world_now = (
-            legs,
-            self.momentum.world[min(k, self.momentum.world.shape[0] - 1)],
-        )
-        shift = float(self.lateral_drift(sy, None)) + legs[0]
-        forward_shift = float(self.forward_drift(self.state_irf, now=True)) + legs[1]
+        k = min(k, self.momentum.irf.shape[0] - 1)
+        legs = self.momentum.irf[k]
+        shift = self.drift_now(self.state_irf, legs, self.momentum.world[k]) + legs
         advance = self.setup.advance
-        self.state_irf[0] = advance(self.state_irf[0], u[0], shift)
-        self.state_irf[1] = advance(sy, u[1], forward_shift)
+        self.state_irf[0] = advance(self.state_irf[0], u[0], shift[0])
+        self.state_irf[1] = advance(self.state_irf[1], u[1], shift[1])
 
     def view(self) -> StateView:
         s, path = self.state_irf, self.path
@@ -325,7 +333,7 @@ class IrfFullModel(IrfModel):
         )
         return lateral, forward
 
-    def _legs_in_irf(self, lateral: FloatArray, forward: FloatArray) -> FloatArray:
+    def _legs_in_irf(self, lateral: FloatArray, forward: FloatArray, legs_world: FloatArray) -> FloatArray:
         """The legs' shift (world, ``momentum.py``) as the IRF sees it at the pendulum's ZMP: the
         world point ZMP + shift in IRF coordinates, minus the ZMP's (the frame bends it).
 
@@ -334,7 +342,7 @@ class IrfFullModel(IrfModel):
         ``e_r`` and the heading there, the shifted point is at radius ``sqrt((rho + d_r)^2 + d_t^2)``
         and turned by ``atan2(d_t, rho + d_r)`` (signs as ``rho``'s), i.e. ``1 / kappa`` times that
         in arc length; straight, the shift is the IRF's as it is."""
-        legs = np.asarray(self.legs_world_now, float)
+        legs = np.asarray(legs_world, float)
         x_z, y_z = np.asarray(lateral[..., 2], float), np.asarray(forward[..., 2], float)
         alpha, kappa = self.path.heading(y_z), self.path.kappa(y_z)
         d_r = legs[..., 0] * np.sin(alpha) - legs[..., 1] * np.cos(alpha)
@@ -347,11 +355,13 @@ class IrfFullModel(IrfModel):
         dy = np.where(curved, np.arctan2(sign * d_t, sign * (rho + d_r)) / k, d_t)
         return np.stack([dx, dy], axis=-1)
 
-    def _shifts(self, lateral: FloatArray, forward: FloatArray) -> tuple[FloatArray, FloatArray]:
+    def _shifts(
+        self, lateral: FloatArray, forward: FloatArray, legs_irf: FloatArray, legs_world: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
         """``(d_x, d_y)`` of the docstring from (c, cdot, p) rows of both axes, each with the legs'
-        shift as the IRF sees it, minus the legs' shift the QPs already carry (m)."""
+        shift as the IRF sees it, minus the legs' shift the QPs already carry (``legs_irf``), m."""
         kappa = self.path.kappa(forward[..., 0])
-        legs = self._legs_in_irf(lateral, forward)
+        legs = self._legs_in_irf(lateral, forward, legs_world)
         x_z, y_z = lateral[..., 2] + legs[..., 0], forward[..., 2] + legs[..., 1]  # the pendulum point
         radius = 1.0 + kappa * lateral[..., 0]
         omega2 = self.setup.omega**2
@@ -361,26 +371,30 @@ class IrfFullModel(IrfModel):
         )
         d_y = 2.0 * kappa * lateral[..., 1] * forward[..., 1] / (radius * omega2)
         d_y = d_y + kappa * (lateral[..., 0] - x_z) * (forward[..., 0] - y_z) / radius
-        carried = np.asarray(self.legs_now, float)
+        carried = np.asarray(legs_irf, float)
         return d_x + legs[..., 0] - carried[..., 0], d_y + legs[..., 1] - carried[..., 1]
 
-    def lateral_drift(self, forward_state: FloatArray, forward: MpcSolution | None) -> FloatArray:
-        if forward is None:  # now: the current state
-            return np.asarray(self._shifts(self.state_irf[0], np.asarray(forward_state, float))[0])
-        lateral, _ = self._previous_at_intervals(self.state_irf)
+    def lateral_shift(
+        self, state_irf: FloatArray, forward: MpcSolution, legs_irf: FloatArray, legs_world: FloatArray
+    ) -> FloatArray:
+        lateral, _ = self._previous_at_intervals(state_irf)
+        sy = state_irf[1]
         rows = np.column_stack(
             [
-                np.concatenate([[forward_state[0]], forward.com[:-1]]),
-                np.concatenate([[forward_state[1]], forward.com_vel[:-1]]),
-                np.concatenate([[forward_state[2]], forward.zmp[:-1]]),
+                np.concatenate([[sy[0]], forward.com[:-1]]),
+                np.concatenate([[sy[1]], forward.com_vel[:-1]]),
+                np.concatenate([[sy[2]], forward.zmp[:-1]]),
             ]
         )
-        return self._shifts(lateral, rows)[0]
+        return self._shifts(lateral, rows, legs_irf, legs_world)[0]
 
-    def forward_drift(self, state_irf: FloatArray, now: bool) -> FloatArray:
-        if now:
-            return np.asarray(self._shifts(state_irf[0], state_irf[1])[1])
-        return self._shifts(*self._previous_at_intervals(state_irf))[1]
+    def forward_drift(
+        self, state_irf: FloatArray, legs_irf: FloatArray, legs_world: FloatArray
+    ) -> FloatArray:
+        return self._shifts(*self._previous_at_intervals(state_irf), legs_irf, legs_world)[1]
+
+    def drift_now(self, state_irf: FloatArray, legs_irf: FloatArray, legs_world: FloatArray) -> FloatArray:
+        return np.array(self._shifts(state_irf[0], state_irf[1], legs_irf, legs_world), dtype=float)
 
 
 class WorldModel(PlanModel):
