@@ -39,14 +39,13 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState
 
-from irf_gait_ros.config import load_config
 from irf_gait_ros.errors import ConfigError
 from irf_gait_ros.robot.description import SIDES, actuated_joint_names, sole_frame
 from irf_gait_ros.robot.interface import JointCommand
 from irf_gait_ros.robot.limits import JointLimits
 from irf_gait_ros.ros.common import RELIABLE, imu_of, imu_reading_msg, point, stamp_of, vector, wrench
 from irf_gait_ros.ros.node_main import spin_main
-from irf_gait_ros.ros.params import declare_config, describe, read_config
+from irf_gait_ros.ros.params import describe, node_config
 from sim_bridge.simulation import SimSample, SimulatedRobot
 
 SECTIONS = ("robot", "mpc", "sim")  # mpc: its control period is the bridge's step
@@ -58,9 +57,7 @@ class BridgeNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__("irf_sim_bridge", **kwargs)
-        defaults = load_config()
-        declare_config(self, defaults, SECTIONS)
-        self.config = read_config(self, defaults, SECTIONS)
+        self.config = node_config(self, SECTIONS)
         self.mode = self.declare_parameter(
             "mode",
             "lockstep",

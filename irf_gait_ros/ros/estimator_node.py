@@ -20,7 +20,6 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
-from irf_gait_ros.config import load_config
 from irf_gait_ros.estimation.kinematic_inertial import Estimate, KinematicInertialEstimator
 from irf_gait_ros.robot.description import SIDES, actuated_joint_names
 from irf_gait_ros.robot.interface import ImuReading, SensorReadings
@@ -34,7 +33,7 @@ from irf_gait_ros.ros.common import (
     wrench_array,
 )
 from irf_gait_ros.ros.node_main import spin_main
-from irf_gait_ros.ros.params import declare_config, describe, read_config
+from irf_gait_ros.ros.params import describe, node_config
 
 SECTIONS = ("robot", "mpc", "sim", "estimation")  # sim: the body the kinematic model is built of
 
@@ -44,9 +43,7 @@ class EstimatorNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__("irf_state_estimator", **kwargs)
-        defaults = load_config()
-        declare_config(self, defaults, SECTIONS)
-        self.config = read_config(self, defaults, SECTIONS)
+        self.config = node_config(self, SECTIONS)
         self.frame_id = self.declare_parameter("frame_id", "world").value
         self.estimator = KinematicInertialEstimator(self.config)
         self.names = actuated_joint_names()

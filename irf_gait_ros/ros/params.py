@@ -14,7 +14,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from irf_gait_ros.config import SECTIONS, Config, build_section, check_consistency, field_specs
+from irf_gait_ros.config import SECTIONS, Config, build_section, check_consistency, field_specs, load_config
 from irf_gait_ros.errors import ConfigError
 
 
@@ -39,6 +39,14 @@ def _descriptor(name: str, spec: dict[str, Any]) -> ParameterDescriptor:
             ", inf allowed" if spec.get("allow_inf") else ""
         )
     return descriptor
+
+
+def node_config(node: Node, sections: tuple[str, ...]) -> Config:
+    """A node's configuration: the ``config/`` defaults of ``sections``, declared as its parameters
+    and read back with any command-line overrides, validated."""
+    defaults = load_config()
+    declare_config(node, defaults, sections)
+    return read_config(node, defaults, sections)
 
 
 def declare_config(node: Node, config: Config, sections: tuple[str, ...]) -> None:

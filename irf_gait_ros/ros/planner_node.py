@@ -31,7 +31,6 @@ from rclpy.time import Time as RosTime
 from sensor_msgs.msg import Imu, JointState
 from visualization_msgs.msg import Marker, MarkerArray
 
-from irf_gait_ros.config import load_config
 from irf_gait_ros.control.gait_controller import ControlCycle, GaitController, Measurement
 from irf_gait_ros.errors import IrfGaitError, RequestError
 from irf_gait_ros.planning.azr import box_boundary
@@ -50,7 +49,7 @@ from irf_gait_ros.ros.common import (
     yaw_quaternion,
 )
 from irf_gait_ros.ros.node_main import spin_main
-from irf_gait_ros.ros.params import declare_config, describe, read_config
+from irf_gait_ros.ros.params import describe, node_config
 
 SECTIONS = ("robot", "gait", "mpc", "control", "sim")  # sim: the body the controller's model is built of
 CMD_VEL_STEPS = 4  # steps planned ahead per cmd_vel; the walk stops with a closing step when they stop
@@ -71,9 +70,7 @@ class PlannerNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__("irf_planner", **kwargs)
-        defaults = load_config()
-        declare_config(self, defaults, SECTIONS)
-        self.config = read_config(self, defaults, SECTIONS)
+        self.config = node_config(self, SECTIONS)
         self.com_timeout_s = _param(
             self, "com_timeout_s", 0.5, "FAULT when com_state stops this long [s]", 0.02, 10.0
         )
