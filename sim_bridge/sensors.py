@@ -22,8 +22,9 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from irf_gait_ros.robot.interface import CONTACT_FZ_N
+
 FloatArray = NDArray[np.float64]
-CONTACT_FZ_N = 10.0  # a foot carrying less than this is not in contact
 
 
 def ground_wrench(

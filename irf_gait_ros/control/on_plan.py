@@ -12,9 +12,9 @@ from numpy.typing import NDArray
 
 from irf_gait_ros.control.dynamics import SoleTargets
 from irf_gait_ros.robot.description import SIDES
+from irf_gait_ros.robot.interface import CONTACT_FZ_N
 
 FloatArray = NDArray[np.float64]
-CONTACT_FZ_N = 10.0  # a foot carrying less than this is not in contact
 
 
 def _rotation_2d(yaw: float) -> FloatArray:

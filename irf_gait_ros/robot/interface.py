@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
+CONTACT_FZ_N = 10.0  # an F/T normal force below this (N): the foot carries no load worth a CoP
 
 
 @dataclass(frozen=True)

@@ -18,11 +18,12 @@ from numpy.typing import NDArray
 
 from irf_gait_ros.config import Config
 from irf_gait_ros.control.gait_controller import ControlCycle, GaitController, Measurement, PreparedCycle
-from irf_gait_ros.control.on_plan import CONTACT_FZ_N, zmp_on_plan
+from irf_gait_ros.control.on_plan import zmp_on_plan
 from irf_gait_ros.errors import IrfGaitError
 from irf_gait_ros.estimation.kinematic_inertial import Estimate, KinematicInertialEstimator
 from irf_gait_ros.planning.footsteps import SUPPORT_NAMES, FootstepPlan
 from irf_gait_ros.planning.request import WalkRequest
+from irf_gait_ros.robot.interface import CONTACT_FZ_N
 from irf_gait_ros.tools.metrics import fall_reason, to_irf_batch, zmp_errors
 from irf_gait_ros.tools.push import Push
 from sim_bridge.physics_process import PhysicsProcess
