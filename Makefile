@@ -6,7 +6,7 @@ PYTHON3 ?= python3
 STAMP_DEPS := $(VENV)/.stamp-deps
 STAMP_MSGS := $(VENV)/.stamp-msgs
 STAMP_PKG := $(VENV)/.stamp-pkg
-MSG_SOURCES := $(wildcard msg_defs/msg/*.msg) msg_defs/CMakeLists.txt msg_defs/package.xml tools/build_msgs.sh
+MSG_SOURCES := $(shell find msg_defs -type f) tools/build_msgs.sh
 # Keep test runs private: their own DDS domain, discovery on this machine only.
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 

@@ -3,7 +3,7 @@
 <package format="3">
   <name>irf_gait_msgs</name>
   <version>0.1.0</version>
-  <description>Messages of irf_gait_ros: turn commands, COM state, gait setpoints, planner status.</description>
+  <description>Messages of irf_gait_ros: turn commands, COM state, gait setpoints, planner status; the walk action.</description>
   <maintainer email="maintainers@irf-gait.org">irf_gait_ros maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -12,6 +12,7 @@
 
   <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
+  <depend>action_msgs</depend>
 
   <exec_depend>rosidl_default_runtime</exec_depend>
   <member_of_group>rosidl_interface_packages</member_of_group>

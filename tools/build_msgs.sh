@@ -1,14 +1,13 @@
-#!/usr/bin/env bash
-# Build and install the irf_gait_msgs interface package (msg_defs/) into the venv prefix with the
-# real rosidl pipeline (ament_cmake + rosidl_generate_interfaces). See shared notes: the venv built
-# from the ros-jazzy-* wheels is a ROS install prefix, once two traps are handled:
+# Build and install the interface packages into the venv prefix with the real rosidl pipeline
+# (ament_cmake + rosidl_generate_interfaces): Jazzy's std_srvs and diagnostic_msgs (msg_defs/vendor/:
+# the registry has no Jazzy wheel of them), then irf_gait_msgs (msg_defs/). See shared notes: the
+# venv built from the ros-jazzy-* wheels is a ROS install prefix, once two traps are handled:
 #  1. the wheels' CMake export files name the include dirs of the machine that built them; they are
 #     rewritten to this interpreter's Python and numpy include dirs (idempotent);
 #  2. catkin_pkg validates package.xml (a real-looking maintainer e-mail), done in msg_defs/.
 set -euo pipefail
 venv=$(cd "$1" && pwd)
-src=$(cd "$(dirname "$0")/../msg_defs" && pwd)
-build="$venv/build/irf_gait_msgs"
+defs=$(cd "$(dirname "$0")/../msg_defs" && pwd)
 py="$venv/bin/python"
 
 py_inc=$("$py" -c 'import sysconfig; print(sysconfig.get_paths()["include"])')
@@ -19,12 +18,22 @@ np_inc=$("$py" -c 'import numpy; print(numpy.get_include())')
          -e "s#/opt/python/cp311-cp311/include/python3.11#${py_inc}#g" "$f"
 done
 
-mkdir -p "$build"
-AMENT_PREFIX_PATH="$venv" cmake -S "$src" -B "$build" \
-  -DCMAKE_PREFIX_PATH="$venv" -DCMAKE_INSTALL_PREFIX="$venv" \
-  -DPython3_EXECUTABLE="$py" -DBUILD_TESTING=OFF -DCMAKE_BUILD_TYPE=Release >"$build.log" 2>&1 \
-  || { tail -30 "$build.log"; exit 1; }
-make -C "$build" -j2 install >>"$build.log" 2>&1 || { tail -30 "$build.log"; exit 1; }
-"$py" -c 'from irf_gait_msgs.msg import TurnCommand, ComState, GaitSetpoint, PlannerStatus' \
-  || { echo "irf_gait_msgs built but does not import" >&2; exit 1; }
-echo "irf_gait_msgs installed into $venv"
+build_package() {  # build_package SOURCE_DIR NAME
+  local src=$1 build="$venv/build/$2"
+  mkdir -p "$build"
+  AMENT_PREFIX_PATH="$venv" cmake -S "$src" -B "$build" \
+    -DCMAKE_PREFIX_PATH="$venv" -DCMAKE_INSTALL_PREFIX="$venv" \
+    -DPython3_EXECUTABLE="$py" -DBUILD_TESTING=OFF -DCMAKE_BUILD_TYPE=Release >"$build.log" 2>&1 \
+    || { tail -30 "$build.log"; exit 1; }
+  make -C "$build" -j2 install >>"$build.log" 2>&1 || { tail -30 "$build.log"; exit 1; }
+}
+
+build_package "$defs/vendor/std_srvs" std_srvs
+build_package "$defs/vendor/diagnostic_msgs" diagnostic_msgs
+build_package "$defs" irf_gait_msgs
+"$py" -c 'from irf_gait_msgs.msg import TurnCommand, ComState, GaitSetpoint, PlannerStatus
+from irf_gait_msgs.action import Walk
+from std_srvs.srv import Trigger
+from diagnostic_msgs.msg import DiagnosticArray' \
+  || { echo "the interface packages built but do not import" >&2; exit 1; }
+echo "std_srvs, diagnostic_msgs and irf_gait_msgs installed into $venv"

@@ -115,7 +115,8 @@ class GaitController:
     def request(self, request: WalkRequest, measurement: Measurement | None = None) -> str:
         """Start (or change) a walk; RequestError with the reason when refused. A walk that starts
         from standing starts where ``measurement`` puts the soles (re-anchoring), when given."""
-        if not self.session.walking and measurement is not None and measurement.soles is not None:
+        standing = not self.session.walking and not self.session.feet_apart
+        if standing and measurement is not None and measurement.soles is not None:
             origin, heading = stance_pose(measurement.soles)
             standing = self.session.standing()
             moved = np.linalg.norm(origin - standing.com[:2])

@@ -17,6 +17,7 @@ mirror image of a right turn.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -205,13 +206,17 @@ def plan_footsteps(
     return _assemble(request, config, path, placements, [], t_first_lift, first, pad_s)
 
 
-def replan_footsteps(plan: FootstepPlan, t_now: float, request: WalkRequest) -> FootstepPlan:
+def replan_footsteps(
+    plan: FootstepPlan, t_now: float, request: WalkRequest, first_lift_s: float | None = None
+) -> FootstepPlan:
     """The same walk until the next step, then the steps of ``request`` (Fig. 3's piecewise radii).
 
     Everything that has started by ``t_now`` is kept: the footholds on the ground, the swing in
     progress and where it lands. From the next lift-off on, the new step length, duration and
     curvature apply: the reference path gets a new arc where the next step starts, so the IRF
-    coordinates of the past (and of the current state) do not change.
+    coordinates of the past (and of the current state) do not change. ``first_lift_s`` (s after
+    ``t_now``) resumes a walk that was halted with its feet apart (``halt_footsteps``): the COM,
+    at rest between them, has that long to shift onto the stance foot before the first lift-off.
     """
     config = plan.config
     _check_request(request, config)
@@ -221,7 +226,9 @@ def replan_footsteps(plan: FootstepPlan, t_now: float, request: WalkRequest) -> 
     count = 2 + len(kept)
     placements = [(f.side, f.y_irf) for f in plan.footholds[:count]]
     ds_new = request.step_duration_s * config.gait.double_support_ratio
-    if upcoming and (not kept or kept[-1].to_index != len(plan.footholds) - 1):
+    if first_lift_s is not None:
+        t_next = _snap(t_now + first_lift_s, dt)
+    elif upcoming and (not kept or kept[-1].to_index != len(plan.footholds) - 1):
         t_next = upcoming[0].t_start
     else:  # the closing step is under way (or the walk is over): step again after it
         t_next = max(_snap((kept[-1].t_end if kept else 0.0) + ds_new, dt), _snap(t_now + dt, dt))
@@ -239,6 +246,28 @@ def replan_footsteps(plan: FootstepPlan, t_now: float, request: WalkRequest) -> 
         kappas.insert(0, plan.path.kappas[0])
     path = ReferencePath.build(starts, kappas, plan.path.origin, plan.path.heading0)
     return _assemble(request, config, path, placements, kept, t_next, side, None)
+
+
+def halt_footsteps(plan: FootstepPlan, t_now: float, more_steps: int = 0) -> FootstepPlan:
+    """The walk ended at a double support: the swing in progress (if any) and ``more_steps`` of the
+    plan's next swings land where they were going, no further step is taken, and the feet stay where
+    they are, apart, for the final double support (``end_duration_s``). Before the first lift-off
+    (and ``more_steps`` 0) it ends at once, from the standstill. What has started by ``t_now`` is
+    unchanged, so a planner continuing from the current one (``continue_from``) goes on smoothly.
+    Whether the robot can stop there (its capture point over the last foot) is the MPC's to say:
+    the session tries ``more_steps`` 0, then 1, ..."""
+    config = plan.config
+    dt = config.mpc.control_period_s
+    started = sum(1 for sw in plan.swings if sw.t_start <= t_now + 1e-9)
+    kept = plan.swings[: min(started + more_steps, len(plan.swings))]
+    count = 2 + len(kept)
+    placements = [(f.side, f.y_irf) for f in plan.footholds[:count]]
+    request = dataclasses.replace(plan.request, steps=0)  # no step added (not a request to validate)
+    ds_t = request.step_duration_s * config.gait.double_support_ratio
+    # With no step added the walk's end is its last landing (or now), plus end_duration_s.
+    last_landing = max(kept[-1].t_end if kept else 0.0, t_now)
+    side = "left" if (kept[-1].side if kept else plan.swings[0].side) == "right" else "right"
+    return _assemble(request, config, plan.path, placements, kept, _snap(last_landing + ds_t, dt), side, None)
 
 
 def _snap(t: float, dt: float) -> float:
@@ -347,28 +376,81 @@ def _fill_timeline(plan: FootstepPlan) -> None:
             path, lo, hi, halfplanes(convex_polygon(np.concatenate([rect[i], rect[j]]))), margin
         )
 
+    def middle_box(i: int, j: int) -> tuple[FloatArray, FloatArray]:
+        """A foot-sized box about the midpoint of two footholds one ahead of the other (a halted
+        walk), fitted to their hull: a box spanning both would be a sliver of the diagonal hull."""
+        a, b = plan.footholds[i], plan.footholds[j]
+        centre = 0.5 * np.array([a.x_irf + b.x_irf, a.y_irf + b.y_irf])
+        foot_box(i), foot_box(j)
+        hull = halfplanes(convex_polygon(np.concatenate([rect[i], rect[j]])))
+        return fit_irf_box(path, centre - half, centre + half, hull, margin)
+
     boxes = {i: foot_box(i) for i in range(len(plan.footholds))}
     # Key frames (time, box, support): the box moves linearly between them (Minkowski interpolation,
     # which stays inside the hull of the two feet), then each interpolated box is checked again.
     ds_t = plan.request.step_duration_s * config.gait.double_support_ratio
     start_box = pair_box(0, 1)
+    if not plan.swings:  # halted before the first lift-off: the standstill's double support
+        _fill_boxes(plan, [(0.0, start_box, (0, 1))], margin)
+        return
     first_stance = plan.swings[0].from_index ^ 1  # the foothold that is not lifted first (0 <-> 1)
     keys: list[tuple[float, tuple[FloatArray, FloatArray], tuple[int, ...]]] = [
         (0.0, start_box, (0, 1)),
         (plan.swings[0].t_start - ds_t, start_box, (0, 1)),
     ]
+
+    def halt_keys(landed: int, t_landed: float) -> list:
+        """Halted with the feet apart: the ZMP goes onto the foot just landed, as in any step, to
+        stop the COM's walking speed (its capture point is over that foot), then back to the
+        middle for the standstill."""
+        partner = max(i for i in range(landed) if plan.footholds[i].side != plan.footholds[landed].side)
+        feet = (landed, partner)
+        middle = (t_landed + config.gait.end_duration_s / 2, middle_box(landed, partner), feet)
+        return [(t_landed, boxes[landed], feet), middle]
+
     stance = first_stance
+    previous_end = None
     for swing in plan.swings:
+        if previous_end is not None and swing.t_start > previous_end + ds_t + 1e-9:
+            # A pause (halted, then resumed): the halt's boxes, held until one double support
+            # before the lift-off, as a walk from a standstill does.
+            pause = halt_keys(stance, previous_end + ds_t)
+            keys += [*pause, (swing.t_start - ds_t, pause[-1][1], pause[-1][2])]
         keys.append((swing.t_start, boxes[stance], (stance,)))
         keys.append((swing.t_end, boxes[stance], (stance,)))
-        stance = swing.to_index
+        stance, previous_end = swing.to_index, swing.t_end
     last = plan.swings[-1].to_index
     partner = max(
         i for i in range(len(plan.footholds)) if plan.footholds[i].side != plan.footholds[last].side
     )
-    end_box = pair_box(last, partner)
-    keys.append((plan.swings[-1].t_end + ds_t, end_box, (last, partner)))
-    dt = plan.dt
+    t_landed = plan.swings[-1].t_end + ds_t
+    if abs(plan.footholds[last].y_irf - plan.footholds[partner].y_irf) > 1e-9:
+        keys += halt_keys(last, t_landed)
+    else:
+        keys.append((t_landed, pair_box(last, partner), (last, partner)))
+    _fill_boxes(plan, keys, margin)
+    # Reference forward speed: per command (group of swings), its advance over its duration.
+    t_grid = np.arange(plan.support.size) * plan.dt
+    for group in sorted({sw.group for sw in plan.swings}):
+        members = [sw for sw in plan.swings if sw.group == group]
+        later = [sw for sw in plan.swings if sw.group > group]
+        t0 = members[0].t_start
+        # Until the next command's first lift-off, or the end of this one's double support when
+        # the walk stood still in between (halted, then resumed).
+        t1 = min(later[0].t_start, members[-1].t_end + ds_t) if later else members[-1].t_end
+        y0 = max(plan.footholds[i].y_irf for i in range(members[0].to_index))
+        y1 = plan.footholds[members[-1].to_index].y_irf
+        span = (t_grid >= t0 - 1e-9) & (t_grid <= t1 + 1e-9)
+        plan.vel_ref[span, 1] = (y1 - y0) / (t1 - t0)
+
+
+def _fill_boxes(
+    plan: FootstepPlan,
+    keys: list[tuple[float, tuple[FloatArray, FloatArray], tuple[int, ...]]],
+    margin: float,
+) -> None:
+    """Support, AZR box and reference ZMP per control cycle from the key frames (time, box, feet)."""
+    path, dt = plan.path, plan.dt
     n = plan.support.size
     t_grid = np.arange(n) * dt
     key_t = np.array([k[0] for k in keys])
@@ -390,14 +472,4 @@ def _fill_timeline(plan: FootstepPlan) -> None:
         else:
             plan.support[i] = SUPPORT_LEFT if on[0].side == "left" else SUPPORT_RIGHT
     plan.zmp_ref[:] = 0.5 * (plan.zmp_lo + plan.zmp_hi)
-    # Reference forward speed: per command (group of swings), its advance over its duration.
-    for group in sorted({sw.group for sw in plan.swings}):
-        members = [sw for sw in plan.swings if sw.group == group]
-        later = [sw for sw in plan.swings if sw.group > group]
-        t0 = members[0].t_start
-        t1 = later[0].t_start if later else members[-1].t_end
-        y0 = max(plan.footholds[i].y_irf for i in range(members[0].to_index))
-        y1 = plan.footholds[members[-1].to_index].y_irf
-        span = (t_grid >= t0 - 1e-9) & (t_grid <= t1 + 1e-9)
-        plan.vel_ref[span, 1] = (y1 - y0) / (t1 - t0)
     plan.kappa_ref[:] = path.kappa(plan.zmp_ref[:, 1])

@@ -6,7 +6,9 @@ motion stops, the planner stays up and walks again after the state returns and a
 
 Every request is validated before anything changes; a refused request leaves the walk in progress
 (or the standstill) untouched. A command during a walk changes the gait from the next step on
-(``replan_footsteps``) without stopping. Before a plan is accepted its first steps are planned
+(``replan_footsteps``) without stopping. ``halt`` (the ``stop`` service, a cancelled ``walk`` goal)
+ends the walk at its next double support with the feet where they land, apart; the next walk then
+continues from those footholds. Before a plan is accepted its first steps are planned
 ahead open loop, so a speed the support polygon cannot carry is refused up front with the QP's reason.
 """
 
@@ -19,8 +21,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from irf_gait_ros.config import MODEL_NAMES, Config
-from irf_gait_ros.errors import IrfGaitError, RequestError
-from irf_gait_ros.planning.footsteps import FootstepPlan, plan_footsteps, replan_footsteps
+from irf_gait_ros.errors import InfeasibleError, IrfGaitError, RequestError
+from irf_gait_ros.planning.footsteps import FootstepPlan, halt_footsteps, plan_footsteps, replan_footsteps
 from irf_gait_ros.planning.planner import CycleOutput, TurningWalkPlanner
 from irf_gait_ros.planning.request import WalkRequest
 
@@ -34,6 +36,8 @@ MAX_MODEL_NAME = 16
 # standstill; a quarter second for a change mid-walk (the control cycle waits meanwhile).
 LOOKAHEAD_STEPS = 1
 LOOKAHEAD_MIDWALK_S = 0.25
+# A halt stops at the first double support the robot can stop in, at most this many steps later.
+HALT_MAX_MORE_STEPS = 2
 
 
 @dataclass
@@ -98,17 +102,27 @@ class WalkSession:
         self._origin = np.zeros(2)
         self._heading = 0.0
         self._stand_soles = self._side_by_side(self._origin, self._heading)
+        self._halted = False  # the walk in progress is ending at its next double support
+        # A walk halted with the feet apart: the next one continues from its footholds (and state).
+        self._resume: TurningWalkPlanner | None = None
+        self._steps_before = 0  # steps of the halted walk a resumed plan starts with (not this walk's)
 
     @property
     def walking(self) -> bool:
         return self.state == WALKING and self.planner is not None
+
+    @property
+    def feet_apart(self) -> bool:
+        """Standing after a halt with one foot ahead of the other (no re-anchoring then: the next
+        walk continues from the footholds)."""
+        return self._resume is not None and not self.walking
 
     # ----- requests ---------------------------------------------------------------------------
     def anchor(self, origin: FloatArray, heading: float) -> None:
         """Re-anchor the standstill where the robot measures itself (the soles' midpoint (x, y), m,
         and heading, rad, in the world): the next walk starts there, so the drift of one walk does
         not add to the next. Only while not walking; the standing pose moves rigidly with it."""
-        if self.walking:
+        if self.walking or self.feet_apart:
             return
         if not (np.all(np.isfinite(origin)) and math.isfinite(heading)):
             return
@@ -121,18 +135,26 @@ class WalkSession:
         if self.state == FAULT:
             raise RequestError(f"planner is in FAULT ({self.message}); waiting for the COM state")
         walking = self.planner is not None and self.state == WALKING and not self.planner.done
+        resume = None if walking else self._resume
         try:
             if walking:
                 footsteps = replan_footsteps(self.planner.footsteps, self.planner.t, request)
+            elif resume is not None:
+                start = self.config.gait.start_duration_s
+                footsteps = replan_footsteps(resume.footsteps, resume.t, request, first_lift_s=start)
             else:
                 footsteps = plan_footsteps(request, self.config, tuple(self._origin), self._heading)
-            planner = self._checked_planner(request, footsteps)
+            planner = self._checked_planner(request, footsteps, resume)
         except RequestError:
             raise
         except IrfGaitError as exc:
             raise RequestError(str(exc)) from None
         self.planner = planner
         self.state = WALKING
+        self._halted = False
+        self._resume = None
+        if not walking:
+            self._steps_before = len(resume.footsteps.swings) if resume is not None else 0
         g = request
         radius = "straight" if math.isinf(g.radius_m) else f"r={g.radius_m:g} m {g.direction}"
         self.message = (
@@ -141,13 +163,18 @@ class WalkSession:
         )
         return self.message
 
-    def _checked_planner(self, request: WalkRequest, footsteps: FootstepPlan) -> TurningWalkPlanner:
-        """A planner on ``footsteps`` continuing from the current state, checked a few steps ahead."""
+    def _checked_planner(
+        self, request: WalkRequest, footsteps: FootstepPlan, resume: TurningWalkPlanner | None = None
+    ) -> TurningWalkPlanner:
+        """A planner on ``footsteps`` continuing from the current state (or from the halted walk
+        ``resume``), checked a few steps ahead."""
 
         def fresh() -> TurningWalkPlanner:
             planner = TurningWalkPlanner(self.config, request, footsteps)
             if self.planner is not None and self.state == WALKING and not self.planner.done:
                 planner.continue_from(self.planner)
+            elif resume is not None:
+                planner.continue_from(resume)
             return planner
 
         probe = fresh()
@@ -164,6 +191,38 @@ class WalkSession:
                 raise RequestError(f"the support polygon cannot carry this walk: {out.fallback}")
         return fresh()
 
+    def halt(self, reason: str) -> bool:
+        """End the walk at the first double support the robot can stop in: the swing in progress
+        lands and no step follows, or, when the COM is too fast to stop over that foot (the MPC finds
+        no ZMP inside the support that captures it), one more step, and so on; a walk already taking
+        its closing step just finishes. False when there is no walk to halt."""
+        if not self.walking or self.planner.done:
+            return False
+        if self._halted:
+            return True
+        previous = self.planner
+        for more in range(HALT_MAX_MORE_STEPS + 1):
+            footsteps = halt_footsteps(previous.footsteps, previous.t, more)
+            if len(footsteps.swings) >= len(previous.footsteps.swings):
+                break  # the walk's own end comes first: let it finish
+            planner = TurningWalkPlanner(self.config, footsteps.request, footsteps)
+            planner.continue_from(previous)
+            probe = TurningWalkPlanner(self.config, footsteps.request, footsteps)
+            probe.continue_from(previous)
+            try:
+                probe.cycle()  # a new planner has no earlier solution to fall back on: it raises
+            except InfeasibleError:
+                continue
+            self.planner = planner
+            break
+        self._halted = True
+        started = sum(1 for sw in previous.footsteps.swings if sw.t_start <= previous.t + 1e-9)
+        after = len(self.planner.footsteps.swings) - started
+        self.message = (
+            f"stopping ({reason}): {after} more step{'s' if after != 1 else ''} land, then the walk ends"
+        )
+        return True
+
     # ----- cycles -----------------------------------------------------------------------------
     def standing(self) -> SessionCycle:
         """The standstill: feet side by side, the COM over their middle at the COM height."""
@@ -179,19 +238,30 @@ class WalkSession:
         out = planner.cycle()
         fs = planner.footsteps
         soles = {side: fs.foot_state(side, out.t) for side in ("left", "right")}
-        self.steps_done = sum(1 for sw in fs.swings if sw.t_end <= out.t + 1e-9)
+        self.steps_done = sum(1 for sw in fs.swings if sw.t_end <= out.t + 1e-9) - self._steps_before
         message = out.fallback and f"MPC fallback to the previous solution: {out.fallback}"
         if planner.done:
             self._finish(fs)
         return SessionCycle(True, out, soles, np.array([out.com[0], out.com[1], height]), out.alpha, message)
 
     def _finish(self, fs: FootstepPlan) -> None:
-        last, partner = fs.footholds[-1], fs.footholds[-2]
+        """The walk is over: stand on its last two footholds (side by side after a closing step,
+        one ahead of the other after a halt, when the next walk continues from them)."""
+        last = fs.footholds[-1]
+        partner = next(f for f in reversed(fs.footholds) if f.side != last.side)
         self._origin = 0.5 * (np.array([last.x, last.y]) + np.array([partner.x, partner.y]))
-        self._heading = last.yaw
-        self._stand_soles = self._side_by_side(self._origin, self._heading)
+        apart = abs(last.y_irf - partner.y_irf) > 1e-9
+        if apart:
+            self._heading = last.yaw + 0.5 * float(np.angle(np.exp(1j * (partner.yaw - last.yaw))))
+            self._stand_soles = {f.side: (np.array([f.x, f.y, 0.0]), f.yaw) for f in (last, partner)}
+            self._resume = self.planner
+        else:
+            self._heading = last.yaw
+            self._stand_soles = self._side_by_side(self._origin, self._heading)
         self.state = DONE
-        self.message = f"done: {self.steps_done} steps"
+        halted = "stopped" if self._halted else "done"
+        self.message = f"{halted}: {self.steps_done} steps" + (" (feet apart)" if apart else "")
+        self._halted = False
 
     def _side_by_side(self, centre: FloatArray, heading: float) -> dict[str, tuple[FloatArray, float]]:
         half = self.config.robot.hip_width_m / 2
@@ -214,6 +284,8 @@ class WalkSession:
             com, _ = self.planner.com_world()
             self._origin, self._heading = com, self.planner.heading()
         self.planner = None
+        self._resume = None
+        self._halted = False
         self.state = FAULT
         self.message = reason
 

@@ -7,6 +7,7 @@ import pytest
 
 from irf_gait_ros.config import load_config
 from irf_gait_ros.errors import RequestError
+from irf_gait_ros.planning.azr import halfplanes, signed_distance_inside
 from irf_gait_ros.planning.footsteps import plan_footsteps, replan_footsteps
 from irf_gait_ros.planning.request import WalkRequest
 from irf_gait_ros.planning.session import DONE, FAULT, IDLE, WALKING, WalkSession, command_request
@@ -91,3 +92,37 @@ def test_fault_stops_walking_and_recovery_needs_a_new_command() -> None:
     assert session.state == IDLE
     session.request(TURN)
     assert session.state == WALKING
+
+
+@pytest.mark.parametrize("t_halt", [1.25, 2.5])  # late in the first swing; early in the fourth
+def test_halt_ends_at_a_double_support_and_the_next_walk_continues_from_the_feet(t_halt: float) -> None:
+    session = WalkSession(CONFIG)
+    session.request(command_request(CONFIG, 8, 0.33, 0.6, 0.67, -1))
+    while session.planner.t < t_halt - 1e-9:
+        session.cycle()
+    started = sum(1 for sw in session.planner.footsteps.swings if sw.t_start <= session.planner.t + 1e-9)
+    assert session.halt("test") and "stopping" in session.message
+    fs = session.planner.footsteps
+    # It stops at the first double support the COM can be stopped in: after the swing in progress,
+    # or one more step when the COM is too fast to stop over the foot just landed.
+    assert started <= len(fs.swings) <= started + 1 < 8
+    while session.state == WALKING:
+        step = session.cycle()
+        A, b = halfplanes(fs.support_polygon(step.output.t))
+        assert signed_distance_inside(A, b, step.output.zmp[None])[0] >= -1e-6  # the ZMP stays inside
+        assert not step.message  # no MPC fallback
+    assert session.state == DONE and session.feet_apart
+    assert session.steps_done == len(fs.swings)
+    last, partner = fs.footholds[-1], fs.footholds[-2]
+    assert abs(last.y_irf - partner.y_irf) == pytest.approx(0.33)  # stopped one foot ahead
+    soles = session.standing().soles
+    assert np.allclose(soles[last.side][0][:2], [last.x, last.y]) and soles[last.side][1] == last.yaw
+    # The next walk starts from those footholds: the rear foot swings first, no fallback.
+    session.request(command_request(CONFIG, 3, 0.33, 0.6, 0.67, -1))
+    resumed = session.planner.footsteps
+    pose = [(f.side, f.x, f.y, f.yaw, f.t_start) for f in fs.footholds]
+    assert [(f.side, f.x, f.y, f.yaw, f.t_start) for f in resumed.footholds[: len(pose)]] == pose
+    assert resumed.swings[len(fs.swings)].side == partner.side
+    while session.state == WALKING:
+        assert not session.cycle().message
+    assert session.state == DONE and session.steps_done == 3 and not session.feet_apart
