@@ -8,7 +8,12 @@ Lock-step mode (default): the bridge owns time. It publishes ``/clock`` and the 
 waits; each ``joint_commands`` message is applied and the physics advances exactly one control
 period, so no cycle is dropped whatever the machine's load. While it waits it re-sends the last state
 every ``resend_period_s`` of wall time (a planner that starts later still gets the handshake going).
-Real-time mode: a wall timer steps the physics every control period with the latest command.
+Real-time mode: the physics steps every control period of the steady clock with the latest command,
+in a deadline-scheduled loop (``spin``): the node sleeps until shortly before each deadline, serving
+its subscriptions meanwhile, then waits out the rest and steps (an rclpy wall timer jitters by
+several ms on a loaded machine). A deadline found already passed is counted as missed and the
+schedule moves on to the next one (the step is not repeated to catch up). Stamps are the steady
+moment of each step.
 
 A command is a joint-impedance command (sensor_msgs/JointState): per joint the target angle, velocity
 and feedforward torque, run by the simulated joint servos at every physics step. The bridge guards
@@ -44,12 +49,23 @@ from irf_gait_ros.robot.description import SIDES, actuated_joint_names, sole_fra
 from irf_gait_ros.robot.interface import JointCommand
 from irf_gait_ros.robot.limits import JointLimits
 from irf_gait_ros.ros.common import RELIABLE, imu_of, imu_reading_msg, point, stamp_of, vector, wrench
+from irf_gait_ros.ros.diagnostics import (
+    DIAGNOSTICS_PERIOD_S,
+    OK,
+    WARN,
+    DiagnosticsPublisher,
+    TimingStats,
+    status,
+)
 from irf_gait_ros.ros.node_main import spin_main
 from irf_gait_ros.ros.params import describe, node_config
 from sim_bridge.simulation import SimSample, SimulatedRobot
 
 SECTIONS = ("robot", "mpc", "sim")  # mpc: its control period is the bridge's step
 MODES = ("lockstep", "realtime")
+# Real-time loop: sleep (serving subscriptions) until this long before a deadline, then spin-wait.
+SPIN_WAIT_S = 0.0004
+PERIOD_TOLERANCE_S = 0.0005  # a period within this of the control period counts as on time
 
 
 class BridgeNode(Node):
@@ -92,11 +108,15 @@ class BridgeNode(Node):
         self.wall_start = time.perf_counter()
         self.sample: SimSample | None = None  # none until placed by the first command
         self.last_publish_wall = time.monotonic()
+        self.periods = TimingStats()  # wall time between two published states
+        self.step_times = TimingStats()  # physics step and publishing, wall
+        self.missed_deadlines = 0
+        self.last_step_wall: float | None = None
+        self.diagnostics = DiagnosticsPublisher(self)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.mode == "lockstep":
             self.create_timer(self.resend_period_s, self.resend, clock=steady)
-        else:
-            self.create_timer(self.config.mpc.control_period_s, self.step_realtime, clock=steady)
+        self.create_timer(DIAGNOSTICS_PERIOD_S, self.publish_diagnostics, clock=steady)
         self.get_logger().info(
             f"mode {self.mode}; waiting for the first joint_commands; loaded configuration:\n"
             + describe(self.config, SECTIONS)
@@ -160,21 +180,65 @@ class BridgeNode(Node):
         return ""
 
     def step_once(self) -> None:
+        start = time.perf_counter()
+        if self.last_step_wall is not None:
+            self.periods.add(start - self.last_step_wall)
+        self.last_step_wall = start
         self._apply()
         self.sample = self.robot.advance()
         self.steps += 1
         self.publish(self.sample)
+        self.step_times.add(time.perf_counter() - start)
 
-    def step_realtime(self) -> None:
-        if self.sample is not None:
-            self.step_once()
+    def spin(self, executor) -> None:
+        """The node's loop (``node_main.spin_main``): the executor alone in lock-step; in real time,
+        one physics step per control period at deadlines of the steady clock."""
+        if self.mode == "lockstep":
+            while True:
+                executor.spin_once(timeout_sec=0.05)
+        period = self.config.mpc.control_period_s
+        deadline = time.perf_counter() + period
+        while True:
+            # Serve commands until shortly before the deadline, then wait out the rest exactly.
+            while (left := deadline - time.perf_counter()) > SPIN_WAIT_S:
+                executor.spin_once(timeout_sec=left - SPIN_WAIT_S)
+            while time.perf_counter() < deadline:
+                pass
+            if self.sample is not None:
+                self.step_once()
+            else:
+                self.last_step_wall = None
+            deadline += period
+            if time.perf_counter() > deadline:  # this step ran past the next deadline: skip it
+                late = math.floor((time.perf_counter() - deadline) / period) + 1
+                self.missed_deadlines += late
+                deadline += late * period
 
     def resend(self) -> None:
         if self.sample is not None and time.monotonic() - self.last_publish_wall > self.resend_period_s:
             self.publish(self.sample)
 
+    def publish_diagnostics(self) -> None:
+        period = self.config.mpc.control_period_s
+        values: dict[str, object] = {"mode": self.mode, "steps": self.steps}
+        values |= self.periods.figures("period") | self.step_times.figures("step")
+        on_time = self.periods.within(period, PERIOD_TOLERANCE_S)
+        values |= {
+            "periods within 0.5 ms [%]": 100 * on_time,
+            "missed deadlines": self.missed_deadlines,
+            "refused joint_commands": self.refused,
+            "realtime factor": self.realtime_factor,
+        }
+        late = self.mode == "realtime" and on_time == on_time and on_time < 0.99
+        level, message = (WARN, "periods off the control period") if late else (OK, "ok")
+        if self.sample is None:
+            level, message = OK, "waiting for the first joint_commands"
+        loop = status("irf_sim_bridge: hardware loop", level, message, values, "bhr6_sim")
+        self.diagnostics.publish([loop])
+
     def publish(self, sample: SimSample) -> None:
         self.last_publish_wall = time.monotonic()
+        # Lock-step: sim time; real time: the moment of the step (the node's clock).
         stamp = stamp_of(sample.t) if self.mode == "lockstep" else self.get_clock().now().to_msg()
         if self.mode == "lockstep":
             self.pub_clock.publish(ClockMsg(clock=stamp))

@@ -16,6 +16,7 @@ control period. PyBullet's own velocity motors are switched off.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -165,8 +166,8 @@ class SimulatedRobot:
         sample = self.read()
         for _ in range(round(self.config.sim.settle_s / self.dt)):
             sample = self.advance()
-        self.t = 0.0
-        return sample
+        self.t = 0.0  # the clock starts now: the state returned is stamped 0, not settle_s
+        return dataclasses.replace(sample, t=0.0)
 
     def reset(self, base_position: FloatArray, base_quaternion: FloatArray, stand: JointCommand) -> None:
         """Place the robot at rest: pelvis frame pose (xyz, quaternion xyzw) and a command to hold."""

@@ -6,17 +6,20 @@ It reads what the robot's hardware measures (``joint_states``, ``imu``, ``foot_w
 the sole poses and contact weights it stands on) and ``odom`` (the pelvis, nav_msgs/Odometry). A
 reading sent again with the same stamp (the simulator re-sends its state while it waits in
 lock-step) is answered with the same estimate, not estimated twice. It never reads the
-simulator's truth (evaluation only).
+simulator's truth (evaluation only). Its health goes to ``/diagnostics`` once a second: estimates
+made, readings refused (not finite), the period of the readings, and the feet it finds in contact.
 """
 
 from __future__ import annotations
 
 import sys
+import time
 
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from irf_gait_msgs.msg import ComState
 from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
@@ -31,6 +34,14 @@ from irf_gait_ros.ros.common import (
     seconds_of,
     vector,
     wrench_array,
+)
+from irf_gait_ros.ros.diagnostics import (
+    DIAGNOSTICS_PERIOD_S,
+    OK,
+    WARN,
+    DiagnosticsPublisher,
+    TimingStats,
+    status,
 )
 from irf_gait_ros.ros.node_main import spin_main
 from irf_gait_ros.ros.params import describe, node_config
@@ -54,6 +65,13 @@ class EstimatorNode(Node):
         self.imu: tuple[float, ImuReading] | None = None
         self.wrenches: dict[str, tuple[float, np.ndarray]] = {}
         self.last: tuple[float, Estimate, object] | None = None  # stamp, estimate, header stamp
+        self.estimates = 0
+        self.refused_readings = 0  # readings that were not finite
+        self.periods = TimingStats()  # between the stamps of two estimates
+        self.last_estimate_wall = -float("inf")
+        self.diagnostics = DiagnosticsPublisher(self)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(DIAGNOSTICS_PERIOD_S, self.publish_diagnostics, clock=steady)
         self.create_subscription(JointState, "joint_states", self.on_joints, RELIABLE)
         self.create_subscription(Imu, "imu", self.on_imu, RELIABLE)
         for side in SIDES:
@@ -74,6 +92,7 @@ class EstimatorNode(Node):
             v[i] = msg.velocity[k] if k < len(msg.velocity) else 0.0
             e[i] = msg.effort[k] if k < len(msg.effort) else 0.0
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v)) and np.all(np.isfinite(e))):
+            self.refused_readings += 1
             self.get_logger().warn(
                 "joint_states: a joint is missing or not finite", throttle_duration_sec=1.0
             )
@@ -84,6 +103,7 @@ class EstimatorNode(Node):
     def on_imu(self, msg: Imu) -> None:
         reading = imu_reading_of(msg)
         if reading is None:
+            self.refused_readings += 1
             self.get_logger().warn("imu: not finite or not set", throttle_duration_sec=1.0)
             return
         self.imu = (seconds_of(msg.header.stamp), reading)
@@ -92,6 +112,7 @@ class EstimatorNode(Node):
     def on_wrench(self, side: str, msg: WrenchStamped) -> None:
         values = wrench_array(msg.wrench)
         if not np.all(np.isfinite(values)):
+            self.refused_readings += 1
             self.get_logger().warn(f"foot_wrench/{side}: not finite", throttle_duration_sec=1.0)
             return
         self.wrenches[side] = (seconds_of(msg.header.stamp), values)
@@ -114,8 +135,27 @@ class EstimatorNode(Node):
         _, q, v, e = self.joints
         readings = SensorReadings(t, q, v, e, self.imu[1], {s: self.wrenches[s][1] for s in SIDES})
         estimate = self.estimator.update(readings)
+        if self.last is not None:
+            self.periods.add(t - self.last[0])
+        self.estimates += 1
+        self.last_estimate_wall = time.monotonic()
         self.last = (t, estimate, header_stamp)
         self.publish(estimate, header_stamp)
+
+    def publish_diagnostics(self) -> None:
+        age = time.monotonic() - self.last_estimate_wall
+        values: dict[str, object] = {
+            "estimates": self.estimates,
+            "readings not finite": self.refused_readings,
+            "last estimate age [s]": age,
+        }
+        values |= self.periods.figures("reading period")
+        if self.last is not None:
+            weights = self.last[1].contact_weights
+            values |= {f"{side} contact weight": float(weights[side]) for side in SIDES}
+        stale = age > 0.5
+        level, message = (WARN, "no complete readings for 0.5 s") if stale else (OK, "ok")
+        self.diagnostics.publish([status("irf_state_estimator: estimate", level, message, values)])
 
     def publish(self, estimate: Estimate, stamp) -> None:
         odom = Odometry()

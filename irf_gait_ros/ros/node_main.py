@@ -1,38 +1,67 @@
-"""The Jazzy `main()` idiom shared by both console-script nodes."""
+"""The Jazzy `main()` idiom shared by the console-script nodes, with a shutdown that is always clean.
+
+rclpy's own signal handler shuts the context down from inside the signal, while a callback may be
+publishing: that callback then fails with "publisher's context is invalid" and the process exits
+1 with a traceback. Here rclpy installs no handler; SIGINT and SIGTERM raise KeyboardInterrupt in
+the main thread between two callbacks' bytecodes (the executor wakes at least every
+``WAKE_S``), and the node is destroyed before the context is shut down: exit code 0, no traceback,
+whatever the node was doing.
+"""
 
 from __future__ import annotations
 
+import signal
 import sys
 from collections.abc import Callable
 
 import rclpy
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from irf_gait_ros.errors import IrfGaitError
 
+WAKE_S = 0.05  # the longest the executor blocks: how late a signal may be handled
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
 
 def spin_main(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
-    """Init rclpy, build the node, spin until Ctrl-C or shutdown, clean up; no traceback on exit."""
-    rclpy.init(args=args)
+    """Init rclpy, build the node, spin until SIGINT/SIGTERM or shutdown, clean up; 0 on a signal.
+
+    A node with a ``spin(executor)`` method runs its own loop (the bridge's real-time loop);
+    it must return on KeyboardInterrupt as the generic loop does.
+    """
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    previous = {s: signal.signal(s, _interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
     node: Node | None = None
+    executor = SingleThreadedExecutor()
     try:
         node = make_node()
-        rclpy.spin(node)
+        executor.add_node(node)
+        spin = getattr(node, "spin", None)
+        if callable(spin):
+            spin(executor)
+        else:
+            while rclpy.ok():
+                executor.spin_once(timeout_sec=WAKE_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except RCLError:
-        # SIGINT shuts the context down while the executor builds its wait set (an rclpy race):
-        # that is a shutdown, not a failure. Any other RCL error is re-raised.
-        if rclpy.ok():
-            raise
     except (IrfGaitError, ParameterException) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     finally:
+        # Signals during the clean-up are ignored: it is short, and a second Ctrl-C must not leave
+        # a half-destroyed node behind a traceback.
+        for s in previous:
+            signal.signal(s, signal.SIG_IGN)
+        executor.shutdown(timeout_sec=0.5)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+        for s, handler in previous.items():
+            signal.signal(s, handler)
     return 0

@@ -4,10 +4,20 @@ The robot's state comes from the estimator (``irf_state_estimator``: ``com_state
 poses and contact weights it stands on) and the IMU; it never reads the simulator's truth. A walk
 that starts from standing starts where the estimate puts the feet (re-anchoring).
 
-Cycle trigger: on sim time (``use_sim_time``) one control cycle runs per ``com_state`` of a new sim
-time, which is the lock-step handshake with the bridge (the bridge steps 4 ms per ``joint_commands``),
-so no cycle is ever dropped; on wall time a 4 ms timer runs the cycle. A steady-clock watchdog reports
-FAULT when ``com_state`` stops for longer than ``com_timeout_s``, whatever the sim clock does.
+Cycle trigger: one control cycle runs per ``com_state`` of a new stamp, so the robot (the bridge,
+simulator or hardware) sets the rhythm: in lock-step that is the handshake (the bridge steps 4 ms per
+``joint_commands``), so no cycle is ever dropped; in real time it is the hardware's 4 ms sensor cycle.
+The commands are stamped with the state's stamp plus one control period, with or without
+``use_sim_time``, so nodes started with no arguments agree. A steady-clock watchdog reports FAULT when
+``com_state`` stops for longer than ``com_timeout_s``, whatever the sim clock does.
+
+A walk comes as a ``turn_command`` (fire and forget), a ``walk`` action goal (accepted or rejected
+with the reason on ``planner_status``; feedback at every landing; the result at the end; a cancel
+ends the walk at the first double support the robot can stop in, CANCELED), or a ``cmd_vel``.
+A newer command supersedes the goal in progress (aborted, with that reason). The ``stop`` service
+(std_srvs/Trigger) ends the walk as a cancel does. ``/diagnostics`` carries, once a second, the
+cycle's compute time and the state's period (p50/p99/max), missed deadlines, QP fallbacks, input
+timeouts and the estimator's health as the planner sees it.
 Until the first state arrives, the standing command is sent every ``STANDING_RESEND_S``, so that the
 robot (or the simulator, which places itself in the posture it is first commanded) can start.
 """
@@ -22,19 +32,23 @@ from collections import deque
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, PointStamped, PoseStamped, Twist, Vector3
+from irf_gait_msgs.action import Walk
 from irf_gait_msgs.msg import ComState, GaitSetpoint, PlannerStatus, TurnCommand
 from nav_msgs.msg import Path
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.action.server import ServerGoalHandle
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.time import Time as RosTime
+from rclpy.task import Future
 from sensor_msgs.msg import Imu, JointState
+from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
 from irf_gait_ros.control.gait_controller import ControlCycle, GaitController, Measurement
 from irf_gait_ros.errors import IrfGaitError, RequestError
 from irf_gait_ros.planning.azr import box_boundary
-from irf_gait_ros.planning.session import FAULT, WALKING, command_request
+from irf_gait_ros.planning.session import DONE, FAULT, STATE_NAMES, WALKING, command_request
 from irf_gait_ros.ros.common import (
     LATCHED,
     RELIABLE,
@@ -48,12 +62,22 @@ from irf_gait_ros.ros.common import (
     vector,
     yaw_quaternion,
 )
+from irf_gait_ros.ros.diagnostics import (
+    DIAGNOSTICS_PERIOD_S,
+    ERROR,
+    OK,
+    WARN,
+    DiagnosticsPublisher,
+    TimingStats,
+    status,
+)
 from irf_gait_ros.ros.node_main import spin_main
 from irf_gait_ros.ros.params import describe, node_config
 
 SECTIONS = ("robot", "gait", "mpc", "control", "sim")  # sim: the body the controller's model is built of
 CMD_VEL_STEPS = 4  # steps planned ahead per cmd_vel; the walk stops with a closing step when they stop
 STANDING_RESEND_S = 0.2  # until the robot answers, its standing command is sent this often (steady)
+LATE_PERIOD_S = 0.0005  # a state period this far off the control period is late (diagnostics)
 
 
 def _param(
@@ -80,7 +104,6 @@ class PlannerNode(Node):
         )
         self.viz_period_s = _param(self, "viz_period_s", 0.2, "Path and MarkerArray period [s]", 0.02, 10.0)
         self.frame_id = _param(self, "frame_id", "world", "frame of all world-frame outputs")
-        self.use_sim = bool(self.get_parameter("use_sim_time").value)
 
         self.controller = GaitController(self.config)
         self.session = self.controller.session
@@ -96,13 +119,22 @@ class PlannerNode(Node):
         self.create_subscription(JointState, "joint_states", self.on_joint_states, RELIABLE)
         self.create_subscription(PointStamped, "zmp_measured", self.on_zmp, RELIABLE)
         self.create_subscription(Imu, "imu", self.on_imu, RELIABLE)
+        self.walk_server = ActionServer(
+            self,
+            Walk,
+            "walk",
+            execute_callback=self.execute_walk,
+            goal_callback=self.on_walk_goal,
+            cancel_callback=self.on_walk_cancel,
+        )
+        self.create_service(Trigger, "stop", self.on_stop)
+        self.diagnostics = DiagnosticsPublisher(self)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.05, self.watchdog, clock=steady)
         self.create_timer(self.status_period_s, self.publish_status, clock=steady)
         self.create_timer(self.viz_period_s, self.publish_viz, clock=steady)
         self.create_timer(STANDING_RESEND_S, self.send_standing_until_state, clock=steady)
-        if not self.use_sim:
-            self.create_timer(self.dt, self.on_timer)
+        self.create_timer(DIAGNOSTICS_PERIOD_S, self.publish_diagnostics, clock=steady)
         self.pelvis = None  # PelvisState from the IMU; none yet: no attitude control
         self.state: Measurement | None = None  # the estimator's (com_state); none yet: no feedback
         self.zmp_measured: np.ndarray | None = None
@@ -113,6 +145,20 @@ class PlannerNode(Node):
         self.sim_time = 0.0
         self.cycle_times: deque[float] = deque(maxlen=2000)
         self.cycles = 0
+        # Diagnostics: compute time per cycle, the state's period (stamps), what went wrong.
+        self.compute = TimingStats()
+        self.state_periods = TimingStats()
+        self.missed_deadlines = 0  # cycles whose compute took longer than the control period
+        self.late_states = 0  # state periods off the control period by more than LATE_PERIOD_S
+        self.fallbacks = 0  # cycles the MPC fell back on its previous solution
+        self.timeouts = 0  # com_state silences past com_timeout_s
+        self.invalid_states = 0  # com_state messages that were not finite
+        self.last_imu_wall = -math.inf
+        # The walk action's goal in progress, its result future, and this step's ZMP errors.
+        self.goal: ServerGoalHandle | None = None
+        self.goal_done: Future | None = None
+        self.step_zmp_errors: list[float] = []
+        self.feedback_steps = 0
         self.cmd_vel_last = -math.inf
         self.cmd_vel_replanned = -math.inf
         self.publish_status()
@@ -120,7 +166,88 @@ class PlannerNode(Node):
 
     # ----- inputs -----------------------------------------------------------------------------
     def on_turn_command(self, msg: TurnCommand) -> None:
-        self._apply(msg.steps, msg.step_length, msg.step_duration, msg.radius, int(msg.direction), msg.model)
+        command = (msg.steps, msg.step_length, msg.step_duration, msg.radius, int(msg.direction), msg.model)
+        if self._apply(*command):
+            self._end_goal("aborted", "superseded by a turn_command")
+
+    # ----- the walk action and the stop service -----------------------------------------------------
+    def on_walk_goal(self, goal: Walk.Goal) -> GoalResponse:
+        """Start the walk now, or reject the goal (the reason goes to planner_status and the log)."""
+        command = (
+            goal.steps,
+            goal.step_length,
+            goal.step_duration,
+            goal.radius,
+            int(goal.direction),
+            goal.model,
+        )
+        previous = self.goal
+        if not self._apply(*command):
+            return GoalResponse.REJECT
+        if previous is not None:
+            self._end_goal("aborted", "superseded by a newer walk goal")
+        self.feedback_steps = 0
+        self.step_zmp_errors.clear()
+        return GoalResponse.ACCEPT
+
+    async def execute_walk(self, goal_handle: ServerGoalHandle) -> Walk.Result:
+        """Waits for the walk to end (``control_cycle`` settles the future), then reports it."""
+        self.goal, self.goal_done = goal_handle, Future()
+        if self.session.state != WALKING:  # it ended (or faulted) before the goal was executed
+            self._end_goal(*self._outcome())
+        outcome, message = await self.goal_done
+        steps = int(self.session.steps_done)
+        if outcome == "succeeded":
+            goal_handle.succeed()
+        elif outcome == "canceled":
+            goal_handle.canceled()
+        else:
+            goal_handle.abort()
+        return Walk.Result(success=outcome == "succeeded", steps_done=steps, message=message)
+
+    def on_walk_cancel(self, goal_handle: ServerGoalHandle) -> CancelResponse:
+        if goal_handle is not self.goal or not self.session.halt("walk goal canceled"):
+            return CancelResponse.REJECT
+        self.get_logger().info(self.session.message)
+        self.publish_status()
+        return CancelResponse.ACCEPT
+
+    def on_stop(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        """End the walk at the first double support the robot can stop in."""
+        response.success = self.session.halt("stop service")
+        response.message = self.session.message if response.success else "not walking"
+        if response.success:
+            self.get_logger().info(self.session.message)
+            self.publish_status()
+        return response
+
+    def _outcome(self) -> tuple[str, str]:
+        """How the walk that just ended ends its goal: succeeded, canceled (halted) or aborted."""
+        if self.session.state == DONE:
+            canceled = self.goal is not None and self.goal.is_cancel_requested
+            return ("canceled" if canceled else "succeeded"), self.session.message
+        return "aborted", self.session.message
+
+    def _end_goal(self, outcome: str, message: str) -> None:
+        if self.goal is None:
+            return
+        done, self.goal, self.goal_done = self.goal_done, None, None
+        if done is not None and not done.done():
+            done.set_result((outcome, message))
+
+    def _step_feedback(self, planned) -> None:
+        """Once per landing: the steps done, the support, and this step's ZMP error (RMS, m)."""
+        if self.goal is None or self.session.steps_done == self.feedback_steps:
+            return
+        self.feedback_steps = self.session.steps_done
+        errors = np.asarray(self.step_zmp_errors)
+        self.step_zmp_errors.clear()
+        feedback = Walk.Feedback(
+            steps_done=int(self.session.steps_done),
+            support=int(planned.output.support) if planned.output is not None else 0,
+            zmp_error=float(np.sqrt(np.mean(errors**2))) if errors.size else float("nan"),
+        )
+        self.goal.publish_feedback(feedback)
 
     def _apply(self, *command, quiet: bool = False) -> bool:
         """A TurnCommand's fields (SI) as a walk: accepted, or REJECTED with the reason."""
@@ -159,6 +286,7 @@ class PlannerNode(Node):
         direction = 1 if w > 0 else -1
         if self._apply(CMD_VEL_STEPS, v * step_time, step_time, radius, direction, "", quiet=walking):
             self.cmd_vel_replanned = now
+            self._end_goal("aborted", "superseded by cmd_vel")
 
     def on_com_state(self, msg: ComState) -> None:
         self.last_state_wall = time.monotonic()
@@ -171,14 +299,18 @@ class PlannerNode(Node):
         state = self._state_of(msg)
         if state is not None:
             self.state = state
-        if not self.use_sim:
-            return
+        else:
+            self.invalid_states += 1
         if stamp < self.last_stamp - 1e-9:
             self.get_logger().warn(
-                f"sim time went back ({self.last_stamp:.3f} -> {stamp:.3f} s): a restarted simulator"
+                f"the robot's time went back ({self.last_stamp:.3f} -> {stamp:.3f} s): a restarted robot"
             )
         elif stamp <= self.last_stamp + 1e-9:
             return  # the same state again (the bridge re-sends it while it waits)
+        elif math.isfinite(self.last_stamp):
+            period = stamp - self.last_stamp
+            self.state_periods.add(period)
+            self.late_states += abs(period - self.dt) > LATE_PERIOD_S
         self.last_stamp = stamp
         self.sim_time = stamp
         self.control_cycle(stamp + self.dt)
@@ -205,16 +337,13 @@ class PlannerNode(Node):
         self.joint_positions = dict(zip(msg.name, msg.position, strict=False))
 
     def on_imu(self, msg: Imu) -> None:
+        self.last_imu_wall = time.monotonic()
         pelvis = pelvis_of(msg)
         if pelvis is not None:
             self.pelvis = pelvis
 
     def on_zmp(self, msg) -> None:
         self.zmp_measured = np.array([msg.point.x, msg.point.y])
-
-    def on_timer(self) -> None:
-        now = self.get_clock().now().nanoseconds * 1e-9
-        self.control_cycle(now)
 
     # ----- the control cycle ------------------------------------------------------------------
     def control_cycle(self, t_command: float) -> None:
@@ -226,19 +355,29 @@ class PlannerNode(Node):
             self.session.fault(f"planner failed mid-walk: {exc}")
             self.get_logger().error(self.session.message)
             self.publish_status()
+            self._end_goal("aborted", self.session.message)
             return
         stamp = stamp_of(t_command)
         self._publish_joints(cycle, stamp)
         planned = cycle.planned
         if planned.walking and planned.output is not None:
             self.pub_setpoint.publish(self._setpoint(planned, stamp))
+            if self.zmp_measured is not None and planned.output.support != 0:
+                self.step_zmp_errors.append(float(np.linalg.norm(self.zmp_measured - planned.output.zmp)))
+            self._step_feedback(planned)
         if planned.message:
-            self.get_logger().warn(planned.message)
+            self.fallbacks += 1
+            self.get_logger().warn(planned.message, throttle_duration_sec=1.0)
             self.session.message = planned.message
         self.cycles += 1
-        self.cycle_times.append(time.perf_counter() - start)
+        elapsed = time.perf_counter() - start
+        self.cycle_times.append(elapsed)
+        self.compute.add(elapsed)
+        self.missed_deadlines += elapsed > self.dt
         if self.session.state != before:
             self.publish_status()
+            if self.session.state != WALKING:
+                self._end_goal(*self._outcome())
 
     def _publish_joints(self, cycle: ControlCycle, stamp: Time) -> None:
         joints = cycle.command.joints
@@ -279,10 +418,12 @@ class PlannerNode(Node):
         silent = time.monotonic() - self.last_state_wall
         if self.have_state and silent > self.com_timeout_s:
             self.have_state = False
+            self.timeouts += 1
             if self.session.state != FAULT:
                 self.session.fault(f"com_state silent for {silent:.2f} s (timeout {self.com_timeout_s} s)")
                 self.get_logger().error(self.session.message)
                 self.publish_status()
+                self._end_goal("aborted", self.session.message)
 
     def publish_status(self, override: tuple[int, str] | None = None) -> None:
         msg = PlannerStatus()
@@ -294,12 +435,54 @@ class PlannerNode(Node):
         msg.state, msg.message, msg.steps_done = int(state), message[:1000], int(self.session.steps_done)
         self.pub_status.publish(msg)
 
+    def publish_diagnostics(self) -> None:
+        """Once a second: the control cycle, the MPC, and the inputs (estimator and IMU)."""
+        dt = self.dt
+        on_time = self.state_periods.within(dt, LATE_PERIOD_S)
+        cycle_values: dict[str, object] = {"cycles": self.cycles, "control period [ms]": dt * 1e3}
+        cycle_values |= self.compute.figures("compute") | self.state_periods.figures("state period")
+        cycle_values |= {
+            "state periods within 0.5 ms [%]": 100 * on_time,
+            "late state periods": self.late_states,
+            "missed deadlines (compute > period)": self.missed_deadlines,
+        }
+        late = on_time == on_time and on_time < 0.99
+        cycle_level = WARN if late or self.missed_deadlines else OK
+        cycle_message = "late cycles" if cycle_level == WARN else "ok"
+        mpc_values = {"QP fallbacks": self.fallbacks, "state": STATE_NAMES[self.session.state]}
+        mpc_level = WARN if self.fallbacks else OK
+        now = time.monotonic()
+        com_age, imu_age = now - self.last_state_wall, now - self.last_imu_wall
+        input_values = {
+            "com_state age [s]": com_age if self.have_state else float("inf"),
+            "imu age [s]": imu_age,
+            "com_state timeouts": self.timeouts,
+            "com_state not finite": self.invalid_states,
+            "estimator feet in contact": sum(w > 0.0 for w in (self.state.sole_forces or {}).values())
+            if self.state is not None
+            else 0,
+        }
+        stale = not self.have_state or imu_age > self.com_timeout_s
+        input_level = ERROR if self.session.state == FAULT else WARN if stale else OK
+        input_message = (
+            "FAULT: " + self.session.message
+            if self.session.state == FAULT
+            else ("waiting for the estimator and the IMU" if stale else "ok")
+        )
+        self.diagnostics.publish(
+            [
+                status("irf_planner: control cycle", cycle_level, cycle_message, cycle_values),
+                status("irf_planner: MPC", mpc_level, "fallbacks" if self.fallbacks else "ok", mpc_values),
+                status("irf_planner: inputs (estimator, IMU)", input_level, input_message, input_values),
+            ]
+        )
+
     def publish_viz(self) -> None:
         planner = self.session.planner
         if planner is None or self.session.state != WALKING:
             return
         fs = planner.footsteps
-        now = RosTime(seconds=self.sim_time).to_msg() if self.use_sim else self.get_clock().now().to_msg()
+        now = stamp_of(self.sim_time)  # the robot's time, as the setpoints
         path = Path()
         path.header.stamp, path.header.frame_id = now, self.frame_id
         for p in planner.predicted_com_world():

@@ -1,0 +1,81 @@
+"""`/diagnostics` for the nodes: timing figures of a periodic loop, and statuses as messages.
+
+Each node publishes its own ``diagnostic_msgs/DiagnosticArray`` on ``/diagnostics`` once a second
+(several publishers on one topic, as ``diagnostic_updater`` does); a full install's
+``diagnostic_aggregator`` or ``rqt_runtime_monitor`` shows them. Values are strings, as the message
+wants, with their unit in the key.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Iterable
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+
+from irf_gait_ros.ros.common import RELIABLE
+
+DIAGNOSTICS_PERIOD_S = 1.0
+OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+
+
+class TimingStats:
+    """The last ``window`` durations (s) of a periodic quantity, in ms figures."""
+
+    def __init__(self, window: int = 2500) -> None:
+        self.values: deque[float] = deque(maxlen=window)
+        self.count = 0
+
+    def add(self, seconds: float) -> None:
+        self.values.append(seconds)
+        self.count += 1
+
+    def figures(self, prefix: str) -> dict[str, float]:
+        """``{prefix p50 [ms]: .., p99: .., max: ..}`` over the window (empty before any value)."""
+        if not self.values:
+            return {}
+        ms = np.asarray(self.values) * 1e3
+        return {
+            f"{prefix} p50 [ms]": float(np.percentile(ms, 50)),
+            f"{prefix} p99 [ms]": float(np.percentile(ms, 99)),
+            f"{prefix} max [ms]": float(ms.max()),
+        }
+
+    def within(self, target_s: float, tolerance_s: float) -> float:
+        """Fraction of the window within ``tolerance_s`` of ``target_s`` (nan before any value)."""
+        if not self.values:
+            return float("nan")
+        return float(np.mean(np.abs(np.asarray(self.values) - target_s) <= tolerance_s + 1e-9))
+
+
+def status(
+    name: str, level: bytes, message: str, values: dict[str, object], hardware_id: str = ""
+) -> DiagnosticStatus:
+    """One DiagnosticStatus (``level``: OK, WARN, ERROR, STALE); floats with 4 significant digits."""
+
+    def text(v: object) -> str:
+        return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+    return DiagnosticStatus(
+        level=level,
+        name=name,
+        message=message,
+        hardware_id=hardware_id,
+        values=[KeyValue(key=k, value=text(v)) for k, v in values.items()],
+    )
+
+
+class DiagnosticsPublisher:
+    """Publishes a node's statuses on ``/diagnostics``, stamped with the node's clock."""
+
+    def __init__(self, node: Node, qos: QoSProfile = RELIABLE) -> None:
+        self.node = node
+        self.pub = node.create_publisher(DiagnosticArray, "/diagnostics", qos)
+
+    def publish(self, statuses: Iterable[DiagnosticStatus]) -> None:
+        msg = DiagnosticArray(status=list(statuses))
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        self.pub.publish(msg)
