@@ -12,8 +12,12 @@ Real-time mode: the physics steps every control period of the steady clock with 
 in a deadline-scheduled loop (``spin``): the node sleeps until shortly before each deadline, serving
 its subscriptions meanwhile, then waits out the rest and steps (an rclpy wall timer jitters by
 several ms on a loaded machine). A deadline found already passed is counted as missed and the
-schedule moves on to the next one (the step is not repeated to catch up). Stamps are the steady
-moment of each step.
+schedule moves on to the next one; the physics catches up on the missed periods with the held
+command (the world does not wait for a late controller) and the next stamp shows the gap. Stamps
+are the steady moment of each step. The loop runs under SCHED_FIFO at ``rt_priority`` (as a
+hardware interface's control thread does; 0 = the normal scheduler): on a machine shared with the
+planner and the estimator, it then wakes on time whatever they compute. Without the permission it
+says so once and runs on the normal scheduler.
 
 A command is a joint-impedance command (sensor_msgs/JointState): per joint the target angle, velocity
 and feedforward torque, run by the simulated joint servos at every physics step. The bridge guards
@@ -31,6 +35,7 @@ ground truth goes to ``ground_truth/com_state`` and ``ground_truth/pelvis``, for
 from __future__ import annotations
 
 import math
+import os
 import sys
 import time
 
@@ -65,6 +70,7 @@ SECTIONS = ("robot", "mpc", "sim")  # mpc: its control period is the bridge's st
 MODES = ("lockstep", "realtime")
 # Real-time loop: sleep (serving subscriptions) until this long before a deadline, then spin-wait.
 SPIN_WAIT_S = 0.0004
+MAX_CATCH_UP = 5  # missed periods the physics catches up on at most
 PERIOD_TOLERANCE_S = 0.0005  # a period within this of the control period counts as on time
 
 
@@ -82,6 +88,16 @@ class BridgeNode(Node):
         if self.mode not in MODES:
             raise ConfigError(f"mode must be one of {', '.join(MODES)}, got {self.mode!r}")
         self.resend_period_s = self.declare_parameter("resend_period_s", 0.2).value
+        self.rt_priority = self.declare_parameter(
+            "rt_priority",
+            40,
+            ParameterDescriptor(
+                description="SCHED_FIFO priority of the real-time loop (1-99; 0 = normal scheduler)",
+                read_only=True,
+            ),
+        ).value
+        if not 0 <= self.rt_priority <= 99:
+            raise ConfigError(f"rt_priority must be within 0-99, got {self.rt_priority}")
         self.gui = bool(self.declare_parameter("gui", False).value)
         self.frame_id = self.declare_parameter("frame_id", "world").value
         self.robot = SimulatedRobot(self.config, gui=self.gui)
@@ -190,15 +206,17 @@ class BridgeNode(Node):
         self.publish(self.sample)
         self.step_times.add(time.perf_counter() - start)
 
-    def spin(self, executor) -> None:
+    def spin(self, executor, stop) -> None:
         """The node's loop (``node_main.spin_main``): the executor alone in lock-step; in real time,
         one physics step per control period at deadlines of the steady clock."""
         if self.mode == "lockstep":
-            while True:
+            while not stop.is_set():
                 executor.spin_once(timeout_sec=0.05)
+            return
+        self._real_time_scheduling()
         period = self.config.mpc.control_period_s
         deadline = time.perf_counter() + period
-        while True:
+        while not stop.is_set():
             # Serve commands until shortly before the deadline, then wait out the rest exactly.
             while (left := deadline - time.perf_counter()) > SPIN_WAIT_S:
                 executor.spin_once(timeout_sec=left - SPIN_WAIT_S)
@@ -209,14 +227,28 @@ class BridgeNode(Node):
             else:
                 self.last_step_wall = None
             deadline += period
-            if time.perf_counter() > deadline:  # this step ran past the next deadline: skip it
+            if time.perf_counter() > deadline:  # this step ran past the next deadline(s)
                 late = math.floor((time.perf_counter() - deadline) / period) + 1
                 self.missed_deadlines += late
                 deadline += late * period
+                # The world does not wait: the physics catches up with the held command, as time
+                # goes on for a real robot, and the next state's stamp says how much passed.
+                if self.sample is not None:
+                    for _ in range(min(late, MAX_CATCH_UP)):
+                        self.robot.advance()
 
     def resend(self) -> None:
         if self.sample is not None and time.monotonic() - self.last_publish_wall > self.resend_period_s:
             self.publish(self.sample)
+
+    def _real_time_scheduling(self) -> None:
+        if self.rt_priority == 0:
+            return
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.rt_priority))
+            self.get_logger().info(f"real-time loop under SCHED_FIFO, priority {self.rt_priority}")
+        except (PermissionError, OSError) as exc:
+            self.get_logger().warn(f"no SCHED_FIFO ({exc}): the real-time loop runs on the normal scheduler")
 
     def publish_diagnostics(self) -> None:
         period = self.config.mpc.control_period_s

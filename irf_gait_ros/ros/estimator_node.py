@@ -5,9 +5,10 @@ It reads what the robot's hardware measures (``joint_states``, ``imu``, ``foot_w
 ``estimation.KinematicInertialEstimator`` on them and publishes ``com_state`` (the estimated COM,
 the sole poses and contact weights it stands on) and ``odom`` (the pelvis, nav_msgs/Odometry). A
 reading sent again with the same stamp (the simulator re-sends its state while it waits in
-lock-step) is answered with the same estimate, not estimated twice. It never reads the
-simulator's truth (evaluation only). Its health goes to ``/diagnostics`` once a second: estimates
-made, readings refused (not finite), the period of the readings, and the feet it finds in contact.
+lock-step) is answered with the same estimate, not estimated twice. Readings are gathered by stamp,
+so a cycle whose readings arrive interleaved with the next one's (a loaded machine) is not lost. It
+never reads the simulator's truth (evaluation only). Its health goes to ``/diagnostics`` once a
+second: estimates made, readings refused (not finite), the readings' period, the feet in contact.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from sensor_msgs.msg import Imu, JointState
 
 from irf_gait_ros.estimation.kinematic_inertial import Estimate, KinematicInertialEstimator
 from irf_gait_ros.robot.description import SIDES, actuated_joint_names
-from irf_gait_ros.robot.interface import ImuReading, SensorReadings
+from irf_gait_ros.robot.interface import SensorReadings
 from irf_gait_ros.ros.common import (
     RELIABLE,
     imu_reading_of,
@@ -46,7 +47,8 @@ from irf_gait_ros.ros.diagnostics import (
 from irf_gait_ros.ros.node_main import spin_main
 from irf_gait_ros.ros.params import describe, node_config
 
-SECTIONS = ("robot", "mpc", "sim", "estimation")  # sim: the body the kinematic model is built of
+SECTIONS = ("robot", "mpc", "sim", "estimation")
+PENDING_STAMPS = 8  # incomplete cycles kept waiting for their last reading
 
 
 class EstimatorNode(Node):
@@ -61,9 +63,9 @@ class EstimatorNode(Node):
         self.index = {name: i for i, name in enumerate(self.names)}
         self.pub_com = self.create_publisher(ComState, "com_state", RELIABLE)
         self.pub_odom = self.create_publisher(Odometry, "odom", RELIABLE)
-        self.joints: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None
-        self.imu: tuple[float, ImuReading] | None = None
-        self.wrenches: dict[str, tuple[float, np.ndarray]] = {}
+        # Readings by stamp until the four of one stamp are in: under load the next cycle's joint
+        # states may arrive before this cycle's last wrench, and neither cycle must be lost.
+        self.pending: dict[float, dict[str, object]] = {}
         self.last: tuple[float, Estimate, object] | None = None  # stamp, estimate, header stamp
         self.estimates = 0
         self.refused_readings = 0  # readings that were not finite
@@ -97,8 +99,7 @@ class EstimatorNode(Node):
                 "joint_states: a joint is missing or not finite", throttle_duration_sec=1.0
             )
             return
-        self.joints = (seconds_of(msg.header.stamp), q, v, e)
-        self.try_estimate(msg.header.stamp)
+        self._reading(msg.header.stamp, "joints", (q, v, e))
 
     def on_imu(self, msg: Imu) -> None:
         reading = imu_reading_of(msg)
@@ -106,8 +107,7 @@ class EstimatorNode(Node):
             self.refused_readings += 1
             self.get_logger().warn("imu: not finite or not set", throttle_duration_sec=1.0)
             return
-        self.imu = (seconds_of(msg.header.stamp), reading)
-        self.try_estimate(msg.header.stamp)
+        self._reading(msg.header.stamp, "imu", reading)
 
     def on_wrench(self, side: str, msg: WrenchStamped) -> None:
         values = wrench_array(msg.wrench)
@@ -115,26 +115,32 @@ class EstimatorNode(Node):
             self.refused_readings += 1
             self.get_logger().warn(f"foot_wrench/{side}: not finite", throttle_duration_sec=1.0)
             return
-        self.wrenches[side] = (seconds_of(msg.header.stamp), values)
-        self.try_estimate(msg.header.stamp)
+        self._reading(msg.header.stamp, side, values)
 
     # ----- one estimate per control cycle -----------------------------------------------------
-    def try_estimate(self, header_stamp) -> None:
-        """Estimate once all four readings of one stamp are in (and publish again on a re-send)."""
-        if self.joints is None or self.imu is None or len(self.wrenches) < len(SIDES):
-            return
-        t = self.joints[0]
-        if self.imu[0] != t or any(self.wrenches[s][0] != t for s in SIDES):
-            return
-        if self.last is not None and self.last[0] == t:
+    def _reading(self, header_stamp, kind: str, value: object) -> None:
+        t = seconds_of(header_stamp)
+        if self.last is not None and self.last[0] == t:  # a re-send: the same estimate again
             self.publish(*self.last[1:])
             return
+        self.pending.setdefault(t, {})[kind] = value
+        self.try_estimate(t, header_stamp)
+
+    def try_estimate(self, t: float, header_stamp) -> None:
+        """Estimate once all four readings of stamp ``t`` are in; older incomplete ones are dropped."""
+        readings = self.pending[t]
+        if len(readings) < 2 + len(SIDES):
+            if len(self.pending) > PENDING_STAMPS:
+                del self.pending[min(self.pending)]
+            return
+        for stamp in [s for s in self.pending if s <= t]:
+            del self.pending[stamp]
         if self.last is not None and t < self.last[0]:  # a restarted robot (or simulator)
             self.get_logger().info(f"time went back ({self.last[0]:.3f} -> {t:.3f} s): new odometry")
             self.estimator.reset()
-        _, q, v, e = self.joints
-        readings = SensorReadings(t, q, v, e, self.imu[1], {s: self.wrenches[s][1] for s in SIDES})
-        estimate = self.estimator.update(readings)
+        q, v, e = readings["joints"]
+        wrenches = {s: readings[s] for s in SIDES}
+        estimate = self.estimator.update(SensorReadings(t, q, v, e, readings["imu"], wrenches))
         if self.last is not None:
             self.periods.add(t - self.last[0])
         self.estimates += 1

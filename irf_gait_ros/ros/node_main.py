@@ -2,16 +2,18 @@
 
 rclpy's own signal handler shuts the context down from inside the signal, while a callback may be
 publishing: that callback then fails with "publisher's context is invalid" and the process exits
-1 with a traceback. Here rclpy installs no handler; SIGINT and SIGTERM raise KeyboardInterrupt in
-the main thread between two callbacks' bytecodes (the executor wakes at least every
-``WAKE_S``), and the node is destroyed before the context is shut down: exit code 0, no traceback,
-whatever the node was doing.
+1 with a traceback. Raising KeyboardInterrupt from a handler is no better: it can land inside
+rclpy's C++ message conversion and come out as a RuntimeError. Here rclpy installs no handler;
+SIGINT and SIGTERM only set ``STOP`` and wake the executor, the loop ends between two callbacks
+(the executor wakes at least every ``WAKE_S``), and the node is destroyed before the context is
+shut down: exit code 0, no traceback, whatever the node was doing.
 """
 
 from __future__ import annotations
 
 import signal
 import sys
+import threading
 from collections.abc import Callable
 
 import rclpy
@@ -23,30 +25,33 @@ from rclpy.signals import SignalHandlerOptions
 from irf_gait_ros.errors import IrfGaitError
 
 WAKE_S = 0.05  # the longest the executor blocks: how late a signal may be handled
-
-
-def _interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt
+STOP = threading.Event()  # set by SIGINT / SIGTERM: every loop of a node's process ends
 
 
 def spin_main(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
     """Init rclpy, build the node, spin until SIGINT/SIGTERM or shutdown, clean up; 0 on a signal.
 
-    A node with a ``spin(executor)`` method runs its own loop (the bridge's real-time loop);
-    it must return on KeyboardInterrupt as the generic loop does.
+    A node with a ``spin(executor, stop)`` method runs its own loop (the bridge's real-time loop);
+    it must return soon after ``stop`` (a threading.Event) is set, as the generic loop does.
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    previous = {s: signal.signal(s, _interrupt) for s in (signal.SIGINT, signal.SIGTERM)}
-    node: Node | None = None
     executor = SingleThreadedExecutor()
+    STOP.clear()
+
+    def request_stop(signum: int, frame: object) -> None:
+        STOP.set()
+        executor.wake()
+
+    previous = {s: signal.signal(s, request_stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    node: Node | None = None
     try:
         node = make_node()
         executor.add_node(node)
         spin = getattr(node, "spin", None)
         if callable(spin):
-            spin(executor)
+            spin(executor, STOP)
         else:
-            while rclpy.ok():
+            while rclpy.ok() and not STOP.is_set():
                 executor.spin_once(timeout_sec=WAKE_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -78,6 +78,7 @@ SECTIONS = ("robot", "gait", "mpc", "control", "sim")  # sim: the body the contr
 CMD_VEL_STEPS = 4  # steps planned ahead per cmd_vel; the walk stops with a closing step when they stop
 STANDING_RESEND_S = 0.2  # until the robot answers, its standing command is sent this often (steady)
 LATE_PERIOD_S = 0.0005  # a state period this far off the control period is late (diagnostics)
+MAX_CATCH_UP = 5  # missed control periods the plan advances over at most, on one state
 
 
 def _param(
@@ -307,13 +308,18 @@ class PlannerNode(Node):
             )
         elif stamp <= self.last_stamp + 1e-9:
             return  # the same state again (the bridge re-sends it while it waits)
-        elif math.isfinite(self.last_stamp):
+        cycles = 1
+        if math.isfinite(self.last_stamp) and stamp > self.last_stamp:
             period = stamp - self.last_stamp
             self.state_periods.add(period)
             self.late_states += abs(period - self.dt) > LATE_PERIOD_S
+            # States were missed (a late robot loop): the plan follows the robot's time, not the
+            # count of states, so it advances by as many cycles as passed (the last one is sent).
+            cycles = min(max(round(period / self.dt), 1), MAX_CATCH_UP)
         self.last_stamp = stamp
         self.sim_time = stamp
-        self.control_cycle(stamp + self.dt)
+        for extra in range(cycles - 1, -1, -1):
+            self.control_cycle(stamp + self.dt, publish=extra == 0)
 
     @staticmethod
     def _state_of(msg: ComState) -> Measurement | None:
@@ -346,7 +352,7 @@ class PlannerNode(Node):
         self.zmp_measured = np.array([msg.point.x, msg.point.y])
 
     # ----- the control cycle ------------------------------------------------------------------
-    def control_cycle(self, t_command: float) -> None:
+    def control_cycle(self, t_command: float, publish: bool = True) -> None:
         start = time.perf_counter()
         before = self.session.state
         try:
@@ -358,9 +364,10 @@ class PlannerNode(Node):
             self._end_goal("aborted", self.session.message)
             return
         stamp = stamp_of(t_command)
-        self._publish_joints(cycle, stamp)
+        if publish:
+            self._publish_joints(cycle, stamp)
         planned = cycle.planned
-        if planned.walking and planned.output is not None:
+        if planned.walking and planned.output is not None and publish:
             self.pub_setpoint.publish(self._setpoint(planned, stamp))
             if self.zmp_measured is not None and planned.output.support != 0:
                 self.step_zmp_errors.append(float(np.linalg.norm(self.zmp_measured - planned.output.zmp)))

@@ -1,0 +1,164 @@
+"""The three nodes as a user starts them, with no arguments (the bridge's ``mode`` aside): the rhythm,
+the walk action, ``/diagnostics`` and a Ctrl-C while walking.
+
+    .venv/bin/python tools/ros_timing.py [--mode lockstep|realtime] [--walk-s 60] [--load N]
+
+It sends a ``walk`` goal long enough to walk ``--walk-s`` seconds of the robot's time, records the
+``gait_setpoint`` stamps (their gaps: within 0.5 ms of 4 ms, p50/p99/max) and the action's feedback,
+reads the nodes' ``/diagnostics``, then sends SIGINT to all three while the robot walks and checks
+that each exits 0 with no traceback. ``--load N`` runs N busy processes meanwhile (a loaded machine).
+Prints one line per figure; exit 1 when a check fails.
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from irf_gait_msgs.action import Walk
+from irf_gait_msgs.msg import ComState, GaitSetpoint, PlannerStatus
+from rclpy.action import ActionClient
+from rclpy.node import Node
+
+from irf_gait_ros.ros.common import RELIABLE, seconds_of
+
+BIN = Path(sys.executable).parent
+PERIOD_S, TOLERANCE_S = 0.004, 0.0005
+
+
+def _busy() -> None:
+    while True:
+        pass
+
+
+class Probe(Node):
+    def __init__(self) -> None:
+        super().__init__("timing_probe")
+        self.stamps: list[float] = []
+        self.diagnostics: dict[str, dict[str, str]] = {}
+        self.feedback: list[Walk.Feedback] = []
+        self.create_subscription(GaitSetpoint, "gait_setpoint", self.on_setpoint, RELIABLE)
+        self.create_subscription(DiagnosticArray, "/diagnostics", self.on_diagnostics, RELIABLE)
+        self.com_z_min = float("inf")  # the simulator's truth: did the robot stay up?
+        self.create_subscription(ComState, "ground_truth/com_state", self.on_truth, RELIABLE)
+        self.states: list[tuple[int, str]] = []
+        self.create_subscription(PlannerStatus, "planner_status", self.on_status, RELIABLE)
+        self.walk = ActionClient(self, Walk, "walk")
+
+    def on_setpoint(self, msg: GaitSetpoint) -> None:
+        self.stamps.append(seconds_of(msg.header.stamp))
+
+    def on_truth(self, msg: ComState) -> None:
+        if self.stamps:
+            self.com_z_min = min(self.com_z_min, msg.position.z)
+
+    def on_status(self, msg: PlannerStatus) -> None:
+        if not self.states or self.states[-1][0] != msg.state:
+            self.states.append((msg.state, msg.message))
+
+    def on_diagnostics(self, msg: DiagnosticArray) -> None:
+        for s in msg.status:
+            self.diagnostics[s.name] = {kv.key: kv.value for kv in s.values}
+
+    def spin_until(self, done, timeout_s: float) -> bool:
+        end = time.monotonic() + timeout_s
+        while not done() and time.monotonic() < end:
+            rclpy.spin_once(self, timeout_sec=0.01)
+        return bool(done())
+
+
+def gap_figures(stamps: list[float]) -> dict[str, float]:
+    gaps = np.diff(np.asarray(stamps))
+    if gaps.size == 0:
+        return {"gaps": 0}
+    ms = gaps * 1e3
+    return {
+        "gaps": int(gaps.size),
+        "within_0.5ms": float(np.mean(np.abs(gaps - PERIOD_S) <= TOLERANCE_S + 1e-9)),
+        "p50_ms": float(np.percentile(ms, 50)),
+        "p99_ms": float(np.percentile(ms, 99)),
+        "max_ms": float(ms.max()),
+    }
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    parser.add_argument("--walk-s", type=float, default=60.0, help="robot time walked while measured [s]")
+    parser.add_argument("--load", type=int, default=0, help="busy processes meanwhile")
+    args = parser.parse_args()
+    logs = Path(tempfile.mkdtemp(prefix="irf_timing_"))
+    bridge_args = [] if args.mode == "lockstep" else ["--ros-args", "-p", "mode:=realtime"]
+    procs = {}
+    for name, extra in (("irf_sim_bridge", bridge_args), ("irf_state_estimator", []), ("irf_planner", [])):
+        err = open(logs / f"{name}.err", "w")  # noqa: SIM115 (closed with the process)
+        proc = subprocess.Popen([str(BIN / name), *extra], stdout=subprocess.DEVNULL, stderr=err)
+        procs[name] = (proc, err)
+    load = [multiprocessing.Process(target=_busy, daemon=True) for _ in range(args.load)]
+    rclpy.init()
+    probe = Probe()
+    ok = True
+    try:
+        assert probe.walk.wait_for_server(timeout_sec=60.0), "no walk action server"
+        steps = int(np.ceil(args.walk_s / 0.6)) + 4
+        goal = Walk.Goal(steps=steps, step_length=0.33, step_duration=0.6, radius=0.67, direction=-1)
+        sent = probe.walk.send_goal_async(goal, feedback_callback=lambda f: probe.feedback.append(f.feedback))
+        assert probe.spin_until(sent.done, 60.0), "the goal got no answer"
+        handle = sent.result()
+        print(f"walk goal of {steps} steps accepted: {handle.accepted}")
+        ok &= handle.accepted
+        for proc in load:
+            proc.start()
+        first = probe.spin_until(lambda: probe.stamps, 60.0)
+        t0 = time.monotonic()
+        probe.spin_until(lambda: probe.stamps[-1] - probe.stamps[0] >= args.walk_s, 40 * args.walk_s)
+        wall = time.monotonic() - t0
+        figures = gap_figures(probe.stamps)
+        print(
+            f"mode {args.mode}, load {args.load}: {figures} over "
+            f"{probe.stamps[-1] - probe.stamps[0]:.1f} s of the robot's time in {wall:.1f} s wall; "
+            f"feedback messages {len(probe.feedback)} "
+            f"(steps done {probe.feedback[-1].steps_done if probe.feedback else 0})"
+        )
+        print(f"lowest COM (ground truth) {probe.com_z_min:.3f} m; planner states {probe.states}")
+        ok &= first and figures.get("within_0.5ms", 0.0) >= 0.99 and probe.com_z_min > 0.6
+        ok &= len(probe.feedback) >= probe.feedback[-1].steps_done if probe.feedback else False
+        probe.spin_until(lambda: len(probe.diagnostics) >= 5, 5.0)
+        for name, values in sorted(probe.diagnostics.items()):
+            print(f"diagnostics {name}: {values}")
+        ok &= len(probe.diagnostics) >= 5
+    finally:
+        for proc in load:
+            proc.terminate()
+        probe.destroy_node()
+        rclpy.try_shutdown()
+        for proc, _ in procs.values():  # Ctrl-C while the robot walks
+            proc.send_signal(signal.SIGINT)
+        for name, (proc, err) in procs.items():
+            try:
+                code = proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                code = "killed after 10 s"
+            err.close()
+            text = (logs / f"{name}.err").read_text()
+            traceback = "Traceback" in text
+            print(f"SIGINT while walking: {name} exit {code}, traceback {traceback}")
+            ok &= code == 0 and not traceback
+    print("ALL CHECKS PASSED" if ok else "SOME CHECKS FAILED", f"(logs in {logs})")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    sys.exit(main())
