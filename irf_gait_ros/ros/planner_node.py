@@ -225,8 +225,11 @@ class PlannerNode(Node):
     def _outcome(self) -> tuple[str, str]:
         """How the walk that just ended ends its goal: succeeded, canceled (halted) or aborted."""
         if self.session.state == DONE:
-            canceled = self.goal is not None and self.goal.is_cancel_requested
-            return ("canceled" if canceled else "succeeded"), self.session.message
+            if self.goal is not None and self.goal.is_cancel_requested:
+                return "canceled", self.session.message
+            if self.session.message.startswith("stopped"):  # the stop service ended it early
+                return "aborted", f"{self.session.message}, by the stop service"
+            return "succeeded", self.session.message
         return "aborted", self.session.message
 
     def _end_goal(self, outcome: str, message: str) -> None:
