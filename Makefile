@@ -39,7 +39,8 @@ test: lint
 	ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-$$(( RANDOM % 100 + 1 ))} $(VENV)/bin/pytest -q test
 
 demo: setup
-	ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-$$(( RANDOM % 100 + 1 ))} $(VENV)/bin/irf-gait demo --out out/demo
+	rm -rf out/demo/bag
+	ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-$$(( RANDOM % 100 + 1 ))} $(VENV)/bin/irf-gait demo --out out/demo --bag out/demo/bag
 
 clean:
 	rm -rf $(VENV) out build *.egg-info

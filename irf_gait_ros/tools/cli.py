@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from irf_gait_ros.config import MODEL_NAMES, Config, load_config
-from irf_gait_ros.errors import IrfGaitError
+from irf_gait_ros.errors import ConfigError, IrfGaitError
 from irf_gait_ros.planning.request import WalkRequest
 from irf_gait_ros.tools.push import PUSH_DIRECTIONS
 
@@ -51,6 +51,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_gait_flags(soak)
     demo = sub.add_parser("demo", help="the ROS 2 demo: planner and bridge nodes, a scripted walk")
     demo.add_argument("--out", type=Path, required=True)
+    demo.add_argument("--bag", type=Path, help="also record every topic into this new rosbag2 folder (MCAP)")
     sim = sub.add_parser("sim", help="closed-loop walk of the simulated robot in PyBullet")
     _add_gait_flags(sim)
     _add_loop_flags(sim)
@@ -275,7 +276,9 @@ def cmd_push(args: argparse.Namespace) -> int:
 def cmd_demo(args: argparse.Namespace) -> int:
     from irf_gait_ros.tools.demo import run_demo
 
-    summary = run_demo(args.out)
+    if args.bag is not None and args.bag.exists():
+        raise ConfigError(f"--bag {args.bag}: already exists (a bag is written to a new folder)")
+    summary = run_demo(args.out, bag=args.bag)
     print(
         f"demo: {summary['steps_total']} steps, {summary['falls']} falls, realtime factor "
         f"{summary['realtime_factor']:.2f}; wrote {args.out / 'summary.md'}, summary.json and demo.png"

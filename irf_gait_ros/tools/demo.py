@@ -159,7 +159,8 @@ def walk_errors(rec: WalkRecord) -> dict[str, float]:
     return {**on_plan, **{f"world_{k}": v for k, v in world.items()}, "estimator_com_err_rms_m": estimator}
 
 
-def run_demo(out: Path, timeout_per_walk_s: float = 240.0) -> dict[str, Any]:
+def run_demo(out: Path, timeout_per_walk_s: float = 240.0, bag: Path | None = None) -> dict[str, Any]:
+    """The scripted walks; with ``bag``, every topic is also recorded there (rosbag2, MCAP)."""
     from irf_gait_ros.ros.estimator_node import EstimatorNode
     from sim_bridge.bridge_node import BridgeNode
 
@@ -183,6 +184,10 @@ def run_demo(out: Path, timeout_per_walk_s: float = 240.0) -> dict[str, Any]:
         )
         script = DemoScript(context, load_config())
         nodes = [bridge, estimator, planner, script.node]
+        if bag is not None:
+            from irf_gait_ros.ros.recorder import BagRecorder
+
+            nodes.append(BagRecorder(bag, context=context))
         for node in nodes:
             executor.add_node(node)
         deadline = time.monotonic() + 20.0

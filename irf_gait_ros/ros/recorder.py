@@ -1,0 +1,95 @@
+"""A rosbag2 recorder node: every topic of the graph, serialized as it travels, into MCAP.
+
+``ros2 bag record`` is not available on these machines (no rosbag2 in the registry), so this node
+does what it does with ``rosbags``, the pure-Python rosbag2 library: it looks at the graph every
+``DISCOVERY_PERIOD_S``, subscribes raw (the CDR bytes, no deserialization) to each topic it has not
+seen, and writes each message with its receive time. The message definitions go into the bag from
+the typestore of Jazzy plus this package's ``irf_gait_msgs`` (from their ``.msg`` files), so
+``ros2 bag info/play``, Foxglove and PlotJuggler open it.
+"""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, QoSReliabilityPolicy
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+from irf_gait_ros.errors import ConfigError
+
+DISCOVERY_PERIOD_S = 0.5
+MSG_DEFS = Path(__file__).resolve().parents[2] / "msg_defs" / "msg"
+SKIPPED = ("/rosout", "/parameter_events")  # node plumbing, not the robot's data
+
+
+def typestore_with_our_messages():
+    """Jazzy's typestore with irf_gait_msgs added (their .msg files, or the installed share)."""
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    folder = MSG_DEFS if MSG_DEFS.is_dir() else _installed_msg_folder()
+    types = {}
+    for path in sorted(folder.glob("*.msg")):
+        types |= get_types_from_msg(path.read_text(), f"irf_gait_msgs/msg/{path.stem}")
+    typestore.register(types)
+    return typestore
+
+
+def get_message(msgtype: str) -> type:
+    """The Python class of ``pkg/msg/Name`` (what rosidl_runtime_py does; not in these wheels)."""
+    package, kind, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{package}.{kind}"), name)
+
+
+def _installed_msg_folder() -> Path:
+    from ament_index_python.packages import get_package_share_directory
+
+    return Path(get_package_share_directory("irf_gait_msgs")) / "msg"
+
+
+class BagRecorder(Node):
+    """Records every topic it discovers into ``path`` (a new rosbag2 folder, MCAP storage)."""
+
+    def __init__(self, path: Path, **kwargs) -> None:
+        super().__init__("irf_bag_recorder", **kwargs)
+        path = Path(path)
+        if path.exists():
+            raise ConfigError(f"--bag {path}: already exists (a bag is written to a new folder)")
+        self.typestore = typestore_with_our_messages()
+        self.writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+        self.writer.open()
+        self.path = path
+        self.connections: dict[str, object] = {}
+        self.counts: dict[str, int] = {}
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(DISCOVERY_PERIOD_S, self.discover, clock=self.steady)
+        self.discover()
+
+    def discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self.connections or topic in SKIPPED or not types:
+                continue
+            msgtype = types[0]
+            try:
+                message_class = get_message(msgtype)
+                connection = self.writer.add_connection(topic, msgtype, typestore=self.typestore)
+            except (KeyError, ValueError, AttributeError, ModuleNotFoundError) as exc:
+                self.get_logger().warn(f"not recording {topic} ({msgtype}): {exc}")
+                self.connections[topic] = None
+                continue
+            self.connections[topic] = connection
+            self.counts[topic] = 0
+            qos = QoSProfile(depth=100, reliability=QoSReliabilityPolicy.RELIABLE)
+            self.create_subscription(
+                message_class, topic, lambda data, t=topic: self.on_message(t, data), qos, raw=True
+            )
+
+    def on_message(self, topic: str, data: bytes) -> None:
+        self.writer.write(self.connections[topic], self.get_clock().now().nanoseconds, data)
+        self.counts[topic] += 1
+
+    def destroy_node(self) -> None:
+        self.writer.close()
+        super().destroy_node()
