@@ -49,6 +49,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState
 
+from irf_gait_ros.config import default_config_dir
 from irf_gait_ros.errors import ConfigError
 from irf_gait_ros.robot.description import SIDES, actuated_joint_names, sole_frame
 from irf_gait_ros.robot.interface import JointCommand
@@ -134,8 +135,8 @@ class BridgeNode(Node):
             self.create_timer(self.resend_period_s, self.resend, clock=steady)
         self.create_timer(DIAGNOSTICS_PERIOD_S, self.publish_diagnostics, clock=steady)
         self.get_logger().info(
-            f"mode {self.mode}; waiting for the first joint_commands; loaded configuration:\n"
-            + describe(self.config, SECTIONS)
+            f"mode {self.mode}; waiting for the first joint_commands; loaded configuration from "
+            f"{default_config_dir()}:\n" + describe(self.config, SECTIONS)
         )
 
     def _command(self) -> JointCommand:

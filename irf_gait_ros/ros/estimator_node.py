@@ -24,6 +24,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
+from irf_gait_ros.config import default_config_dir
 from irf_gait_ros.estimation.kinematic_inertial import Estimate, KinematicInertialEstimator
 from irf_gait_ros.robot.description import SIDES, actuated_joint_names
 from irf_gait_ros.robot.interface import SensorReadings
@@ -80,7 +81,9 @@ class EstimatorNode(Node):
             self.create_subscription(
                 WrenchStamped, f"foot_wrench/{side}", lambda msg, s=side: self.on_wrench(s, msg), RELIABLE
             )
-        self.get_logger().info("loaded configuration:\n" + describe(self.config, SECTIONS))
+        self.get_logger().info(
+            f"loaded configuration from {default_config_dir()}:\n" + describe(self.config, SECTIONS)
+        )
 
     # ----- inputs -----------------------------------------------------------------------------
     def on_joints(self, msg: JointState) -> None:

@@ -45,6 +45,7 @@ from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
+from irf_gait_ros.config import default_config_dir
 from irf_gait_ros.control.gait_controller import ControlCycle, GaitController, Measurement
 from irf_gait_ros.errors import IrfGaitError, RequestError
 from irf_gait_ros.planning.azr import box_boundary
@@ -163,7 +164,9 @@ class PlannerNode(Node):
         self.cmd_vel_last = -math.inf
         self.cmd_vel_replanned = -math.inf
         self.publish_status()
-        self.get_logger().info("loaded configuration:\n" + describe(self.config, SECTIONS))
+        self.get_logger().info(
+            f"loaded configuration from {default_config_dir()}:\n" + describe(self.config, SECTIONS)
+        )
 
     # ----- inputs -----------------------------------------------------------------------------
     def on_turn_command(self, msg: TurnCommand) -> None:
