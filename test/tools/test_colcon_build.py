@@ -30,7 +30,7 @@ def test_colcon_builds_both_packages_and_the_installed_planner_loads_the_install
         COLCON_BUILD, shell=True, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600
     )
     assert build.returncode == 0, build.stdout[-2000:] + build.stderr[-2000:]
-    assert "Summary: 2 packages finished" in build.stdout
+    assert "Finished <<< irf_gait_msgs" in build.stdout and "Finished <<< irf_gait_ros" in build.stdout
     install = tmp_path / "install"
     planner = install / "irf_gait_ros" / "lib" / "irf_gait_ros" / "irf_planner"
     assert planner.is_file() and (install / "irf_gait_msgs").is_dir()
