@@ -14,10 +14,9 @@ its subscriptions meanwhile, then waits out the rest and steps (an rclpy wall ti
 several ms on a loaded machine). A deadline found already passed is counted as missed and the
 schedule moves on to the next one; the physics catches up on the missed periods with the held
 command (the world does not wait for a late controller) and the next stamp shows the gap. Stamps
-are the steady moment of each step. The loop runs under SCHED_FIFO at ``rt_priority`` (as a
-hardware interface's control thread does; 0 = the normal scheduler): on a machine shared with the
-planner and the estimator, it then wakes on time whatever they compute. Without the permission it
-says so once and runs on the normal scheduler.
+are the steady moment of each step. The node spins under SCHED_FIFO at ``rt_priority``
+(``node_main``), above the estimator and the planner: on a machine shared with them it wakes on
+time.
 
 A command is a joint-impedance command (sensor_msgs/JointState): per joint the target angle, velocity
 and feedforward torque, run by the simulated joint servos at every physics step. The bridge guards
@@ -35,7 +34,6 @@ ground truth goes to ``ground_truth/com_state`` and ``ground_truth/pelvis``, for
 from __future__ import annotations
 
 import math
-import os
 import sys
 import time
 
@@ -63,7 +61,7 @@ from irf_gait_ros.ros.diagnostics import (
     TimingStats,
     status,
 )
-from irf_gait_ros.ros.node_main import spin_main
+from irf_gait_ros.ros.node_main import declare_rt_priority, spin_main
 from irf_gait_ros.ros.params import describe, node_config
 from sim_bridge.simulation import SimSample, SimulatedRobot
 
@@ -89,16 +87,7 @@ class BridgeNode(Node):
         if self.mode not in MODES:
             raise ConfigError(f"mode must be one of {', '.join(MODES)}, got {self.mode!r}")
         self.resend_period_s = self.declare_parameter("resend_period_s", 0.2).value
-        self.rt_priority = self.declare_parameter(
-            "rt_priority",
-            40,
-            ParameterDescriptor(
-                description="SCHED_FIFO priority of the real-time loop (1-99; 0 = normal scheduler)",
-                read_only=True,
-            ),
-        ).value
-        if not 0 <= self.rt_priority <= 99:
-            raise ConfigError(f"rt_priority must be within 0-99, got {self.rt_priority}")
+        self.rt_priority = declare_rt_priority(self)
         self.gui = bool(self.declare_parameter("gui", False).value)
         self.frame_id = self.declare_parameter("frame_id", "world").value
         self.robot = SimulatedRobot(self.config, gui=self.gui)
@@ -125,10 +114,12 @@ class BridgeNode(Node):
         self.wall_start = time.perf_counter()
         self.sample: SimSample | None = None  # none until placed by the first command
         self.last_publish_wall = time.monotonic()
-        self.periods = TimingStats()  # wall time between two published states
+        # Wall time between two steps (the loop's real rhythm, whatever the stamps say).
+        self.periods = TimingStats(target_s=self.config.mpc.control_period_s, tolerance_s=PERIOD_TOLERANCE_S)
         self.step_times = TimingStats()  # physics step and publishing, wall
         self.missed_deadlines = 0
         self.last_step_wall: float | None = None
+        self.tick_ros_s: float | None = None  # real time: the scheduled instant of this step (ROS clock)
         self.diagnostics = DiagnosticsPublisher(self)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.mode == "lockstep":
@@ -214,9 +205,10 @@ class BridgeNode(Node):
             while not stop.is_set():
                 executor.spin_once(timeout_sec=0.05)
             return
-        self._real_time_scheduling()
         period = self.config.mpc.control_period_s
         deadline = time.perf_counter() + period
+        # The schedule on the ROS clock: its offset from the steady counter, taken once.
+        ros_minus_counter = self.get_clock().now().nanoseconds * 1e-9 - time.perf_counter()
         while not stop.is_set():
             # Serve commands until shortly before the deadline, then wait out the rest exactly.
             while (left := deadline - time.perf_counter()) > SPIN_WAIT_S:
@@ -224,6 +216,7 @@ class BridgeNode(Node):
             while time.perf_counter() < deadline:
                 pass
             if self.sample is not None:
+                self.tick_ros_s = deadline + period + ros_minus_counter  # the state after the step
                 self.step_once()
             else:
                 self.last_step_wall = None
@@ -242,19 +235,11 @@ class BridgeNode(Node):
         if self.sample is not None and time.monotonic() - self.last_publish_wall > self.resend_period_s:
             self.publish(self.sample)
 
-    def _real_time_scheduling(self) -> None:
-        if self.rt_priority == 0:
-            return
-        try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.rt_priority))
-            self.get_logger().info(f"real-time loop under SCHED_FIFO, priority {self.rt_priority}")
-        except (PermissionError, OSError) as exc:
-            self.get_logger().warn(f"no SCHED_FIFO ({exc}): the real-time loop runs on the normal scheduler")
-
     def publish_diagnostics(self) -> None:
         period = self.config.mpc.control_period_s
         values: dict[str, object] = {"mode": self.mode, "steps": self.steps}
         values |= self.periods.figures("period") | self.step_times.figures("step")
+        values |= {f"period {k}": v for k, v in self.periods.on_target_since_start().items()}
         on_time = self.periods.within(period, PERIOD_TOLERANCE_S)
         values |= {
             "periods within 0.5 ms [%]": 100 * on_time,
@@ -271,8 +256,14 @@ class BridgeNode(Node):
 
     def publish(self, sample: SimSample) -> None:
         self.last_publish_wall = time.monotonic()
-        # Lock-step: sim time; real time: the moment of the step (the node's clock).
-        stamp = stamp_of(sample.t) if self.mode == "lockstep" else self.get_clock().now().to_msg()
+        # Lock-step: sim time. Real time: the scheduled end of the step on the node's clock, which
+        # the physics reaches exactly (missed periods are caught up): a hardware loop stamps its
+        # samples by its own tick, and the planner advances its plan by the stamps. The loop's real
+        # wake-up jitter is measured apart (``periods``, in /diagnostics).
+        if self.mode == "lockstep" or self.tick_ros_s is None:
+            stamp = stamp_of(sample.t) if self.mode == "lockstep" else self.get_clock().now().to_msg()
+        else:
+            stamp = stamp_of(self.tick_ros_s)
         if self.mode == "lockstep":
             self.pub_clock.publish(ClockMsg(clock=stamp))
         sensors = sample.sensors

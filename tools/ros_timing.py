@@ -50,6 +50,7 @@ class Probe(Node):
         self.create_subscription(GaitSetpoint, "gait_setpoint", self.on_setpoint, RELIABLE)
         self.create_subscription(DiagnosticArray, "/diagnostics", self.on_diagnostics, RELIABLE)
         self.com_z_min = float("inf")  # the simulator's truth: did the robot stay up?
+        self.fell_at: float | None = None  # the robot's time of the first COM below 0.6 m
         self.create_subscription(ComState, "ground_truth/com_state", self.on_truth, RELIABLE)
         self.states: list[tuple[int, str]] = []
         self.create_subscription(PlannerStatus, "planner_status", self.on_status, RELIABLE)
@@ -61,6 +62,8 @@ class Probe(Node):
     def on_truth(self, msg: ComState) -> None:
         if self.stamps:
             self.com_z_min = min(self.com_z_min, msg.position.z)
+            if msg.position.z < 0.6 and self.fell_at is None:
+                self.fell_at = seconds_of(msg.header.stamp) - self.stamps[0]
 
     def on_status(self, msg: PlannerStatus) -> None:
         if not self.states or self.states[-1][0] != msg.state:
@@ -130,13 +133,25 @@ def main() -> int:
             f"feedback messages {len(probe.feedback)} "
             f"(steps done {probe.feedback[-1].steps_done if probe.feedback else 0})"
         )
-        print(f"lowest COM (ground truth) {probe.com_z_min:.3f} m; planner states {probe.states}")
+        fell = "no fall" if probe.fell_at is None else f"FELL {probe.fell_at:.1f} s into the walk"
+        print(f"lowest COM (ground truth) {probe.com_z_min:.3f} m, {fell}; planner states {probe.states}")
         ok &= first and figures.get("within_0.5ms", 0.0) >= 0.99 and probe.com_z_min > 0.6
         ok &= len(probe.feedback) >= probe.feedback[-1].steps_done if probe.feedback else False
+        probe.diagnostics.clear()
         probe.spin_until(lambda: len(probe.diagnostics) >= 5, 5.0)
         for name, values in sorted(probe.diagnostics.items()):
             print(f"diagnostics {name}: {values}")
         ok &= len(probe.diagnostics) >= 5
+        if args.mode == "realtime":  # the loop's real rhythm (wall clock), over the whole run
+            loop = probe.diagnostics.get("irf_sim_bridge: hardware loop", {})
+            on_time = float(loop.get("period within 0.5 ms, all [%]", "nan"))
+            print(
+                f"real-time loop: {on_time:.2f} % of {loop.get('period count, all')} periods within 0.5 ms "
+                f"of 4 ms; p50/p99/max {loop.get('period p50 [ms]')}/{loop.get('period p99 [ms]')}/"
+                f"{loop.get('period max [ms]')} ms (last 10 s); "
+                f"missed deadlines {loop.get('missed deadlines')}"
+            )
+            ok &= on_time >= 99.0
     finally:
         for proc in load:
             proc.terminate()

@@ -140,17 +140,28 @@ class GaitController:
             self._standing = (key, self.whole_body.stand(planned.com, planned.yaw, planned.soles))
         return self._standing[1]
 
-    def prepare(self, measurement: Measurement | None = None) -> PreparedCycle:
+    def prepare(self, measurement: Measurement | None = None, periods: int = 1) -> PreparedCycle:
         """Plan the next cycle and solve its IK and feedforward (needs no measurement unless the
-        MPC is fed back on the measured COM, ``control.com_feedback_gain``)."""
+        MPC is fed back on the measured COM, ``control.com_feedback_gain``). ``periods`` > 1: the
+        robot's time moved on that many control periods since the last command (states were
+        missed); the plan advances as many cycles, and the IK is solved once, for the last."""
         if self.needs_state_before_planning and measurement is not None:
             self._feed_back(measurement)
+        for _ in range(periods - 1):
+            if self.session.walking:
+                self.session.cycle()
         planned = self.session.cycle()
         out = planned.output
         if out is None:
             return PreparedCycle(planned, None)
         pending = self.whole_body.prepare(
-            planned.com, out.zmp, planned.yaw, planned.soles, stance_side(out.support), out.com_vel
+            planned.com,
+            out.zmp,
+            planned.yaw,
+            planned.soles,
+            stance_side(out.support),
+            out.com_vel,
+            elapsed_s=periods * self.config.mpc.control_period_s,
         )
         return PreparedCycle(planned, pending)
 
@@ -206,9 +217,10 @@ class GaitController:
             return None
         return point_on_plan(m.com, m.com_velocity, m.soles, m.sole_forces, planned.soles)
 
-    def cycle(self, measurement: Measurement | None = None) -> ControlCycle:
-        """One whole cycle, for callers that have the measurement before planning (the nodes)."""
-        return self.finish(self.prepare(measurement), measurement)
+    def cycle(self, measurement: Measurement | None = None, periods: int = 1) -> ControlCycle:
+        """One whole cycle, for callers that have the measurement before planning (the nodes);
+        ``periods``: control periods since the last command (``prepare``)."""
+        return self.finish(self.prepare(measurement, periods), measurement)
 
     def _feed_back(self, measurement: Measurement) -> None:
         """Start the MPC from the measured COM state placed on the planned footholds."""

@@ -80,7 +80,9 @@ class WholeBodyController:
         result = self.ik.solve(np.asarray(com, float), yaw, soles, max_iterations=100)
         self._q_last, self._v_last = None, np.zeros(self.ik.model.nv)
         still = np.zeros(2)
-        return self._prepare(result, np.asarray(com, float)[:2], still, soles, None, yaw, still).command
+        return self._prepare(
+            result, np.asarray(com, float)[:2], still, soles, None, yaw, still, self.dt
+        ).command
 
     def prepare(
         self,
@@ -90,17 +92,20 @@ class WholeBodyController:
         soles: SoleTargets,
         stance: str | None,
         com_velocity: FloatArray | None = None,
+        elapsed_s: float | None = None,
     ) -> PendingCommand:
         """Everything of a cycle's command that does not need the robot's state: IK and feedforward.
 
         COM (3, world, m), planned ZMP (2, world, m), COM heading (rad), sole targets, the stance side
-        (None in double support) and the planned COM velocity (2, m/s)."""
+        (None in double support) and the planned COM velocity (2, m/s). ``elapsed_s`` is the time
+        since the previous command (one control period unless periods were skipped), over which the
+        IK's finite differences are taken."""
         com = np.asarray(com, float)
         zmp = np.asarray(zmp, float)
         result = self.ik.solve(com, yaw, soles, max_iterations=self.ik_iterations)
         com_acc = self.config.robot.omega**2 * (com[:2] - zmp)  # Eq 5 (LIP, world), m/s^2: the reference
         velocity = np.zeros(2) if com_velocity is None else np.asarray(com_velocity, float)[:2]
-        return self._prepare(result, zmp, com_acc, soles, stance, yaw, velocity)
+        return self._prepare(result, zmp, com_acc, soles, stance, yaw, velocity, elapsed_s or self.dt)
 
     def finish(
         self,
@@ -179,14 +184,15 @@ class WholeBodyController:
         stance: str | None,
         yaw: float,
         com_velocity: FloatArray,
+        elapsed_s: float,
     ) -> PendingCommand:
         model, q = self.ik.model, result.q
         # Velocities and accelerations of the IK's own trajectory, by finite differences.
         if self._q_last is None:
             v, a = np.zeros(model.nv), np.zeros(model.nv)
         else:
-            v = pin.difference(model, self._q_last, q) / self.dt
-            a = (v - self._v_last) / self.dt
+            v = pin.difference(model, self._q_last, q) / elapsed_s
+            a = (v - self._v_last) / elapsed_s
         self._q_last, self._v_last = q.copy(), v
         robot = self.config.robot
         shares = support_shares(zmp, soles, stance)

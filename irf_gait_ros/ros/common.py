@@ -17,6 +17,9 @@ from irf_gait_ros.robot.interface import ImuReading, PelvisState
 FloatArray = NDArray[np.float64]
 
 RELIABLE = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
+# The newest state only: a node that fell behind (a loaded machine, in real time) takes the latest
+# reading instead of working off a backlog of stale ones; in lock-step nothing is ever dropped.
+NEWEST = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(
     depth=10, reliability=QoSReliabilityPolicy.RELIABLE, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL
 )

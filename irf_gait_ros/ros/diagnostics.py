@@ -23,15 +23,27 @@ OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.E
 
 
 class TimingStats:
-    """The last ``window`` durations (s) of a periodic quantity, in ms figures."""
+    """The last ``window`` durations (s) of a periodic quantity, in ms figures; with a ``target_s``,
+    also how many of all of them (since the start) lay within ``tolerance_s`` of it."""
 
-    def __init__(self, window: int = 2500) -> None:
+    def __init__(self, window: int = 2500, target_s: float | None = None, tolerance_s: float = 0.0) -> None:
         self.values: deque[float] = deque(maxlen=window)
         self.count = 0
+        self.target_s, self.tolerance_s = target_s, tolerance_s
+        self.on_target = 0
 
     def add(self, seconds: float) -> None:
         self.values.append(seconds)
         self.count += 1
+        if self.target_s is not None and abs(seconds - self.target_s) <= self.tolerance_s + 1e-9:
+            self.on_target += 1
+
+    def on_target_since_start(self) -> dict[str, float]:
+        """``{within [%] (all): .., count (all): ..}`` over every value so far."""
+        if self.target_s is None or not self.count:
+            return {}
+        ms = self.tolerance_s * 1e3
+        return {f"within {ms:g} ms, all [%]": 100 * self.on_target / self.count, "count, all": self.count}
 
     def figures(self, prefix: str) -> dict[str, float]:
         """``{prefix p50 [ms]: .., p99: .., max: ..}`` over the window (empty before any value)."""

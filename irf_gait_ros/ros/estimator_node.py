@@ -45,7 +45,7 @@ from irf_gait_ros.ros.diagnostics import (
     TimingStats,
     status,
 )
-from irf_gait_ros.ros.node_main import spin_main
+from irf_gait_ros.ros.node_main import declare_rt_priority, spin_main
 from irf_gait_ros.ros.params import describe, node_config
 
 SECTIONS = ("robot", "mpc", "sim", "estimation")
@@ -58,6 +58,7 @@ class EstimatorNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("irf_state_estimator", **kwargs)
         self.config = node_config(self, SECTIONS)
+        declare_rt_priority(self)
         self.frame_id = self.declare_parameter("frame_id", "world").value
         self.estimator = KinematicInertialEstimator(self.config)
         self.names = actuated_joint_names()

@@ -7,16 +7,23 @@ rclpy's C++ message conversion and come out as a RuntimeError. Here rclpy instal
 SIGINT and SIGTERM only set ``STOP`` and wake the executor, the loop ends between two callbacks
 (the executor wakes at least every ``WAKE_S``), and the node is destroyed before the context is
 shut down: exit code 0, no traceback, whatever the node was doing.
+
+A node with an ``rt_priority`` parameter (1-99) spins under SCHED_FIFO at that priority, as the
+control threads of a robot do: the bridge's real-time loop above the estimator above the planner,
+each blocked (not spinning) while it waits. Without the permission it says so and runs on the
+normal scheduler.
 """
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import threading
 from collections.abc import Callable
 
 import rclpy
+from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -25,7 +32,31 @@ from rclpy.signals import SignalHandlerOptions
 from irf_gait_ros.errors import IrfGaitError
 
 WAKE_S = 0.05  # the longest the executor blocks: how late a signal may be handled
+RT_PRIORITY = {"irf_sim_bridge": 40}  # defaults
 STOP = threading.Event()  # set by SIGINT / SIGTERM: every loop of a node's process ends
+
+
+def declare_rt_priority(node: Node) -> int:
+    """Declare the node's ``rt_priority`` (SCHED_FIFO priority of its spin; 0 = normal scheduler)."""
+    descriptor = ParameterDescriptor(
+        description="SCHED_FIFO priority of this node's spin (1-99; 0 = the normal scheduler)",
+        read_only=True,
+        integer_range=[IntegerRange(from_value=0, to_value=99, step=1)],
+    )
+    return int(node.declare_parameter("rt_priority", RT_PRIORITY.get(node.get_name(), 0), descriptor).value)
+
+
+def real_time_scheduling(node: Node) -> None:
+    if not node.has_parameter("rt_priority"):
+        return
+    priority = int(node.get_parameter("rt_priority").value)
+    if priority == 0:
+        return
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        node.get_logger().info(f"spinning under SCHED_FIFO, priority {priority}")
+    except OSError as exc:
+        node.get_logger().warn(f"no SCHED_FIFO ({exc}): spinning on the normal scheduler")
 
 
 def spin_main(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
@@ -47,6 +78,7 @@ def spin_main(make_node: Callable[[], Node], args: list[str] | None = None) -> i
     try:
         node = make_node()
         executor.add_node(node)
+        real_time_scheduling(node)
         spin = getattr(node, "spin", None)
         if callable(spin):
             spin(executor, STOP)

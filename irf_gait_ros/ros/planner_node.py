@@ -52,6 +52,7 @@ from irf_gait_ros.planning.azr import box_boundary
 from irf_gait_ros.planning.session import DONE, FAULT, STATE_NAMES, WALKING, command_request
 from irf_gait_ros.ros.common import (
     LATCHED,
+    NEWEST,
     RELIABLE,
     array_of,
     pelvis_of,
@@ -72,14 +73,14 @@ from irf_gait_ros.ros.diagnostics import (
     TimingStats,
     status,
 )
-from irf_gait_ros.ros.node_main import spin_main
+from irf_gait_ros.ros.node_main import declare_rt_priority, spin_main
 from irf_gait_ros.ros.params import describe, node_config
 
 SECTIONS = ("robot", "gait", "mpc", "control", "sim")  # sim: the body the controller's model is built of
 CMD_VEL_STEPS = 4  # steps planned ahead per cmd_vel; the walk stops with a closing step when they stop
 STANDING_RESEND_S = 0.2  # until the robot answers, its standing command is sent this often (steady)
 LATE_PERIOD_S = 0.0005  # a state period this far off the control period is late (diagnostics)
-MAX_CATCH_UP = 5  # missed control periods the plan advances over at most, on one state
+MAX_CATCH_UP = 25  # control periods the plan advances over at most on one state (100 ms)
 
 
 def _param(
@@ -97,6 +98,7 @@ class PlannerNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("irf_planner", **kwargs)
         self.config = node_config(self, SECTIONS)
+        declare_rt_priority(self)
         self.com_timeout_s = _param(
             self, "com_timeout_s", 0.5, "FAULT when com_state stops this long [s]", 0.02, 10.0
         )
@@ -117,7 +119,7 @@ class PlannerNode(Node):
         self.pub_markers = self.create_publisher(MarkerArray, "footprints", RELIABLE)
         self.create_subscription(TurnCommand, "turn_command", self.on_turn_command, RELIABLE)
         self.create_subscription(Twist, "cmd_vel", self.on_cmd_vel, RELIABLE)
-        self.create_subscription(ComState, "com_state", self.on_com_state, RELIABLE)
+        self.create_subscription(ComState, "com_state", self.on_com_state, NEWEST)
         self.create_subscription(JointState, "joint_states", self.on_joint_states, RELIABLE)
         self.create_subscription(PointStamped, "zmp_measured", self.on_zmp, RELIABLE)
         self.create_subscription(Imu, "imu", self.on_imu, RELIABLE)
@@ -319,13 +321,13 @@ class PlannerNode(Node):
             period = stamp - self.last_stamp
             self.state_periods.add(period)
             self.late_states += abs(period - self.dt) > LATE_PERIOD_S
-            # States were missed (a late robot loop): the plan follows the robot's time, not the
-            # count of states, so it advances by as many cycles as passed (the last one is sent).
+            # States were missed (a late robot loop, or this node fell behind and took the newest):
+            # the plan follows the robot's time, not the count of states, and advances by as many
+            # cycles as passed; the IK is solved once, for the last (GaitController.prepare).
             cycles = min(max(round(period / self.dt), 1), MAX_CATCH_UP)
         self.last_stamp = stamp
         self.sim_time = stamp
-        for extra in range(cycles - 1, -1, -1):
-            self.control_cycle(stamp + self.dt, publish=extra == 0)
+        self.control_cycle(stamp + self.dt, periods=cycles)
 
     @staticmethod
     def _state_of(msg: ComState) -> Measurement | None:
@@ -358,11 +360,11 @@ class PlannerNode(Node):
         self.zmp_measured = np.array([msg.point.x, msg.point.y])
 
     # ----- the control cycle ------------------------------------------------------------------
-    def control_cycle(self, t_command: float, publish: bool = True) -> None:
+    def control_cycle(self, t_command: float, periods: int = 1) -> None:
         start = time.perf_counter()
         before = self.session.state
         try:
-            cycle = self.controller.cycle(self._measurement())
+            cycle = self.controller.cycle(self._measurement(), periods)
         except IrfGaitError as exc:  # nothing returns garbage: stop walking, keep standing
             self.session.fault(f"planner failed mid-walk: {exc}")
             self.get_logger().error(self.session.message)
@@ -370,10 +372,9 @@ class PlannerNode(Node):
             self._end_goal("aborted", self.session.message)
             return
         stamp = stamp_of(t_command)
-        if publish:
-            self._publish_joints(cycle, stamp)
+        self._publish_joints(cycle, stamp)
         planned = cycle.planned
-        if planned.walking and planned.output is not None and publish:
+        if planned.walking and planned.output is not None:
             self.pub_setpoint.publish(self._setpoint(planned, stamp))
             if self.zmp_measured is not None and planned.output.support != 0:
                 self.step_zmp_errors.append(float(np.linalg.norm(self.zmp_measured - planned.output.zmp)))
