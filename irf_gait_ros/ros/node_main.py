@@ -16,6 +16,7 @@ normal scheduler.
 
 from __future__ import annotations
 
+import gc
 import os
 import signal
 import sys
@@ -79,6 +80,9 @@ def spin_main(make_node: Callable[[], Node], args: list[str] | None = None) -> i
         node = make_node()
         executor.add_node(node)
         real_time_scheduling(node)
+        # What was built at start-up lives as long as the node: the collector skips it from now on,
+        # which keeps its passes (pauses of the control cycle) short.
+        gc.freeze()
         spin = getattr(node, "spin", None)
         if callable(spin):
             spin(executor, STOP)

@@ -79,6 +79,7 @@ from irf_gait_ros.ros.params import describe, node_config
 SECTIONS = ("robot", "gait", "mpc", "control", "sim")  # sim: the body the controller's model is built of
 CMD_VEL_STEPS = 4  # steps planned ahead per cmd_vel; the walk stops with a closing step when they stop
 STANDING_RESEND_S = 0.2  # until the robot answers, its standing command is sent this often (steady)
+VIZ_FOOTHOLDS, VIZ_FOOTHOLDS_BEHIND = 12, 4  # footprints drawn: from 4 steps back, 12 in all
 LATE_PERIOD_S = 0.0005  # a state period this far off the control period is late (diagnostics)
 MAX_CATCH_UP = 25  # control periods the plan advances over at most on one state (100 ms)
 
@@ -507,7 +508,12 @@ class PlannerNode(Node):
         self.pub_path.publish(path)
         markers = MarkerArray()
         robot = self.config.robot
-        for i, f in enumerate(fs.footholds):
+        # The footholds around the current step only: a long walk's hundred markers, converted and
+        # serialized in this node's one thread, would hold its control cycle up for milliseconds.
+        on_ground = [i for i, f in enumerate(fs.footholds) if f.t_start <= planner.t + 1e-9]
+        first = max(0, (on_ground[-1] if on_ground else 0) - VIZ_FOOTHOLDS_BEHIND)
+        markers.markers.append(Marker(ns="footprints", action=Marker.DELETEALL))
+        for i, f in list(enumerate(fs.footholds))[first : first + VIZ_FOOTHOLDS]:
             m = Marker(ns="footprints", id=i, type=Marker.CUBE, action=Marker.ADD)
             m.header = path.header
             m.pose.position = Point(x=f.x, y=f.y, z=0.005)

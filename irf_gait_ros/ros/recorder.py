@@ -17,36 +17,18 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy
 from rosbags.rosbag2 import StoragePlugin, Writer
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from irf_gait_ros.errors import ConfigError
+from irf_gait_ros.ros.bag_types import typestore_with_our_messages
 
 DISCOVERY_PERIOD_S = 0.5
-MSG_DEFS = Path(__file__).resolve().parents[2] / "msg_defs" / "msg"
 SKIPPED = ("/rosout", "/parameter_events")  # node plumbing, not the robot's data
-
-
-def typestore_with_our_messages():
-    """Jazzy's typestore with irf_gait_msgs added (their .msg files, or the installed share)."""
-    typestore = get_typestore(Stores.ROS2_JAZZY)
-    folder = MSG_DEFS if MSG_DEFS.is_dir() else _installed_msg_folder()
-    types = {}
-    for path in sorted(folder.glob("*.msg")):
-        types |= get_types_from_msg(path.read_text(), f"irf_gait_msgs/msg/{path.stem}")
-    typestore.register(types)
-    return typestore
 
 
 def get_message(msgtype: str) -> type:
     """The Python class of ``pkg/msg/Name`` (what rosidl_runtime_py does; not in these wheels)."""
     package, kind, name = msgtype.split("/")
     return getattr(importlib.import_module(f"{package}.{kind}"), name)
-
-
-def _installed_msg_folder() -> Path:
-    from ament_index_python.packages import get_package_share_directory
-
-    return Path(get_package_share_directory("irf_gait_msgs")) / "msg"
 
 
 class BagRecorder(Node):

@@ -66,6 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--push-duration", type=float, default=0.1, help="s (a constant force impulse / duration)"
     )
     sim.add_argument("--gui", action="store_true", help="open the PyBullet window")
+    sim.add_argument("--bag", type=Path, help="also write the walk as a rosbag2 (MCAP) into this new folder")
     push = sub.add_parser("push", help="the largest push survived in each direction, stabilizer on and off")
     _add_gait_flags(push)
     push.add_argument("--estimator", choices=("on", "off"), default="on")
@@ -206,6 +207,8 @@ def cmd_sim(args: argparse.Namespace) -> int:
             raise IrfGaitError("--push-impulse must be >= 0 and --push-duration > 0")
         push = Push(args.push_impulse, args.push_dir, args.push_step, args.push_duration)
     estimator = args.estimator == "on"
+    if args.bag is not None and args.bag.exists():
+        raise ConfigError(f"--bag {args.bag}: already exists (a bag is written to a new folder)")
     result = run_sim(config, request, gui=args.gui, push=push, estimator=estimator)
     results = [result]
     if result.model != "lip":  # Figs 18/19 side by side: the same walk planned by the plain LIP
@@ -221,6 +224,13 @@ def cmd_sim(args: argparse.Namespace) -> int:
     wrench_figure(result, args.out / "sim_wrenches.png")
     closed_loop_figure(result, args.out / "sim_dcm_estimator.png")
     phase_figure(result, args.out / "sim_phase_errors.png")
+    if args.bag is not None:
+        from irf_gait_ros.tools.sim_bag import write_sim_bag
+
+        counts = write_sim_bag(result, args.bag)
+        print(
+            f"sim: wrote the rosbag2 (MCAP) {args.bag}: {len(counts)} topics, {sum(counts.values())} messages"
+        )
     for r in results:
         s = sim_json(r)["summary"]
         print(

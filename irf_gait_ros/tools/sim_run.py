@@ -58,6 +58,12 @@ class SimLog:
     com_vel: list[FloatArray] = field(default_factory=list)  # world, ground truth
     zmp_cmd: list[FloatArray] = field(default_factory=list)  # world, the stabilizer's commanded ZMP
     dcm_error: list[FloatArray] = field(default_factory=list)  # measured (on plan) minus planned, m
+    # The setpoint as the planner node publishes it (gait_setpoint), for the --bag recording.
+    soles_plan: list[dict] = field(default_factory=list)  # side -> (sole centre xyz, yaw), world
+    alpha: list[float] = field(default_factory=list)
+    dzmp: list[float] = field(default_factory=list)
+    support_code: list[int] = field(default_factory=list)
+    com_vel_ref: list[FloatArray] = field(default_factory=list)
 
 
 @dataclass
@@ -233,6 +239,11 @@ class ClosedLoop:
         log.com_vel_est.append(self.estimate.com_velocity if self.estimate is not None else nan3)
         log.com_vel.append(sample.com_vel)
         log.dcm_error.append(stabilized.dcm_error if stabilized is not None else nan2)
+        log.soles_plan.append(cycle.planned.soles)
+        log.alpha.append(float(out.alpha))
+        log.dzmp.append(float(out.dzmp))
+        log.support_code.append(int(out.support))
+        log.com_vel_ref.append(out.com_vel)
 
 
 def run_sim(

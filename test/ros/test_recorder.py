@@ -7,9 +7,10 @@ from pathlib import Path
 from ros_fixtures import ros_context, spin_until
 from rosbags.highlevel import AnyReader
 
+from irf_gait_ros.ros.bag_types import typestore_with_our_messages
 from irf_gait_ros.ros.estimator_node import EstimatorNode
 from irf_gait_ros.ros.planner_node import PlannerNode
-from irf_gait_ros.ros.recorder import BagRecorder, typestore_with_our_messages
+from irf_gait_ros.ros.recorder import BagRecorder
 from sim_bridge.bridge_node import BridgeNode
 
 

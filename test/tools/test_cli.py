@@ -151,3 +151,12 @@ def test_push_with_an_unknown_direction_is_a_one_line_error(tmp_path: Path) -> N
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "--directions" in proc.stderr, (
         proc.stderr
     )
+
+
+@pytest.mark.parametrize("command", ["sim", "demo"])
+def test_a_bag_folder_that_exists_is_a_one_line_error(tmp_path: Path, command: str) -> None:
+    (tmp_path / "bag").mkdir()
+    args = [str(BIN), command, "--out", str(tmp_path / "out"), "--bag", str(tmp_path / "bag")]
+    proc = subprocess.run(args, capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert proc.stderr.count("\n") == 1 and "already exists" in proc.stderr, proc.stderr
