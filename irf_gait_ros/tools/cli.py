@@ -188,6 +188,8 @@ def cmd_soak(args: argparse.Namespace) -> int:
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
+    if args.bag is not None and args.bag.exists():  # before the simulator is loaded
+        raise ConfigError(f"--bag {args.bag}: already exists (a bag is written to a new folder)")
     from irf_gait_ros.tools.report import plan_walk
     from irf_gait_ros.tools.sim_report import (
         closed_loop_figure,
@@ -207,8 +209,6 @@ def cmd_sim(args: argparse.Namespace) -> int:
             raise IrfGaitError("--push-impulse must be >= 0 and --push-duration > 0")
         push = Push(args.push_impulse, args.push_dir, args.push_step, args.push_duration)
     estimator = args.estimator == "on"
-    if args.bag is not None and args.bag.exists():
-        raise ConfigError(f"--bag {args.bag}: already exists (a bag is written to a new folder)")
     result = run_sim(config, request, gui=args.gui, push=push, estimator=estimator)
     results = [result]
     if result.model != "lip":  # Figs 18/19 side by side: the same walk planned by the plain LIP
