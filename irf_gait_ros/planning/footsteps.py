@@ -159,12 +159,10 @@ def _check_request(request: WalkRequest, config: Config) -> None:
     robot = config.robot
     if math.isinf(request.radius_m):
         return
-    inner_edge = request.radius_m - robot.hip_width_m / 2 - robot.foot_width_m / 2
-    if inner_edge <= 0.0:
+    if request.radius_m <= min_radius_m(config):
         raise InvalidRequestError(
             f"radius {request.radius_m:g} m is too tight for the feet: the inner sole would cross the "
-            "turn centre "
-            f"(needs > {robot.hip_width_m / 2 + robot.foot_width_m / 2:g} m)"
+            f"turn centre (needs > {min_radius_m(config):g} m)"
         )
     shift = request.speed_mps**2 * robot.com_height_m / (robot.gravity_mps2 * request.radius_m)
     if shift > config.mpc.com_lateral_limit_m:
@@ -175,13 +173,29 @@ def _check_request(request: WalkRequest, config: Config) -> None:
             "cannot carry this speed"
         )
     turn = request.step_length_m / request.radius_m
-    if turn > MAX_TURN_PER_STEP_RAD:
+    if turn > MAX_TURN_PER_STEP_RAD + 1e-9:  # fit_step_length shortens the steps before this
         raise InvalidRequestError(
             f"radius {request.radius_m:g} m turns {turn:.2f} rad per step at step length "
-            f"{request.step_length_m:g} m; "
-            f"the hip yaw allows {MAX_TURN_PER_STEP_RAD} rad (radius >= "
-            f"{request.step_length_m / MAX_TURN_PER_STEP_RAD:.2f} m)"
+            f"{request.step_length_m:g} m; the hip yaw allows {MAX_TURN_PER_STEP_RAD} rad"
         )
+
+
+def fit_step_length(request: WalkRequest, config: Config) -> WalkRequest:
+    """``request`` with steps short enough for its turn: a step turns the feet by ``D / r_c`` (rad),
+    which the hip yaw limits to ``MAX_TURN_PER_STEP_RAD``; a tighter turn is walked with
+    ``D = MAX_TURN_PER_STEP_RAD r_c`` (rounded down to the mm), at the same step time (so slower).
+    The radius itself is checked after (``_check_request``: above ``min_radius_m``)."""
+    if math.isinf(request.radius_m) or request.radius_m <= min_radius_m(config):
+        return request
+    longest = math.floor(MAX_TURN_PER_STEP_RAD * request.radius_m * 1000.0) / 1000.0
+    if request.step_length_m <= longest:
+        return request
+    return dataclasses.replace(request, step_length_m=longest)
+
+
+def min_radius_m(config: Config) -> float:
+    """The tightest COM radius (m): the inner sole's inner edge stays off the turn centre."""
+    return config.robot.hip_width_m / 2 + config.robot.foot_width_m / 2
 
 
 def plan_footsteps(
@@ -197,6 +211,7 @@ def plan_footsteps(
     (rad). ``pad_s`` extends the timeline past the end of the walk (standing still) so that the
     MPC's horizon and anticipative tail can look ahead; by default horizon + tail.
     """
+    request = fit_step_length(request, config)
     _check_request(request, config)
     path = ReferencePath.constant(request.curvature, origin, heading0)
     first = request.direction  # the turning-side foot swings first: left and right turns mirror
@@ -219,6 +234,7 @@ def replan_footsteps(
     at rest between them, has that long to shift onto the stance foot before the first lift-off.
     """
     config = plan.config
+    request = fit_step_length(request, config)
     _check_request(request, config)
     dt = config.mpc.control_period_s
     kept = [sw for sw in plan.swings if sw.t_start <= t_now + 1e-9]

@@ -22,7 +22,13 @@ from numpy.typing import NDArray
 
 from irf_gait_ros.config import MODEL_NAMES, Config
 from irf_gait_ros.errors import InfeasibleError, IrfGaitError, RequestError
-from irf_gait_ros.planning.footsteps import FootstepPlan, halt_footsteps, plan_footsteps, replan_footsteps
+from irf_gait_ros.planning.footsteps import (
+    MAX_TURN_PER_STEP_RAD,
+    FootstepPlan,
+    halt_footsteps,
+    plan_footsteps,
+    replan_footsteps,
+)
 from irf_gait_ros.planning.planner import CycleOutput, TurningWalkPlanner
 from irf_gait_ros.planning.request import WalkRequest
 
@@ -155,10 +161,16 @@ class WalkSession:
         self._resume = None
         if not walking:
             self._steps_before = len(resume.footsteps.swings) if resume is not None else 0
-        g = request
+        g = footsteps.request  # as walked: the steps may have been shortened for the turn
         radius = "straight" if math.isinf(g.radius_m) else f"r={g.radius_m:g} m {g.direction}"
+        shortened = (
+            f" (shortened from {request.step_length_m:g} m: the hip yaw turns at most "
+            f"{MAX_TURN_PER_STEP_RAD} rad per step)"
+            if g.step_length_m < request.step_length_m
+            else ""
+        )
         self.message = (
-            f"{'changed' if walking else 'walking'}: {g.steps} steps of {g.step_length_m:g} m in "
+            f"{'changed' if walking else 'walking'}: {g.steps} steps of {g.step_length_m:g} m{shortened} in "
             f"{g.step_duration_s:g} s, {radius}, model {g.model}"
         )
         return self.message
@@ -170,7 +182,7 @@ class WalkSession:
         ``resume``), checked a few steps ahead."""
 
         def fresh() -> TurningWalkPlanner:
-            planner = TurningWalkPlanner(self.config, request, footsteps)
+            planner = TurningWalkPlanner(self.config, footsteps.request, footsteps)
             if self.planner is not None and self.state == WALKING and not self.planner.done:
                 planner.continue_from(self.planner)
             elif resume is not None:

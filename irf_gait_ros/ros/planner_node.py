@@ -156,6 +156,7 @@ class PlannerNode(Node):
         self.missed_deadlines = 0  # cycles whose compute took longer than the control period
         self.late_states = 0  # state periods off the control period by more than LATE_PERIOD_S
         self.fallbacks = 0  # cycles the MPC fell back on its previous solution
+        self.walked_last_cycle = False
         self.timeouts = 0  # com_state silences past com_timeout_s
         self.invalid_states = 0  # com_state messages that were not finite
         self.last_imu_wall = -math.inf
@@ -326,6 +327,8 @@ class PlannerNode(Node):
             # the plan follows the robot's time, not the count of states, and advances by as many
             # cycles as passed; the IK is solved once, for the last (GaitController.prepare).
             cycles = min(max(round(period / self.dt), 1), MAX_CATCH_UP)
+            if not self.walked_last_cycle:  # a walk starts at its first cycle, not before
+                cycles = 1
         self.last_stamp = stamp
         self.sim_time = stamp
         self.control_cycle(stamp + self.dt, periods=cycles)
@@ -385,6 +388,7 @@ class PlannerNode(Node):
             self.get_logger().warn(planned.message, throttle_duration_sec=1.0)
             self.session.message = planned.message
         self.cycles += 1
+        self.walked_last_cycle = self.session.walking
         elapsed = time.perf_counter() - start
         self.cycle_times.append(elapsed)
         self.compute.add(elapsed)

@@ -39,7 +39,7 @@ def sim_summary(result: SimResult) -> dict[str, Any]:
         "stabilizer": result.config.control.stabilizer,
         "estimator": result.estimator,
         "sensor_noise": result.config.sim.sensor_noise,
-        "step_length_used_m": result.request.step_length_m,
+        "step_length_used_m": result.footsteps.request.step_length_m,  # after any shortening
         **({"push": result.push} if result.push is not None else {}),
         "realtime_factor": result.realtime_factor,
         "sim_time_s": result.sim_s,

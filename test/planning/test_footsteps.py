@@ -9,7 +9,7 @@ import pytest
 from irf_gait_ros.config import load_config
 from irf_gait_ros.errors import InvalidRequestError
 from irf_gait_ros.planning.azr import box_boundary, halfplanes, signed_distance_inside
-from irf_gait_ros.planning.footsteps import SUPPORT_DOUBLE, plan_footsteps
+from irf_gait_ros.planning.footsteps import MAX_TURN_PER_STEP_RAD, SUPPORT_DOUBLE, plan_footsteps
 from irf_gait_ros.planning.request import WalkRequest
 
 CONFIG = load_config()
@@ -101,13 +101,16 @@ def test_azr_box_lies_inside_the_support_polygon_with_margin() -> None:
         assert np.min(signed_distance_inside(A, b, edge)) >= margin - 1e-6, t
 
 
-@pytest.mark.parametrize(
-    ("changes", "message"),
-    [
-        ({"radius_m": 0.12}, "too tight for the feet"),
-        ({"radius_m": 0.3}, "the hip yaw allows"),
-    ],
-)
-def test_impossible_turns_are_rejected_with_a_reason(changes, message) -> None:
-    with pytest.raises(InvalidRequestError, match=message):
-        _plan(**changes)
+def test_a_turn_too_tight_for_the_feet_is_rejected_with_the_minimum() -> None:
+    with pytest.raises(InvalidRequestError, match=r"too tight for the feet.*needs > 0\.\d+ m"):
+        _plan(radius_m=0.12)
+
+
+@pytest.mark.parametrize("radius", [0.3, 0.4])
+def test_a_turn_tighter_than_the_hip_yaw_allows_is_walked_with_shorter_steps(radius: float) -> None:
+    plan = _plan(radius_m=radius, step_length_m=0.33)
+    used = plan.request.step_length_m
+    assert used < 0.33 and used == pytest.approx(MAX_TURN_PER_STEP_RAD * radius, abs=1e-3)
+    yaws = [f.yaw for f in plan.footholds if f.side == "left"]
+    assert np.max(np.abs(np.diff(yaws))) <= 2 * MAX_TURN_PER_STEP_RAD + 1e-9  # one foot: two steps
+    assert _plan(radius_m=0.67, step_length_m=0.33).request.step_length_m == 0.33  # not shortened

@@ -134,7 +134,7 @@ def test_walk_to_done_with_one_setpoint_per_control_cycle(system) -> None:
     # For RViz while walking: the MPC's predicted COM (one pose per horizon sample) and the
     # footholds (4 steps + 2 initial) plus the current AZR.
     assert probe.paths and max(probe.paths) == 31
-    assert probe.markers and max(probe.markers) == 4 + 2 + 1
+    assert probe.markers and max(probe.markers) == 1 + 4 + 2 + 1  # DELETEALL, footholds, AZR
     assert "done: 4 steps" in probe.status[-1][1] or any("done" in m for _, m in probe.status[mark:])
     # com_state is the estimator's alone (the bridge publishes the ground truth elsewhere), and it
     # follows the simulator's ground truth to millimetres over the walk.
