@@ -93,7 +93,8 @@ def summary(walk: PlannedWalk) -> dict[str, Any]:
     gait = walk.request
     return {
         "model": walk.model,
-        **gait_summary(walk.request),
+        **gait_summary(walk.footsteps.request),  # as walked (steps shortened for a tight turn)
+        "step_length_used_m": walk.footsteps.request.step_length_m,
         "com_height_m": walk.config.robot.com_height_m,
         "com_shift_mean_m": float(np.mean(shift)),
         "com_shift_max_m": float(np.max(shift)),

@@ -28,7 +28,7 @@ def _rows(values: list) -> list:
 def sim_summary(result: SimResult) -> dict[str, Any]:
     return {
         "model": result.model,
-        **gait_summary(result.request),
+        **gait_summary(result.footsteps.request),  # as walked (steps shortened for a tight turn)
         "fell": result.fell,
         "fall_reason": result.fall_reason,
         "planner_error": result.planner_error,
