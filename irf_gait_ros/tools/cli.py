@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -49,6 +50,16 @@ def build_parser() -> argparse.ArgumentParser:
     _add_gait_flags(bench)
     soak = sub.add_parser("soak", help="a long walk through the planner session: memory over the steps")
     _add_gait_flags(soak)
+    envelope = sub.add_parser(
+        "envelope", help="falls, ZMP errors, torque, slip and friction over radius x speed"
+    )
+    envelope.add_argument("--models", type=_names, default=None, help="comma-separated (default: all four)")
+    envelope.add_argument("--radii", type=_floats, default=None, help="m, comma-separated, inf = straight")
+    envelope.add_argument("--step-times", type=_floats, default=None, help="s, comma-separated")
+    envelope.add_argument("--step-length", type=float, default=0.33, help="m of COM arc per step")
+    envelope.add_argument("--steps", type=int, default=12)
+    envelope.add_argument("--jobs", type=int, default=None, help="parallel processes (default: the cores)")
+    envelope.add_argument("--out", type=Path, required=True)
     demo = sub.add_parser("demo", help="the ROS 2 demo: planner and bridge nodes, a scripted walk")
     demo.add_argument("--out", type=Path, required=True)
     demo.add_argument("--bag", type=Path, help="also record every topic into this new rosbag2 folder (MCAP)")
@@ -103,6 +114,50 @@ def loop_config(args: argparse.Namespace, config: Config) -> Config:
     control = dataclasses.replace(config.control, stabilizer=args.stabilizer == "on")
     mpc = dataclasses.replace(config.mpc, leg_momentum=args.leg_momentum == "on")
     return dataclasses.replace(config, control=control, mpc=mpc)
+
+
+def _floats(text: str) -> tuple[float, ...]:
+    try:
+        return tuple(float(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a comma-separated list of numbers: {text!r}") from None
+
+
+def _names(text: str) -> tuple[str, ...]:
+    names = tuple(x.strip() for x in text.split(",") if x.strip())
+    unknown = [n for n in names if n not in MODEL_NAMES]
+    if unknown or not names:
+        raise argparse.ArgumentTypeError(
+            f"unknown model {unknown[0] if unknown else text!r}: use {', '.join(MODEL_NAMES)}"
+        )
+    return names
+
+
+def cmd_envelope(args: argparse.Namespace) -> int:
+    from irf_gait_ros.tools import envelope
+
+    config = load_config()
+    radii = args.radii or envelope.DEFAULT_RADII
+    step_times = args.step_times or envelope.default_step_times(args.step_length)
+    if any(not (r > 0.0) for r in radii) or any(not (0.0 < t < math.inf) for t in step_times):
+        raise ConfigError("--radii must be > 0 (inf = straight) and --step-times finite and > 0")
+    if (args.jobs is not None and args.jobs < 1) or args.steps < 1:
+        raise ConfigError("--jobs and --steps must be >= 1")
+    for radius in radii:  # refuse a bad grid before any cell runs
+        for t in step_times:
+            WalkRequest.from_defaults(
+                config.gait, radius_m=radius, step_duration_s=t, step_length_m=args.step_length
+            )
+    data = envelope.run_envelope(
+        config, args.models or envelope.DEFAULT_MODELS, tuple(radii), tuple(step_times), args.step_length,
+        args.steps, args.out, args.jobs,
+    )  # fmt: skip
+    walked = sum(1 for c in data["cells"] if c["fell"] is False)
+    print(
+        f"envelope: {walked}/{len(data['cells'])} cells walked; "
+        f"wrote {args.out / 'envelope.json'}, envelope.md and heatmaps"
+    )
+    return 0
 
 
 def walk_request(args: argparse.Namespace, config: Config) -> WalkRequest:
@@ -303,6 +358,7 @@ COMMANDS = {
     "bench": cmd_bench,
     "sim": cmd_sim,
     "demo": cmd_demo,
+    "envelope": cmd_envelope,
     "soak": cmd_soak,
 }
 

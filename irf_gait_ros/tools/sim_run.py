@@ -64,6 +64,8 @@ class SimLog:
     dzmp: list[float] = field(default_factory=list)
     support_code: list[int] = field(default_factory=list)
     com_vel_ref: list[FloatArray] = field(default_factory=list)
+    sole_yaw_left: list[float] = field(default_factory=list)  # ground truth, rad (slip, envelope)
+    sole_yaw_right: list[float] = field(default_factory=list)
 
 
 @dataclass
@@ -244,6 +246,9 @@ class ClosedLoop:
         log.dzmp.append(float(out.dzmp))
         log.support_code.append(int(out.support))
         log.com_vel_ref.append(out.com_vel)
+        for side, yaws in (("left", log.sole_yaw_left), ("right", log.sole_yaw_right)):
+            rotation = sample.sole_rotation[side]
+            yaws.append(float(np.arctan2(rotation[1, 0], rotation[0, 0])))
 
 
 def run_sim(
