@@ -427,7 +427,8 @@ def _fill_timeline(plan: FootstepPlan) -> None:
     stance = first_stance
     previous_end = None
     for swing in plan.swings:
-        if previous_end is not None and swing.t_start > previous_end + ds_t + 1e-9:
+        # (the double support itself is ds_t snapped to the control grid: up to one period longer)
+        if previous_end is not None and swing.t_start > previous_end + ds_t + plan.dt + 1e-9:
             # A pause (halted, then resumed): the halt's boxes, held until one double support
             # before the lift-off, as a walk from a standstill does.
             pause = halt_keys(stance, previous_end + ds_t)

@@ -114,3 +114,10 @@ def test_a_turn_tighter_than_the_hip_yaw_allows_is_walked_with_shorter_steps(rad
     yaws = [f.yaw for f in plan.footholds if f.side == "left"]
     assert np.max(np.abs(np.diff(yaws))) <= 2 * MAX_TURN_PER_STEP_RAD + 1e-9  # one foot: two steps
     assert _plan(radius_m=0.67, step_length_m=0.33).request.step_length_m == 0.33  # not shortened
+
+
+@pytest.mark.parametrize("step_time", [0.592, 0.476, 0.396])
+def test_step_times_off_the_double_support_grid_plan(step_time: float) -> None:
+    # 20 % double support of these is not a multiple of 4 ms: snapped, it must not read as a pause.
+    plan = _plan(step_duration_s=step_time)
+    assert len(plan.swings) == plan.request.steps
