@@ -29,6 +29,7 @@ from irf_gait_ros.config import Config
 from irf_gait_ros.errors import InvalidRequestError
 from irf_gait_ros.planning.azr import convex_polygon, fit_irf_box, foot_rectangle, halfplanes
 from irf_gait_ros.planning.irf_frame import ReferencePath
+from irf_gait_ros.planning.paths import smooth_path
 from irf_gait_ros.planning.request import WalkRequest
 
 FloatArray = NDArray[np.float64]
@@ -211,6 +212,8 @@ def plan_footsteps(
     (rad). ``pad_s`` extends the timeline past the end of the walk (standing still) so that the
     MPC's horizon and anticipative tail can look ahead; by default horizon + tail.
     """
+    if request.path is not None:
+        return _path_footsteps(request, config, origin, heading0, pad_s)
     request = fit_step_length(request, config)
     _check_request(request, config)
     path = ReferencePath.constant(request.curvature, origin, heading0)
@@ -219,6 +222,34 @@ def plan_footsteps(
     placements = [(first, 0.0), (other, 0.0)]
     t_first_lift = _snap(config.gait.start_duration_s, config.mpc.control_period_s)
     return _assemble(request, config, path, placements, [], t_first_lift, first, pad_s)
+
+
+def _path_footsteps(
+    request: WalkRequest,
+    config: Config,
+    origin: tuple[float, float],
+    heading0: float,
+    pad_s: float | None,
+) -> FootstepPlan:
+    """Footsteps along ``request.path`` from the standstill at ``origin``, heading ``heading0``
+    (``paths.py``): one step length for the whole path, shortened where its tightest turn needs it;
+    as many steps as the path is long (at most ``request.steps``); the first turn's foot first."""
+    smooth = smooth_path(request.path, start=origin, heading=heading0)
+    curvature = smooth.max_curvature
+    radius = math.inf if curvature < 1e-6 else 1.0 / curvature
+    walk = fit_step_length(dataclasses.replace(request, radius_m=radius), config)
+    steps = min(request.steps, max(1, math.floor(smooth.length_m / walk.step_length_m)))
+    first_turn = float(np.mean(smooth.reference.kappa(np.linspace(0.0, walk.step_length_m, 20))))
+    side = "left" if first_turn > 0.0 else "right"
+    walk = dataclasses.replace(walk, steps=steps, direction=side)
+    try:
+        _check_request(walk, config)  # at the path's tightest turn
+    except InvalidRequestError as exc:
+        raise InvalidRequestError(f"the path's tightest turn: {exc}") from None
+    other = "left" if side == "right" else "right"
+    t_first_lift = _snap(config.gait.start_duration_s, config.mpc.control_period_s)
+    placements = [(side, 0.0), (other, 0.0)]
+    return _assemble(walk, config, smooth.reference, placements, [], t_first_lift, side, pad_s)
 
 
 def replan_footsteps(

@@ -30,6 +30,9 @@ class WalkRequest:
     radius_m: float
     direction: str
     model: str
+    # A path to walk (world waypoints, m; planning/paths.py) instead of one radius: the radius is
+    # then the path's tightest, the direction its first turn's, for the checks and the reports.
+    path: tuple[tuple[float, float], ...] | None = None
 
     @classmethod
     def from_defaults(cls, gait: GaitConfig, **changes: Any) -> WalkRequest:
@@ -47,7 +50,12 @@ class WalkRequest:
         return cls(**values)
 
     def replace(self, **changes: Any) -> WalkRequest:
-        return WalkRequest.from_defaults(self, **changes)  # type: ignore[arg-type]
+        new = WalkRequest.from_defaults(self, **changes)  # type: ignore[arg-type]
+        return dataclasses.replace(new, path=self.path)
+
+    def along(self, waypoints: Any) -> WalkRequest:
+        """This walk along the path through ``waypoints`` ((n, 2) world, m)."""
+        return dataclasses.replace(self, path=tuple((float(x), float(y)) for x, y in waypoints))
 
     @property
     def curvature(self) -> float:

@@ -141,6 +141,8 @@ class WalkSession:
         if self.state == FAULT:
             raise RequestError(f"planner is in FAULT ({self.message}); waiting for the COM state")
         walking = self.planner is not None and self.state == WALKING and not self.planner.done
+        if request.path is not None and (walking or self._resume is not None):
+            raise RequestError("a path is walked from a standstill with the feet side by side: stop first")
         resume = None if walking else self._resume
         try:
             if walking:
@@ -163,6 +165,8 @@ class WalkSession:
             self._steps_before = len(resume.footsteps.swings) if resume is not None else 0
         g = footsteps.request  # as walked: the steps may have been shortened for the turn
         radius = "straight" if math.isinf(g.radius_m) else f"r={g.radius_m:g} m {g.direction}"
+        if g.path is not None:
+            radius = f"along a path of {len(g.path)} waypoints (tightest r={g.radius_m:g} m)"
         shortened = (
             f" (shortened from {request.step_length_m:g} m: the hip yaw turns at most "
             f"{MAX_TURN_PER_STEP_RAD} rad per step)"

@@ -11,7 +11,8 @@ The commands are stamped with the state's stamp plus one control period, with or
 ``use_sim_time``, so nodes started with no arguments agree. A steady-clock watchdog reports FAULT when
 ``com_state`` stops for longer than ``com_timeout_s``, whatever the sim clock does.
 
-A walk comes as a ``turn_command`` (fire and forget), a ``walk`` action goal (accepted or rejected
+A walk comes as a ``turn_command`` (fire and forget), a ``follow_path`` (nav_msgs/Path, world: walked
+along, from a standstill), a ``walk`` action goal (accepted or rejected
 with the reason on ``planner_status``; feedback at every landing; the result at the end; a cancel
 ends the walk at the first double support the robot can stop in, CANCELED), or a ``cmd_vel``.
 A newer command supersedes the goal in progress (aborted, with that reason). The ``stop`` service
@@ -77,6 +78,7 @@ from irf_gait_ros.ros.node_main import declare_rt_priority, spin_main
 from irf_gait_ros.ros.params import describe, node_config
 
 SECTIONS = ("robot", "gait", "mpc", "control", "sim")  # sim: the body the controller's model is built of
+PATH_MAX_STEPS = 10000  # a follow_path walk: as many steps as the path is long
 CMD_VEL_STEPS = 4  # steps planned ahead per cmd_vel; the walk stops with a closing step when they stop
 STANDING_RESEND_S = 0.2  # until the robot answers, its standing command is sent this often (steady)
 VIZ_FOOTHOLDS, VIZ_FOOTHOLDS_BEHIND = 12, 4  # footprints drawn: from 4 steps back, 12 in all
@@ -120,6 +122,7 @@ class PlannerNode(Node):
         self.pub_markers = self.create_publisher(MarkerArray, "footprints", RELIABLE)
         self.create_subscription(TurnCommand, "turn_command", self.on_turn_command, RELIABLE)
         self.create_subscription(Twist, "cmd_vel", self.on_cmd_vel, RELIABLE)
+        self.create_subscription(Path, "follow_path", self.on_follow_path, RELIABLE)
         self.create_subscription(ComState, "com_state", self.on_com_state, NEWEST)
         self.create_subscription(JointState, "joint_states", self.on_joint_states, RELIABLE)
         self.create_subscription(PointStamped, "zmp_measured", self.on_zmp, RELIABLE)
@@ -260,10 +263,29 @@ class PlannerNode(Node):
         )
         self.goal.publish_feedback(feedback)
 
-    def _apply(self, *command, quiet: bool = False) -> bool:
-        """A TurnCommand's fields (SI) as a walk: accepted, or REJECTED with the reason."""
+    def on_follow_path(self, msg: Path) -> None:
+        """Walk along the path (world; its frame must be ``frame_id``), at the gait's default step
+        length and time, as many steps as it is long; REJECTED with the reason otherwise."""
+        if msg.header.frame_id not in ("", self.frame_id):
+            reason = (
+                f"follow_path is in frame {msg.header.frame_id!r}; this planner plans in {self.frame_id!r}"
+            )
+            self.publish_status(override=(PlannerStatus.REJECTED, f"rejected: {reason}"))
+            return
+        waypoints = [(p.pose.position.x, p.pose.position.y) for p in msg.poses]
+        gait = self.config.gait
+        command = (PATH_MAX_STEPS, gait.step_length_m, gait.step_duration_s, 0.0, 1, "")
+        if self._apply(*command, path=waypoints):
+            self._end_goal("aborted", "superseded by a follow_path")
+
+    def _apply(self, *command, quiet: bool = False, path: list | None = None) -> bool:
+        """A TurnCommand's fields (SI) as a walk (along ``path``, world waypoints, when given):
+        accepted, or REJECTED with the reason."""
         try:
-            message = self.controller.request(command_request(self.config, *command), self._measurement())
+            request = command_request(self.config, *command)
+            if path is not None:
+                request = request.along(path)
+            message = self.controller.request(request, self._measurement())
         except RequestError as exc:
             self._busy_done()
             self.get_logger().warn(f"rejected: {exc}")

@@ -37,6 +37,9 @@ def _add_gait_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--step-length", type=float, default=None, help="m of COM arc per step")
     p.add_argument("--step-time", type=float, default=None, help="s per step")
     p.add_argument("--steps", type=float, default=None, help="number of steps")
+    p.add_argument(
+        "--path", type=Path, default=None, help="CSV of x,y waypoints (world, m): walk along it; --steps caps"
+    )
     p.add_argument("--out", type=Path, required=True, help="output folder (created if missing)")
 
 
@@ -57,7 +60,7 @@ def build_parser() -> argparse.ArgumentParser:
     envelope.add_argument("--radii", type=_floats, default=None, help="m, comma-separated, inf = straight")
     envelope.add_argument("--step-times", type=_floats, default=None, help="s, comma-separated")
     envelope.add_argument("--step-length", type=float, default=0.33, help="m of COM arc per step")
-    envelope.add_argument("--steps", type=int, default=12)
+    envelope.add_argument("--steps", type=int, default=8, help="per cell (8: steady walking from the third)")
     envelope.add_argument("--jobs", type=int, default=None, help="parallel processes (default: the cores)")
     envelope.add_argument("--out", type=Path, required=True)
     demo = sub.add_parser("demo", help="the ROS 2 demo: planner and bridge nodes, a scripted walk")
@@ -174,7 +177,38 @@ def walk_request(args: argparse.Namespace, config: Config) -> WalkRequest:
         value = getattr(args, flag, None)
         if value is not None:
             changes[name] = value
-    return WalkRequest.from_defaults(config.gait, **changes)
+    path = getattr(args, "path", None)
+    if path is not None and args.steps is None:
+        changes["steps"] = PATH_MAX_STEPS  # as many as the path is long
+    request = WalkRequest.from_defaults(config.gait, **changes)
+    return request.along(read_waypoints(path)) if path is not None else request
+
+
+PATH_MAX_STEPS = 10000  # --path without --steps: the path's length decides
+
+
+def read_waypoints(path: Path) -> list[tuple[float, float]]:
+    """``x,y`` per line (m, world); a header line, blank lines and ``#`` comments are skipped."""
+    points: list[tuple[float, float]] = []
+    header_allowed = True
+    for number, line in enumerate(path.read_text().splitlines(), 1):
+        text = line.split("#", 1)[0].strip()
+        if not text:
+            continue
+        fields = [f.strip() for f in text.replace(";", ",").split(",")]
+        try:
+            x, y = (float(f) for f in fields[:2])
+        except ValueError:
+            if header_allowed:
+                header_allowed = False
+                continue  # the header
+            reason = f"line {number} is not 'x,y' in metres: {line.strip()!r}"
+            raise ConfigError(f"--path {path}: {reason}") from None
+        header_allowed = False
+        points.append((x, y))
+    if len(points) < 2:
+        raise ConfigError(f"--path {path}: needs at least two x,y waypoints, found {len(points)}")
+    return points
 
 
 def _write_json(out: Path, name: str, data: dict[str, Any]) -> Path:

@@ -12,6 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 
 from irf_gait_ros.tools.metrics import to_irf_batch
 from irf_gait_ros.tools.plots import draw_footprints
@@ -23,6 +24,26 @@ FloatArray = NDArray[np.float64]
 
 def _rows(values: list) -> list:
     return np.round(np.array(values, dtype=float), 6).tolist()
+
+
+def path_following(result: SimResult) -> dict[str, Any]:
+    """How a path walk followed its path: the ground-truth COM's distance to the path (the chain of
+    arcs the footsteps were laid on, as far as the walk goes), mean and max over the walk; and the
+    COM's lowest speed between the first lift-off and the last touch-down (a stop would show)."""
+    fs, log = result.footsteps, result.log
+    reach = max(f.y_irf for f in fs.footholds)
+    y = np.linspace(0.0, reach, max(2, round(reach / 0.005) + 1))
+    path = fs.path.to_world(np.zeros_like(y), y)
+    distance, _ = cKDTree(path).query(np.asarray(log.com)[:, :2])  # to within 2.5 mm
+    t = np.asarray(log.t)
+    walking = (t >= fs.swings[0].t_end) & (t <= fs.swings[-1].t_start)
+    speed = np.linalg.norm(np.asarray(log.com_vel)[:, :2], axis=1)
+    return {
+        "path_length_m": float(reach),
+        "path_com_distance_mean_m": float(np.mean(distance)),
+        "path_com_distance_max_m": float(np.max(distance)),
+        "com_speed_min_walking_mps": float(np.min(speed[walking])) if walking.any() else None,
+    }
 
 
 def sim_summary(result: SimResult) -> dict[str, Any]:
@@ -41,6 +62,7 @@ def sim_summary(result: SimResult) -> dict[str, Any]:
         "sensor_noise": result.config.sim.sensor_noise,
         "step_length_used_m": result.footsteps.request.step_length_m,  # after any shortening
         **({"push": result.push} if result.push is not None else {}),
+        **(path_following(result) if result.footsteps.request.path is not None else {}),
         "realtime_factor": result.realtime_factor,
         "sim_time_s": result.sim_s,
         "ik_position_error_max_m": float(np.max(result.log.ik_position_error_m)) if result.log.t else 0.0,
