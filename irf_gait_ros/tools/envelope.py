@@ -154,10 +154,21 @@ def run_envelope(
         "cells": cells,
     }
     (out / "envelope.json").write_text(json.dumps(data, indent=1, allow_nan=False))
-    _write_table(data, out / "envelope.md")
-    for model in models:
-        _heatmap(data, model, out / f"envelope_{model}.png")
+    write_figures(data, out)
     return data
+
+
+def write_figures(data: dict[str, Any], out: Path) -> None:
+    """The table and a heatmap per model, all on one colour scale, from ``envelope.json``'s data."""
+    _write_table(data, out / "envelope.md")
+    walked = [
+        100 * math.hypot(c["zmp_err_lateral_rms_m"], c["zmp_err_forward_rms_m"])
+        for c in data["cells"]
+        if c["fell"] is False
+    ]
+    top = max([1.0, *walked])
+    for model in data["models"]:
+        _heatmap(data, model, out / f"envelope_{model}.png", top)
 
 
 def _progress(done: int, total: int, cell: dict[str, Any]) -> None:
@@ -229,7 +240,7 @@ def _speed(cells: list[dict[str, Any]], step_time: float) -> str:
     return f"{hi:.1f} km/h" if abs(hi - lo) < 0.05 else f"{lo:.1f}-{hi:.1f} km/h"
 
 
-def _heatmap(data: dict[str, Any], model: str, path: Path) -> None:
+def _heatmap(data: dict[str, Any], model: str, path: Path, top_cm: float) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
