@@ -25,6 +25,7 @@ setup(
             "irf_planner = irf_gait_ros.ros.planner_node:main",
             "irf_sim_bridge = sim_bridge.bridge_node:main",
             "irf_state_estimator = irf_gait_ros.ros.estimator_node:main",
+            "irf_robot_stack = irf_gait_ros.ros.robot_stack:main",
             "irf-gait = irf_gait_ros.tools.cli:main",
         ],
     },

@@ -209,27 +209,29 @@ class BridgeNode(Node):
         deadline = time.perf_counter() + period
         # The schedule on the ROS clock: its offset from the steady counter, taken once.
         ros_minus_counter = self.get_clock().now().nanoseconds * 1e-9 - time.perf_counter()
+        placed = self.sample is not None
         while not stop.is_set():
             # Serve commands until shortly before the deadline, then wait out the rest exactly.
             while (left := deadline - time.perf_counter()) > SPIN_WAIT_S:
                 executor.spin_once(timeout_sec=left - SPIN_WAIT_S)
             while time.perf_counter() < deadline:
                 pass
-            if self.sample is not None:
-                self.tick_ros_s = deadline + period + ros_minus_counter  # the state after the step
-                self.step_once()
-            else:
-                self.last_step_wall = None
-            deadline += period
-            if time.perf_counter() > deadline:  # this step ran past the next deadline(s)
-                late = math.floor((time.perf_counter() - deadline) / period) + 1
-                self.missed_deadlines += late
+            late = math.floor((time.perf_counter() - deadline) / period)
+            if late > 0:  # whole periods passed since this deadline (a step or a callback ran long)
                 deadline += late * period
-                # The world does not wait: the physics catches up with the held command, as time
-                # goes on for a real robot, and the next state's stamp says how much passed.
-                if self.sample is not None:
+                if placed:
+                    # The world does not wait: the physics catches up with the held command, as
+                    # time goes on for a real robot, and the next state's stamp says how much passed.
+                    self.missed_deadlines += late
                     for _ in range(min(late, MAX_CATCH_UP)):
                         self.robot.advance()
+            if self.sample is not None:
+                if not placed:  # just placed (the first command): its clock starts on this tick
+                    placed = True
+                    self.last_step_wall = None
+                self.tick_ros_s = deadline + period + ros_minus_counter  # the state after the step
+                self.step_once()
+            deadline += period
 
     def resend(self) -> None:
         if self.sample is not None and time.monotonic() - self.last_publish_wall > self.resend_period_s:

@@ -1,7 +1,7 @@
 """The three nodes as a user starts them, with no arguments (the bridge's ``mode`` aside): the rhythm,
 the walk action, ``/diagnostics`` and a Ctrl-C while walking.
 
-    .venv/bin/python tools/ros_timing.py [--mode lockstep|realtime] [--walk-s 60] [--load N]
+    .venv/bin/python tools/ros_timing.py [--mode lockstep|realtime] [--walk-s 60] [--load N] [--stack]
 
 It sends a ``walk`` goal long enough to walk ``--walk-s`` seconds of the robot's time, records the
 ``gait_setpoint`` stamps (their gaps: within 0.5 ms of 4 ms, p50/p99/max) and the action's feedback,
@@ -99,11 +99,15 @@ def main() -> int:
     parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     parser.add_argument("--walk-s", type=float, default=60.0, help="robot time walked while measured [s]")
     parser.add_argument("--load", type=int, default=0, help="busy processes meanwhile")
+    parser.add_argument(
+        "--stack", action="store_true", help="estimator and planner in one process (irf_robot_stack)"
+    )
     args = parser.parse_args()
     logs = Path(tempfile.mkdtemp(prefix="irf_timing_"))
     bridge_args = [] if args.mode == "lockstep" else ["--ros-args", "-p", "mode:=realtime"]
     procs = {}
-    for name, extra in (("irf_sim_bridge", bridge_args), ("irf_state_estimator", []), ("irf_planner", [])):
+    robot = [("irf_robot_stack", [])] if args.stack else [("irf_state_estimator", []), ("irf_planner", [])]
+    for name, extra in (("irf_sim_bridge", bridge_args), *robot):
         err = open(logs / f"{name}.err", "w")  # noqa: SIM115 (closed with the process)
         proc = subprocess.Popen([str(BIN / name), *extra], stdout=subprocess.DEVNULL, stderr=err)
         procs[name] = (proc, err)

@@ -60,8 +60,9 @@ def real_time_scheduling(node: Node) -> None:
         node.get_logger().warn(f"no SCHED_FIFO ({exc}): spinning on the normal scheduler")
 
 
-def spin_main(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
-    """Init rclpy, build the node, spin until SIGINT/SIGTERM or shutdown, clean up; 0 on a signal.
+def spin_main(make_node: Callable[[], Node | list[Node]], args: list[str] | None = None) -> int:
+    """Init rclpy, build the node (or nodes, one process and one executor), spin until SIGINT/SIGTERM
+    or shutdown, clean up; 0 on a signal.
 
     A node with a ``spin(executor, stop)`` method runs its own loop (the bridge's real-time loop);
     it must return soon after ``stop`` (a threading.Event) is set, as the generic loop does.
@@ -75,11 +76,14 @@ def spin_main(make_node: Callable[[], Node], args: list[str] | None = None) -> i
         executor.wake()
 
     previous = {s: signal.signal(s, request_stop) for s in (signal.SIGINT, signal.SIGTERM)}
-    node: Node | None = None
+    nodes: list[Node] = []
     try:
-        node = make_node()
-        executor.add_node(node)
-        real_time_scheduling(node)
+        made = make_node()
+        nodes = made if isinstance(made, list) else [made]
+        for node in nodes:
+            executor.add_node(node)
+            real_time_scheduling(node)
+        node = nodes[0]
         # What was built at start-up lives as long as the node: the collector skips it from now on,
         # which keeps its passes (pauses of the control cycle) short.
         gc.freeze()
@@ -100,8 +104,8 @@ def spin_main(make_node: Callable[[], Node], args: list[str] | None = None) -> i
         for s in previous:
             signal.signal(s, signal.SIG_IGN)
         executor.shutdown(timeout_sec=0.5)
-        if node is not None:
-            node.destroy_node()
+        for made_node in nodes:
+            made_node.destroy_node()
         rclpy.try_shutdown()
         for s, handler in previous.items():
             signal.signal(s, handler)
