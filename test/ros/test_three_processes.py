@@ -1,12 +1,16 @@
-"""The robot stack as a user runs it: bridge, estimator and planner as three processes walk a turn
-to DONE, and com_state comes from the estimator alone."""
+"""The robot stack as a user runs it, every node started with no arguments: bridge, estimator and
+planner as three processes (or the estimator and planner in one, ``irf_robot_stack``) walk a turn to
+DONE, com_state comes from the estimator alone, and SIGINT, idle or mid-walk, ends every process
+with exit code 0 and no traceback."""
 
 import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
+import pytest
 from irf_gait_msgs.msg import ComState, PlannerStatus, TurnCommand
 from rclpy.node import Node
 from ros_fixtures import ros_context, spin_until
@@ -14,23 +18,21 @@ from ros_fixtures import ros_context, spin_until
 from irf_gait_ros.ros.common import LATCHED, RELIABLE
 
 BIN = Path(sys.executable).parent
+LAYOUTS = {
+    "three processes": ("irf_sim_bridge", "irf_state_estimator", "irf_planner"),
+    "robot stack": ("irf_sim_bridge", "irf_robot_stack"),
+}
 
 
-def test_bridge_estimator_and_planner_processes_walk_a_turn_to_done(tmp_path: Path) -> None:
-    names = ("irf_sim_bridge", "irf_state_estimator", "irf_planner")
+@pytest.mark.parametrize(("layout", "interrupt_walking"), [("three processes", False), ("robot stack", True)])
+def test_the_processes_walk_a_turn_and_stop_cleanly_on_sigint(
+    tmp_path: Path, layout: str, interrupt_walking: bool
+) -> None:
+    names = LAYOUTS[layout]
     logs = {script: tmp_path / f"{script}.log" for script in names}
+    out = subprocess.STDOUT
     procs = [
-        subprocess.Popen(
-            [str(BIN / script), *args],
-            stdout=logs[script].open("w"),
-            stderr=subprocess.STDOUT,
-            env=os.environ,
-        )
-        for script, args in (
-            ("irf_sim_bridge", ()),
-            ("irf_state_estimator", ()),
-            ("irf_planner", ("--ros-args", "-p", "use_sim_time:=true")),
-        )
+        subprocess.Popen([str(BIN / n)], stdout=logs[n].open("w"), stderr=out, env=os.environ) for n in names
     ]
     try:
         with ros_context() as (context, executor):
@@ -47,14 +49,21 @@ def test_bridge_estimator_and_planner_processes_walk_a_turn_to_done(tmp_path: Pa
             executor.add_node(probe)
             assert spin_until(executor, lambda: status and contacts, 60.0), "the nodes did not come up"
             mark = len(status)
+            steps = 20 if interrupt_walking else 3
             commands.publish(
-                TurnCommand(steps=3, step_length=0.33, step_duration=0.6, radius=0.67, direction=-1)
+                TurnCommand(steps=steps, step_length=0.33, step_duration=0.6, radius=0.67, direction=-1)
             )
-            assert spin_until(executor, lambda: PlannerStatus.DONE in status[mark:], 180.0), status[-3:]
-            assert PlannerStatus.WALKING in status[mark:]
+            if interrupt_walking:
+                assert spin_until(executor, lambda: PlannerStatus.WALKING in status[mark:], 60.0)
+                end = time.monotonic() + 3.0
+                spin_until(executor, lambda: time.monotonic() > end, 10.0)
+                assert status[-1] == PlannerStatus.WALKING  # still walking when interrupted
+            else:
+                assert spin_until(executor, lambda: PlannerStatus.DONE in status[mark:], 180.0), status[-3:]
+                assert PlannerStatus.WALKING in status[mark:]
+                assert min(contacts) > 0.99  # the estimator's contact weights: always a foot down
             publishers = [p.node_name for p in probe.get_publishers_info_by_topic("com_state")]
             assert publishers == ["irf_state_estimator"]
-            assert min(contacts) > 0.99  # the estimator's contact weights: always a foot on the ground
             executor.remove_node(probe)
             probe.destroy_node()
     finally:
@@ -67,8 +76,6 @@ def test_bridge_estimator_and_planner_processes_walk_a_turn_to_done(tmp_path: Pa
             except subprocess.TimeoutExpired:
                 proc.kill()
                 raise
-    # Every node stops on SIGINT. (Whether each exits 0 with no traceback at any moment is the ROS
-    # interface issue's clean-shutdown item; a planner stopped mid-cycle can still exit 1.)
-    assert all(code in (0, 1) for code in codes.values()), {
-        s: (c, logs[s].read_text()[-2000:]) for s, c in codes.items()
-    }
+    for script, code in codes.items():
+        text = logs[script].read_text()
+        assert code == 0 and "Traceback" not in text, (script, code, text[-2000:])
