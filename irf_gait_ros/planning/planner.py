@@ -147,12 +147,25 @@ class TurningWalkPlanner:
         return self.impl.predicted_com_world(self.last_solution[1])
 
     # ----- one cycle ---------------------------------------------------------------------------
-    def cycle(self) -> CycleOutput:
-        """Plan and apply one control period; returns the setpoint at its end."""
-        start = time.perf_counter()
+    def _horizon_indices(self) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
         n = self.footsteps.support.size
         idx = np.minimum(self.k + self.horizon.control_steps, n - 1)
         tail = np.minimum(self.k + self.tail_start + np.arange(self.tail_count), n - 1)
+        return idx, tail
+
+    def feasible(self) -> str:
+        """ "" when this cycle's QP has a solution from the current state, else the reason; the
+        walk's state and cycle count are left as they are (a check before taking a new plan)."""
+        try:
+            self.impl.solve(*self._horizon_indices(), self.impl.state_irf, self.impl.state_world)
+        except InfeasibleError as exc:
+            return str(exc)
+        return ""
+
+    def cycle(self) -> CycleOutput:
+        """Plan and apply one control period; returns the setpoint at its end."""
+        start = time.perf_counter()
+        idx, tail = self._horizon_indices()
         fallback = ""
         try:
             solutions = self.impl.solve(idx, tail, *self._solve_state())

@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from irf_gait_ros.config import MODEL_NAMES, Config
-from irf_gait_ros.errors import InfeasibleError, IrfGaitError, RequestError
+from irf_gait_ros.errors import IrfGaitError, RequestError
 from irf_gait_ros.planning.footsteps import (
     MAX_TURN_PER_STEP_RAD,
     FootstepPlan,
@@ -223,12 +223,8 @@ class WalkSession:
                 break  # the walk's own end comes first: let it finish
             planner = TurningWalkPlanner(self.config, footsteps.request, footsteps)
             planner.continue_from(previous)
-            probe = TurningWalkPlanner(self.config, footsteps.request, footsteps)
-            probe.continue_from(previous)
-            try:
-                probe.cycle()  # a new planner has no earlier solution to fall back on: it raises
-            except InfeasibleError:
-                continue
+            if planner.feasible():
+                continue  # too fast to stop over that foot: one more step
             self.planner = planner
             break
         self._halted = True

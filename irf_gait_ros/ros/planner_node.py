@@ -217,7 +217,9 @@ class PlannerNode(Node):
         return Walk.Result(success=outcome == "succeeded", steps_done=steps, message=message)
 
     def on_walk_cancel(self, goal_handle: ServerGoalHandle) -> CancelResponse:
-        if goal_handle is not self.goal or not self.session.halt("walk goal canceled"):
+        halted = goal_handle is self.goal and self.session.halt("walk goal canceled")
+        self._busy_done()  # planning the stop blocked this node's executor
+        if not halted:
             return CancelResponse.REJECT
         self.get_logger().info(self.session.message)
         self.publish_status()
@@ -226,6 +228,7 @@ class PlannerNode(Node):
     def on_stop(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         """End the walk at the first double support the robot can stop in."""
         response.success = self.session.halt("stop service")
+        self._busy_done()  # planning the stop blocked this node's executor
         response.message = self.session.message if response.success else "not walking"
         if response.success:
             self.get_logger().info(self.session.message)
