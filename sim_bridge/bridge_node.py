@@ -87,7 +87,7 @@ class BridgeNode(Node):
         if self.mode not in MODES:
             raise ConfigError(f"mode must be one of {', '.join(MODES)}, got {self.mode!r}")
         self.resend_period_s = self.declare_parameter("resend_period_s", 0.2).value
-        self.rt_priority = declare_rt_priority(self)
+        declare_rt_priority(self)
         self.gui = bool(self.declare_parameter("gui", False).value)
         self.frame_id = self.declare_parameter("frame_id", "world").value
         self.robot = SimulatedRobot(self.config, gui=self.gui)

@@ -313,7 +313,8 @@ def halt_footsteps(plan: FootstepPlan, t_now: float, more_steps: int = 0) -> Foo
     ds_t = request.step_duration_s * config.gait.double_support_ratio
     # With no step added the walk's end is its last landing (or now), plus end_duration_s.
     last_landing = max(kept[-1].t_end if kept else 0.0, t_now)
-    side = "left" if (kept[-1].side if kept else plan.swings[0].side) == "right" else "right"
+    # No step is added, so the side of a first new swing does not matter.
+    side = plan.swings[0].side
     return _assemble(request, config, plan.path, placements, kept, _snap(last_landing + ds_t, dt), side, None)
 
 

@@ -8,7 +8,18 @@ from pathlib import Path
 
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
+from irf_gait_ros.errors import ConfigError
+
 MSG_DEFS = Path(__file__).resolve().parents[2] / "msg_defs" / "msg"
+
+
+def check_new_bag_folder(path: Path) -> Path:
+    """``path`` as the folder of a new bag, or ConfigError when it exists (rosbag2 writes a bag into
+    a folder of its own and never over another one)."""
+    path = Path(path)
+    if path.exists():
+        raise ConfigError(f"--bag {path}: already exists (a bag is written to a new folder)")
+    return path
 
 
 def typestore_with_our_messages():

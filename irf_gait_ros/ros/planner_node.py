@@ -28,7 +28,6 @@ from __future__ import annotations
 import math
 import sys
 import time
-from collections import deque
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -151,13 +150,11 @@ class PlannerNode(Node):
         self.have_state = False
         self.last_stamp = -math.inf
         self.sim_time = 0.0
-        self.cycle_times: deque[float] = deque(maxlen=2000)
-        self.cycles = 0
-        # Diagnostics: compute time per cycle, the state's period (stamps), what went wrong.
-        self.compute = TimingStats()
-        self.state_periods = TimingStats()
+        # Compute time per cycle (status, diagnostics, the demo's summary: the last 2000 cycles),
+        # the state's period (stamps; off the control period by more than LATE_PERIOD_S: late).
+        self.compute = TimingStats(window=2000)
+        self.state_periods = TimingStats(target_s=self.dt, tolerance_s=LATE_PERIOD_S)
         self.missed_deadlines = 0  # cycles whose compute took longer than the control period
-        self.late_states = 0  # state periods off the control period by more than LATE_PERIOD_S
         self.fallbacks = 0  # cycles the MPC fell back on its previous solution
         self.walked_last_cycle = False
         self.timeouts = 0  # com_state silences past com_timeout_s
@@ -347,7 +344,6 @@ class PlannerNode(Node):
         if math.isfinite(self.last_stamp) and stamp > self.last_stamp:
             period = stamp - self.last_stamp
             self.state_periods.add(period)
-            self.late_states += abs(period - self.dt) > LATE_PERIOD_S
             # States were missed (a late robot loop, or this node fell behind and took the newest):
             # the plan follows the robot's time, not the count of states, and advances by as many
             # cycles as passed; the IK is solved once, for the last (GaitController.prepare).
@@ -412,10 +408,8 @@ class PlannerNode(Node):
             self.fallbacks += 1
             self.get_logger().warn(planned.message, throttle_duration_sec=1.0)
             self.session.message = planned.message
-        self.cycles += 1
         self.walked_last_cycle = self.session.walking
         elapsed = time.perf_counter() - start
-        self.cycle_times.append(elapsed)
         self.compute.add(elapsed)
         self.missed_deadlines += elapsed > self.dt
         if self.session.state != before:
@@ -473,8 +467,8 @@ class PlannerNode(Node):
         msg = PlannerStatus()
         msg.header.stamp = self.get_clock().now().to_msg()
         state, message = override or (self.session.state, self.session.message)
-        if self.cycle_times and override is None:
-            ms = np.array(self.cycle_times) * 1e3
+        if self.compute.values and override is None:
+            ms = np.array(self.compute.values) * 1e3
             message += f" | cycle p50 {np.percentile(ms, 50):.2f} ms, p99 {np.percentile(ms, 99):.2f} ms"
         msg.state, msg.message, msg.steps_done = int(state), message[:1000], int(self.session.steps_done)
         self.pub_status.publish(msg)
@@ -483,11 +477,11 @@ class PlannerNode(Node):
         """Once a second: the control cycle, the MPC, and the inputs (estimator and IMU)."""
         dt = self.dt
         on_time = self.state_periods.within(dt, LATE_PERIOD_S)
-        cycle_values: dict[str, object] = {"cycles": self.cycles, "control period [ms]": dt * 1e3}
+        cycle_values: dict[str, object] = {"cycles": self.compute.count, "control period [ms]": dt * 1e3}
         cycle_values |= self.compute.figures("compute") | self.state_periods.figures("state period")
         cycle_values |= {
             "state periods within 0.5 ms [%]": 100 * on_time,
-            "late state periods": self.late_states,
+            "late state periods": self.state_periods.count - self.state_periods.on_target,
             "missed deadlines (compute > period)": self.missed_deadlines,
         }
         late = on_time == on_time and on_time < 0.99

@@ -18,8 +18,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy
 from rosbags.rosbag2 import StoragePlugin, Writer
 
-from irf_gait_ros.errors import ConfigError
-from irf_gait_ros.ros.bag_types import typestore_with_our_messages
+from irf_gait_ros.ros.bag_types import check_new_bag_folder, typestore_with_our_messages
 
 DISCOVERY_PERIOD_S = 0.5
 SKIPPED = ("/rosout", "/parameter_events")  # node plumbing, not the robot's data
@@ -36,9 +35,7 @@ class BagRecorder(Node):
 
     def __init__(self, path: Path, **kwargs) -> None:
         super().__init__("irf_bag_recorder", **kwargs)
-        path = Path(path)
-        if path.exists():
-            raise ConfigError(f"--bag {path}: already exists (a bag is written to a new folder)")
+        path = check_new_bag_folder(path)
         self.typestore = typestore_with_our_messages()
         self.writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()

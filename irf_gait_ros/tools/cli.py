@@ -146,11 +146,6 @@ def cmd_envelope(args: argparse.Namespace) -> int:
         raise ConfigError("--radii must be > 0 (inf = straight) and --step-times finite and > 0")
     if (args.jobs is not None and args.jobs < 1) or args.steps < 1:
         raise ConfigError("--jobs and --steps must be >= 1")
-    for radius in radii:  # refuse a bad grid before any cell runs
-        for t in step_times:
-            WalkRequest.from_defaults(
-                config.gait, radius_m=radius, step_duration_s=t, step_length_m=args.step_length
-            )
     data = envelope.run_envelope(
         config, args.models or envelope.DEFAULT_MODELS, tuple(radii), tuple(step_times), args.step_length,
         args.steps, args.out, args.jobs,
@@ -277,8 +272,10 @@ def cmd_soak(args: argparse.Namespace) -> int:
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
-    if args.bag is not None and args.bag.exists():  # before the simulator is loaded
-        raise ConfigError(f"--bag {args.bag}: already exists (a bag is written to a new folder)")
+    if args.bag is not None:  # before the simulator is loaded
+        from irf_gait_ros.ros.bag_types import check_new_bag_folder
+
+        check_new_bag_folder(args.bag)
     from irf_gait_ros.tools.report import plan_walk
     from irf_gait_ros.tools.sim_report import (
         closed_loop_figure,
@@ -375,8 +372,10 @@ def cmd_push(args: argparse.Namespace) -> int:
 def cmd_demo(args: argparse.Namespace) -> int:
     from irf_gait_ros.tools.demo import run_demo
 
-    if args.bag is not None and args.bag.exists():
-        raise ConfigError(f"--bag {args.bag}: already exists (a bag is written to a new folder)")
+    if args.bag is not None:
+        from irf_gait_ros.ros.bag_types import check_new_bag_folder
+
+        check_new_bag_folder(args.bag)
     summary = run_demo(args.out, bag=args.bag)
     print(
         f"demo: {summary['steps_total']} steps, {summary['falls']} falls, realtime factor "

@@ -216,7 +216,7 @@ def run_demo(out: Path, timeout_per_walk_s: float = 240.0, bag: Path | None = No
                 rec.path = planner.session.planner.footsteps.path
             print(f"[demo]   accepted: {rec.accepted}", flush=True)
             print(f"[demo]   {'FELL, ' if rec.fell else ''}status: {script.message}", flush=True)
-        cycle_ms = np.array(planner.cycle_times) * 1e3
+        cycle_ms = np.array(planner.compute.values) * 1e3
         summary = _summary(script, bridge, cycle_ms, time.perf_counter() - started)
     finally:
         for node in nodes:

@@ -116,8 +116,8 @@ def run_envelope(
     out: Path,
     jobs: int | None = None,
 ) -> dict[str, Any]:
-    """Every cell, in ``jobs`` processes (default: the cores); writes the JSON, heatmaps and table."""
-    out.mkdir(parents=True, exist_ok=True)
+    """Every cell, in ``jobs`` processes (default: the cores); writes the JSON, heatmaps and table.
+    A request the grid cannot make (ConfigError) is refused before any cell runs."""
     # One physics process per cell: the cells themselves fill the cores.
     config = dataclasses.replace(config, sim=dataclasses.replace(config.sim, parallel_physics=False))
     requests = [
@@ -133,6 +133,7 @@ def run_envelope(
         for radius in radii
         for step_time in step_times
     ]
+    out.mkdir(parents=True, exist_ok=True)
     cells: list[dict[str, Any]] = []
     workers = max(1, min(len(requests), jobs or os.cpu_count() or 1))
     with ProcessPoolExecutor(max_workers=workers) as pool:

@@ -27,8 +27,7 @@ from pathlib import Path
 import numpy as np
 from rosbags.rosbag2 import StoragePlugin, Writer
 
-from irf_gait_ros.errors import ConfigError
-from irf_gait_ros.ros.bag_types import typestore_with_our_messages
+from irf_gait_ros.ros.bag_types import check_new_bag_folder, typestore_with_our_messages
 from irf_gait_ros.tools.sim_run import SimResult
 
 FRAME = "world"
@@ -36,9 +35,7 @@ FRAME = "world"
 
 def write_sim_bag(result: SimResult, path: Path) -> dict[str, int]:
     """Write ``result``'s log into the new folder ``path``; returns the message count per topic."""
-    path = Path(path)
-    if path.exists():
-        raise ConfigError(f"--bag {path}: already exists (a bag is written to a new folder)")
+    path = check_new_bag_folder(path)
     ts = typestore_with_our_messages()
     T = ts.types
     Time, Header = T["builtin_interfaces/msg/Time"], T["std_msgs/msg/Header"]
