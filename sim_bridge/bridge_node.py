@@ -14,7 +14,9 @@ its subscriptions meanwhile, then waits out the rest and steps (an rclpy wall ti
 several ms on a loaded machine). A deadline found already passed is counted as missed and the
 schedule moves on to the next one; the physics catches up on the missed periods with the held
 command (the world does not wait for a late controller) and the next stamp shows the gap. Stamps
-are the steady moment of each step. The node spins under SCHED_FIFO at ``rt_priority``
+are the steady moment of each step; ``/diagnostics`` gives the commands' lag (a step's stamp minus
+the stamp of the command it applies: 0 when the command came within the period it was made for,
+as in lock-step). The node spins under SCHED_FIFO at ``rt_priority``
 (``node_main``), above the estimator and the planner: on a machine shared with them it wakes on
 time.
 
@@ -52,7 +54,16 @@ from irf_gait_ros.errors import ConfigError
 from irf_gait_ros.robot.description import SIDES, actuated_joint_names, sole_frame
 from irf_gait_ros.robot.interface import JointCommand
 from irf_gait_ros.robot.limits import JointLimits
-from irf_gait_ros.ros.common import RELIABLE, imu_of, imu_reading_msg, point, stamp_of, vector, wrench
+from irf_gait_ros.ros.common import (
+    RELIABLE,
+    imu_of,
+    imu_reading_msg,
+    point,
+    seconds_of,
+    stamp_of,
+    vector,
+    wrench,
+)
 from irf_gait_ros.ros.diagnostics import (
     DIAGNOSTICS_PERIOD_S,
     OK,
@@ -117,6 +128,11 @@ class BridgeNode(Node):
         # Wall time between two steps (the loop's real rhythm, whatever the stamps say).
         self.periods = TimingStats(target_s=self.config.mpc.control_period_s, tolerance_s=PERIOD_TOLERANCE_S)
         self.step_times = TimingStats()  # physics step and publishing, wall
+        # How late the commands are: the stamp of the state a step ends in minus that of the command
+        # it applies (the controller stamps a command with its state's stamp plus one period): 0 in
+        # lock-step, and in real time when the command came within the period it was made for.
+        self.command_lags = TimingStats()
+        self.command_stamp_s: float | None = None
         self.missed_deadlines = 0
         self.last_step_wall: float | None = None
         self.tick_ros_s: float | None = None  # real time: the scheduled instant of this step (ROS clock)
@@ -124,7 +140,10 @@ class BridgeNode(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.mode == "lockstep":
             self.create_timer(self.resend_period_s, self.resend, clock=steady)
-        self.create_timer(DIAGNOSTICS_PERIOD_S, self.publish_diagnostics, clock=steady)
+            self.create_timer(DIAGNOSTICS_PERIOD_S, self.publish_diagnostics, clock=steady)
+        # Real time: the loop publishes them right after a step, where the period has the most
+        # slack (a timer's callback could fall just before a deadline and make the step late).
+        self.next_diagnostics_s = time.perf_counter() + DIAGNOSTICS_PERIOD_S
         self.get_logger().info(
             f"mode {self.mode}; waiting for the first joint_commands; loaded configuration from "
             f"{default_config_dir()}:\n" + describe(self.config, SECTIONS)
@@ -150,6 +169,8 @@ class BridgeNode(Node):
             if self.sample is not None and self.mode == "lockstep":
                 self.step_once()
             return
+        stamp_s = seconds_of(msg.header.stamp)
+        self.command_stamp_s = stamp_s if stamp_s > 0.0 else None
         if self.sample is None:  # the first command: the robot is placed in it and settles
             self.sample = self.robot.place_and_settle(self._command())
             self.wall_start = time.perf_counter()
@@ -195,6 +216,10 @@ class BridgeNode(Node):
         self._apply()
         self.sample = self.robot.advance()
         self.steps += 1
+        if self.command_stamp_s is not None:
+            step_stamp_s = self.sample.t if self.mode == "lockstep" else self.tick_ros_s
+            if step_stamp_s is not None:
+                self.command_lags.add(max(step_stamp_s - self.command_stamp_s, 0.0))
         self.publish(self.sample)
         self.step_times.add(time.perf_counter() - start)
 
@@ -231,6 +256,9 @@ class BridgeNode(Node):
                     self.last_step_wall = None
                 self.tick_ros_s = deadline + period + ros_minus_counter  # the state after the step
                 self.step_once()
+            if time.perf_counter() >= self.next_diagnostics_s:
+                self.next_diagnostics_s += DIAGNOSTICS_PERIOD_S
+                self.publish_diagnostics()
             deadline += period
 
     def resend(self) -> None:
@@ -241,6 +269,7 @@ class BridgeNode(Node):
         period = self.config.mpc.control_period_s
         values: dict[str, object] = {"mode": self.mode, "steps": self.steps}
         values |= self.periods.figures("period") | self.step_times.figures("step")
+        values |= self.command_lags.figures("command lag")
         values |= {f"period {k}": v for k, v in self.periods.on_target_since_start().items()}
         on_time = self.periods.within(period, PERIOD_TOLERANCE_S)
         values |= {
@@ -277,10 +306,13 @@ class BridgeNode(Node):
         )
         joints.header.stamp = stamp
         # Ground truth first: the sensor readings that follow trigger the robot stack's cycle.
+        pelvis = self._pelvis_odometry(sample, stamp)
         com = ComState(position=point(sample.com), velocity=vector(sample.com_vel))
         com.header.stamp, com.header.frame_id = stamp, self.frame_id
+        com.pelvis_orientation = pelvis.pose.pose.orientation
+        com.pelvis_angular_velocity = pelvis.twist.twist.angular
         self.pub_true_com.publish(com)
-        self.pub_true_pelvis.publish(self._pelvis_odometry(sample, stamp))
+        self.pub_true_pelvis.publish(pelvis)
         for side in SIDES:
             msg = WrenchStamped(wrench=wrench(sensors.foot_wrenches[side]))
             msg.header.stamp, msg.header.frame_id = stamp, sole_frame(side)

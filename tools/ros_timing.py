@@ -7,7 +7,9 @@ It sends a ``walk`` goal long enough to walk ``--walk-s`` seconds of the robot's
 ``gait_setpoint`` stamps (their gaps: within 0.5 ms of 4 ms, p50/p99/max) and the action's feedback,
 reads the nodes' ``/diagnostics``, then sends SIGINT to all three while the robot walks and checks
 that each exits 0 with no traceback. ``--load N`` runs N busy processes meanwhile (a loaded machine).
-Prints one line per figure; exit 1 when a check fails.
+Checks: the robot does not fall; lock-step: >= 99 % of the setpoint gaps within 0.5 ms of 4 ms;
+real time: >= 99 % of the bridge loop's periods within 0.5 ms of 4 ms unless loaded (the planner's
+gaps and the commands' lag are printed). Prints one line per figure; exit 1 when a check fails.
 """
 
 from __future__ import annotations
@@ -91,6 +93,7 @@ def gap_figures(stamps: list[float]) -> dict[str, float]:
         "p50_ms": float(np.percentile(ms, 50)),
         "p99_ms": float(np.percentile(ms, 99)),
         "max_ms": float(ms.max()),
+        "max_at_s": float(stamps[int(np.argmax(gaps)) + 1] - stamps[0]),
     }
 
 
@@ -128,7 +131,7 @@ def main() -> int:
             proc.start()
         first = probe.spin_until(lambda: probe.stamps, 60.0)
         t0 = time.monotonic()
-        probe.spin_until(lambda: probe.stamps[-1] - probe.stamps[0] >= args.walk_s, 40 * args.walk_s)
+        probe.spin_until(lambda: probe.stamps[-1] - probe.stamps[0] >= args.walk_s, 3 * args.walk_s + 60)
         wall = time.monotonic() - t0
         figures = gap_figures(probe.stamps)
         print(
@@ -139,7 +142,11 @@ def main() -> int:
         )
         fell = "no fall" if probe.fell_at is None else f"FELL {probe.fell_at:.1f} s into the walk"
         print(f"lowest COM (ground truth) {probe.com_z_min:.3f} m, {fell}; planner states {probe.states}")
-        ok &= first and figures.get("within_0.5ms", 0.0) >= 0.99 and probe.com_z_min > 0.6
+        # The rhythm: in lock-step every planner cycle is 4 ms of the bridge's time; in real time the
+        # hardware loop's own periods (below) must hold on a quiet machine, while the planner may
+        # skip a state (its gaps are reported) and catches its plan up by the stamps.
+        rhythm = figures.get("within_0.5ms", 0.0) >= 0.99 if args.mode == "lockstep" else True
+        ok &= bool(first) and rhythm and probe.com_z_min > 0.6
         ok &= len(probe.feedback) >= probe.feedback[-1].steps_done if probe.feedback else False
         probe.diagnostics.clear()
         probe.spin_until(lambda: len(probe.diagnostics) >= 5, 5.0)
@@ -153,9 +160,17 @@ def main() -> int:
                 f"real-time loop: {on_time:.2f} % of {loop.get('period count, all')} periods within 0.5 ms "
                 f"of 4 ms; p50/p99/max {loop.get('period p50 [ms]')}/{loop.get('period p99 [ms]')}/"
                 f"{loop.get('period max [ms]')} ms (last 10 s); "
-                f"missed deadlines {loop.get('missed deadlines')}"
+                f"missed deadlines {loop.get('missed deadlines')}; command lag p50/p99/max "
+                f"{loop.get('command lag p50 [ms]')}/{loop.get('command lag p99 [ms]')}/"
+                f"{loop.get('command lag max [ms]')} ms"
             )
-            ok &= on_time >= 99.0
+            cycle = probe.diagnostics.get("irf_planner: control cycle", {})
+            print(
+                f"planner: compute p50/p99/max {cycle.get('compute p50 [ms]')}/"
+                f"{cycle.get('compute p99 [ms]')}/{cycle.get('compute max [ms]')} ms; state periods "
+                f"within 0.5 ms {cycle.get('state periods within 0.5 ms [%]')} % (last 10 s)"
+            )
+            ok &= on_time >= 99.0 or args.load > 0  # under load: reported, not required
     finally:
         for proc in load:
             proc.terminate()

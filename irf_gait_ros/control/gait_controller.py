@@ -144,13 +144,11 @@ class GaitController:
         """Plan the next cycle and solve its IK and feedforward (needs no measurement unless the
         MPC is fed back on the measured COM, ``control.com_feedback_gain``). ``periods`` > 1: the
         robot's time moved on that many control periods since the last command (states were
-        missed); the plan advances as many cycles, and the IK is solved once, for the last."""
+        missed); the plan advances as many cycles on one MPC solve, and the IK is solved once,
+        for the last: catching up costs what one cycle costs."""
         if self.needs_state_before_planning and measurement is not None:
             self._feed_back(measurement)
-        for _ in range(periods - 1):
-            if self.session.walking:
-                self.session.cycle()
-        planned = self.session.cycle()
+        planned = self.session.cycle(periods)
         out = planned.output
         if out is None:
             return PreparedCycle(planned, None)

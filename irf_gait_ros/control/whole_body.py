@@ -19,6 +19,7 @@ from irf_gait_ros.control.dynamics import InverseDynamics, SoleTargets, referenc
 from irf_gait_ros.control.kinematics import IkResult, WholeBodyIk
 from irf_gait_ros.robot.description import NOMINAL_POSTURE, SIDES, actuated_joint_names, build_urdf
 from irf_gait_ros.robot.interface import JointCommand, PelvisState
+from irf_gait_ros.robot.limits import JointLimits
 from irf_gait_ros.robot.model import sole_frames_of
 
 FloatArray = NDArray[np.float64]
@@ -74,6 +75,7 @@ class WholeBodyController:
         self.ankle_offsets = {s: np.zeros(2) for s in SIDES}  # foot damping: pitch, roll (rad)
         self._q_last: FloatArray | None = None
         self._v_last = np.zeros(self.ik.model.nv)
+        self.limits = JointLimits.of(config)  # the description's: every command is saturated at them
 
     def stand(self, com: FloatArray, yaw: float, soles: SoleTargets) -> WholeBodyCommand:
         """A converged solve with the static feedforward (initial placement and standstills)."""
@@ -118,13 +120,17 @@ class WholeBodyController:
         """Add what needs the robot's newest state, as torques of the legs on the ground: a pelvis
         attitude moment from the IMU, a horizontal force that damps the COM velocity's deviation
         from the plan, and the stabilizer's force (N, world xy; ``stabilizer.py``), each left out
-        without its measurement; then the foot damping of the loaded feet's ``cop_errors``."""
+        without its measurement; then the foot damping of the loaded feet's ``cop_errors``. The
+        command is saturated at the joints' limits (the hardware refuses one past them)."""
         command = self._pelvis_wrench(pending, pelvis, measured_com_velocity, stabilizer_force)
-        return self._foot_damping(command, cop_errors or {})
+        return self._saturated(self._foot_damping(command, cop_errors or {}))
 
     def release(self, command: WholeBodyCommand) -> WholeBodyCommand:
         """``command`` with the foot damping's offsets leaking away (standing, no CoP to follow)."""
-        return self._foot_damping(command, {})
+        return self._saturated(self._foot_damping(command, {}))
+
+    def _saturated(self, command: WholeBodyCommand) -> WholeBodyCommand:
+        return WholeBodyCommand(self.limits.clamp(command.joints), command.ik, command.base_residual)
 
     def _foot_damping(
         self, command: WholeBodyCommand, cop_errors: dict[str, tuple[FloatArray, float]]

@@ -83,19 +83,44 @@ def fit_irf_box(
     is at least ``margin`` inside the polygon ``(A, b)`` (edges sampled every 1/8 of their length;
     the bend between samples is below 1e-5 m). Raises InvalidRequestError when no box fits.
     """
+    fitted_lo, fitted_hi = fit_irf_boxes(
+        path, np.reshape(lo, (1, 2)), np.reshape(hi, (1, 2)), polygon, margin
+    )
+    return fitted_lo[0], fitted_hi[0]
+
+
+def fit_irf_boxes(
+    path: ReferencePath,
+    lo: ArrayLike,
+    hi: ArrayLike,
+    polygon: tuple[FloatArray, FloatArray],
+    margin: float,
+) -> tuple[FloatArray, FloatArray]:
+    """:func:`fit_irf_box` for ``M`` boxes ``[lo_i, hi_i]`` (each (M, 2)) in one polygon, every pass
+    over all the boxes not yet fitted at once (a walk's double supports fit thousands of them)."""
     A, b = polygon
-    lo, hi = np.array(lo, float), np.array(hi, float)
-    sides = ((0, lo, 1.0), (0, hi, -1.0), (1, lo, 1.0), (1, hi, -1.0))
+    lo, hi = np.array(lo, float).reshape(-1, 2), np.array(hi, float).reshape(-1, 2)
+    along = np.linspace(0.0, 1.0, _EDGE_SAMPLES)
+    todo = np.arange(lo.shape[0])
     for _ in range(100):
-        short = []
-        for axis, bound, _ in sides:
-            pts = path.to_world(*_edge(lo, hi, axis, bound[axis]).T)
-            short.append(margin - float(np.min(signed_distance_inside(A, b, pts))))
-        if max(short) <= 1e-9:
+        if todo.size == 0:
             return lo, hi
-        for (axis, bound, inward), gap in zip(sides, short, strict=True):
-            if gap > 1e-9:
-                bound[axis] += inward * (gap + 1e-7)
-        if np.any(hi - lo < 0.0):
+        low, high = lo[todo], hi[todo]
+        span_x = low[:, :1] + along * (high[:, :1] - low[:, :1])  # (m, samples)
+        span_y = low[:, 1:] + along * (high[:, 1:] - low[:, 1:])
+        fixed = np.ones_like(span_x)
+        # The four edges: x = lo_x, x = hi_x (y along), y = lo_y, y = hi_y (x along).
+        x = np.stack([low[:, :1] * fixed, high[:, :1] * fixed, span_x, span_x], axis=1)
+        y = np.stack([span_y, span_y, low[:, 1:] * fixed, high[:, 1:] * fixed], axis=1)
+        distance = signed_distance_inside(A, b, path.to_world(x, y))  # (m, 4, samples)
+        short = margin - distance.min(axis=2)  # per box and side: how far it must move in
+        move = np.where(short > 1e-9, short + 1e-7, 0.0)
+        low[:, 0] += move[:, 0]
+        high[:, 0] -= move[:, 1]
+        low[:, 1] += move[:, 2]
+        high[:, 1] -= move[:, 3]
+        lo[todo], hi[todo] = low, high
+        if np.any(high - low < 0.0):
             break
+        todo = todo[short.max(axis=1) > 1e-9]
     raise InvalidRequestError("the support polygon is too small for the ZMP safety margin")

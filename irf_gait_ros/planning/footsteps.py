@@ -27,7 +27,7 @@ from scipy.interpolate import CubicSpline
 
 from irf_gait_ros.config import Config
 from irf_gait_ros.errors import InvalidRequestError
-from irf_gait_ros.planning.azr import convex_polygon, fit_irf_box, foot_rectangle, halfplanes
+from irf_gait_ros.planning.azr import convex_polygon, fit_irf_box, fit_irf_boxes, foot_rectangle, halfplanes
 from irf_gait_ros.planning.irf_frame import ReferencePath
 from irf_gait_ros.planning.paths import smooth_path
 from irf_gait_ros.planning.request import WalkRequest
@@ -503,6 +503,8 @@ def _fill_boxes(
     n = plan.support.size
     t_grid = np.arange(n) * dt
     key_t = np.array([k[0] for k in keys])
+    # Moving boxes in double support are fitted again, in one batch per support polygon.
+    refit: dict[tuple, list[int]] = {}
     for i, t in enumerate(t_grid):
         j = int(np.searchsorted(key_t, t + 1e-9, side="right")) - 1
         on = plan.on_ground(t) if t <= plan.duration_s else None
@@ -514,11 +516,16 @@ def _fill_boxes(
             lo, hi = (1 - lam) * lo0 + lam * lo1, (1 - lam) * hi0 + lam * hi1
             moving = np.any(lo0 != lo1) or np.any(hi0 != hi1)
             if moving and on is not None and len(on) > 1:
-                lo, hi = fit_irf_box(path, lo, hi, halfplanes(plan.support_polygon(t)), margin)
+                refit.setdefault(tuple((f.x, f.y, f.yaw) for f in on), []).append(i)
         plan.zmp_lo[i], plan.zmp_hi[i] = lo, hi
         if on is None or len(on) != 1:
             plan.support[i] = SUPPORT_DOUBLE
         else:
             plan.support[i] = SUPPORT_LEFT if on[0].side == "left" else SUPPORT_RIGHT
+    for samples in refit.values():
+        polygon = halfplanes(plan.support_polygon(float(t_grid[samples[0]])))
+        plan.zmp_lo[samples], plan.zmp_hi[samples] = fit_irf_boxes(
+            path, plan.zmp_lo[samples], plan.zmp_hi[samples], polygon, margin
+        )
     plan.zmp_ref[:] = 0.5 * (plan.zmp_lo + plan.zmp_hi)
     plan.kappa_ref[:] = path.kappa(plan.zmp_ref[:, 1])

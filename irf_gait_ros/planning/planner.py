@@ -162,33 +162,43 @@ class TurningWalkPlanner:
             return str(exc)
         return ""
 
-    def cycle(self) -> CycleOutput:
-        """Plan and apply one control period; returns the setpoint at its end."""
+    def cycle(self, periods: int = 1) -> CycleOutput:
+        """Plan and apply ``periods`` control periods (one unless the robot's time moved on by
+        more: states were missed); returns the setpoint at their end.
+
+        One QP is solved, from the current state (with the measured COM, ``measure_com``), and its
+        inputs are applied over all the periods, as the receding horizon would have applied the
+        first of each: catching up costs one solve, so a late cycle does not make the next one later.
+        """
         start = time.perf_counter()
         idx, tail = self._horizon_indices()
         fallback = ""
         try:
             solutions = self.impl.solve(idx, tail, *self._solve_state())
             self.last_solution = (self.k, solutions)
-            u = self.impl.input_at(solutions, 0)
             solve_s = sum(s.solve_time_s for s in solutions)
         except InfeasibleError as exc:
-            u, fallback = self._fallback_input(exc), str(exc)
-            solve_s = 0.0
-        self.impl.apply(u, self.k)
-        self.k += 1
+            if self.last_solution is None:
+                raise
+            fallback, solve_s = str(exc), 0.0
+            self.fallbacks += 1
+        k0, solutions = self.last_solution
+        for _ in range(max(int(periods), 1)):
+            try:
+                u = self._input_after(solutions, (self.k - k0) * self.dt)
+            except InfeasibleError as exc:
+                raise InfeasibleError(f"{fallback or exc}; the previous solution ran out") from exc
+            self.impl.apply(u, self.k)
+            self.k += 1
+            if self.done:
+                break
         return self._output(solve_s, start, fallback)
 
-    def _fallback_input(self, exc: InfeasibleError) -> FloatArray:
-        """The previous solution's input for this moment, when this cycle's QP failed."""
-        if self.last_solution is None:
-            raise exc
-        k0, solutions = self.last_solution
-        elapsed = (self.k - k0) * self.dt
-        j = int(np.searchsorted(self.horizon.t, elapsed + 1e-12, side="right")) - 1
+    def _input_after(self, solutions: list, elapsed_s: float) -> FloatArray:
+        """The solution's ZMP rates for the moment ``elapsed_s`` after its start (s)."""
+        j = int(np.searchsorted(self.horizon.t, elapsed_s + 1e-12, side="right")) - 1
         if j >= self.horizon.h.size:
-            raise InfeasibleError(f"{exc}; the previous solution ran out after {elapsed:.3f} s") from exc
-        self.fallbacks += 1
+            raise InfeasibleError(f"the solution covers {self.horizon.t[-1]:.3f} s, not {elapsed_s:.3f} s")
         return self.impl.input_at(solutions, j)
 
     def setpoint(self) -> CycleOutput:

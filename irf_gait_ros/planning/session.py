@@ -241,13 +241,14 @@ class WalkSession:
         com = np.array([*self._origin, self.config.robot.com_height_m])
         return SessionCycle(False, None, self._stand_soles, com, self._heading)
 
-    def cycle(self) -> SessionCycle:
-        """One control period: the next setpoint while walking, the standing pose otherwise."""
+    def cycle(self, periods: int = 1) -> SessionCycle:
+        """One control period (``periods`` of them, with one plan: ``TurningWalkPlanner.cycle``):
+        the next setpoint while walking, the standing pose otherwise."""
         if self.state != WALKING or self.planner is None:
             return self.standing()
         height = self.config.robot.com_height_m
         planner = self.planner
-        out = planner.cycle()
+        out = planner.cycle(periods)
         fs = planner.footsteps
         soles = {side: fs.foot_state(side, out.t) for side in ("left", "right")}
         self.steps_done = sum(1 for sw in fs.swings if sw.t_end <= out.t + 1e-9) - self._steps_before

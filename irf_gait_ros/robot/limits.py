@@ -3,9 +3,11 @@
 A command a little past a limit (within ``tolerance``: rounding, a target at the end stop) is
 clamped to it; one further out is refused whole, and the hardware keeps its last valid command, as
 a robot's joint servo firmware does. The limits are the robot description's (``description.py``).
-The controller's own commands stay well inside them: measured at 2 and 3 km/h and under a 15 N s
-push, efforts reach 0.46-0.91 of their limits, velocities 0.35-0.57, and positions stay 0.15 rad
-inside (the IK clips them).
+The controller saturates its own commands at the limits (``clamp``, in ``WholeBodyController``), so
+the guard never refuses them: measured at 2 and 3 km/h and under a 15 N s push, efforts reach
+0.46-0.91 of their limits, velocities 0.35-0.57, and positions stay 0.15 rad inside (the IK clips
+them); a late cycle in real time, whose finite differences span several periods, asked once for
+620 N m of a 210 N m hip yaw, which the bridge refused, holding an older command instead.
 """
 
 from __future__ import annotations
@@ -68,9 +70,13 @@ class JointLimits:
                     f"{self.names[i]}: {what} {values[i]:.4g} {unit} is past its limit "
                     f"[{lo[i]:.4g}, {hi[i]:.4g}] {unit} (limit plus tolerance)"
                 )
-        clamped = JointCommand(
+        return self.clamp(command), ""
+
+    def clamp(self, command: JointCommand) -> JointCommand:
+        """``command`` saturated at the limits: what a controller sends (its feedforward torque
+        may ask for more than a motor has in a hard moment; the motor gives what it has)."""
+        return JointCommand(
             np.clip(command.positions, self.lower, self.upper),
             np.clip(command.velocities, -self.velocity, self.velocity),
             np.clip(command.efforts, -self.effort, self.effort),
         )
-        return clamped, ""

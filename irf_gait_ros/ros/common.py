@@ -114,9 +114,10 @@ def pose_arrays(pose: Pose) -> tuple[FloatArray, FloatArray]:
     return array_of(pose.position), rotation
 
 
-def pelvis_of(imu: Imu) -> PelvisState | None:
-    """A sensor_msgs/Imu as a world-axes PelvisState; None when it is not finite or not set."""
-    q, w = imu.orientation, imu.angular_velocity
+def pelvis_of(orientation: Quaternion, angular_velocity_pelvis: Vector3) -> PelvisState | None:
+    """An IMU's attitude and body-frame rate (as in sensor_msgs/Imu) as a world-axes PelvisState;
+    None when not finite or not set."""
+    q, w = orientation, angular_velocity_pelvis
     values = [q.x, q.y, q.z, q.w, w.x, w.y, w.z]
     if not all(math.isfinite(v) for v in values) or not any(values[:4]):
         return None

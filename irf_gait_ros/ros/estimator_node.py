@@ -29,12 +29,14 @@ from irf_gait_ros.estimation.kinematic_inertial import Estimate, KinematicInerti
 from irf_gait_ros.robot.description import SIDES, actuated_joint_names
 from irf_gait_ros.robot.interface import SensorReadings
 from irf_gait_ros.ros.common import (
+    NEWEST,
     RELIABLE,
     imu_reading_of,
     point,
     pose_of,
     seconds_of,
     vector,
+    wrench,
     wrench_array,
 )
 from irf_gait_ros.ros.diagnostics import (
@@ -68,7 +70,8 @@ class EstimatorNode(Node):
         # Readings by stamp until the four of one stamp are in: under load the next cycle's joint
         # states may arrive before this cycle's last wrench, and neither cycle must be lost.
         self.pending: dict[float, dict[str, object]] = {}
-        self.last: tuple[float, Estimate, object] | None = None  # stamp, estimate, header stamp
+        # The last estimate: its stamp, the estimate and its two messages (re-sent for a re-send).
+        self.last: tuple[float, Estimate, tuple[Odometry, ComState]] | None = None
         self.estimates = 0
         self.refused_readings = 0  # readings that were not finite
         self.periods = TimingStats()  # between the stamps of two estimates
@@ -76,11 +79,13 @@ class EstimatorNode(Node):
         self.diagnostics = DiagnosticsPublisher(self)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(DIAGNOSTICS_PERIOD_S, self.publish_diagnostics, clock=steady)
-        self.create_subscription(JointState, "joint_states", self.on_joints, RELIABLE)
-        self.create_subscription(Imu, "imu", self.on_imu, RELIABLE)
+        # The newest reading of each (NEWEST): after a pause (the robot stack's process busy
+        # planning a walk) the estimate resumes from the robot's present, not from a backlog.
+        self.create_subscription(JointState, "joint_states", self.on_joints, NEWEST)
+        self.create_subscription(Imu, "imu", self.on_imu, NEWEST)
         for side in SIDES:
             self.create_subscription(
-                WrenchStamped, f"foot_wrench/{side}", lambda msg, s=side: self.on_wrench(s, msg), RELIABLE
+                WrenchStamped, f"foot_wrench/{side}", lambda msg, s=side: self.on_wrench(s, msg), NEWEST
             )
         self.get_logger().info(
             f"loaded configuration from {default_config_dir()}:\n" + describe(self.config, SECTIONS)
@@ -125,7 +130,7 @@ class EstimatorNode(Node):
     def _reading(self, header_stamp, kind: str, value: object) -> None:
         t = seconds_of(header_stamp)
         if self.last is not None and self.last[0] == t:  # a re-send: the same estimate again
-            self.publish(*self.last[1:])
+            self.publish(*self.last[2])
             return
         self.pending.setdefault(t, {})[kind] = value
         self.try_estimate(t, header_stamp)
@@ -144,13 +149,15 @@ class EstimatorNode(Node):
             self.estimator.reset()
         q, v, e = readings["joints"]
         wrenches = {s: readings[s] for s in SIDES}
-        estimate = self.estimator.update(SensorReadings(t, q, v, e, readings["imu"], wrenches))
+        imu = readings["imu"]
+        estimate = self.estimator.update(SensorReadings(t, q, v, e, imu, wrenches))
         if self.last is not None:
             self.periods.add(t - self.last[0])
         self.estimates += 1
         self.last_estimate_wall = time.monotonic()
-        self.last = (t, estimate, header_stamp)
-        self.publish(estimate, header_stamp)
+        messages = self.messages(estimate, header_stamp, imu.angular_velocity, wrenches)
+        self.last = (t, estimate, messages)
+        self.publish(*messages)
 
     def publish_diagnostics(self) -> None:
         age = time.monotonic() - self.last_estimate_wall
@@ -167,19 +174,30 @@ class EstimatorNode(Node):
         level, message = (WARN, "no complete readings for 0.5 s") if stale else (OK, "ok")
         self.diagnostics.publish([status("irf_state_estimator: estimate", level, message, values)])
 
-    def publish(self, estimate: Estimate, stamp) -> None:
+    def messages(
+        self, estimate: Estimate, stamp, gyro_pelvis: np.ndarray, wrenches: dict[str, np.ndarray]
+    ) -> tuple[Odometry, ComState]:
+        """``odom`` and ``com_state`` of one estimate; ``com_state`` also carries the cycle's IMU
+        attitude and rate (pelvis frame) and the F/T wrenches (sole frames), so that it is the
+        controller's whole measurement of the cycle."""
         odom = Odometry()
         odom.header.stamp, odom.header.frame_id, odom.child_frame_id = stamp, self.frame_id, "pelvis"
         odom.pose.pose = pose_of(estimate.base_position, estimate.base_rotation)
         odom.twist.twist.linear = vector(estimate.base_rotation.T @ estimate.base_velocity)
         odom.twist.twist.angular = vector(estimate.base_rotation.T @ estimate.base_angular_velocity)
-        self.pub_odom.publish(odom)
         com = ComState(position=point(estimate.com), velocity=vector(estimate.com_velocity))
         com.header.stamp, com.header.frame_id = stamp, self.frame_id
         com.left_sole = pose_of(*estimate.soles["left"])
         com.right_sole = pose_of(*estimate.soles["right"])
         com.left_contact = float(estimate.contact_weights["left"])
         com.right_contact = float(estimate.contact_weights["right"])
+        com.pelvis_orientation = odom.pose.pose.orientation
+        com.pelvis_angular_velocity = vector(gyro_pelvis)
+        com.left_wrench, com.right_wrench = wrench(wrenches["left"]), wrench(wrenches["right"])
+        return odom, com
+
+    def publish(self, odom: Odometry, com: ComState) -> None:
+        self.pub_odom.publish(odom)
         self.pub_com.publish(com)  # last: it triggers the planner's cycle
 
 

@@ -9,9 +9,16 @@ SIGINT and SIGTERM only set ``STOP`` and wake the executor, the loop ends betwee
 shut down: exit code 0, no traceback, whatever the node was doing.
 
 A node with an ``rt_priority`` parameter (1-99) spins under SCHED_FIFO at that priority, as the
-control threads of a robot do: the bridge's real-time loop above the estimator above the planner,
-each blocked (not spinning) while it waits. Without the permission it says so and runs on the
-normal scheduler.
+control threads of a robot do; by default only the bridge's real-time loop (40). The estimator and
+the planner default to the normal scheduler: under SCHED_FIFO (30 and 20, measured) their
+processes' DDS threads, which stay on the normal scheduler, waited behind them, and the real-time
+loop got worse (95-96 % of periods on time instead of 99.3-99.6 %, and the robot fell). Without
+the permission a node says so and runs on the normal scheduler.
+
+The executor is rclpy's EventsExecutor (``rclpy.experimental``, in Jazzy): the default
+SingleThreadedExecutor rebuilds its wait set on every spin, which in the planner (a dozen
+subscriptions, timers, an action server and services) cost more than the 4 ms cycle can spare; with
+it, in real time, commands reached the bridge 2 periods after their state (median), with it 1.
 """
 
 from __future__ import annotations
@@ -26,7 +33,8 @@ from collections.abc import Callable
 import rclpy
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
@@ -68,7 +76,7 @@ def spin_main(make_node: Callable[[], Node | list[Node]], args: list[str] | None
     it must return soon after ``stop`` (a threading.Event) is set, as the generic loop does.
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    executor = SingleThreadedExecutor()
+    executor = EventsExecutor()
     STOP.clear()
 
     def request_stop(signum: int, frame: object) -> None:

@@ -1,8 +1,12 @@
 """The `irf_planner` node: thin ROS 2 wiring around the robot's GaitController (plan, IK, feedback).
 
-The robot's state comes from the estimator (``irf_state_estimator``: ``com_state``, with the sole
-poses and contact weights it stands on) and the IMU; it never reads the simulator's truth. A walk
-that starts from standing starts where the estimate puts the feet (re-anchoring).
+The robot's state comes from the estimator (``irf_state_estimator``): each ``com_state`` is one
+cycle's whole measurement (the COM, the sole poses and contact weights it stands on, the IMU's
+attitude and rate and the F/T wrenches of the same readings), so a planner that fell behind and
+takes the newest state never pairs it with an IMU reading of another cycle (one that did fed the
+attitude control a reading up to 16 ms old and made the robot slip and fall in real time). It
+never reads the simulator's truth. A walk that starts from standing starts where the estimate puts
+the feet (re-anchoring).
 
 Cycle trigger: one control cycle runs per ``com_state`` of a new stamp, so the robot (the bridge,
 simulator or hardware) sets the rhythm: in lock-step that is the handshake (the bridge steps 4 ms per
@@ -41,7 +45,7 @@ from rclpy.action.server import ServerGoalHandle
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.task import Future
-from sensor_msgs.msg import Imu, JointState
+from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -62,6 +66,7 @@ from irf_gait_ros.ros.common import (
     sole_pose,
     stamp_of,
     vector,
+    wrench_array,
     yaw_quaternion,
 )
 from irf_gait_ros.ros.diagnostics import (
@@ -123,9 +128,7 @@ class PlannerNode(Node):
         self.create_subscription(Twist, "cmd_vel", self.on_cmd_vel, RELIABLE)
         self.create_subscription(Path, "follow_path", self.on_follow_path, RELIABLE)
         self.create_subscription(ComState, "com_state", self.on_com_state, NEWEST)
-        self.create_subscription(JointState, "joint_states", self.on_joint_states, RELIABLE)
-        self.create_subscription(PointStamped, "zmp_measured", self.on_zmp, RELIABLE)
-        self.create_subscription(Imu, "imu", self.on_imu, RELIABLE)
+        self.create_subscription(PointStamped, "zmp_measured", self.on_zmp, NEWEST)
         self.walk_server = ActionServer(
             self,
             Walk,
@@ -142,10 +145,8 @@ class PlannerNode(Node):
         self.create_timer(self.viz_period_s, self.publish_viz, clock=steady)
         self.create_timer(STANDING_RESEND_S, self.send_standing_until_state, clock=steady)
         self.create_timer(DIAGNOSTICS_PERIOD_S, self.publish_diagnostics, clock=steady)
-        self.pelvis = None  # PelvisState from the IMU; none yet: no attitude control
         self.state: Measurement | None = None  # the estimator's (com_state); none yet: no feedback
         self.zmp_measured: np.ndarray | None = None
-        self.joint_positions: dict[str, float] = {}
         self.last_state_wall = time.monotonic()
         self.have_state = False
         self.last_stamp = -math.inf
@@ -332,6 +333,8 @@ class PlannerNode(Node):
         state = self._state_of(msg)
         if state is not None:
             self.state = state
+            if state.pelvis is not None:
+                self.last_imu_wall = self.last_state_wall
         else:
             self.invalid_states += 1
         if stamp < self.last_stamp - 1e-9:
@@ -356,30 +359,24 @@ class PlannerNode(Node):
 
     @staticmethod
     def _state_of(msg: ComState) -> Measurement | None:
-        """The estimator's COM state and what it stands on (None when not finite)."""
+        """The estimator's measurement of one cycle (None when not finite): the COM state, what it
+        stands on, the pelvis IMU and the F/T wrenches."""
         com, vel = array_of(msg.position), array_of(msg.velocity)
         weights = {"left": float(msg.left_contact), "right": float(msg.right_contact)}
         soles = {"left": pose_arrays(msg.left_sole), "right": pose_arrays(msg.right_sole)}
+        wrenches = {"left": wrench_array(msg.left_wrench), "right": wrench_array(msg.right_wrench)}
         values = [*com, *vel, *weights.values(), *(x for p, r in soles.values() for x in (*p, *r.ravel()))]
+        values += [x for w in wrenches.values() for x in w]
         if not all(math.isfinite(v) for v in values):
             return None
-        if not any(weights.values()):  # nothing stands on the ground (or an older estimator)
-            return Measurement(com=com, com_velocity=vel)
-        return Measurement(com=com, com_velocity=vel, soles=soles, sole_forces=weights)
+        pelvis = pelvis_of(msg.pelvis_orientation, msg.pelvis_angular_velocity)
+        if not any(weights.values()):  # nothing stands on the ground
+            return Measurement(pelvis, com=com, com_velocity=vel)
+        return Measurement(pelvis, com, vel, soles, weights, wrenches)
 
     def _measurement(self) -> Measurement:
-        """This cycle's measurement: the estimator's state with the newest IMU reading."""
-        state = self.state if self.state is not None else Measurement()
-        return Measurement(self.pelvis, state.com, state.com_velocity, state.soles, state.sole_forces)
-
-    def on_joint_states(self, msg: JointState) -> None:
-        self.joint_positions = dict(zip(msg.name, msg.position, strict=False))
-
-    def on_imu(self, msg: Imu) -> None:
-        self.last_imu_wall = time.monotonic()
-        pelvis = pelvis_of(msg)
-        if pelvis is not None:
-            self.pelvis = pelvis
+        """This cycle's measurement: the estimator's newest."""
+        return self.state if self.state is not None else Measurement()
 
     def on_zmp(self, msg) -> None:
         self.zmp_measured = np.array([msg.point.x, msg.point.y])
@@ -493,7 +490,7 @@ class PlannerNode(Node):
         com_age, imu_age = now - self.last_state_wall, now - self.last_imu_wall
         input_values = {
             "com_state age [s]": com_age if self.have_state else float("inf"),
-            "imu age [s]": imu_age,
+            "imu age [s]": imu_age,  # the IMU reading comes with com_state
             "com_state timeouts": self.timeouts,
             "com_state not finite": self.invalid_states,
             "estimator feet in contact": sum(w > 0.0 for w in (self.state.sole_forces or {}).values())

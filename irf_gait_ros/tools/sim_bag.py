@@ -8,7 +8,7 @@ topic and control cycle):
 - ``gait_setpoint`` (irf_gait_msgs/GaitSetpoint): the plan's COM, its velocity, the ZMP (world and
   IRF), the soles, the support, alpha and dzmp;
 - ``com_state`` (irf_gait_msgs/ComState): the estimator's COM and velocity, world (the sole poses
-  and contact weights are not in the offline log: zero);
+  and contact weights are not in the offline log: zero; nor the pelvis: NaN);
 - ``ground_truth/com_state`` (irf_gait_msgs/ComState): the simulator's COM and velocity;
 - ``zmp_measured``, ``zmp_commanded`` (geometry_msgs/PointStamped): the F/T ZMP and the
   stabilizer's commanded ZMP, world;
@@ -109,6 +109,11 @@ def write_sim_bag(result: SimResult, path: Path) -> dict[str, int]:
                         right_sole=no_sole(),
                         left_contact=0.0,
                         right_contact=0.0,
+                        # Not in the offline log: the wrenches are on foot_wrench/<side>.
+                        pelvis_orientation=Quaternion(x=math.nan, y=math.nan, z=math.nan, w=math.nan),
+                        pelvis_angular_velocity=vector([math.nan] * 3),
+                        left_wrench=Wrench(force=vector([0.0] * 3), torque=vector([0.0] * 3)),
+                        right_wrench=Wrench(force=vector([0.0] * 3), torque=vector([0.0] * 3)),
                     )
                     write(topic, state, t_ns)
             for topic, zmp in (("/zmp_measured", log.zmp_meas[i]), ("/zmp_commanded", log.zmp_cmd[i])):

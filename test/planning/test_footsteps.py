@@ -8,7 +8,15 @@ import pytest
 
 from irf_gait_ros.config import load_config
 from irf_gait_ros.errors import InvalidRequestError
-from irf_gait_ros.planning.azr import box_boundary, halfplanes, signed_distance_inside
+from irf_gait_ros.planning.azr import (
+    box_boundary,
+    convex_polygon,
+    fit_irf_box,
+    fit_irf_boxes,
+    foot_rectangle,
+    halfplanes,
+    signed_distance_inside,
+)
 from irf_gait_ros.planning.footsteps import MAX_TURN_PER_STEP_RAD, SUPPORT_DOUBLE, plan_footsteps
 from irf_gait_ros.planning.request import WalkRequest
 
@@ -121,3 +129,28 @@ def test_step_times_off_the_double_support_grid_plan(step_time: float) -> None:
     # 20 % double support of these is not a multiple of 4 ms: snapped, it must not read as a pause.
     plan = _plan(step_duration_s=step_time)
     assert len(plan.swings) == plan.request.steps
+
+
+def test_boxes_fitted_in_one_batch_are_the_boxes_fitted_one_by_one() -> None:
+    """The double supports' boxes are fitted in batches (``fit_irf_boxes``); each is the box
+    ``fit_irf_box`` fits alone, and keeps the margin in the world."""
+    plan = _plan(radius_m=0.5)
+    margin = CONFIG.mpc.zmp_margin_m
+    left, right = (f for f in plan.footholds[2:4])
+    corners = [
+        foot_rectangle((f.x, f.y), f.yaw, CONFIG.robot.foot_length_m, CONFIG.robot.foot_width_m)
+        for f in (left, right)
+    ]
+    polygon = halfplanes(convex_polygon(np.concatenate(corners)))
+    centre = np.array([0.5 * (left.x_irf + right.x_irf), 0.5 * (left.y_irf + right.y_irf)])
+    rng = np.random.default_rng(3)
+    lo = centre - 0.06 + rng.uniform(-0.02, 0.02, (40, 2))
+    hi = centre + 0.06 + rng.uniform(-0.02, 0.02, (40, 2))
+    batch_lo, batch_hi = fit_irf_boxes(plan.path, lo, hi, polygon, margin)
+    for i in range(lo.shape[0]):
+        one_lo, one_hi = fit_irf_box(plan.path, lo[i], hi[i], polygon, margin)
+        assert np.allclose(batch_lo[i], one_lo, atol=1e-12) and np.allclose(batch_hi[i], one_hi, atol=1e-12)
+        edge = plan.path.to_world(*box_boundary(batch_lo[i], batch_hi[i]).T)
+        assert np.min(signed_distance_inside(*polygon, edge)) >= margin - 1e-6
+    with pytest.raises(InvalidRequestError, match="too small"):
+        fit_irf_boxes(plan.path, lo, hi, polygon, 0.2)  # a margin wider than the feet

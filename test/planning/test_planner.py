@@ -171,3 +171,22 @@ def test_straight_irf_full_is_lip() -> None:
     _, lip = _run("lip", radius_m=math.inf, steps=6)
     for name in ("com", "com_vel", "zmp", "com_irf", "zmp_irf"):
         assert np.max(np.abs(full.array(name) - lip.array(name))) < 1e-9, name
+
+
+def test_a_cycle_over_missed_periods_solves_once_and_stays_on_the_plan() -> None:
+    """States were missed (a late robot loop): one cycle advances the plan over all the periods on
+    one QP solve, so catching up costs one cycle; it ends within 1 mm of the cycles one by one."""
+    one_by_one = TurningWalkPlanner(CONFIG, _request(model="irf"))
+    caught_up = TurningWalkPlanner(CONFIG, _request(model="irf"))
+    for _ in range(300):
+        one_by_one.cycle()
+        caught_up.cycle()
+    solves = []
+    original = caught_up.impl.solve
+    caught_up.impl.solve = lambda *args: solves.append(1) or original(*args)
+    for _ in range(5):
+        one_by_one.cycle()
+    caught_up.cycle(periods=5)
+    assert len(solves) == 1 and caught_up.k == one_by_one.k == 305
+    (com_a, vel_a), (com_b, vel_b) = one_by_one.com_world(), caught_up.com_world()
+    assert np.linalg.norm(com_a - com_b) < 1e-3 and np.linalg.norm(vel_a - vel_b) < 0.01

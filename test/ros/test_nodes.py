@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from geometry_msgs.msg import PointStamped, Twist
+from geometry_msgs.msg import PointStamped, Twist, WrenchStamped
 from irf_gait_msgs.msg import ComState, GaitSetpoint, PlannerStatus, TurnCommand
 from nav_msgs.msg import Path
 from rclpy.node import Node
@@ -53,6 +53,16 @@ class Probe:
         n.create_subscription(JointState, "joint_commands", self._on_joint_command, RELIABLE)
         self.estimates: dict[float, np.ndarray] = {}
         self.truths: dict[float, np.ndarray] = {}
+        self.imus: dict[float, tuple] = {}  # the bridge's IMU readings by stamp
+        self.state_imu: dict[float, tuple] = {}  # the IMU reading in com_state, by stamp
+        self.state_wrench: dict[float, float] = {}  # the left F/T normal force in com_state
+        self.wrenches: dict[float, float] = {}
+        n.create_subscription(
+            WrenchStamped,
+            "foot_wrench/left",
+            lambda m: self.wrenches.__setitem__(_t(m), m.wrench.force.z),
+            RELIABLE,
+        )
         n.create_subscription(ComState, "com_state", self._on_com, RELIABLE)
         n.create_subscription(
             ComState, "ground_truth/com_state", lambda m: self.truths.__setitem__(_t(m), _xyz(m)), RELIABLE
@@ -65,12 +75,17 @@ class Probe:
     def _on_com(self, msg: ComState) -> None:
         self.com_heights.append(msg.position.z)
         self.estimates[_t(msg)] = _xyz(msg)
+        q, w = msg.pelvis_orientation, msg.pelvis_angular_velocity
+        self.state_imu[_t(msg)] = (q.x, q.y, q.z, q.w, w.x, w.y, w.z)
+        self.state_wrench[_t(msg)] = msg.left_wrench.force.z
 
     def _on_zmp(self, _msg) -> None:
         self.zmp += 1
 
-    def _on_imu(self, _msg) -> None:
+    def _on_imu(self, msg: Imu) -> None:
         self.imu += 1
+        q, w = msg.orientation, msg.angular_velocity
+        self.imus[_t(msg)] = (q.x, q.y, q.z, q.w, w.x, w.y, w.z)
 
     def _on_joint_command(self, msg: JointState) -> None:
         self.joint_commands.append(_t(msg))
@@ -144,6 +159,14 @@ def test_walk_to_done_with_one_setpoint_per_control_cycle(system) -> None:
     assert len(common) > 1000
     errors = np.array([probe.estimates[t] - probe.truths[t] for t in common])
     assert np.sqrt(np.mean(np.sum(errors**2, axis=1))) < 0.01
+    # Each com_state is its cycle's whole measurement: the IMU reading and the F/T wrenches of the
+    # same stamp (the planner's attitude control reads them there, never from another cycle).
+    same = sorted(set(probe.state_imu) & set(probe.imus) & set(probe.wrenches))
+    assert len(same) > 1000
+    for t in same:
+        mine, imu = np.array(probe.state_imu[t]), np.array(probe.imus[t])
+        assert abs(abs(float(mine[:4] @ imu[:4])) - 1.0) < 1e-9 and np.array_equal(mine[4:], imu[4:])
+    assert all(probe.state_wrench[t] == probe.wrenches[t] for t in same)
 
 
 @pytest.mark.parametrize(
