@@ -15,7 +15,6 @@ gaps and the commands' lag are printed). Prints one line per figure; exit 1 when
 from __future__ import annotations
 
 import argparse
-import multiprocessing
 import os
 import signal
 import subprocess
@@ -36,11 +35,6 @@ from irf_gait_ros.ros.common import RELIABLE, seconds_of
 
 BIN = Path(sys.executable).parent
 PERIOD_S, TOLERANCE_S = 0.004, 0.0005
-
-
-def _busy() -> None:
-    while True:
-        pass
 
 
 class Probe(Node):
@@ -114,7 +108,7 @@ def main() -> int:
         err = open(logs / f"{name}.err", "w")  # noqa: SIM115 (closed with the process)
         proc = subprocess.Popen([str(BIN / name), *extra], stdout=subprocess.DEVNULL, stderr=err)
         procs[name] = (proc, err)
-    load = [multiprocessing.Process(target=_busy, daemon=True) for _ in range(args.load)]
+    load: list[subprocess.Popen] = []
     rclpy.init()
     probe = Probe()
     ok = True
@@ -127,8 +121,10 @@ def main() -> int:
         handle = sent.result()
         print(f"walk goal of {steps} steps accepted: {handle.accepted}")
         ok &= handle.accepted
-        for proc in load:
-            proc.start()
+        # Busy processes, each a fresh interpreter: a fork of this one would inherit rclpy's signal
+        # handlers and outlive a terminate().
+        busy = [sys.executable, "-c", "while True: pass"]
+        load += [subprocess.Popen(busy) for _ in range(args.load)]
         first = probe.spin_until(lambda: probe.stamps, 60.0)
         t0 = time.monotonic()
         probe.spin_until(lambda: probe.stamps[-1] - probe.stamps[0] >= args.walk_s, 3 * args.walk_s + 60)
@@ -173,7 +169,8 @@ def main() -> int:
             ok &= on_time >= 99.0 or args.load > 0  # under load: reported, not required
     finally:
         for proc in load:
-            proc.terminate()
+            proc.kill()
+            proc.wait()
         probe.destroy_node()
         rclpy.try_shutdown()
         for proc, _ in procs.values():  # Ctrl-C while the robot walks

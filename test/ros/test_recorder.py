@@ -1,9 +1,12 @@
-"""Recording: every topic into a rosbag2 (MCAP) that reads back with rosbags."""
+"""Recording: every topic into a rosbag2 (MCAP) that reads back with rosbags, and decodes from the
+schemas it embeds with the Foxglove stack's own MCAP reader."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
 from ros_fixtures import ros_context, spin_until
 from rosbags.highlevel import AnyReader
 
@@ -46,3 +49,19 @@ def test_a_bag_of_the_running_nodes_reads_back_with_its_topics_types_and_counts(
     assert abs(counts["/joint_commands"] - counts["/com_state"]) <= 5
     assert len(com_states) == counts["/com_state"]
     assert all(0.7 < m.position.z < 0.9 for m in com_states)  # the standing robot's COM height
+    # The file alone is enough for Foxglove or PlotJuggler: every channel's schema (ros2msg) is in it,
+    # and the Foxglove stack's own reader decodes every message with them, no typestore given.
+    decoded: dict[str, int] = {}
+    heights: list[float] = []
+    with (bag / "bag.mcap").open("rb") as f:
+        mcap = make_reader(f, decoder_factories=[DecoderFactory()])
+        summary = mcap.get_summary()
+        assert {s.encoding for s in summary.schemas.values()} == {"ros2msg"}
+        assert {c.message_encoding for c in summary.channels.values()} == {"cdr"}
+        for _, channel, _, message in mcap.iter_decoded_messages():
+            decoded[channel.topic] = decoded.get(channel.topic, 0) + 1
+            if channel.topic == "/com_state":
+                heights.append(message.position.z)
+    assert decoded == {topic: n for topic, n in counts.items() if n}
+    assert sum(decoded.values()) == sum(counts.values())
+    assert heights == [m.position.z for m in com_states]  # the same values as rosbags reads

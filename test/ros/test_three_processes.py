@@ -1,7 +1,8 @@
 """The robot stack as a user runs it, every node started with no arguments: bridge, estimator and
 planner as three processes (or the estimator and planner in one, ``irf_robot_stack``) walk a turn to
 DONE, com_state comes from the estimator alone, and SIGINT, idle or mid-walk, ends every process
-with exit code 0 and no traceback."""
+with exit code 0 and no traceback. With the bridge in real time (its deadline loop on the steady
+clock, the stack keeping up as it can), the robot walks the turn to DONE without falling."""
 
 import os
 import signal
@@ -24,15 +25,26 @@ LAYOUTS = {
 }
 
 
-@pytest.mark.parametrize(("layout", "interrupt_walking"), [("three processes", False), ("robot stack", True)])
+@pytest.mark.parametrize(
+    ("layout", "mode", "interrupt_walking"),
+    [
+        ("three processes", "lockstep", False),
+        ("robot stack", "lockstep", True),
+        ("robot stack", "realtime", False),
+    ],
+)
 def test_the_processes_walk_a_turn_and_stop_cleanly_on_sigint(
-    tmp_path: Path, layout: str, interrupt_walking: bool
+    tmp_path: Path, layout: str, mode: str, interrupt_walking: bool
 ) -> None:
     names = LAYOUTS[layout]
     logs = {script: tmp_path / f"{script}.log" for script in names}
     out = subprocess.STDOUT
+    extra = {"irf_sim_bridge": ["--ros-args", "-p", "mode:=realtime"]} if mode == "realtime" else {}
     procs = [
-        subprocess.Popen([str(BIN / n)], stdout=logs[n].open("w"), stderr=out, env=os.environ) for n in names
+        subprocess.Popen(
+            [str(BIN / n), *extra.get(n, [])], stdout=logs[n].open("w"), stderr=out, env=os.environ
+        )
+        for n in names
     ]
     try:
         with ros_context() as (context, executor):
@@ -45,11 +57,15 @@ def test_the_processes_walk_a_turn_and_stop_cleanly_on_sigint(
             probe.create_subscription(
                 ComState, "com_state", lambda m: contacts.append(m.left_contact + m.right_contact), RELIABLE
             )
+            heights: list[float] = []  # the simulator's truth: did the robot stay up?
+            probe.create_subscription(
+                ComState, "ground_truth/com_state", lambda m: heights.append(m.position.z), RELIABLE
+            )
             commands = probe.create_publisher(TurnCommand, "turn_command", RELIABLE)
             executor.add_node(probe)
             assert spin_until(executor, lambda: status and contacts, 60.0), "the nodes did not come up"
             mark = len(status)
-            steps = 20 if interrupt_walking else 3
+            steps = 20 if interrupt_walking else 3 if mode == "lockstep" else 8
             commands.publish(
                 TurnCommand(steps=steps, step_length=0.33, step_duration=0.6, radius=0.67, direction=-1)
             )
@@ -62,6 +78,7 @@ def test_the_processes_walk_a_turn_and_stop_cleanly_on_sigint(
                 assert spin_until(executor, lambda: PlannerStatus.DONE in status[mark:], 180.0), status[-3:]
                 assert PlannerStatus.WALKING in status[mark:]
                 assert min(contacts) > 0.99  # the estimator's contact weights: always a foot down
+                assert min(heights) > 0.75  # walking height (0.8 m) all along: no fall
             publishers = [p.node_name for p in probe.get_publishers_info_by_topic("com_state")]
             assert publishers == ["irf_state_estimator"]
             executor.remove_node(probe)
