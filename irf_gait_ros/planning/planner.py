@@ -17,6 +17,7 @@ in time, and says so; beyond that solution's horizon it raises InfeasibleError.
 
 from __future__ import annotations
 
+import copy
 import time
 from dataclasses import dataclass, field
 
@@ -108,6 +109,15 @@ class TurningWalkPlanner:
     def heading(self) -> float:
         """COM heading alpha (rad) of the current state."""
         return float(self.footsteps.path.heading(self.impl.state_irf[1, 0]))
+
+    def snapshot(self) -> TurningWalkPlanner:
+        """This walk as it is now (cycle count, state, plan), apart from the planner that walks on:
+        what a change planned beside the control cycle continues from (``WalkSession.plan``)."""
+        twin = copy.copy(self)
+        twin.impl = copy.copy(self.impl)
+        twin.impl.state_irf = self.impl.state_irf.copy()
+        twin.impl.state_world = self.impl.state_world.copy()
+        return twin
 
     def continue_from(self, previous: TurningWalkPlanner) -> None:
         """Take over a walk in progress: its cycle count and state (its COM, for another model)."""

@@ -46,6 +46,18 @@ LOOKAHEAD_MIDWALK_S = 0.25
 HALT_MAX_MORE_STEPS = 2
 
 
+@dataclass(frozen=True)
+class PlannedWalk:
+    """A walk planned and checked by ``WalkSession.plan``, for ``WalkSession.adopt``."""
+
+    request: WalkRequest
+    footsteps: FootstepPlan
+    planner: TurningWalkPlanner
+    changes: TurningWalkPlanner | None  # the walk in progress it changes (None: a new walk)
+    resume: TurningWalkPlanner | None  # the halted walk it resumes
+    changes_at_s: float  # its first new lift-off: it must be adopted before (a change)
+
+
 @dataclass
 class SessionCycle:
     """What one control cycle gives the controller: the setpoint while walking, else standing."""
@@ -138,26 +150,61 @@ class WalkSession:
 
     def request(self, request: WalkRequest) -> str:
         """Accept (start or change a walk) or raise RequestError; returns the status message."""
+        return self.adopt(self.plan(request))
+
+    def plan(self, request: WalkRequest, base: TurningWalkPlanner | None = None) -> PlannedWalk:
+        """The walk ``request`` asks for, planned and checked from the session's present, without
+        changing the session (``adopt`` takes it); RequestError when it is refused. It reads the
+        walk in progress only through a snapshot (``base``: one the caller took from the control
+        cycle's thread, or taken here), so it may run beside the control cycle: a change planned
+        while the robot walks on (``ros/planner_node.py``)."""
         if self.state == FAULT:
             raise RequestError(f"planner is in FAULT ({self.message}); waiting for the COM state")
-        walking = self.planner is not None and self.state == WALKING and not self.planner.done
+        live = self.planner
+        walking = live is not None and self.state == WALKING and not live.done
         if request.path is not None and (walking or self._resume is not None):
             raise RequestError("a path is walked from a standstill with the feet side by side: stop first")
         resume = None if walking else self._resume
+        if walking and base is None:
+            base = live.snapshot()
+        elif not walking:
+            base = None
         try:
-            if walking:
-                footsteps = replan_footsteps(self.planner.footsteps, self.planner.t, request)
+            if base is not None:
+                footsteps = replan_footsteps(base.footsteps, base.t, request)
             elif resume is not None:
                 start = self.config.gait.start_duration_s
                 footsteps = replan_footsteps(resume.footsteps, resume.t, request, first_lift_s=start)
             else:
                 footsteps = plan_footsteps(request, self.config, tuple(self._origin), self._heading)
-            planner = self._checked_planner(request, footsteps, resume)
+            planner = self._checked_planner(request, footsteps, base if base is not None else resume)
         except RequestError:
             raise
         except IrfGaitError as exc:
             raise RequestError(str(exc)) from None
-        self.planner = planner
+        # Until its first new lift-off the changed walk is the walk in progress: it can take over
+        # at any cycle before then.
+        first_new = [sw.t_start for sw in footsteps.swings if base is not None and sw.t_start > base.t + 1e-9]
+        changes_at = first_new[0] if first_new else math.inf
+        return PlannedWalk(request, footsteps, planner, live if walking else None, resume, changes_at)
+
+    def adopt(self, planned: PlannedWalk) -> str:
+        """Take a walk from ``plan``: it continues from the walk in progress as it is now (or
+        starts); RequestError when the walk it was planned from has changed or has come too near
+        the change's first new step meanwhile (plan it again from now)."""
+        walking = planned.changes is not None
+        if walking:
+            live = self.planner
+            if live is not planned.changes or self.state != WALKING or self._halted:
+                raise RequestError("the walk changed while this change was planned")
+            if live.t + live.dt > planned.changes_at_s - 1e-9:
+                raise RequestError("the change was planned too late for the next step")
+            planned.planner.continue_from(live)
+        elif self.walking or self._resume is not planned.resume:
+            raise RequestError("the walk changed while this walk was planned")
+        request, footsteps = planned.request, planned.footsteps
+        resume = planned.resume
+        self.planner = planned.planner
         self.state = WALKING
         self._halted = False
         self._resume = None
@@ -180,21 +227,19 @@ class WalkSession:
         return self.message
 
     def _checked_planner(
-        self, request: WalkRequest, footsteps: FootstepPlan, resume: TurningWalkPlanner | None = None
+        self, request: WalkRequest, footsteps: FootstepPlan, previous: TurningWalkPlanner | None = None
     ) -> TurningWalkPlanner:
-        """A planner on ``footsteps`` continuing from the current state (or from the halted walk
-        ``resume``), checked a few steps ahead."""
+        """A planner on ``footsteps`` continuing from ``previous`` (a snapshot of the walk in
+        progress, or the halted walk it resumes), checked a few steps ahead."""
 
         def fresh() -> TurningWalkPlanner:
             planner = TurningWalkPlanner(self.config, footsteps.request, footsteps)
-            if self.planner is not None and self.state == WALKING and not self.planner.done:
-                planner.continue_from(self.planner)
-            elif resume is not None:
-                planner.continue_from(resume)
+            if previous is not None:
+                planner.continue_from(previous)
             return planner
 
         probe = fresh()
-        midwalk = self.planner is not None and self.state == WALKING
+        midwalk = previous is not None and previous is not self._resume
         ahead = (
             LOOKAHEAD_MIDWALK_S
             if midwalk

@@ -41,6 +41,10 @@ from rclpy.signals import SignalHandlerOptions
 from irf_gait_ros.errors import IrfGaitError
 
 WAKE_S = 0.05  # the longest the executor blocks: how late a signal may be handled
+# The interpreter's thread switch interval (5 ms by default): a change of the walk is planned in a
+# worker thread (``planner_node``), and the control cycle must get the interpreter back within a
+# fraction of its 4 ms period.
+SWITCH_INTERVAL_S = 0.0005
 RT_PRIORITY = {"irf_sim_bridge": 40}  # defaults
 STOP = threading.Event()  # set by SIGINT / SIGTERM: every loop of a node's process ends
 
@@ -75,6 +79,7 @@ def spin_main(make_node: Callable[[], Node | list[Node]], args: list[str] | None
     A node with a ``spin(executor, stop)`` method runs its own loop (the bridge's real-time loop);
     it must return soon after ``stop`` (a threading.Event) is set, as the generic loop does.
     """
+    sys.setswitchinterval(SWITCH_INTERVAL_S)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     executor = EventsExecutor()
     STOP.clear()

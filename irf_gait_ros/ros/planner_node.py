@@ -19,7 +19,10 @@ A walk comes as a ``turn_command`` (fire and forget), a ``follow_path`` (nav_msg
 along, from a standstill), a ``walk`` action goal (accepted or rejected
 with the reason on ``planner_status``; feedback at every landing; the result at the end; a cancel
 ends the walk at the first double support the robot can stop in, CANCELED), or a ``cmd_vel``.
-A newer command supersedes the goal in progress (aborted, with that reason). The ``stop`` service
+A newer command supersedes the goal in progress (aborted, with that reason). On a robot that does
+not wait for its commands (no ``/clock``: real time), a change of the walk in progress is planned
+in a worker thread from a snapshot of the walk and taken over at a cycle (``_plan_beside``): planned
+in the cycle, it held the robot's last command for 0.1-0.3 s, and the robot fell. The ``stop`` service
 (std_srvs/Trigger) ends the walk as a cancel does. ``/diagnostics`` carries, once a second, the
 cycle's compute time and the state's period (p50/p99/max), missed deadlines, QP fallbacks, input
 timeouts and the estimator's health as the planner sees it.
@@ -31,6 +34,7 @@ from __future__ import annotations
 
 import math
 import sys
+import threading
 import time
 
 import numpy as np
@@ -168,6 +172,13 @@ class PlannerNode(Node):
         self.feedback_steps = 0
         self.cmd_vel_last = -math.inf
         self.cmd_vel_replanned = -math.inf
+        # A change of the walk planned beside the control cycle (a robot that does not wait):
+        # the worker thread, the request, and what it gave (a PlannedWalk or the RequestError).
+        self.change_worker: threading.Thread | None = None
+        self.change_request = None
+        self.change_outcome: object | None = None
+        self.change_quiet = False
+        self.change_retries = 0
         self.publish_status()
         self.get_logger().info(
             f"loaded configuration from {default_config_dir()}:\n" + describe(self.config, SECTIONS)
@@ -281,11 +292,14 @@ class PlannerNode(Node):
 
     def _apply(self, *command, quiet: bool = False, path: list | None = None) -> bool:
         """A TurnCommand's fields (SI) as a walk (along ``path``, world waypoints, when given):
-        accepted, or REJECTED with the reason."""
+        accepted, or REJECTED with the reason. A change of a walk in progress on a robot that does
+        not wait for its commands is planned beside the control cycle (``_plan_beside``)."""
         try:
             request = command_request(self.config, *command)
             if path is not None:
                 request = request.along(path)
+            if self.session.walking and not self._robot_waits():
+                return self._plan_beside(request, quiet)
             message = self.controller.request(request, self._measurement())
         except RequestError as exc:
             self._busy_done()
@@ -297,6 +311,56 @@ class PlannerNode(Node):
             self.get_logger().info(message)
         self.publish_status()
         return True
+
+    def _robot_waits(self) -> bool:
+        """True when the robot's time is simulated (a ``/clock`` publisher: the lock-step bridge),
+        so it waits for each command and a change may be planned in the control cycle's thread."""
+        return self.count_publishers("/clock") > 0
+
+    def _plan_beside(self, request, quiet: bool) -> bool:
+        """Plan a change of the walk in progress in a worker thread while the control cycle goes on
+        (planning takes 0.1-0.3 s; a robot in real time holding its last command that long
+        falls); ``_take_change`` hands it over at a cycle. One change at a time."""
+        if self.change_worker is not None and self.change_worker.is_alive():
+            reason = "a change of the walk is being planned; send it again in a moment"
+            self.publish_status(override=(PlannerStatus.REJECTED, f"rejected: {reason}"))
+            return False
+        base = self.session.planner.snapshot()  # the walk's present, taken in the cycle's thread
+        self.change_request, self.change_quiet, self.change_outcome = request, quiet, None
+
+        def plan() -> None:
+            try:
+                self.change_outcome = self.session.plan(request, base)
+            except RequestError as exc:
+                self.change_outcome = exc
+
+        self.change_worker = threading.Thread(target=plan, name="walk change", daemon=True)
+        self.change_worker.start()
+        return True
+
+    def _take_change(self) -> None:
+        """At a cycle: adopt the change planned beside it, once it is ready (or report why not)."""
+        outcome, self.change_outcome = self.change_outcome, None
+        if outcome is None:
+            return
+        try:
+            if isinstance(outcome, RequestError):
+                raise outcome
+            message = self.session.adopt(outcome)
+        except RequestError as exc:
+            if self.change_retries < 2 and self.session.walking and "planned" in str(exc):
+                self.change_retries += 1  # it came too late for its step: plan it again from now
+                self._plan_beside(self.change_request, self.change_quiet)
+                return
+            self.change_retries = 0
+            self.get_logger().warn(f"rejected: {exc}")
+            self.publish_status(override=(PlannerStatus.REJECTED, f"rejected: {exc}"))
+            self._end_goal("aborted", f"rejected: {exc}")
+            return
+        self.change_retries = 0
+        if not self.change_quiet:
+            self.get_logger().info(message)
+        self.publish_status()
 
     def _busy_done(self) -> None:
         """Checking a plan blocks this node's executor; the COM state that waited is not missing."""
@@ -384,6 +448,8 @@ class PlannerNode(Node):
     # ----- the control cycle ------------------------------------------------------------------
     def control_cycle(self, t_command: float, periods: int = 1) -> None:
         start = time.perf_counter()
+        if self.change_outcome is not None:
+            self._take_change()
         before = self.session.state
         try:
             cycle = self.controller.cycle(self._measurement(), periods)

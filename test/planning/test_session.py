@@ -126,3 +126,40 @@ def test_halt_ends_at_a_double_support_and_the_next_walk_continues_from_the_feet
     while session.state == WALKING:
         assert not session.cycle().message
     assert session.state == DONE and session.steps_done == 3 and not session.feet_apart
+
+
+def test_a_change_planned_beside_the_walk_takes_over_where_it_has_got_to() -> None:
+    """``plan`` leaves the session as it is (the robot walks on meanwhile, 20 cycles here);
+    ``adopt`` continues the change from the walk's present, with the footholds a change requested
+    then would have, up to the change's first new lift-off; after it, the change is refused."""
+    change = command_request(CONFIG, steps=4, step_length=0.3, step_duration=0.6, radius=1.0, direction=1)
+    beside, at_once = WalkSession(CONFIG), WalkSession(CONFIG)
+    for session in (beside, at_once):
+        session.request(command_request(CONFIG, 8, 0.33, 0.6, 0.67, -1))
+        for _ in range(420):  # in the fourth swing's single support
+            session.cycle()
+    planned = beside.plan(change)
+    for _ in range(20):
+        beside.cycle()
+        at_once.cycle()
+    assert beside.planner is planned.changes  # nothing taken yet
+    assert beside.adopt(planned).startswith("changed") and at_once.request(change).startswith("changed")
+    assert beside.planner.k == at_once.planner.k
+    for a, b in zip(beside.planner.footsteps.footholds, at_once.planner.footsteps.footholds, strict=True):
+        assert (a.side, a.x, a.y, a.yaw) == pytest.approx((b.side, b.x, b.y, b.yaw), abs=1e-12)
+    (com_a, _), (com_b, _) = beside.planner.com_world(), at_once.planner.com_world()
+    assert np.allclose(com_a, com_b, atol=1e-12)
+    while beside.walking:
+        assert not beside.cycle().message
+    assert beside.state == DONE
+
+    late = WalkSession(CONFIG)
+    late.request(command_request(CONFIG, 8, 0.33, 0.6, 0.67, -1))
+    for _ in range(420):
+        late.cycle()
+    planned = late.plan(change)
+    while late.planner.t + late.planner.dt <= planned.changes_at_s:
+        late.cycle()
+    with pytest.raises(RequestError, match="too late"):
+        late.adopt(planned)
+    assert late.state == WALKING and late.request(change).startswith("changed")
