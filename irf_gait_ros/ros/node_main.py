@@ -16,9 +16,10 @@ loop got worse (95-96 % of periods on time instead of 99.3-99.6 %, and the robot
 the permission a node says so and runs on the normal scheduler.
 
 The executor is rclpy's EventsExecutor (``rclpy.experimental``, in Jazzy): the default
-SingleThreadedExecutor rebuilds its wait set on every spin, which in the planner (a dozen
-subscriptions, timers, an action server and services) cost more than the 4 ms cycle can spare; with
-it, in real time, commands reached the bridge 2 periods after their state (median), with it 1.
+SingleThreadedExecutor rebuilds its wait set on every spin, which in the planner (subscriptions,
+timers, an action server and services) cost more than the 4 ms cycle can spare. Measured in real
+time: with the SingleThreadedExecutor the commands reached the bridge 2 periods after their state
+(median), with the EventsExecutor 1.
 """
 
 from __future__ import annotations

@@ -3,10 +3,10 @@
 The robot's state comes from the estimator (``irf_state_estimator``): each ``com_state`` is one
 cycle's whole measurement (the COM, the sole poses and contact weights it stands on, the IMU's
 attitude and rate and the F/T wrenches of the same readings), so a planner that fell behind and
-takes the newest state never pairs it with an IMU reading of another cycle (one that did fed the
-attitude control a reading up to 16 ms old and made the robot slip and fall in real time). It
-never reads the simulator's truth. A walk that starts from standing starts where the estimate puts
-the feet (re-anchoring).
+takes the newest state never pairs it with an IMU reading of another cycle (taking the IMU from its
+own queue, it did in real time: the attitude torques came from older readings, the stance foot
+slipped and the robot fell). It never reads the simulator's truth. A walk that starts from
+standing starts where the estimate puts the feet (re-anchoring).
 
 Cycle trigger: one control cycle runs per ``com_state`` of a new stamp, so the robot (the bridge,
 simulator or hardware) sets the rhythm: in lock-step that is the handshake (the bridge steps 4 ms per
