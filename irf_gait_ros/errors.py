@@ -23,3 +23,8 @@ class InfeasibleError(IrfGaitError):
 
 class RequestError(IrfGaitError):
     """A walk request that is refused before it changes anything (the reason is the message)."""
+
+
+class StalePlanError(RequestError):
+    """A walk planned beside the control cycle no longer fits the walk as it is now (it changed, or
+    passed the change's first new step meanwhile): plan it again from now."""

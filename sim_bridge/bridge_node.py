@@ -216,10 +216,9 @@ class BridgeNode(Node):
         self._apply()
         self.sample = self.robot.advance()
         self.steps += 1
-        if self.command_stamp_s is not None:
-            step_stamp_s = self.sample.t if self.mode == "lockstep" else self.tick_ros_s
-            if step_stamp_s is not None:
-                self.command_lags.add(max(step_stamp_s - self.command_stamp_s, 0.0))
+        step_stamp_s = self._stamp_s(self.sample)
+        if self.command_stamp_s is not None and step_stamp_s is not None:
+            self.command_lags.add(max(step_stamp_s - self.command_stamp_s, 0.0))
         self.publish(self.sample)
         self.step_times.add(time.perf_counter() - start)
 
@@ -266,12 +265,11 @@ class BridgeNode(Node):
             self.publish(self.sample)
 
     def publish_diagnostics(self) -> None:
-        period = self.config.mpc.control_period_s
         values: dict[str, object] = {"mode": self.mode, "steps": self.steps}
         values |= self.periods.figures("period") | self.step_times.figures("step")
         values |= self.command_lags.figures("command lag")
         values |= {f"period {k}": v for k, v in self.periods.on_target_since_start().items()}
-        on_time = self.periods.within(period, PERIOD_TOLERANCE_S)
+        on_time = self.periods.within()
         values |= {
             "periods within 0.5 ms [%]": 100 * on_time,
             "missed deadlines": self.missed_deadlines,
@@ -285,16 +283,18 @@ class BridgeNode(Node):
         loop = status("irf_sim_bridge: hardware loop", level, message, values, "bhr6_sim")
         self.diagnostics.publish([loop])
 
+    def _stamp_s(self, sample: SimSample) -> float | None:
+        """The stamp (s) of ``sample``. Lock-step: sim time. Real time: the scheduled end of the step
+        on the node's clock, which the physics reaches exactly (missed periods are caught up): a
+        hardware loop stamps its samples by its own tick, and the planner advances its plan by the
+        stamps; the loop's real wake-up jitter is measured apart (``periods``, in /diagnostics).
+        None in real time before the first tick (the placement: stamped with the clock's now)."""
+        return sample.t if self.mode == "lockstep" else self.tick_ros_s
+
     def publish(self, sample: SimSample) -> None:
         self.last_publish_wall = time.monotonic()
-        # Lock-step: sim time. Real time: the scheduled end of the step on the node's clock, which
-        # the physics reaches exactly (missed periods are caught up): a hardware loop stamps its
-        # samples by its own tick, and the planner advances its plan by the stamps. The loop's real
-        # wake-up jitter is measured apart (``periods``, in /diagnostics).
-        if self.mode == "lockstep" or self.tick_ros_s is None:
-            stamp = stamp_of(sample.t) if self.mode == "lockstep" else self.get_clock().now().to_msg()
-        else:
-            stamp = stamp_of(self.tick_ros_s)
+        stamp_s = self._stamp_s(sample)
+        stamp = stamp_of(stamp_s) if stamp_s is not None else self.get_clock().now().to_msg()
         if self.mode == "lockstep":
             self.pub_clock.publish(ClockMsg(clock=stamp))
         sensors = sample.sensors

@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from irf_gait_ros.config import MODEL_NAMES, Config
-from irf_gait_ros.errors import IrfGaitError, RequestError
+from irf_gait_ros.errors import IrfGaitError, RequestError, StalePlanError
 from irf_gait_ros.planning.footsteps import (
     MAX_TURN_PER_STEP_RAD,
     FootstepPlan,
@@ -165,10 +165,7 @@ class WalkSession:
         if request.path is not None and (walking or self._resume is not None):
             raise RequestError("a path is walked from a standstill with the feet side by side: stop first")
         resume = None if walking else self._resume
-        if walking and base is None:
-            base = live.snapshot()
-        elif not walking:
-            base = None
+        base = (base or live.snapshot()) if walking else None
         try:
             if base is not None:
                 footsteps = replan_footsteps(base.footsteps, base.t, request)
@@ -184,24 +181,25 @@ class WalkSession:
             raise RequestError(str(exc)) from None
         # Until its first new lift-off the changed walk is the walk in progress: it can take over
         # at any cycle before then.
-        first_new = [sw.t_start for sw in footsteps.swings if base is not None and sw.t_start > base.t + 1e-9]
-        changes_at = first_new[0] if first_new else math.inf
+        changes_at = math.inf
+        if base is not None:
+            changes_at = next((sw.t_start for sw in footsteps.swings if sw.t_start > base.t + 1e-9), math.inf)
         return PlannedWalk(request, footsteps, planner, live if walking else None, resume, changes_at)
 
     def adopt(self, planned: PlannedWalk) -> str:
         """Take a walk from ``plan``: it continues from the walk in progress as it is now (or
-        starts); RequestError when the walk it was planned from has changed or has come too near
+        starts); StalePlanError when the walk it was planned from has changed or has come too near
         the change's first new step meanwhile (plan it again from now)."""
         walking = planned.changes is not None
         if walking:
             live = self.planner
             if live is not planned.changes or self.state != WALKING or self._halted:
-                raise RequestError("the walk changed while this change was planned")
+                raise StalePlanError("the walk changed while this change was planned")
             if live.t + live.dt > planned.changes_at_s - 1e-9:
-                raise RequestError("the change was planned too late for the next step")
+                raise StalePlanError("the change was planned too late for the next step")
             planned.planner.continue_from(live)
         elif self.walking or self._resume is not planned.resume:
-            raise RequestError("the walk changed while this walk was planned")
+            raise StalePlanError("the walk changed while this walk was planned")
         request, footsteps = planned.request, planned.footsteps
         resume = planned.resume
         self.planner = planned.planner

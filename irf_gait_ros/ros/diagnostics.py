@@ -56,11 +56,12 @@ class TimingStats:
             f"{prefix} max [ms]": float(ms.max()),
         }
 
-    def within(self, target_s: float, tolerance_s: float) -> float:
-        """Fraction of the window within ``tolerance_s`` of ``target_s`` (nan before any value)."""
-        if not self.values:
+    def within(self) -> float:
+        """Fraction of the window within ``tolerance_s`` of ``target_s`` (nan before any value, or
+        without a target)."""
+        if not self.values or self.target_s is None:
             return float("nan")
-        return float(np.mean(np.abs(np.asarray(self.values) - target_s) <= tolerance_s + 1e-9))
+        return float(np.mean(np.abs(np.asarray(self.values) - self.target_s) <= self.tolerance_s + 1e-9))
 
 
 def status(

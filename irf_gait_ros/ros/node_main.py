@@ -12,7 +12,7 @@ A node with an ``rt_priority`` parameter (1-99) spins under SCHED_FIFO at that p
 control threads of a robot do; by default only the bridge's real-time loop (40). The estimator and
 the planner default to the normal scheduler: under SCHED_FIFO (30 and 20, measured) their
 processes' DDS threads, which stay on the normal scheduler, waited behind them, and the real-time
-loop got worse (95-96 % of periods on time instead of 99.3-99.6 %, and the robot fell). Without
+loop got worse (94.8-96.1 % of periods on time instead of 99.3-99.6 %, and the robot fell). Without
 the permission a node says so and runs on the normal scheduler.
 
 The executor is rclpy's EventsExecutor (``rclpy.experimental``, in Jazzy): the default

@@ -55,7 +55,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from irf_gait_ros.config import default_config_dir
 from irf_gait_ros.control.gait_controller import ControlCycle, GaitController, Measurement
-from irf_gait_ros.errors import IrfGaitError, RequestError
+from irf_gait_ros.errors import IrfGaitError, RequestError, StalePlanError
 from irf_gait_ros.planning.azr import box_boundary
 from irf_gait_ros.planning.session import DONE, FAULT, STATE_NAMES, WALKING, command_request
 from irf_gait_ros.ros.common import (
@@ -348,7 +348,7 @@ class PlannerNode(Node):
                 raise outcome
             message = self.session.adopt(outcome)
         except RequestError as exc:
-            if self.change_retries < 2 and self.session.walking and "planned" in str(exc):
+            if self.change_retries < 2 and self.session.walking and isinstance(exc, StalePlanError):
                 self.change_retries += 1  # it came too late for its step: plan it again from now
                 self._plan_beside(self.change_request, self.change_quiet)
                 return
@@ -539,7 +539,7 @@ class PlannerNode(Node):
     def publish_diagnostics(self) -> None:
         """Once a second: the control cycle, the MPC, and the inputs (estimator and IMU)."""
         dt = self.dt
-        on_time = self.state_periods.within(dt, LATE_PERIOD_S)
+        on_time = self.state_periods.within()
         cycle_values: dict[str, object] = {"cycles": self.compute.count, "control period [ms]": dt * 1e3}
         cycle_values |= self.compute.figures("compute") | self.state_periods.figures("state period")
         cycle_values |= {

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from irf_gait_ros.config import load_config
-from irf_gait_ros.errors import RequestError
+from irf_gait_ros.errors import RequestError, StalePlanError
 from irf_gait_ros.planning.azr import halfplanes, signed_distance_inside
 from irf_gait_ros.planning.footsteps import plan_footsteps, replan_footsteps
 from irf_gait_ros.planning.request import WalkRequest
@@ -160,6 +160,6 @@ def test_a_change_planned_beside_the_walk_takes_over_where_it_has_got_to() -> No
     planned = late.plan(change)
     while late.planner.t + late.planner.dt <= planned.changes_at_s:
         late.cycle()
-    with pytest.raises(RequestError, match="too late"):
+    with pytest.raises(StalePlanError, match="too late"):
         late.adopt(planned)
     assert late.state == WALKING and late.request(change).startswith("changed")
