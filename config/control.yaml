@@ -16,6 +16,12 @@ control:
   # not overwritten. 0: the MPC runs open loop from its own state, as the anchors' MPCs do; on this
   # robot feedback made the walk worse (README).
   com_feedback_gain: 0.0
+  # The control cycle's IK. analytic: each 6-DOF leg in closed form (control/leg_ik.py) and the
+  # pelvis position iterated to the COM target, exact to 1e-9 m, 0.05 ms a cycle (README, "Real
+  # time"). gauss_newton: the whole-body Gauss-Newton of control/kinematics.py, warm-started, with
+  # the iterations below (its residuals stay below 1 mm, but it costs 0.2-0.3 ms a cycle). The
+  # standing pose is always solved by Gauss-Newton to convergence.
+  ik_solver: analytic
   # Gauss-Newton iterations per 4 ms cycle, warm-started from the last cycle's solution: the targets
   # move a few millimetres per cycle, so two leave residuals far below 1 mm and 0.01 rad (measured).
   ik_iterations_per_cycle: 2

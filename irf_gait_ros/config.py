@@ -220,6 +220,9 @@ class ControlConfig:
     com_feedback_gain: float = field(
         metadata=_num(0.0, 1.0, "", "share of the measured COM state", read_only=True)
     )
+    ik_solver: str = field(
+        metadata=_choice(("analytic", "gauss_newton"), "the control cycle's IK (legs in closed form, or iterated)")
+    )
     ik_iterations_per_cycle: int = field(
         metadata=_num(1, 100, "", "Gauss-Newton IK iterations per control cycle", read_only=True)
     )

@@ -44,9 +44,11 @@ def support_shares(zmp: FloatArray, soles: SoleTargets, stance: str | None) -> d
     """Share of the vertical load on each foot: all on ``stance``, or split along the sole segment."""
     if stance is not None:
         return {side: float(side == stance) for side in soles}
-    left, right = soles["left"][0][:2], soles["right"][0][:2]
-    seg = right - left
-    share_right = float(np.clip(np.dot(np.asarray(zmp) - left, seg) / max(np.dot(seg, seg), 1e-12), 0.0, 1.0))
+    (lx, ly), (rx, ry) = soles["left"][0][:2].tolist(), soles["right"][0][:2].tolist()
+    zx, zy = np.asarray(zmp, float)[:2].tolist()
+    sx, sy = rx - lx, ry - ly
+    along = ((zx - lx) * sx + (zy - ly) * sy) / max(sx * sx + sy * sy, 1e-12)
+    share_right = min(max(along, 0.0), 1.0)
     return {"left": 1.0 - share_right, "right": share_right}
 
 
@@ -56,15 +58,17 @@ def sole_points(
     """Each foot's point nearest ``zmp`` on its sole, as an offset (world xy, m) from the sole centre:
     the ZMP's offset from the point of the sole segment it projects on (by ``shares``), clipped into
     the sole's half length and width."""
-    zmp = np.asarray(zmp, float)
-    left, right = soles["left"][0], soles["right"][0]
-    base = left[:2] + shares["right"] * (right[:2] - left[:2])
-    half = np.asarray(sole_half_size_m, float)
+    zx, zy = np.asarray(zmp, float)[:2].tolist()
+    (lx, ly), (rx, ry) = soles["left"][0][:2].tolist(), soles["right"][0][:2].tolist()
+    share = shares["right"]
+    dx, dy = zx - (lx + share * (rx - lx)), zy - (ly + share * (ry - ly))
+    half_x, half_y = sole_half_size_m
     out = {}
-    for side, (_, yaw) in soles.items():
+    for side, (_, yaw) in soles.items():  # scalar arithmetic: the control cycle's hot path
         c, s = math.cos(yaw), math.sin(yaw)
-        rot = np.array([[c, -s], [s, c]])
-        out[side] = rot @ np.clip(rot.T @ (zmp - base), -half, half)
+        ax = min(max(c * dx + s * dy, -half_x), half_x)  # in the sole frame, clipped into the sole
+        ay = min(max(-s * dx + c * dy, -half_y), half_y)
+        out[side] = np.array([c * ax - s * ay, s * ax + c * ay])
     return out
 
 
@@ -106,6 +110,7 @@ class InverseDynamics:
             )
             for side in sole_frames
         }
+        self.leg_v = {side: self.v_index[cols] for side, cols in self.leg_columns.items()}
         self._jac_q: FloatArray | None = None
         self._jac: dict[str, FloatArray] = {}
 
@@ -134,14 +139,20 @@ class InverseDynamics:
         wrenches = {s: np.zeros(6) for s in jac}
         residual = float(np.linalg.norm(tau[:6]))
         if loaded:
-            base_map = np.hstack([jac[s][:, :6].T for s in loaded])  # (6, 6 k)
+            base_map = np.hstack([jac[s][:, :6].T for s in loaded])  # (6, 6 k), full row rank
             w0 = np.concatenate([reference[s] for s in loaded])
-            w = w0 + np.linalg.lstsq(base_map, tau[:6] - base_map @ w0, rcond=None)[0]
+            # The least change of w0 that supplies the base rows: B^T (B B^T)^-1 (r), the
+            # minimum-norm solution (what lstsq gives, without its SVD).
+            missing = tau[:6] - base_map @ w0
+            if len(loaded) == 1:
+                w = w0 + np.linalg.solve(base_map, missing)
+            else:
+                w = w0 + base_map.T @ np.linalg.solve(base_map @ base_map.T, missing)
             for k, side in enumerate(loaded):
                 wrenches[side] = w[6 * k : 6 * k + 6]
             residual = float(np.linalg.norm(tau[:6] - base_map @ w))
-        for side, wrench in wrenches.items():
-            tau -= jac[side].T @ wrench
+        for side in loaded:
+            tau -= jac[side].T @ wrenches[side]
         return FeedForward(tau[self.v_index], wrenches, residual)
 
     def pelvis_torques(
@@ -156,13 +167,13 @@ class InverseDynamics:
         """
         tau = np.zeros(len(self.v_index))
         jac = self._jacobians(q)
-        x, y, z, w = (float(v) for v in q[3:7])
+        x, y, z, w = q[3:7].tolist()
         rotation = pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
-        wrench = rotation.T @ np.stack([np.asarray(force, float), np.asarray(moment, float)], axis=1)
-        wrench = wrench.T.reshape(6)  # [force, moment] in the base frame
+        wrench = np.concatenate([np.asarray(force, float), np.asarray(moment, float)]).reshape(2, 3) @ rotation
+        wrench = wrench.reshape(6)  # [force, moment] in the base frame
         for side, cols in self.leg_columns.items():
             share = shares.get(side, 0.0)
             if share > 0.0:
                 sole = jac[side]
-                tau[cols] = -share * (sole[:, self.v_index[cols]].T @ np.linalg.solve(sole[:, :6].T, wrench))
+                tau[cols] = -share * (sole[:, self.leg_v[side]].T @ np.linalg.solve(sole[:, :6].T, wrench))
         return tau

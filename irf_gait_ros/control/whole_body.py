@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 from irf_gait_ros.config import Config
 from irf_gait_ros.control.dynamics import InverseDynamics, SoleTargets, reference_wrenches, support_shares
 from irf_gait_ros.control.kinematics import IkResult, WholeBodyIk
+from irf_gait_ros.control.leg_ik import AnalyticIk
 from irf_gait_ros.robot.description import NOMINAL_POSTURE, SIDES, actuated_joint_names, build_urdf
 from irf_gait_ros.robot.interface import JointCommand, PelvisState
 from irf_gait_ros.robot.limits import JointLimits
@@ -62,6 +63,8 @@ class WholeBodyController:
     def __init__(self, config: Config) -> None:
         self.config = config
         self.ik = make_ik(config)
+        # The cycle's IK: the legs in closed form (leg_ik.py), or the Gauss-Newton iterations.
+        self.analytic_ik = AnalyticIk(self.ik) if config.control.ik_solver == "analytic" else None
         self.dynamics = InverseDynamics(self.ik.model, self.ik.sole_ids, actuated_joint_names())
         self.joint_names = actuated_joint_names()
         self.dt = config.mpc.control_period_s
@@ -80,6 +83,8 @@ class WholeBodyController:
     def stand(self, com: FloatArray, yaw: float, soles: SoleTargets) -> WholeBodyCommand:
         """A converged solve with the static feedforward (initial placement and standstills)."""
         result = self.ik.solve(np.asarray(com, float), yaw, soles, max_iterations=100)
+        if self.analytic_ik is not None:
+            self.analytic_ik.restart()
         self._q_last, self._v_last = None, np.zeros(self.ik.model.nv)
         still = np.zeros(2)
         return self._prepare(
@@ -104,7 +109,10 @@ class WholeBodyController:
         IK's finite differences are taken."""
         com = np.asarray(com, float)
         zmp = np.asarray(zmp, float)
-        result = self.ik.solve(com, yaw, soles, max_iterations=self.ik_iterations)
+        if self.analytic_ik is not None:
+            result = self.analytic_ik.solve(com, yaw, soles)
+        else:
+            result = self.ik.solve(com, yaw, soles, max_iterations=self.ik_iterations)
         com_acc = self.config.robot.omega**2 * (com[:2] - zmp)  # Eq 5 (LIP, world), m/s^2: the reference
         velocity = np.zeros(2) if com_velocity is None else np.asarray(com_velocity, float)[:2]
         return self._prepare(result, zmp, com_acc, soles, stance, yaw, velocity, elapsed_s or self.dt)

@@ -17,6 +17,7 @@ mirror image of a right turn.
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import math
 from dataclasses import dataclass, field
@@ -85,6 +86,9 @@ class FootstepPlan:
     vel_ref: FloatArray  # (n, 2) IRF reference COM velocity (x: 0, y: average forward speed), m/s
     kappa_ref: FloatArray  # (n,) path curvature at the reference ZMP's arc length, 1/m
     _splines: dict[tuple[int, int], tuple[CubicSpline, CubicSpline]] = field(default_factory=dict, repr=False)
+    # Both feet over the whole timeline (foot_trajectory), made at the first foot_at.
+    _feet: dict[str, tuple[FloatArray, FloatArray]] | None = field(default=None, repr=False)
+    _swing_ends: list[float] | None = field(default=None, repr=False)
 
     @property
     def samples(self) -> int:
@@ -133,6 +137,21 @@ class FootstepPlan:
         latest = [f for f in self.footholds if f.side == side and f.t_start <= t + 1e-9]
         f = latest[-1]
         return np.array([f.x, f.y, 0.0]), f.yaw
+
+    def foot_at(self, side: str, k: int) -> tuple[FloatArray, float]:
+        """:meth:`foot_state` at timeline sample ``k`` (time ``k dt``), from the whole walk's
+        :meth:`foot_trajectory`, made once: what the control cycle asks each period."""
+        if self._feet is None:
+            self._feet = {s: self.foot_trajectory(s) for s in ("left", "right")}
+        position, yaw = self._feet[side]
+        k = min(k, yaw.size - 1)
+        return position[k].copy(), float(yaw[k])
+
+    def swings_ended(self, t: float) -> int:
+        """How many swings have ended by time ``t`` (s)."""
+        if self._swing_ends is None:
+            self._swing_ends = sorted(sw.t_end for sw in self.swings)
+        return bisect.bisect_right(self._swing_ends, t + 1e-9)
 
     def foot_trajectory(self, side: str) -> tuple[FloatArray, FloatArray]:
         """:meth:`foot_state` at every timeline sample ``i dt`` (the padding included): positions

@@ -21,6 +21,7 @@ Integrating Eq 22 with a vanishing control period converges to it; we evaluate i
 from __future__ import annotations
 
 import bisect
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -122,6 +123,33 @@ class ReferencePath:
         px = self.seg_origin[i, 0] + c0 * along - s0 * across + x * np.sin(alpha)
         py = self.seg_origin[i, 1] + s0 * along + c0 * across - x * np.cos(alpha)
         return np.stack([px, py], axis=-1)
+
+    def frame_at(self, y: float) -> tuple[float, float, float, float]:
+        """The path at one arc length ``y`` (m), in scalar arithmetic (the control cycle's hot path,
+        where numpy's per-call overhead is most of the cost): world point ``(px, py)`` (m), heading
+        ``alpha`` (rad) and curvature ``kappa`` (1/m). The same closed form as :meth:`to_world`."""
+        i = max(bisect.bisect_right(self.starts, y) - 1, 0)
+        kappa = float(self.kappas[i])
+        s = y - float(self.starts[i])
+        half = 0.5 * kappa * s
+        # sin(k s)/k and (1 - cos(k s))/k = (k s^2 / 2) (sin(k s/2) / (k s/2))^2, exact at k = 0.
+        along = s * (math.sin(2.0 * half) / (2.0 * half)) if half != 0.0 else s
+        ratio = math.sin(half) / half if half != 0.0 else 1.0
+        across = 0.5 * kappa * s * s * ratio * ratio
+        h0 = float(self.seg_heading[i])
+        c0, s0 = math.cos(h0), math.sin(h0)
+        ox, oy = self.seg_origin[i]
+        return float(ox) + c0 * along - s0 * across, float(oy) + s0 * along + c0 * across, h0 + kappa * s, kappa
+
+    def state_to_world(
+        self, x: float, y: float, xdot: float, ydot: float
+    ) -> tuple[float, float, float, float, float, float]:
+        """Scalar :meth:`to_world` and :meth:`velocity_to_world` of one IRF state: world point and
+        velocity (m, m/s), heading and curvature at ``y``: ``(px, py, vx, vy, alpha, kappa)``."""
+        bx, by, alpha, kappa = self.frame_at(y)
+        ca, sa = math.cos(alpha), math.sin(alpha)
+        forward = ydot * (1.0 + kappa * x)
+        return bx + x * sa, by - x * ca, forward * ca + xdot * sa, forward * sa - xdot * ca, alpha, kappa
 
     def velocity_to_world(self, x: ArrayLike, y: ArrayLike, xdot: ArrayLike, ydot: ArrayLike) -> FloatArray:
         """IRF velocities (m/s) at ``(x, y)`` to the world velocity (m/s), the exact time derivative.

@@ -18,11 +18,13 @@ in m, m/s, m.
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.signal import fftconvolve
 
 from irf_gait_ros.config import Config
 from irf_gait_ros.planning.footsteps import FootstepPlan
@@ -45,6 +47,7 @@ class ModelSetup:
     horizon: Horizon
     tail_weights: FloatArray  # Eq 14's anticipative tail, per control period past the horizon
     advance: LipTransition  # exact LIP integration over one control period
+    tail_start: int  # control periods from now to the tail's first (the horizon's end)
 
     @property
     def weights(self) -> Weights:
@@ -101,12 +104,25 @@ class PlanModel(ABC):
         mean = (sums[ends] - sums[starts]) / np.maximum(count, 1)
         return np.where(count > 0, mean, values[starts])
 
+    def tail_integrals(self, values: FloatArray) -> FloatArray:
+        """Eq 14's anticipative tail of ``values`` (timeline, (n,) or (n, 2)) for every cycle ``k``
+        of the timeline: ``sum_i w_i values[min(k + tail_start + i, n - 1)]`` with the tail weights
+        ``w`` (``mpc.tail_weights``), past the timeline's end its last value held. Computed once per
+        walk for all cycles (one FFT convolution per column) instead of a 1,000-sample dot product
+        each cycle."""
+        v = np.asarray(values, float)
+        w = self.setup.tail_weights
+        start, n = self.setup.tail_start, v.shape[0]
+        pad = np.repeat(v[-1:], start + w.size, axis=0)
+        window = np.concatenate([v, pad])[start : start + n + w.size - 1]
+        if v.ndim == 1:
+            return fftconvolve(window, w[::-1], mode="valid")[:n]
+        return np.stack([fftconvolve(window[:, a], w[::-1], mode="valid")[:n] for a in range(v.shape[1])], 1)
+
     @abstractmethod
-    def solve(
-        self, idx: NDArray[np.intp], tail: NDArray[np.intp], state_irf: FloatArray, state_world: FloatArray
-    ) -> list[MpcSolution]:
+    def solve(self, idx: NDArray[np.intp], k: int, state_irf: FloatArray, state_world: FloatArray) -> list[MpcSolution]:
         """The QP(s) over the horizon from the given state; ``idx`` the timeline index of each
-        horizon sample, ``tail`` that of each control period of the anticipative tail."""
+        horizon sample, ``k`` that of now (the anticipative tail starts ``tail_start`` later)."""
 
     @abstractmethod
     def input_at(self, solutions: list[MpcSolution], j: int) -> FloatArray:
@@ -144,14 +160,17 @@ class _IrfAxesModel(PlanModel):
             AxisMpc(setup.omega, setup.horizon, setup.weights, mpc.solver_eps_abs, mpc.solver_max_iter, name)
             for name in ("lateral", "forward")
         ]
+        self._tail_values: FloatArray | None = None
+        self._no_velocity = np.zeros(setup.horizon.h.size)
 
     @abstractmethod
     def lateral_drift(self, forward_state: FloatArray, forward: MpcSolution | None) -> FloatArray:
         """The lateral ZMP shift ``d`` (m) per horizon interval (``forward`` given) or now (None)."""
 
     @abstractmethod
-    def tail_drift(self, tail: NDArray[np.intp]) -> FloatArray:
-        """The lateral shift over the anticipative tail (m), at the reference speed."""
+    def tail_drift(self) -> FloatArray:
+        """The lateral shift over the timeline (n,) for the anticipative tail (m), at the reference
+        speed."""
 
     def lateral_shift(
         self, state_irf: FloatArray, forward: MpcSolution, legs_irf: FloatArray, legs_world: FloatArray
@@ -173,34 +192,40 @@ class _IrfAxesModel(PlanModel):
     def remember(self, solutions: list[MpcSolution], state_irf: FloatArray) -> None:
         """The cycle's solution, for models that linearize about it (nothing to keep in Eq 6)."""
 
-    def solve(
-        self, idx: NDArray[np.intp], tail: NDArray[np.intp], state_irf: FloatArray, state_world: FloatArray
-    ) -> list[MpcSolution]:
-        fs, tail_w = self.footsteps, self.setup.tail_weights
-        lateral, forward = self.axes
+    # Whether the shifts need the legs' shift in the world (irf_full bends it into the IRF).
+    uses_world_legs = False
+
+    def _tails(self) -> FloatArray:
+        """Per cycle of the timeline, the tail integrals of (lateral, forward) (n, 2), made once."""
+        if self._tail_values is None:
+            fs, legs = self.footsteps, self.momentum.irf
+            lateral = fs.zmp_ref[:, 0] + self.tail_drift() + legs[:, 0]
+            self._tail_values = self.tail_integrals(np.stack([lateral, fs.zmp_ref[:, 1] + legs[:, 1]], 1))
+        return self._tail_values
+
+    def solve(self, idx: NDArray[np.intp], k: int, state_irf: FloatArray, state_world: FloatArray) -> list[MpcSolution]:
+        fs, (lateral, forward), tail = self.footsteps, self.axes, self._tails()[k]
         sy = state_irf[1]
-        legs, over, over_world = (
-            self.momentum.irf,
-            self.momentum_over(idx, "irf"),
-            self.momentum_over(idx, "world"),
-        )
+        over = self.momentum_over(idx, "irf")
+        over_world = self.momentum_over(idx, "world") if self.uses_world_legs else over
+        ref, lo, hi = fs.zmp_ref[idx], fs.zmp_lo[idx], fs.zmp_hi[idx]
         sol_y = forward.solve(
             sy,
             over[:, 1] + self.forward_drift(state_irf, over, over_world),
             fs.vel_ref[idx, 1],
-            fs.zmp_ref[idx, 1],
-            fs.zmp_lo[idx, 1],
-            fs.zmp_hi[idx, 1],
-            float(tail_w @ (fs.zmp_ref[tail, 1] + legs[tail, 1])),
+            ref[:, 1],
+            lo[:, 1],
+            hi[:, 1],
+            float(tail[1]),
         )
         sol_x = lateral.solve(
             state_irf[0],
             self.lateral_shift(state_irf, sol_y, over, over_world) + over[:, 0],
-            np.zeros(idx.size),
-            fs.zmp_ref[idx, 0],
-            fs.zmp_lo[idx, 0],
-            fs.zmp_hi[idx, 0],
-            float(tail_w @ (fs.zmp_ref[tail, 0] + self.tail_drift(tail) + legs[tail, 0])),
+            self._no_velocity,
+            ref[:, 0],
+            lo[:, 0],
+            hi[:, 0],
+            float(tail[0]),
         )
         self.remember([sol_x, sol_y], state_irf)
         return [sol_x, sol_y]
@@ -213,19 +238,22 @@ class _IrfAxesModel(PlanModel):
         legs = self.momentum.irf[k]
         shift = self.drift_now(self.state_irf, legs, self.momentum.world[k]) + legs
         advance = self.setup.advance
-        self.state_irf[0] = advance(self.state_irf[0], u[0], shift[0])
-        self.state_irf[1] = advance(self.state_irf[1], u[1], shift[1])
+        # Both axes at once: rows are (lateral, forward) states (c, cdot, p).
+        self.state_irf = self.state_irf @ advance.Ad.T + np.outer(u, advance.Bd) + np.outer(shift, advance.Ed)
 
     def view(self) -> StateView:
         s, path = self.state_irf, self.path
-        com_irf, vel_irf, zmp_irf = s[:, 0].copy(), s[:, 1].copy(), s[:, 2].copy()
+        (cx, cy), (vx, vy), (zx, zy) = s[:, 0].tolist(), s[:, 1].tolist(), s[:, 2].tolist()
+        px, py, wx, wy, _, _ = path.state_to_world(cx, cy, vx, vy)
+        zmp_x, zmp_y, alpha, _ = path.frame_at(zy)
+        ca, sa = math.cos(alpha), math.sin(alpha)
         return StateView(
-            com_irf,
-            vel_irf,
-            zmp_irf,
-            path.to_world(com_irf[0], com_irf[1]),
-            path.velocity_to_world(com_irf[0], com_irf[1], vel_irf[0], vel_irf[1]),
-            path.to_world(zmp_irf[0], zmp_irf[1]),
+            np.array([cx, cy]),
+            np.array([vx, vy]),
+            np.array([zx, zy]),
+            np.array([px, py]),
+            np.array([wx, wy]),
+            np.array([zmp_x + zx * sa, zmp_y - zx * ca]),
         )
 
     def with_com(self, com_world: FloatArray, com_vel_world: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -247,8 +275,8 @@ class LipModel(_IrfAxesModel):
     def lateral_drift(self, forward_state: FloatArray, forward: MpcSolution | None) -> FloatArray:
         return np.zeros(self.setup.horizon.h.size) if forward is not None else np.zeros(())
 
-    def tail_drift(self, tail: NDArray[np.intp]) -> FloatArray:
-        return np.zeros(tail.size)
+    def tail_drift(self) -> FloatArray:
+        return np.zeros(self.footsteps.support.size)
 
 
 class IrfModel(_IrfAxesModel):
@@ -263,15 +291,16 @@ class IrfModel(_IrfAxesModel):
 
     def lateral_drift(self, forward_state: FloatArray, forward: MpcSolution | None) -> FloatArray:
         omega, kappa = self.setup.omega, self.path.kappa
-        if forward is None:  # now: the current forward speed and curvature
-            return centrifugal_shift(forward_state[1], kappa(forward_state[0]), omega)
+        if forward is None:  # now: the current forward speed and curvature (scalars: the hot path)
+            y, speed = forward_state[:2].tolist()
+            return np.float64(-speed * speed * float(kappa(y)) / (omega * omega))  # Eq 7
         # Eq 7 along the horizon from the forward plan: speed and curvature at each interval start.
         speed = np.concatenate([[forward_state[1]], forward.com_vel[:-1]])
         where = np.concatenate([[forward_state[0]], forward.com[:-1]])
         return centrifugal_shift(speed, kappa(where), omega)
 
-    def tail_drift(self, tail: NDArray[np.intp]) -> FloatArray:
-        return self.shift_ref[tail]
+    def tail_drift(self) -> FloatArray:
+        return self.shift_ref
 
 
 class IrfFullModel(IrfModel):
@@ -306,6 +335,7 @@ class IrfFullModel(IrfModel):
     """
 
     name = "irf_full"
+    uses_world_legs = True
 
     def __init__(self, setup: ModelSetup) -> None:
         super().__init__(setup)
@@ -408,6 +438,7 @@ class WorldModel(PlanModel):
         self.qp = WorldMpc(
             setup.omega, setup.horizon, setup.weights, mpc.solver_eps_abs, mpc.solver_max_iter, _BOX_ROWS
         )
+        self._tail_values: FloatArray | None = None
         self._prepare()
 
     def _prepare(self) -> None:
@@ -442,11 +473,10 @@ class WorldModel(PlanModel):
         heading = fs.path.heading(arc)
         self.vel_ref_world = fs.vel_ref[:, 1, None] * np.stack([np.cos(heading), np.sin(heading)], axis=1)
 
-    def solve(
-        self, idx: NDArray[np.intp], tail: NDArray[np.intp], state_irf: FloatArray, state_world: FloatArray
-    ) -> list[MpcSolution]:
-        legs = self.momentum.world
-        tail_value = self.setup.tail_weights @ (self.zmp_ref_world[tail] + legs[tail])
+    def solve(self, idx: NDArray[np.intp], k: int, state_irf: FloatArray, state_world: FloatArray) -> list[MpcSolution]:
+        if self._tail_values is None:
+            self._tail_values = self.tail_integrals(self.zmp_ref_world + self.momentum.world)
+        tail_value = self._tail_values[k]
         sol = self.qp.solve(
             state_world,
             self.momentum_over(idx, "world"),

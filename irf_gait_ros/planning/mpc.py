@@ -188,6 +188,22 @@ class _AxisTerms:
             + self.Gp.T @ (self.Qp[:, None] * self.Gp)
             + np.diag(weights.zmp_velocity * horizon.h)
         )
+        # The same gradient, stability row and trajectory as one matrix each over the stacked
+        # inputs, for the control cycle (one product instead of a dozen small ones):
+        # g = grad_map @ [s0, shift, vel_ref, zmp_ref], x_u - p0 c_p0 - w_d . d = stab_map @ [s0, shift],
+        # [com; com_vel; zmp - p0] = traj_map @ [s0, u, shift].
+        n = horizon.h.size
+        gv, gp = 2.0 * self.Gv.T * self.Qv, 2.0 * self.Gp.T * self.Qp
+        self.grad_map = np.hstack([gv @ self.Phiv + gp @ self.Phip, gv @ self.Psiv, -gv, -gp])
+        self.stab_map = np.concatenate([[1.0, 1.0 / omega, -self.c_p0], -self.w_d])
+        zero = np.zeros((n, n))
+        self.traj_map = np.vstack(
+            [
+                np.hstack([self.Phic, self.Gc, self.Psic]),
+                np.hstack([self.Phiv, self.Gv, self.Psiv]),
+                np.hstack([np.zeros((n, 3)), self.Gp, zero]),
+            ]
+        )
 
     def gradient(
         self, s0: FloatArray, shift: FloatArray, vel_ref: FloatArray, zmp_ref: FloatArray
@@ -241,16 +257,20 @@ class AxisMpc:
         samples 1..N; ``tail``: the anticipative tail integral (m) of ``p_ref + d`` past the horizon.
         """
         s0 = np.asarray(state, float)
-        if not np.all(np.isfinite(s0)) or not np.all(np.isfinite(shift)):
+        state_shift = np.concatenate([s0, shift])
+        if not np.isfinite(state_shift).all():
             raise InvalidRequestError(f"{self.name} MPC: the state or the ZMP shift is not finite")
-        if np.any(zmp_lo > zmp_hi + 1e-12):
+        if (zmp_lo > zmp_hi + 1e-12).any():
             raise InfeasibleError(f"{self.name} MPC: the allowable ZMP region is empty")
         t = self.terms
-        g = t.gradient(s0, shift, vel_ref, zmp_ref)
-        b = np.array([t.stability_rhs(s0, shift, tail)])
-        self.qp.update(g=g, b=b, l=zmp_lo - s0[2], u=zmp_hi - s0[2])
+        g = t.grad_map @ np.concatenate([state_shift, vel_ref, zmp_ref])  # t.gradient(...)
+        b = np.array([t.stab_map @ state_shift - tail])  # t.stability_rhs(...)
+        p0 = float(s0[2])
+        self.qp.update(g=g, b=b, l=zmp_lo - p0, u=zmp_hi - p0)
         u, elapsed, iters = _solve(self.qp, f"{self.name} MPC")
-        return MpcSolution(u, *t.trajectory(s0, u, shift), elapsed, iters)
+        n = u.size
+        path = t.traj_map @ np.concatenate([s0, u, shift])  # t.trajectory(...)
+        return MpcSolution(u, path[:n], path[n : 2 * n], path[2 * n :] + p0, elapsed, iters)
 
 
 class WorldMpc:

@@ -17,6 +17,7 @@ in time, and says so; beyond that solution's horizon it raises InfeasibleError.
 
 from __future__ import annotations
 
+import bisect
 import copy
 import time
 from dataclasses import dataclass, field
@@ -27,7 +28,7 @@ from numpy.typing import NDArray
 from irf_gait_ros.config import Config
 from irf_gait_ros.errors import InfeasibleError, InvalidRequestError
 from irf_gait_ros.planning.footsteps import SUPPORT_NAMES, FootstepPlan, plan_footsteps
-from irf_gait_ros.planning.lip import centrifugal_shift, discretize
+from irf_gait_ros.planning.lip import discretize
 from irf_gait_ros.planning.models import MODELS, ModelSetup, PlanModel
 from irf_gait_ros.planning.mpc import Horizon, MpcSolution, tail_weights
 from irf_gait_ros.planning.request import WalkRequest
@@ -72,7 +73,8 @@ def make_model(name: str, config: Config, footsteps: FootstepPlan) -> PlanModel:
     dt = mpc.control_period_s
     horizon = Horizon.build(dt, mpc.horizon_sample_s, mpc.horizon_samples)
     tail = tail_weights(omega, horizon.length_s, dt, round(mpc.tail_duration_s / dt))
-    setup = ModelSetup(config, footsteps, omega, dt, horizon, tail, discretize(omega, dt))
+    tail_start = int(horizon.control_steps[-1])
+    setup = ModelSetup(config, footsteps, omega, dt, horizon, tail, discretize(omega, dt), tail_start)
     return MODELS[name](setup)
 
 
@@ -86,8 +88,7 @@ class TurningWalkPlanner:
         self.model = self.impl.name
         setup = self.impl.setup
         self.omega, self.dt, self.horizon = setup.omega, setup.dt, setup.horizon
-        self.tail_count = setup.tail_weights.size
-        self.tail_start = int(self.horizon.control_steps[-1])
+        self._sample_times = self.horizon.t.tolist()
         self.k = 0
         self.fallbacks = 0
         self.last_solution: tuple[int, list[MpcSolution]] | None = None  # (cycle, solutions)
@@ -157,11 +158,10 @@ class TurningWalkPlanner:
         return self.impl.predicted_com_world(self.last_solution[1])
 
     # ----- one cycle ---------------------------------------------------------------------------
-    def _horizon_indices(self) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    def _horizon_indices(self) -> tuple[NDArray[np.intp], int]:
+        """The timeline index of each horizon sample, and of now (where the tail is counted from)."""
         n = self.footsteps.support.size
-        idx = np.minimum(self.k + self.horizon.control_steps, n - 1)
-        tail = np.minimum(self.k + self.tail_start + np.arange(self.tail_count), n - 1)
-        return idx, tail
+        return np.minimum(self.k + self.horizon.control_steps, n - 1), min(self.k, n - 1)
 
     def feasible(self) -> str:
         """ "" when this cycle's QP has a solution from the current state, else the reason; the
@@ -181,10 +181,10 @@ class TurningWalkPlanner:
         first of each: catching up costs one solve, so a late cycle does not make the next one later.
         """
         start = time.perf_counter()
-        idx, tail = self._horizon_indices()
+        idx, now = self._horizon_indices()
         fallback = ""
         try:
-            solutions = self.impl.solve(idx, tail, *self._solve_state())
+            solutions = self.impl.solve(idx, now, *self._solve_state())
             self.last_solution = (self.k, solutions)
             solve_s = sum(s.solve_time_s for s in solutions)
         except InfeasibleError as exc:
@@ -206,7 +206,7 @@ class TurningWalkPlanner:
 
     def _input_after(self, solutions: list, elapsed_s: float) -> FloatArray:
         """The solution's ZMP rates for the moment ``elapsed_s`` after its start (s)."""
-        j = int(np.searchsorted(self.horizon.t, elapsed_s + 1e-12, side="right")) - 1
+        j = bisect.bisect_right(self._sample_times, elapsed_s + 1e-12) - 1
         if j >= self.horizon.h.size:
             raise InfeasibleError(f"the solution covers {self.horizon.t[-1]:.3f} s, not {elapsed_s:.3f} s")
         return self.impl.input_at(solutions, j)
@@ -218,7 +218,9 @@ class TurningWalkPlanner:
     def _output(self, solve_s: float, start: float, fallback: str) -> CycleOutput:
         path, fs = self.footsteps.path, self.footsteps
         v = self.impl.view()
-        dzmp = abs(float(centrifugal_shift(v.com_vel_irf[1], path.kappa(v.com_irf[1]), self.omega)))
+        _, _, alpha, kappa = path.frame_at(float(v.com_irf[1]))
+        speed = float(v.com_vel_irf[1])
+        dzmp = abs(speed * speed * kappa) / (self.omega * self.omega)  # |Eq 7|, m
         k = min(self.k, fs.support.size - 1)
         return CycleOutput(
             t=self.t,
@@ -228,7 +230,7 @@ class TurningWalkPlanner:
             com_irf=v.com_irf,
             com_vel_irf=v.com_vel_irf,
             zmp_irf=v.zmp_irf,
-            alpha=float(path.heading(v.com_irf[1])),
+            alpha=alpha,
             dzmp=dzmp,
             support=int(fs.support[k]),
             solve_s=solve_s,

@@ -293,8 +293,8 @@ class WalkSession:
         planner = self.planner
         out = planner.cycle(periods)
         fs = planner.footsteps
-        soles = {side: fs.foot_state(side, out.t) for side in ("left", "right")}
-        self.steps_done = sum(1 for sw in fs.swings if sw.t_end <= out.t + 1e-9) - self._steps_before
+        soles = {side: fs.foot_at(side, planner.k) for side in ("left", "right")}
+        self.steps_done = fs.swings_ended(out.t) - self._steps_before
         message = out.fallback and f"MPC fallback to the previous solution: {out.fallback}"
         if planner.done:
             self._finish(fs)

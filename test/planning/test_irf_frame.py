@@ -71,3 +71,19 @@ def test_bad_segments_rejected() -> None:
         ReferencePath.build([0.0, 0.0], [1.0, 2.0])
     with pytest.raises(InvalidRequestError):
         ReferencePath.build([0.0], [float("nan")])
+
+
+@pytest.mark.parametrize("kappa", [*CURVATURES, 1e-12, -1 / 0.2])
+def test_scalar_maps_equal_the_vectorised_ones(kappa: float) -> None:
+    """frame_at / state_to_world (the control cycle's scalar path) are to_world, heading, kappa and
+    velocity_to_world, on every segment, across the segment starts and before the path."""
+    path = ReferencePath.build([0.0, 0.7, 1.9], [kappa, -0.5 * kappa, 0.0], origin=(0.4, -1.0), heading0=-2.0)
+    rng = np.random.default_rng(3)
+    for y in [-0.2, 0.0, 0.7, 0.7 + 1e-12, 1.9, *rng.uniform(-0.5, 6.0, 40)]:
+        x, xdot, ydot = rng.uniform(-0.2, 0.2), rng.uniform(-0.3, 0.3), rng.uniform(-1.0, 1.0)
+        px, py, alpha, k = path.frame_at(float(y))
+        assert np.allclose([px, py], path.to_world(0.0, y), atol=1e-12, rtol=0.0)
+        assert abs(alpha - float(path.heading(y))) < 1e-12 and k == float(path.kappa(y))
+        state = path.state_to_world(x, float(y), xdot, ydot)
+        assert np.allclose(state[:2], path.to_world(x, y), atol=1e-12, rtol=0.0)
+        assert np.allclose(state[2:4], path.velocity_to_world(x, y, xdot, ydot), atol=1e-12, rtol=0.0)

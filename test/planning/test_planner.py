@@ -190,3 +190,28 @@ def test_a_cycle_over_missed_periods_solves_once_and_stays_on_the_plan() -> None
     assert len(solves) == 1 and caught_up.k == one_by_one.k == 305
     (com_a, vel_a), (com_b, vel_b) = one_by_one.com_world(), caught_up.com_world()
     assert np.linalg.norm(com_a - com_b) < 1e-3 and np.linalg.norm(vel_a - vel_b) < 0.01
+
+
+@pytest.mark.parametrize("model", ["irf", "world"])
+@pytest.mark.parametrize("radius", [0.67, math.inf])
+def test_the_tail_integrals_of_a_walk_are_the_per_cycle_sums(model: str, radius: float) -> None:
+    """Eq 14's tail, made for every cycle at once (FFT), equals its 1,000-term sum of each cycle,
+    past the end of the timeline too (its last value held)."""
+    planner = TurningWalkPlanner(CONFIG, _request(model=model, radius_m=radius, steps=4))
+    impl, fs = planner.impl, planner.footsteps
+    values = fs.zmp_ref + impl.momentum.irf
+    fast = impl.tail_integrals(values)
+    n, w, start = values.shape[0], impl.setup.tail_weights, impl.setup.tail_start
+    for k in [0, 1, 377, n // 2, n - start - w.size, n - 300, n - 1]:
+        idx = np.minimum(k + start + np.arange(w.size), n - 1)
+        assert np.allclose(fast[k], w @ values[idx], atol=1e-12, rtol=0.0)
+
+
+def test_the_feet_at_each_cycle_are_foot_state() -> None:
+    """The control cycle's foot lookup (foot_at, from the whole walk's trajectory) is foot_state at
+    that cycle's time, in swing and in stance, and after the walk."""
+    fs = TurningWalkPlanner(CONFIG, _request(steps=5)).footsteps
+    for k in range(0, fs.support.size, 7):
+        for side in ("left", "right"):
+            (p, yaw), (p_ref, yaw_ref) = fs.foot_at(side, k), fs.foot_state(side, k * fs.dt)
+            assert np.allclose(p, p_ref, atol=1e-12, rtol=0.0) and abs(yaw - yaw_ref) < 1e-12
