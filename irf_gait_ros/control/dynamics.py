@@ -82,14 +82,26 @@ def reference_wrenches(
     sole_half_size_m: tuple[float, float],
 ) -> dict[str, FloatArray]:
     """Step 1 of the module docstring: each foot's share of ``m (g + cddot)``, at its point nearest p."""
-    total = mass_kg * np.array([com_acc[0], com_acc[1], gravity_mps2])
+    ax, ay = np.asarray(com_acc, float)[:2].tolist()
     points = sole_points(zmp, soles, shares, sole_half_size_m)
     out = {}
     for side, (centre, _) in soles.items():
-        arm = np.array([*points[side], -centre[2]])  # from the sole centre to the point on the ground
-        force = shares[side] * total
-        out[side] = np.concatenate([force, pin.skew(arm) @ force])  # arm x force; np.cross is slow here
+        # from the sole centre to the point on the ground; the moment is arm x force
+        (rx, ry), rz = points[side].tolist(), -float(centre[2])
+        share = shares[side] * mass_kg
+        fx, fy, fz = share * ax, share * ay, share * gravity_mps2
+        out[side] = np.array([fx, fy, fz, ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx])
     return out
+
+
+def solve_base_transpose(jacobian: FloatArray, wrench: FloatArray) -> FloatArray:
+    """``x`` with ``J_b^T x = wrench`` for a sole Jacobian ``J`` (world-aligned, Pinocchio's
+    free-flyer first): ``J_b = [[R, C], [0, R]]`` (``R`` the base rotation, ``C = -[r]x R`` with ``r``
+    from the base to the sole), whose inverse transpose is ``[[R, 0], [C, R]]`` (``C^T R`` is skew
+    and cancels). Closed form of the 6x6 solve, which the control cycle makes three times."""
+    rotation, coupling = jacobian[:3, :3], jacobian[:3, 3:6]
+    force, moment = wrench[:3], wrench[3:6]
+    return np.concatenate([rotation @ force, rotation @ moment + coupling @ force])
 
 
 class InverseDynamics:
@@ -112,18 +124,19 @@ class InverseDynamics:
         }
         self.leg_v = {side: self.v_index[cols] for side, cols in self.leg_columns.items()}
         self._jac_q: FloatArray | None = None
+        self._jac_q_given: FloatArray | None = None  # the array last asked for (its copy above)
         self._jac: dict[str, FloatArray] = {}
 
     def _jacobians(self, q: FloatArray) -> dict[str, FloatArray]:
         """Sole Jacobians (world-aligned) at ``q``; the last ones are reused for the same ``q``."""
-        if self._jac_q is not None and np.array_equal(self._jac_q, q):
+        if self._jac_q is not None and (q is self._jac_q_given or np.array_equal(self._jac_q, q)):
             return self._jac
         pin.computeJointJacobians(self.model, self.data, q)
         pin.updateFramePlacements(self.model, self.data)
         world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         frames = self.sole_frames.items()
         self._jac = {s: pin.getFrameJacobian(self.model, self.data, f, world) for s, f in frames}
-        self._jac_q = np.array(q, copy=True)
+        self._jac_q, self._jac_q_given = np.array(q, copy=True), q
         return self._jac
 
     def feedforward(
@@ -135,7 +148,7 @@ class InverseDynamics:
         """
         tau = pin.rnea(self.model, self.data, q, v, a).copy()
         jac = self._jacobians(q)
-        loaded = [s for s in jac if np.any(reference[s] != 0.0)]
+        loaded = [s for s in jac if reference[s].any()]
         wrenches = {s: np.zeros(6) for s in jac}
         residual = float(np.linalg.norm(tau[:6]))
         if loaded:
@@ -144,8 +157,8 @@ class InverseDynamics:
             # The least change of w0 that supplies the base rows: B^T (B B^T)^-1 (r), the
             # minimum-norm solution (what lstsq gives, without its SVD).
             missing = tau[:6] - base_map @ w0
-            if len(loaded) == 1:
-                w = w0 + np.linalg.solve(base_map, missing)
+            if len(loaded) == 1:  # base_map = J_b^T of the stance sole
+                w = w0 + solve_base_transpose(jac[loaded[0]], missing)
             else:
                 w = w0 + base_map.T @ np.linalg.solve(base_map @ base_map.T, missing)
             for k, side in enumerate(loaded):
@@ -175,5 +188,5 @@ class InverseDynamics:
             share = shares.get(side, 0.0)
             if share > 0.0:
                 sole = jac[side]
-                tau[cols] = -share * (sole[:, self.leg_v[side]].T @ np.linalg.solve(sole[:, :6].T, wrench))
+                tau[cols] = -share * (sole[:, self.leg_v[side]].T @ solve_base_transpose(sole, wrench))
         return tau

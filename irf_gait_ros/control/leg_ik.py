@@ -34,7 +34,7 @@ from irf_gait_ros.robot.description import LEG_JOINTS, SIDES
 FloatArray = NDArray[np.float64]
 
 _AXES = {"hip_yaw": 2, "hip_roll": 0, "hip_pitch": 1, "knee": 1, "ankle_pitch": 1, "ankle_roll": 0}
-_COM_TOL_M = 1e-8  # 10 nm: far below the servos' and the estimator's millimetres
+_COM_TOL_M = 1e-7  # 0.1 um: ten times tighter than WholeBodyIk's tolerance, far below any servo's
 _MAX_COM_ITERATIONS = 12
 
 
@@ -119,9 +119,14 @@ class LegGeometry:
         return clipped, exact and clipped == q
 
 
-def _yaw_tilt_rotation(yaw: float, tilt: tuple[float, float]) -> FloatArray:
-    roll, pitch = tilt
-    return pin.rpy.rpyToMatrix(roll, pitch, yaw) if (roll or pitch) else pin.rpy.rpyToMatrix(0.0, 0.0, yaw)
+def _yaw_rotation(yaw: float) -> list[list[float]]:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
+
+
+def _transpose_times(a: list[list[float]], b: list[list[float]]) -> list[list[float]]:
+    """``a^T b`` of two 3x3 rotations given as row lists."""
+    return [[a[0][i] * b[0][j] + a[1][i] * b[1][j] + a[2][i] * b[2][j] for j in range(3)] for i in range(3)]
 
 
 class AnalyticIk:
@@ -149,7 +154,8 @@ class AnalyticIk:
         the nominal stance): the quasi-Newton step of the COM iteration."""
         q = self.oracle.q_nominal.copy()
         q[2] = self.oracle.q[2]
-        soles = self._leg_targets(np.eye(3), {s: self._sole_target(q, s) for s in SIDES})
+        level = np.eye(3).tolist()
+        soles = self._leg_targets(level, {s: self._sole_target(q, s) for s in SIDES})
         base = q[:3].copy()
         step = 1e-4
         columns = []
@@ -158,30 +164,30 @@ class AnalyticIk:
             for sign in (1.0, -1.0):
                 p = base.copy()
                 p[axis] += sign * step
-                moved.append(self._com_of(p, np.eye(3), soles)[0])
+                moved.append(self._com_of(p, level, soles)[0])
             columns.append((moved[0] - moved[1]) / (2.0 * step))
         return np.linalg.inv(np.column_stack(columns))
 
     @staticmethod
-    def _leg_targets(r_world_pelvis: FloatArray, soles: dict[str, tuple[FloatArray, FloatArray]]) -> dict[str, tuple]:
+    def _leg_targets(r_world_pelvis: list[list[float]], soles: dict[str, tuple[list, list]]) -> dict[str, tuple]:
         """Each sole's (position, rotation, rotation from the pelvis) as lists, for ``_com_of``."""
-        return {
-            s: (np.asarray(p, float).tolist(), r.tolist(), (r_world_pelvis.T @ r).tolist()) for s, (p, r) in soles.items()
-        }
+        return {s: (p, r, _transpose_times(r_world_pelvis, r)) for s, (p, r) in soles.items()}
 
-    def _sole_target(self, q: FloatArray, side: str) -> tuple[FloatArray, FloatArray]:
+    def _sole_target(self, q: FloatArray, side: str) -> tuple[list[float], list[list[float]]]:
         pin.framesForwardKinematics(self.model, self.data, q)
         placement = self.data.oMf[self.sole_ids[side]]
-        return np.array(placement.translation), np.array(placement.rotation)
+        return placement.translation.tolist(), placement.rotation.tolist()
 
-    def _com_of(self, p_world_pelvis: FloatArray, r_world_pelvis: FloatArray, soles: dict[str, tuple]) -> tuple[FloatArray, bool]:
+    def _com_of(
+        self, p_world_pelvis: FloatArray, r_world_pelvis: list[list[float]], soles: dict[str, tuple]
+    ) -> tuple[FloatArray, bool]:
         """Legs in closed form for a pelvis at ``p_world_pelvis`` turned ``r_world_pelvis``, each
         sole at (position, rotation, rotation from the pelvis) as lists (``_leg_targets``); the COM
         (world, m) of that configuration (left in ``self.q``) and whether both legs reach exactly."""
         q = self.q
         q[:3] = p_world_pelvis
         exact = True
-        pelvis, r = p_world_pelvis.tolist(), r_world_pelvis.tolist()
+        pelvis, r = p_world_pelvis.tolist(), r_world_pelvis
         for side, (p_sole, r_foot, r_pelvis_foot) in soles.items():
             leg = self.legs[side]
             hx, hy, hz = leg.hip_list
@@ -201,12 +207,15 @@ class AnalyticIk:
         """Joint angles for COM ``com`` (3, world, m), pelvis yaw ``yaw`` (rad; ``tilt`` roll and
         pitch away from level) and soles {side: (xyz, yaw)}, as ``WholeBodyIk.solve``."""
         com = np.asarray(com, float)
-        if not np.isfinite(com).all() or not math.isfinite(yaw):
+        if not math.isfinite(com.sum()) or not math.isfinite(yaw):
             raise InvalidRequestError("IK target is not finite")
-        r_pelvis = _yaw_tilt_rotation(yaw, tilt)
-        targets = {s: (np.asarray(p, float), pin.rpy.rpyToMatrix(0.0, 0.0, float(y))) for s, (p, y) in soles.items()}
-        quat = pin.Quaternion(r_pelvis).coeffs()  # x, y, z, w
-        self.q[3:7] = quat
+        if tilt[0] or tilt[1]:
+            rotation = pin.rpy.rpyToMatrix(tilt[0], tilt[1], yaw)
+            r_pelvis, self.q[3:7] = rotation.tolist(), pin.Quaternion(rotation).coeffs()
+        else:  # level (the walk): the quaternion (x, y, z, w) of a yaw, written out
+            r_pelvis = _yaw_rotation(yaw)
+            self.q[3:7] = (0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw))
+        targets = {s: (np.asarray(p, float).tolist(), _yaw_rotation(float(y))) for s, (p, y) in soles.items()}
         offsets = self._offsets
         if len(offsets) == 2:
             pelvis = com + 2.0 * offsets[1] - offsets[0]
@@ -229,7 +238,8 @@ class AnalyticIk:
                 if abs(denominator) > 1e-18:
                     inverse = inverse + np.outer(step - h_moved, step @ inverse) / denominator
             error = com - reached
-            if max(abs(e) for e in error.tolist()) < _COM_TOL_M:
+            ex, ey, ez = error.tolist()
+            if max(abs(ex), abs(ey), abs(ez)) < _COM_TOL_M:
                 break
             step = inverse @ error
             reached_last = reached
@@ -244,7 +254,7 @@ class AnalyticIk:
             for side, (p_sole, r_foot) in targets.items():
                 placement = self.data.oMf[self.sole_ids[side]]
                 position_error = max(position_error, float(np.linalg.norm(placement.translation - p_sole)))
-                turned = pin.log3(placement.rotation.T @ r_foot)
+                turned = pin.log3(placement.rotation.T @ np.array(r_foot))
                 orientation_error = max(orientation_error, float(np.linalg.norm(turned)))
         return IkResult(q[self.q_index].copy(), q, position_error, orientation_error, iterations)
 

@@ -7,6 +7,8 @@ a few mm short of the plan each step) is then neither a ZMP error nor a COM erro
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -55,15 +57,24 @@ def point_on_plan(
     is carried from the measured sole pose to the planned one, weighted by the sole's vertical force
     (N); None when no foot carries load.
     """
-    total, placed, turned = 0.0, np.zeros(2), np.zeros(2)
-    for side in SIDES:
+    total, px, py, vx, vy = 0.0, 0.0, 0.0, 0.0, 0.0
+    point_x, point_y = np.asarray(point, float)[:2].tolist()
+    vel_x, vel_y = np.asarray(velocity, float)[:2].tolist()
+    for side in SIDES:  # scalar arithmetic: the control cycle's hot path
         fz = float(sole_forces[side])
         if fz <= 0.0:
             continue
         planned, yaw = soles_planned[side]
         centre, rot = soles_measured[side]
-        rz = _rotation_2d(yaw - float(np.arctan2(rot[1, 0], rot[0, 0])))
-        placed += fz * (planned[:2] + rz @ (np.asarray(point)[:2] - centre[:2]))
-        turned += fz * (rz @ np.asarray(velocity)[:2])
+        turn = yaw - math.atan2(rot[1, 0], rot[0, 0])
+        c, s = math.cos(turn), math.sin(turn)
+        (ax, ay), (cx, cy) = planned[:2].tolist(), centre[:2].tolist()
+        dx, dy = point_x - cx, point_y - cy
+        px += fz * (ax + c * dx - s * dy)
+        py += fz * (ay + s * dx + c * dy)
+        vx += fz * (c * vel_x - s * vel_y)
+        vy += fz * (s * vel_x + c * vel_y)
         total += fz
-    return (placed / total, turned / total) if total > 0.0 else None
+    if total <= 0.0:
+        return None
+    return np.array([px / total, py / total]), np.array([vx / total, vy / total])

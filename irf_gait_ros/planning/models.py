@@ -87,6 +87,9 @@ class PlanModel(ABC):
         else:
             self.momentum = MomentumShift.none(setup.footsteps.support.size)
 
+        steps = setup.horizon.control_steps
+        self._interval_periods = np.diff(np.concatenate([[0], steps]))  # control periods per interval
+        self._per_period = (1.0 / self._interval_periods)[:, None]
         self._momentum_sums = {
             frame: np.concatenate([np.zeros((1, 2)), np.cumsum(values, axis=0)])
             for frame, values in (("irf", self.momentum.irf), ("world", self.momentum.world))
@@ -99,6 +102,9 @@ class PlanModel(ABC):
         to sample j; past the end of the timeline the last value holds."""
         sums, values = self._momentum_sums[frame], getattr(self.momentum, frame)
         ends = np.asarray(idx, np.intp)
+        steps = self.setup.horizon.control_steps
+        if ends[0] >= 1 and ends[-1] - ends[0] == steps[-1] - steps[0]:  # no sample clipped: the common case
+            return (sums[ends] - sums[ends - self._interval_periods]) * self._per_period
         starts = np.concatenate([[max(int(ends[0]) - 1, 0)], ends[:-1]])
         count = (ends - starts)[:, None]
         mean = (sums[ends] - sums[starts]) / np.maximum(count, 1)
@@ -295,8 +301,10 @@ class IrfModel(_IrfAxesModel):
             y, speed = forward_state[:2].tolist()
             return np.float64(-speed * speed * float(kappa(y)) / (omega * omega))  # Eq 7
         # Eq 7 along the horizon from the forward plan: speed and curvature at each interval start.
-        speed = np.concatenate([[forward_state[1]], forward.com_vel[:-1]])
-        where = np.concatenate([[forward_state[0]], forward.com[:-1]])
+        speed = np.concatenate([forward_state[1:2], forward.com_vel[:-1]])
+        if self.path.kappas.size == 1:  # one arc: one curvature (the common case, no look-up)
+            return speed * speed * (-float(self.path.kappas[0]) / (omega * omega))
+        where = np.concatenate([forward_state[:1], forward.com[:-1]])
         return centrifugal_shift(speed, kappa(where), omega)
 
     def tail_drift(self) -> FloatArray:

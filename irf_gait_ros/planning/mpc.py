@@ -29,6 +29,7 @@ reference ZMP of the known future footsteps and ``d`` the shift at the reference
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -240,6 +241,7 @@ class AxisMpc:
         self.qp = _make_qp(n, 1, n, eps_abs, max_iter)
         self.qp.init(t.H, np.zeros(n), t.coef[None, :], np.zeros(1), t.Gp, -np.ones(n), np.ones(n))
         _enable_warm_start(self.qp)
+        self._b = np.zeros(1)  # the stability row's right-hand side, rewritten each solve
 
     def solve(
         self,
@@ -257,18 +259,18 @@ class AxisMpc:
         samples 1..N; ``tail``: the anticipative tail integral (m) of ``p_ref + d`` past the horizon.
         """
         s0 = np.asarray(state, float)
-        state_shift = np.concatenate([s0, shift])
-        if not np.isfinite(state_shift).all():
+        stacked = np.concatenate([s0, shift, vel_ref, zmp_ref])
+        n = shift.size
+        if not math.isfinite(stacked[: 3 + n].sum()):
             raise InvalidRequestError(f"{self.name} MPC: the state or the ZMP shift is not finite")
-        if (zmp_lo > zmp_hi + 1e-12).any():
+        if (zmp_hi - zmp_lo).min() < -1e-12:
             raise InfeasibleError(f"{self.name} MPC: the allowable ZMP region is empty")
         t = self.terms
-        g = t.grad_map @ np.concatenate([state_shift, vel_ref, zmp_ref])  # t.gradient(...)
-        b = np.array([t.stab_map @ state_shift - tail])  # t.stability_rhs(...)
+        g = t.grad_map @ stacked  # t.gradient(...)
+        self._b[0] = t.stab_map @ stacked[: 3 + n] - tail  # t.stability_rhs(...)
         p0 = float(s0[2])
-        self.qp.update(g=g, b=b, l=zmp_lo - p0, u=zmp_hi - p0)
+        self.qp.update(None, g, None, self._b, None, zmp_lo - p0, zmp_hi - p0)
         u, elapsed, iters = _solve(self.qp, f"{self.name} MPC")
-        n = u.size
         path = t.traj_map @ np.concatenate([s0, u, shift])  # t.trajectory(...)
         return MpcSolution(u, path[:n], path[n : 2 * n], path[2 * n :] + p0, elapsed, iters)
 

@@ -75,8 +75,9 @@ class JointLimits:
     def clamp(self, command: JointCommand) -> JointCommand:
         """``command`` saturated at the limits: what a controller sends (its feedforward torque
         may ask for more than a motor has in a hard moment; the motor gives what it has)."""
+        # np.minimum/np.maximum: np.clip's Python wrapper costs more than the work, every cycle.
         return JointCommand(
-            np.clip(command.positions, self.lower, self.upper),
-            np.clip(command.velocities, -self.velocity, self.velocity),
-            np.clip(command.efforts, -self.effort, self.effort),
+            np.minimum(np.maximum(command.positions, self.lower), self.upper),
+            np.minimum(np.maximum(command.velocities, -self.velocity), self.velocity),
+            np.minimum(np.maximum(command.efforts, -self.effort), self.effort),
         )

@@ -100,3 +100,24 @@ def test_pelvis_torques_do_the_work_of_the_wrench_on_the_pelvis(setup) -> None:
         # Pinocchio's free-flyer velocity is the base frame's, at the base origin, in base axes.
         velocity, omega = base_rotation @ v[:3], base_rotation @ v[3:6]
         assert tau @ v[dyn.v_index] == pytest.approx(force @ velocity + moment @ omega, rel=1e-9)
+
+
+def test_the_base_rows_inverse_is_the_linear_solve(setup) -> None:
+    """solve_base_transpose (the closed form of J_b^-T) equals numpy's solve, at turned and tilted
+    base poses."""
+    from irf_gait_ros.control.dynamics import solve_base_transpose
+
+    ik, _, q0 = setup
+    model, data = ik.model, ik.model.createData()
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        q = q0.copy()
+        q[:3] += rng.normal(size=3) * 0.3
+        q[3:7] = pin.Quaternion(pin.rpy.rpyToMatrix(*rng.uniform(-0.4, 0.4, 2), rng.uniform(-3, 3))).coeffs()
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        for frame in ik.sole_ids.values():
+            jac = pin.getFrameJacobian(model, data, frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+            wrench = rng.normal(size=6) * 100.0
+            expected = np.linalg.solve(jac[:, :6].T, wrench)
+            assert np.allclose(solve_base_transpose(jac, wrench), expected, atol=1e-9, rtol=0.0)

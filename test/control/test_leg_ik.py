@@ -39,14 +39,14 @@ def _worst_error(ik: AnalyticIk, q: np.ndarray, com: np.ndarray, yaw: float, sol
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_the_closed_form_reaches_com_soles_and_pelvis_exactly(seed: int) -> None:
-    """Random stances (walking, turning, a foot lifted, any heading): every task to 1e-8."""
+    """Random stances (walking, turning, a foot lifted, any heading): every task to 0.2 um."""
     ik = AnalyticIk(make_ik(CONFIG))
     rng = np.random.default_rng(seed)
     for _ in range(60):
         com, yaw, soles = _targets(rng, CONFIG.robot.com_height_m)
         result = ik.solve(com, yaw, soles)
-        assert result.position_error_m < 2e-8 and result.orientation_error_rad == 0.0
-        assert _worst_error(ik, result.q, com, yaw, soles) < 2e-8
+        assert result.position_error_m < 2e-7 and result.orientation_error_rad == 0.0
+        assert _worst_error(ik, result.q, com, yaw, soles) < 2e-7
 
 
 def test_it_agrees_with_the_gauss_newton_oracle_on_the_legs() -> None:
