@@ -17,6 +17,8 @@ converged IK of the COM over the middle of the feet, with its static feedforward
 
 from __future__ import annotations
 
+import dataclasses
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -58,11 +60,26 @@ class Measurement:
 
 
 @dataclass(frozen=True)
+class CycleSplit:
+    """What one cycle cost, by part (s): the plan (MPC), the IK, the feedforward, the feedback."""
+
+    plan_s: float = 0.0
+    ik_s: float = 0.0
+    feedforward_s: float = 0.0
+    feedback_s: float = 0.0
+
+    @property
+    def total_s(self) -> float:
+        return self.plan_s + self.ik_s + self.feedforward_s + self.feedback_s
+
+
+@dataclass(frozen=True)
 class PreparedCycle:
     """A cycle planned and solved up to the feedback that needs the newest measurement."""
 
     planned: SessionCycle
     pending: PendingCommand | None  # None while standing (the standing command is held)
+    split: CycleSplit = CycleSplit()  # what preparing it cost (plan, IK, feedforward)
 
 
 @dataclass(frozen=True)
@@ -72,6 +89,7 @@ class ControlCycle:
     command: WholeBodyCommand
     planned: SessionCycle
     stabilizer: StabilizerOutput | None = None  # None while standing
+    split: CycleSplit = CycleSplit()  # what the cycle cost, by part
 
     @property
     def walking(self) -> bool:
@@ -146,13 +164,16 @@ class GaitController:
         robot's time moved on that many control periods since the last command (states were
         missed); the plan advances as many cycles on one MPC solve, and the IK is solved once,
         for the last: catching up costs what one cycle costs."""
+        start = time.perf_counter()
         if self.needs_state_before_planning and measurement is not None:
             self._feed_back(measurement)
         planned = self.session.cycle(periods)
         out = planned.output
         if out is None:
-            return PreparedCycle(planned, None)
-        pending = self.whole_body.prepare(
+            return PreparedCycle(planned, None, CycleSplit(plan_s=time.perf_counter() - start))
+        plan_s = time.perf_counter() - start
+        wb = self.whole_body
+        pending = wb.prepare(
             planned.com,
             out.zmp,
             planned.yaw,
@@ -161,14 +182,17 @@ class GaitController:
             out.com_vel,
             elapsed_s=periods * self.config.mpc.control_period_s,
         )
-        return PreparedCycle(planned, pending)
+        return PreparedCycle(planned, pending, CycleSplit(plan_s, wb.last_ik_s, wb.last_feedforward_s))
 
     def finish(self, prepared: PreparedCycle, measurement: Measurement | None = None) -> ControlCycle:
         """Add the feedback of the newest measurement (pelvis wrench) to a prepared cycle."""
+        start = time.perf_counter()
         if prepared.pending is None:
             self.stabilizer.reset()
             # The foot damping's ankle offsets of the walk fade out (foot_damping_leak_s).
-            return ControlCycle(self.whole_body.release(self.standing_command()), prepared.planned)
+            command = self.whole_body.release(self.standing_command())
+            split = dataclasses.replace(prepared.split, feedback_s=time.perf_counter() - start)
+            return ControlCycle(command, prepared.planned, None, split)
         m = measurement if measurement is not None else Measurement()
         planned, out = prepared.planned, prepared.planned.output
         placed = self._on_plan(m, planned)
@@ -184,7 +208,8 @@ class GaitController:
         damping = self.stabilizer.enabled and self.config.control.foot_damping_rad_per_nms > 0.0
         cop_errors = self._cop_errors(m, planned, stabilized) if damping else None
         command = self.whole_body.finish(prepared.pending, m.pelvis, m.com_velocity, force, cop_errors)
-        return ControlCycle(command, planned, stabilized)
+        split = dataclasses.replace(prepared.split, feedback_s=time.perf_counter() - start)
+        return ControlCycle(command, planned, stabilized, split)
 
     @staticmethod
     def _cop_errors(

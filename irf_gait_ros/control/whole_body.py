@@ -8,6 +8,7 @@ the stance legs' torques of a pelvis wrench (attitude from the IMU, COM velocity
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -79,6 +80,7 @@ class WholeBodyController:
         self._q_last: FloatArray | None = None
         self._v_last = np.zeros(self.ik.model.nv)
         self.limits = JointLimits.of(config)  # the description's: every command is saturated at them
+        self.last_ik_s = self.last_feedforward_s = 0.0  # the last prepare()'s IK and feedforward, s
 
     def stand(self, com: FloatArray, yaw: float, soles: SoleTargets) -> WholeBodyCommand:
         """A converged solve with the static feedforward (initial placement and standstills)."""
@@ -107,15 +109,19 @@ class WholeBodyController:
         (None in double support) and the planned COM velocity (2, m/s). ``elapsed_s`` is the time
         since the previous command (one control period unless periods were skipped), over which the
         IK's finite differences are taken."""
+        start = time.perf_counter()
         com = np.asarray(com, float)
         zmp = np.asarray(zmp, float)
         if self.analytic_ik is not None:
             result = self.analytic_ik.solve(com, yaw, soles)
         else:
             result = self.ik.solve(com, yaw, soles, max_iterations=self.ik_iterations)
+        solved = time.perf_counter()
         com_acc = self.config.robot.omega**2 * (com[:2] - zmp)  # Eq 5 (LIP, world), m/s^2: the reference
         velocity = np.zeros(2) if com_velocity is None else np.asarray(com_velocity, float)[:2]
-        return self._prepare(result, zmp, com_acc, soles, stance, yaw, velocity, elapsed_s or self.dt)
+        pending = self._prepare(result, zmp, com_acc, soles, stance, yaw, velocity, elapsed_s or self.dt)
+        self.last_ik_s, self.last_feedforward_s = solved - start, time.perf_counter() - solved
+        return pending
 
     def finish(
         self,

@@ -1,4 +1,7 @@
-"""`irf-gait bench`: the three planners on the same walk, in one process and one run."""
+"""`irf-gait bench`: the planners on the same walk, in one process and one run, and what the robot
+pays each cycle: the whole controller cycle (``GaitController.cycle``, everything the planner node
+computes per state) with its split (plan, IK, feedforward, feedback), the estimator per reading and
+the simulator's physics step, timed on the closed-loop walk of the simulated robot."""
 
 from __future__ import annotations
 
@@ -21,8 +24,71 @@ def _stats_ms(seconds: np.ndarray) -> dict[str, float]:
     return {"p50": float(np.percentile(ms, 50)), "p99": float(np.percentile(ms, 99)), "max": float(ms.max())}
 
 
-def run_bench(request: WalkRequest, config: Config) -> dict[str, Any]:
-    """Time every control cycle of the same walk for each model (MPC solve and the whole cycle)."""
+def _percentiles_ms(seconds: list[float]) -> dict[str, float]:
+    ms = np.asarray(seconds) * 1e3
+    return {"p50": float(np.percentile(ms, 50)), "p99": float(np.percentile(ms, 99))}
+
+
+def controller_bench(request: WalkRequest, config: Config) -> dict[str, Any]:
+    """The closed-loop walk of ``request`` on the simulated robot, in one process and in turn (the
+    estimator, ``GaitController.cycle`` and one physics step each control period), every part timed.
+
+    The robot stands (``sim.settle_s``), walks and comes to rest; the timings are over the walk's
+    cycles. A walk that falls is timed up to the fall and says so (``fell``)."""
+    from irf_gait_ros.control.gait_controller import GaitController
+    from irf_gait_ros.estimation.kinematic_inertial import KinematicInertialEstimator
+    from irf_gait_ros.tools.metrics import fall_reason
+    from irf_gait_ros.tools.sim_run import measurement_of_estimate
+    from sim_bridge.simulation import SimulatedRobot
+
+    sim = SimulatedRobot(config)
+    try:
+        controller, estimator = GaitController(config), KinematicInertialEstimator(config)
+        sample = sim.place_and_settle(controller.standing_command().joints)
+        controller.request(request, measurement_of_estimate(estimator.update(sample.sensors), sample.sensors.foot_wrenches))
+        parts: dict[str, list[float]] = {k: [] for k in ("cycle", "plan", "ik", "feedforward", "feedback")}
+        estimator_s, physics_s = [], []
+        fell = ""
+        gc.collect()
+        gc.disable()  # a collection inside a timed cycle measures Python, not the controller
+        try:
+            while controller.session.walking and not fell:
+                start = time.perf_counter()
+                estimate = estimator.update(sample.sensors)
+                estimated = time.perf_counter()
+                cycle = controller.cycle(measurement_of_estimate(estimate, sample.sensors.foot_wrenches))
+                done = time.perf_counter()
+                sim.start(cycle.command.joints)
+                sample = sim.wait()
+                physics_s.append(time.perf_counter() - done)
+                estimator_s.append(estimated - start)
+                split = cycle.split
+                for name, value in (
+                    ("cycle", done - estimated),
+                    ("plan", split.plan_s),
+                    ("ik", split.ik_s),
+                    ("feedforward", split.feedforward_s),
+                    ("feedback", split.feedback_s),
+                ):
+                    parts[name].append(value)
+                fell = fall_reason(float(sample.base_pos[2]), sample.pelvis.tilt_rad, config)
+        finally:
+            gc.enable()
+    finally:
+        sim.close()
+    return {
+        "controller_cycle_ms": _stats_ms(parts["cycle"]),
+        "controller_split_ms": {k: _percentiles_ms(parts[k]) for k in ("plan", "ik", "feedforward", "feedback")},
+        "estimator_ms": _percentiles_ms(estimator_s),
+        "physics_step_ms": _percentiles_ms(physics_s),
+        "closed_loop_cycles": len(parts["cycle"]),
+        "fell": fell,
+    }
+
+
+def run_bench(request: WalkRequest, config: Config, closed_loop: bool = True) -> dict[str, Any]:
+    """Time every control cycle of the same walk for each model (MPC solve and the whole cycle);
+    with ``closed_loop``, also the controller on the simulated robot (``controller_bench``)."""
     footsteps = plan_footsteps(request, config)
     data: dict[str, Any] = {}
     cycles = 0
@@ -41,6 +107,11 @@ def run_bench(request: WalkRequest, config: Config) -> dict[str, Any]:
             "cycle_ms": _stats_ms([r.cycle_s for r in rows]),
             "fallbacks": planner.fallbacks,
         }
+        if closed_loop:
+            robot = controller_bench(request.replace(model=model), config)
+            data["estimator_ms"] = robot.pop("estimator_ms")  # the same estimator for every model:
+            data["physics_step_ms"] = robot.pop("physics_step_ms")  # the last walk's figures
+            data[model].update(robot)
     data["cycles"] = cycles
     data["horizon_s"] = planner.horizon.length_s
     data["horizon_samples"] = config.mpc.horizon_samples

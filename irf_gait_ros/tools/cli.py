@@ -49,8 +49,14 @@ def build_parser() -> argparse.ArgumentParser:
     _add_gait_flags(sub.add_parser("plan", help="offline plan of a walk (no simulator, no ROS)"))
     paper = sub.add_parser("paper", help="the paper's four Sec. 5 cases, figures and table")
     paper.add_argument("--out", type=Path, required=True)
-    bench = sub.add_parser("bench", help="time the irf, lip and world planners on the same walk")
+    bench = sub.add_parser(
+        "bench", help="time the planners on one walk, and the controller cycle on the simulated robot"
+    )
     _add_gait_flags(bench)
+    bench.add_argument(
+        "--closed-loop", choices=("on", "off"), default="on",
+        help="also time the controller, the estimator and the physics on the simulated robot",
+    )  # fmt: skip
     soak = sub.add_parser("soak", help="a long walk through the planner session: memory over the steps")
     _add_gait_flags(soak)
     envelope = sub.add_parser(
@@ -244,14 +250,28 @@ def cmd_bench(args: argparse.Namespace) -> int:
     from irf_gait_ros.tools.bench import run_bench
 
     config = load_config()
-    data = run_bench(walk_request(args, config), config)
+    data = run_bench(walk_request(args, config), config, closed_loop=args.closed_loop == "on")
     path = _write_json(args.out, "bench.json", data)
     for model in MODEL_NAMES:
         m = data[model]
         print(
-            f"{model:5s} mpc solve p50 {m['mpc_solve_ms']['p50']:.3f} / "
+            f"{model:8s} mpc solve p50 {m['mpc_solve_ms']['p50']:.3f} / "
             f"p99 {m['mpc_solve_ms']['p99']:.3f} ms, "
-            f"cycle p50 {m['cycle_ms']['p50']:.3f} / p99 {m['cycle_ms']['p99']:.3f} ms"
+            f"plan cycle p50 {m['cycle_ms']['p50']:.3f} / p99 {m['cycle_ms']['p99']:.3f} ms"
+        )
+        if "controller_cycle_ms" in m:
+            c, split = m["controller_cycle_ms"], m["controller_split_ms"]
+            parts = ", ".join(f"{k} {v['p50']:.3f}/{v['p99']:.3f}" for k, v in split.items())
+            fell = f" (fell: {m['fell']})" if m["fell"] else ""
+            print(
+                f"{'':8s} controller cycle p50 {c['p50']:.3f} / p99 {c['p99']:.3f} / max {c['max']:.3f} ms "
+                f"({parts} ms p50/p99){fell}"
+            )
+    if "estimator_ms" in data:
+        e, p = data["estimator_ms"], data["physics_step_ms"]
+        print(
+            f"estimator {e['p50']:.3f} / {e['p99']:.3f} ms per reading, physics step {p['p50']:.3f} / "
+            f"{p['p99']:.3f} ms (p50/p99)"
         )
     print(f"{data['cycles']} cycles per model, horizon {data['horizon_s']:.3f} s; wrote {path}")
     return 0
