@@ -98,7 +98,10 @@ class ReferencePath:
         """Index of the segment that contains arc length ``y``."""
         if isinstance(y, float):  # the control loop's scalar calls: skip numpy's per-call overhead
             return np.intp(max(bisect.bisect_right(self.starts, y) - 1, 0))
-        return np.clip(np.searchsorted(self.starts, np.asarray(y, float), side="right") - 1, 0, None)
+        y = np.asarray(y, float)
+        if self.starts.size == 1:  # one arc (np.clip's wrapper costs more than this whole look-up)
+            return np.zeros(y.shape, np.intp)
+        return np.maximum(np.searchsorted(self.starts, y, side="right") - 1, 0)
 
     def kappa(self, y: ArrayLike) -> FloatArray:
         """Signed curvature (1/m) at arc length ``y``."""

@@ -349,27 +349,33 @@ class IrfFullModel(IrfModel):
         super().__init__(setup)
         # The last solution per axis (lateral, forward) at its samples 0..N: (c, cdot, p) columns.
         self._previous: tuple[FloatArray, FloatArray] | None = None
+        self._at_intervals: tuple[FloatArray, FloatArray] | None = None  # this cycle's, made once
+        # This cycle's interval starts on the last solve's clock are the same every cycle: the
+        # linear interpolation of the last solution there is a fixed gather and blend.
+        h = setup.horizon
+        starts = h.t[:-1] + setup.dt
+        below = np.clip(np.searchsorted(h.t, starts, side="right") - 1, 0, h.t.size - 2)
+        self._blend_index = below
+        self._blend = ((starts - h.t[below]) / (h.t[below + 1] - h.t[below]))[:, None]
 
     def remember(self, solutions: list[MpcSolution], state_irf: FloatArray) -> None:
         self._previous = tuple(
-            np.column_stack(
-                [np.concatenate([[state_irf[a, k]], v]) for k, v in enumerate((s.com, s.com_vel, s.zmp))]
-            )
-            for a, s in enumerate(solutions)
+            np.vstack([state_irf[a], np.stack([s.com, s.com_vel, s.zmp], axis=1)]) for a, s in enumerate(solutions)
         )
+        self._at_intervals = None
 
     def _previous_at_intervals(self, state_irf: FloatArray) -> tuple[FloatArray, FloatArray]:
         """The last solution's (c, cdot, p) of each axis at this cycle's interval starts (N, 3);
         on the first cycle, the state held."""
-        h = self.setup.horizon
+        if self._at_intervals is not None:
+            return self._at_intervals
+        n = self.setup.horizon.h.size
         if self._previous is None:
-            return np.tile(state_irf[0], (h.h.size, 1)), np.tile(state_irf[1], (h.h.size, 1))
-        starts = h.t[:-1] + self.setup.dt  # this cycle's interval starts, on the last solve's clock
-        lateral, forward = (
-            np.stack([np.interp(starts, h.t, axis[:, k]) for k in range(3)], axis=1)
-            for axis in self._previous
-        )
-        return lateral, forward
+            return np.tile(state_irf[0], (n, 1)), np.tile(state_irf[1], (n, 1))
+        i, w = self._blend_index, self._blend
+        lateral, forward = (axis[i] + w * (axis[i + 1] - axis[i]) for axis in self._previous)  # np.interp
+        self._at_intervals = (lateral, forward)
+        return self._at_intervals
 
     def _legs_in_irf(self, lateral: FloatArray, forward: FloatArray, legs_world: FloatArray) -> FloatArray:
         """The legs' shift (world, ``momentum.py``) as the IRF sees it at the pendulum's ZMP: the
@@ -382,7 +388,10 @@ class IrfFullModel(IrfModel):
         in arc length; straight, the shift is the IRF's as it is."""
         legs = np.asarray(legs_world, float)
         x_z, y_z = np.asarray(lateral[..., 2], float), np.asarray(forward[..., 2], float)
-        alpha, kappa = self.path.heading(y_z), self.path.kappa(y_z)
+        path = self.path
+        i = path.segment(y_z)
+        kappa = path.kappas[i]
+        alpha = path.seg_heading[i] + kappa * (y_z - path.starts[i])  # path.heading(y_z)
         d_r = legs[..., 0] * np.sin(alpha) - legs[..., 1] * np.cos(alpha)
         d_t = legs[..., 0] * np.cos(alpha) + legs[..., 1] * np.sin(alpha)
         curved = np.abs(kappa) > 1e-9
@@ -416,14 +425,7 @@ class IrfFullModel(IrfModel):
         self, state_irf: FloatArray, forward: MpcSolution, legs_irf: FloatArray, legs_world: FloatArray
     ) -> FloatArray:
         lateral, _ = self._previous_at_intervals(state_irf)
-        sy = state_irf[1]
-        rows = np.column_stack(
-            [
-                np.concatenate([[sy[0]], forward.com[:-1]]),
-                np.concatenate([[sy[1]], forward.com_vel[:-1]]),
-                np.concatenate([[sy[2]], forward.zmp[:-1]]),
-            ]
-        )
+        rows = np.vstack([state_irf[1], np.stack([forward.com[:-1], forward.com_vel[:-1], forward.zmp[:-1]], axis=1)])
         return self._shifts(lateral, rows, legs_irf, legs_world)[0]
 
     def forward_drift(
@@ -432,7 +434,27 @@ class IrfFullModel(IrfModel):
         return self._shifts(*self._previous_at_intervals(state_irf), legs_irf, legs_world)[1]
 
     def drift_now(self, state_irf: FloatArray, legs_irf: FloatArray, legs_world: FloatArray) -> FloatArray:
-        return np.array(self._shifts(state_irf[0], state_irf[1], legs_irf, legs_world), dtype=float)
+        """``_shifts`` of the state now, in scalar arithmetic (the same formulas, each cycle)."""
+        (x, xdot, x_p), (y, ydot, y_p) = state_irf.tolist()
+        lx, ly = np.asarray(legs_world, float).tolist()
+        _, _, alpha, kappa_z = self.path.frame_at(y_p)
+        ca, sa = math.cos(alpha), math.sin(alpha)
+        d_r, d_t = lx * sa - ly * ca, lx * ca + ly * sa
+        if abs(kappa_z) > 1e-9:  # _legs_in_irf
+            rho = 1.0 / kappa_z + x_p
+            sign = float((rho > 0.0) - (rho < 0.0))
+            dx = sign * math.hypot(rho + d_r, d_t) - rho
+            dy = math.atan2(sign * d_t, sign * (rho + d_r)) / kappa_z
+        else:
+            dx, dy = d_r, d_t
+        kappa = float(self.path.kappa(y))
+        x_z, y_z = x_p + dx, y_p + dy
+        radius = 1.0 + kappa * x
+        omega2 = self.setup.omega**2
+        d_x = -kappa * ydot * ydot * radius / omega2 - 0.5 * kappa * (1.0 + kappa * x_z) * (y - y_z) ** 2
+        d_y = 2.0 * kappa * xdot * ydot / (radius * omega2) + kappa * (x - x_z) * (y - y_z) / radius
+        carried_x, carried_y = np.asarray(legs_irf, float).tolist()
+        return np.array([d_x + dx - carried_x, d_y + dy - carried_y])
 
 
 class WorldModel(PlanModel):
