@@ -22,6 +22,11 @@ control:
   # the iterations below (its residuals stay below 1 mm, but it costs 0.2-0.3 ms a cycle). The
   # standing pose is always solved by Gauss-Newton to convergence.
   ik_solver: analytic
+  # Each command carries a preview of the plan's next commands (control/preview.py), at the MPC's
+  # horizon samples (40 ms apart) up to the first this far ahead: the hardware plays it while no
+  # newer command comes (a late or frozen controller), and holds its last point past its end. 0.12 s:
+  # three points ahead, beyond the 100 ms freeze the robot must survive (README, "Real time").
+  preview_horizon_s: 0.12
   # Gauss-Newton iterations per 4 ms cycle, warm-started from the last cycle's solution: the targets
   # move a few millimetres per cycle, so two leave residuals far below 1 mm and 0.01 rad (measured).
   ik_iterations_per_cycle: 2

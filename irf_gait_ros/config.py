@@ -221,7 +221,12 @@ class ControlConfig:
         metadata=_num(0.0, 1.0, "", "share of the measured COM state", read_only=True)
     )
     ik_solver: str = field(
-        metadata=_choice(("analytic", "gauss_newton"), "the control cycle's IK (legs in closed form, or iterated)")
+        metadata=_choice(
+            ("analytic", "gauss_newton"), "the control cycle's IK (legs in closed form, or iterated)"
+        )
+    )
+    preview_horizon_s: float = field(
+        metadata=_num(0.0, 1.0, "s", "how far each command's preview reaches (0: none)", read_only=True)
     )
     ik_iterations_per_cycle: int = field(
         metadata=_num(1, 100, "", "Gauss-Newton IK iterations per control cycle", read_only=True)
@@ -265,6 +270,31 @@ class EstimationConfig:
     )
     com_velocity_time_constant_s: float = field(
         metadata=_num(0.0, 1.0, "s", "low-pass of the kinematic COM velocity (0: none)", read_only=True)
+    )
+    ft_force_range_n: float = field(
+        metadata=_num(
+            1.0, 1e5, "N", "F/T force range (per axis): a reading past it is dropped", read_only=True
+        )
+    )
+    ft_moment_range_nm: float = field(
+        metadata=_num(0.1, 1e4, "N m", "F/T moment range (per axis): past it, dropped", read_only=True)
+    )
+    gyro_range_radps: float = field(
+        metadata=_num(0.1, 1e3, "rad/s", "gyro range (per axis): past it, dropped", read_only=True)
+    )
+    accel_range_mps2: float = field(
+        metadata=_num(1.0, 1e4, "m/s^2", "accelerometer range (per axis): past it, dropped", read_only=True)
+    )
+    encoder_margin_rad: float = field(
+        metadata=_num(0.0, 3.0, "rad", "an encoder past its joint's stop by more: dropped", read_only=True)
+    )
+    max_reading_gap_s: float = field(
+        metadata=_num(
+            0.004, 10.0, "s", "a reading stamped later after the last estimate: dropped", read_only=True
+        )
+    )
+    restart_after_cycles: int = field(
+        metadata=_num(2, 10000, "", "complete cycles in line off the robot's time: a restart", read_only=True)
     )
 
 

@@ -20,6 +20,14 @@ as in lock-step). The node spins under SCHED_FIFO at ``rt_priority``
 (``node_main``), above the estimator and the planner: on a machine shared with them it wakes on
 time.
 
+Each command may come with its preview (``joint_trajectory``, trajectory_msgs/JointTrajectory
+stamped as the command, whose first point it is): the plan's next commands, 40 ms apart. In real
+time, a step whose newest command is stale (made for an earlier step: the controller is late or
+frozen) plays that command's preview at the step's time instead, and holds its last point past its
+end, as ros2_control's joint_trajectory_controller plays a trajectory by its own clock;
+``/diagnostics`` counts the periods so played and the longest run of them. Lock-step never plays
+one: there every step has its command.
+
 A command is a joint-impedance command (sensor_msgs/JointState): per joint the target angle, velocity
 and feedforward torque, run by the simulated joint servos at every physics step. The bridge guards
 the robot as a hardware interface does (``robot/limits.py``): a command past a joint's position,
@@ -48,17 +56,19 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState
+from trajectory_msgs.msg import JointTrajectory
 
 from irf_gait_ros.config import default_config_dir
 from irf_gait_ros.errors import ConfigError
 from irf_gait_ros.robot.description import SIDES, actuated_joint_names, sole_frame
-from irf_gait_ros.robot.interface import JointCommand
+from irf_gait_ros.robot.interface import CommandPreview, JointCommand
 from irf_gait_ros.robot.limits import JointLimits
 from irf_gait_ros.ros.common import (
     RELIABLE,
     imu_of,
     imu_reading_msg,
     point,
+    preview_of,
     seconds_of,
     stamp_of,
     vector,
@@ -121,6 +131,14 @@ class BridgeNode(Node):
         self.pub_true_com = self.create_publisher(ComState, "ground_truth/com_state", RELIABLE)
         self.pub_true_pelvis = self.create_publisher(Odometry, "ground_truth/pelvis", RELIABLE)
         self.create_subscription(JointState, "joint_commands", self.on_command, RELIABLE)
+        self.create_subscription(JointTrajectory, "joint_trajectory", self.on_trajectory, RELIABLE)
+        # The newest command's preview (real time): its start stamp (that of its command) and its
+        # points, each within the joints' limits; periods played from one, and the longest run.
+        self.preview: tuple[float, CommandPreview] | None = None
+        self.refused_previews = 0
+        self.preview_periods = 0
+        self.preview_run = 0
+        self.preview_longest = 0
         self.steps = 0
         self.wall_start = time.perf_counter()
         self.sample: SimSample | None = None  # none until placed by the first command
@@ -178,6 +196,36 @@ class BridgeNode(Node):
         elif self.mode == "lockstep":
             self.step_once()
 
+    def on_trajectory(self, msg: JointTrajectory) -> None:
+        """The preview of a command (``joint_trajectory``, stamped as the command it begins with):
+        kept, in real time, to play while no newer command comes. Refused whole (and the older one
+        kept) when malformed or a point is past a limit by more than the tolerance, as a command."""
+        parsed = preview_of(msg, self.names)
+        if not isinstance(parsed, str):
+            start_s, preview = parsed
+            guarded = [self.limits.guard(c) for c in preview.commands]
+            refusal = next((reason for c, reason in guarded if c is None), "")
+            if not refusal:
+                commands = tuple(c for c, _ in guarded)
+                self.preview = (start_s, CommandPreview(preview.times_s, commands))
+                return
+            parsed = f"a point: {refusal}"
+        self.get_logger().warn(f"joint_trajectory refused: {parsed}", throttle_duration_sec=1.0)
+        self.refused_previews += 1
+
+    def _command_for(self, step_stamp_s: float | None) -> JointCommand | None:
+        """Real time: the command of the step ending at ``step_stamp_s`` taken from the newest
+        command's preview when that command is stale (made for an earlier step: a late or frozen
+        controller), as ros2_control's joint_trajectory_controller samples its trajectory by its
+        own clock; past the preview's end its last point is held. None: the held command applies."""
+        if self.mode != "realtime" or self.preview is None or None in (step_stamp_s, self.command_stamp_s):
+            return None
+        start_s, preview = self.preview
+        lag = step_stamp_s - self.command_stamp_s
+        if abs(start_s - self.command_stamp_s) > 1e-6 or lag < 0.5 * self.robot.dt:
+            return None  # the command is fresh, or the preview is not its own
+        return preview.command_at(lag)
+
     def _refusal(self, msg: JointState) -> str:
         """Take ``msg`` as the held command, clamped into the joints' limits (``robot/limits.py``),
         or return why it is refused: lengths that differ, an unknown joint, a value that is not
@@ -213,7 +261,15 @@ class BridgeNode(Node):
         if self.last_step_wall is not None:
             self.periods.add(start - self.last_step_wall)
         self.last_step_wall = start
-        self._apply()
+        played = self._command_for(self.tick_ros_s)
+        if played is None:
+            self._apply()
+            self.preview_run = 0
+        else:
+            self.robot.command_arrays(played.positions, played.velocities, played.efforts)
+            self.preview_periods += 1
+            self.preview_run += 1
+            self.preview_longest = max(self.preview_longest, self.preview_run)
         self.sample = self.robot.advance()
         self.steps += 1
         step_stamp_s = self._stamp_s(self.sample)
@@ -274,6 +330,9 @@ class BridgeNode(Node):
             "periods within 0.5 ms [%]": 100 * on_time,
             "missed deadlines": self.missed_deadlines,
             "refused joint_commands": self.refused,
+            "refused joint_trajectory": self.refused_previews,
+            "periods played from a preview": self.preview_periods,
+            "longest preview run [periods]": self.preview_longest,
             "realtime factor": self.realtime_factor,
         }
         late = self.mode == "realtime" and on_time == on_time and on_time < 0.99

@@ -182,7 +182,9 @@ class InverseDynamics:
         jac = self._jacobians(q)
         x, y, z, w = q[3:7].tolist()
         rotation = pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
-        wrench = np.concatenate([np.asarray(force, float), np.asarray(moment, float)]).reshape(2, 3) @ rotation
+        wrench = (
+            np.concatenate([np.asarray(force, float), np.asarray(moment, float)]).reshape(2, 3) @ rotation
+        )
         wrench = wrench.reshape(6)  # [force, moment] in the base frame
         for side, cols in self.leg_columns.items():
             share = shares.get(side, 0.0)

@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 
 from irf_gait_ros.config import Config
 from irf_gait_ros.control.on_plan import point_on_plan
+from irf_gait_ros.control.preview import PreviewMaker
 from irf_gait_ros.control.stabilizer import DcmStabilizer, StabilizerOutput, dcm
 from irf_gait_ros.control.whole_body import PendingCommand, WholeBodyCommand, WholeBodyController
 from irf_gait_ros.errors import ConfigError
@@ -34,7 +35,7 @@ from irf_gait_ros.planning.planner import CycleOutput
 from irf_gait_ros.planning.request import WalkRequest
 from irf_gait_ros.planning.session import WALKING, SessionCycle, WalkSession
 from irf_gait_ros.robot.description import SIDES
-from irf_gait_ros.robot.interface import PelvisState
+from irf_gait_ros.robot.interface import CommandPreview, PelvisState
 
 FloatArray = NDArray[np.float64]
 # A walk starts from the measured pose when the robot stands measurably away from the plan's: more
@@ -124,6 +125,7 @@ class GaitController:
         self.com_feedback_gain = config.control.com_feedback_gain
         self.stabilizer = DcmStabilizer(config)
         self._standing: tuple[tuple, WholeBodyCommand] | None = None
+        self.previews = PreviewMaker(config, self.whole_body)
 
     @property
     def needs_state_before_planning(self) -> bool:
@@ -141,6 +143,7 @@ class GaitController:
             turned = abs(float(np.angle(np.exp(1j * (heading - standing.yaw)))))
             if moved > REANCHOR_M or turned > REANCHOR_RAD:
                 self.session.anchor(origin, heading)
+                self.previews.restart()
                 # The whole-body controller's IK and its finite differences start over in the new
                 # frame (a warm start 3 cm away would read as a 7 m/s jump of the base).
                 self.standing_command()
@@ -244,6 +247,12 @@ class GaitController:
         """One whole cycle, for callers that have the measurement before planning (the nodes);
         ``periods``: control periods since the last command (``prepare``)."""
         return self.finish(self.prepare(measurement, periods), measurement)
+
+    def preview(self, cycle: ControlCycle) -> CommandPreview:
+        """The cycle's command and the plan's commands ahead (``control/preview.py``), for the
+        hardware to play while no newer command comes. Made after the command is sent: it is not
+        on the path from a state to its command."""
+        return self.previews.preview(self.session, cycle.command)
 
     def _feed_back(self, measurement: Measurement) -> None:
         """Start the MPC from the measured COM state placed on the planned footholds."""

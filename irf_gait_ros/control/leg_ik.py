@@ -73,7 +73,10 @@ class LegGeometry:
         self.hip_list = self.hip.tolist()
 
     def solve(
-        self, p_world_hip: list[float], p_world_sole: list[float], r_world_foot: list[list[float]],
+        self,
+        p_world_hip: list[float],
+        p_world_sole: list[float],
+        r_world_foot: list[list[float]],
         r_pelvis_foot: list[list[float]],
     ) -> tuple[list[float], bool]:
         """The six angles (rad; hip yaw, roll, pitch, knee, ankle pitch, roll) that put the sole at
@@ -87,9 +90,7 @@ class LegGeometry:
         f = r_world_foot
         sx, sy, sz = self.sole_list
         # hip minus ankle (world), the ankle being the sole centre minus R_foot @ sole offset
-        h = [
-            p_world_hip[i] - p_world_sole[i] + f[i][0] * sx + f[i][1] * sy + f[i][2] * sz for i in range(3)
-        ]
+        h = [p_world_hip[i] - p_world_sole[i] + f[i][0] * sx + f[i][1] * sy + f[i][2] * sz for i in range(3)]
         dx, dy, dz = (f[0][i] * h[0] + f[1][i] * h[1] + f[2][i] * h[2] for i in range(3))  # R_foot^T h
         cos_knee = (dx * dx + dy * dy + dz * dz - a * a - b * b) / (2.0 * a * b)
         exact = -1.0 <= cos_knee <= 1.0
@@ -169,7 +170,9 @@ class AnalyticIk:
         return np.linalg.inv(np.column_stack(columns))
 
     @staticmethod
-    def _leg_targets(r_world_pelvis: list[list[float]], soles: dict[str, tuple[list, list]]) -> dict[str, tuple]:
+    def _leg_targets(
+        r_world_pelvis: list[list[float]], soles: dict[str, tuple[list, list]]
+    ) -> dict[str, tuple]:
         """Each sole's (position, rotation, rotation from the pelvis) as lists, for ``_com_of``."""
         return {s: (p, r, _transpose_times(r_world_pelvis, r)) for s, (p, r) in soles.items()}
 

@@ -82,6 +82,11 @@ class WholeBodyController:
         self.limits = JointLimits.of(config)  # the description's: every command is saturated at them
         self.last_ik_s = self.last_feedforward_s = 0.0  # the last prepare()'s IK and feedforward, s
 
+    @property
+    def last_velocity(self) -> FloatArray:
+        """The last command's velocity of the whole configuration (Pinocchio's nv, rad/s)."""
+        return self._v_last
+
     def stand(self, com: FloatArray, yaw: float, soles: SoleTargets) -> WholeBodyCommand:
         """A converged solve with the static feedforward (initial placement and standstills)."""
         result = self.ik.solve(np.asarray(com, float), yaw, soles, max_iterations=100)

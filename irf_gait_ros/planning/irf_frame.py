@@ -142,7 +142,12 @@ class ReferencePath:
         h0 = float(self.seg_heading[i])
         c0, s0 = math.cos(h0), math.sin(h0)
         ox, oy = self.seg_origin[i]
-        return float(ox) + c0 * along - s0 * across, float(oy) + s0 * along + c0 * across, h0 + kappa * s, kappa
+        return (
+            float(ox) + c0 * along - s0 * across,
+            float(oy) + s0 * along + c0 * across,
+            h0 + kappa * s,
+            kappa,
+        )
 
     def state_to_world(
         self, x: float, y: float, xdot: float, ydot: float

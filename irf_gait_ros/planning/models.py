@@ -126,7 +126,9 @@ class PlanModel(ABC):
         return np.stack([fftconvolve(window[:, a], w[::-1], mode="valid")[:n] for a in range(v.shape[1])], 1)
 
     @abstractmethod
-    def solve(self, idx: NDArray[np.intp], k: int, state_irf: FloatArray, state_world: FloatArray) -> list[MpcSolution]:
+    def solve(
+        self, idx: NDArray[np.intp], k: int, state_irf: FloatArray, state_world: FloatArray
+    ) -> list[MpcSolution]:
         """The QP(s) over the horizon from the given state; ``idx`` the timeline index of each
         horizon sample, ``k`` that of now (the anticipative tail starts ``tail_start`` later)."""
 
@@ -149,6 +151,14 @@ class PlanModel(ABC):
     @abstractmethod
     def predicted_com_world(self, solutions: list[MpcSolution]) -> FloatArray:
         """The COM the solution predicts at the horizon samples, world (N, 2), m."""
+
+    @abstractmethod
+    def predicted_world(
+        self, solutions: list[MpcSolution], samples: int
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """The solution's COM, COM velocity and ZMP at its first ``samples`` horizon samples (world,
+        (samples, 2) each; m, m/s, m) and the COM heading there (rad): the plan ahead, for the
+        command preview."""
 
     def com_world(self) -> tuple[FloatArray, FloatArray]:
         """The model's own COM position and velocity (world, m and m/s)."""
@@ -209,7 +219,9 @@ class _IrfAxesModel(PlanModel):
             self._tail_values = self.tail_integrals(np.stack([lateral, fs.zmp_ref[:, 1] + legs[:, 1]], 1))
         return self._tail_values
 
-    def solve(self, idx: NDArray[np.intp], k: int, state_irf: FloatArray, state_world: FloatArray) -> list[MpcSolution]:
+    def solve(
+        self, idx: NDArray[np.intp], k: int, state_irf: FloatArray, state_world: FloatArray
+    ) -> list[MpcSolution]:
         fs, (lateral, forward), tail = self.footsteps, self.axes, self._tails()[k]
         sy = state_irf[1]
         over = self.momentum_over(idx, "irf")
@@ -271,6 +283,14 @@ class _IrfAxesModel(PlanModel):
     def predicted_com_world(self, solutions: list[MpcSolution]) -> FloatArray:
         lateral, forward = solutions
         return self.path.to_world(lateral.com, forward.com)
+
+    def predicted_world(
+        self, solutions: list[MpcSolution], samples: int
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        (lateral, forward), path, n = solutions, self.path, samples
+        x, y = lateral.com[:n], forward.com[:n]
+        velocity = path.velocity_to_world(x, y, lateral.com_vel[:n], forward.com_vel[:n])
+        return path.to_world(x, y), velocity, path.to_world(lateral.zmp[:n], forward.zmp[:n]), path.heading(y)
 
 
 class LipModel(_IrfAxesModel):
@@ -360,7 +380,8 @@ class IrfFullModel(IrfModel):
 
     def remember(self, solutions: list[MpcSolution], state_irf: FloatArray) -> None:
         self._previous = tuple(
-            np.vstack([state_irf[a], np.stack([s.com, s.com_vel, s.zmp], axis=1)]) for a, s in enumerate(solutions)
+            np.vstack([state_irf[a], np.stack([s.com, s.com_vel, s.zmp], axis=1)])
+            for a, s in enumerate(solutions)
         )
         self._at_intervals = None
 
@@ -425,7 +446,9 @@ class IrfFullModel(IrfModel):
         self, state_irf: FloatArray, forward: MpcSolution, legs_irf: FloatArray, legs_world: FloatArray
     ) -> FloatArray:
         lateral, _ = self._previous_at_intervals(state_irf)
-        rows = np.vstack([state_irf[1], np.stack([forward.com[:-1], forward.com_vel[:-1], forward.zmp[:-1]], axis=1)])
+        rows = np.vstack(
+            [state_irf[1], np.stack([forward.com[:-1], forward.com_vel[:-1], forward.zmp[:-1]], axis=1)]
+        )
         return self._shifts(lateral, rows, legs_irf, legs_world)[0]
 
     def forward_drift(
@@ -503,7 +526,9 @@ class WorldModel(PlanModel):
         heading = fs.path.heading(arc)
         self.vel_ref_world = fs.vel_ref[:, 1, None] * np.stack([np.cos(heading), np.sin(heading)], axis=1)
 
-    def solve(self, idx: NDArray[np.intp], k: int, state_irf: FloatArray, state_world: FloatArray) -> list[MpcSolution]:
+    def solve(
+        self, idx: NDArray[np.intp], k: int, state_irf: FloatArray, state_world: FloatArray
+    ) -> list[MpcSolution]:
         if self._tail_values is None:
             self._tail_values = self.tail_integrals(self.zmp_ref_world + self.momentum.world)
         tail_value = self._tail_values[k]
@@ -545,6 +570,13 @@ class WorldModel(PlanModel):
 
     def predicted_com_world(self, solutions: list[MpcSolution]) -> FloatArray:
         return solutions[0].com
+
+    def predicted_world(
+        self, solutions: list[MpcSolution], samples: int
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        s, n = solutions[0], samples
+        along = self.path.to_irf(s.com[:n], np.full(s.com[:n].shape[0], self.state_irf[1, 0]))[:, 1]
+        return s.com[:n], s.com_vel[:n], s.zmp[:n], self.path.heading(along)
 
 
 MODELS: dict[str, type[PlanModel]] = {m.name: m for m in (IrfModel, IrfFullModel, LipModel, WorldModel)}

@@ -151,6 +151,22 @@ class TurningWalkPlanner:
         measured, self._measured = self._measured, None
         return self.impl.with_com(*measured)
 
+    def plan_ahead(
+        self, horizon_s: float
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, NDArray[np.intp]] | None:
+        """The last solution at its horizon samples after now, up to the first at least
+        ``horizon_s`` ahead: world COM, COM velocity, ZMP ((m, 2) each) and heading (m,)
+        (``PlanModel.predicted_world``), and each sample's timeline index; None before the first
+        solution."""
+        if self.last_solution is None:
+            return None
+        k0, solutions = self.last_solution
+        index = k0 + self.horizon.control_steps
+        reach = int(np.searchsorted(index, self.k + horizon_s / self.dt - 1e-9)) + 1
+        com, velocity, zmp, heading = self.impl.predicted_world(solutions, min(reach, index.size))
+        ahead = index[: com.shape[0]] > self.k
+        return com[ahead], velocity[ahead], zmp[ahead], heading[ahead], index[: com.shape[0]][ahead]
+
     def predicted_com_world(self) -> FloatArray:
         """The last solution's predicted COM at the horizon samples (world, (N, 2), m); empty before."""
         if self.last_solution is None:

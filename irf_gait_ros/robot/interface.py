@@ -26,6 +26,40 @@ class JointCommand:
 
 
 @dataclass(frozen=True)
+class CommandPreview:
+    """The plan's next joint commands, stamped: what the hardware plays by its own clock while no
+    newer command comes (ros2_control's joint_trajectory_controller does so with its trajectory).
+
+    ``times_s`` (increasing, s, the robot's clock) of each command; the first is the cycle's own
+    command, the others its plan ahead (feedforward only: no measurement reaches them)."""
+
+    times_s: tuple[float, ...]
+    commands: tuple[JointCommand, ...]
+
+    @property
+    def horizon_s(self) -> float:
+        """How far the preview reaches past its first command (s)."""
+        return self.times_s[-1] - self.times_s[0]
+
+    def command_at(self, t_s: float) -> JointCommand:
+        """The command of time ``t_s``: linear between the points (positions, velocities and
+        efforts alike), the first before the first point, the last held past the end."""
+        times = self.times_s
+        if t_s <= times[0]:
+            return self.commands[0]
+        for i in range(1, len(times)):
+            if t_s <= times[i]:
+                w = (t_s - times[i - 1]) / (times[i] - times[i - 1])
+                a, b = self.commands[i - 1], self.commands[i]
+                return JointCommand(
+                    a.positions + w * (b.positions - a.positions),
+                    a.velocities + w * (b.velocities - a.velocities),
+                    a.efforts + w * (b.efforts - a.efforts),
+                )
+        return self.commands[-1]
+
+
+@dataclass(frozen=True)
 class PelvisState:
     """What the pelvis IMU gives: orientation and angular velocity (world axes)."""
 

@@ -6,13 +6,14 @@ import math
 
 import numpy as np
 import pinocchio as pin
-from builtin_interfaces.msg import Time
+from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import Point, Pose, Quaternion, Vector3, Wrench
 from numpy.typing import NDArray
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 from sensor_msgs.msg import Imu
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from irf_gait_ros.robot.interface import ImuReading, PelvisState
+from irf_gait_ros.robot.interface import CommandPreview, ImuReading, JointCommand, PelvisState
 
 FloatArray = NDArray[np.float64]
 
@@ -123,3 +124,50 @@ def pelvis_of(orientation: Quaternion, angular_velocity_pelvis: Vector3) -> Pelv
         return None
     rotation = pin.Quaternion(q.w, q.x, q.y, q.z).normalized().toRotationMatrix()
     return PelvisState(rotation, rotation @ np.array(values[4:]))
+
+
+def trajectory_msg(names: list[str], preview: CommandPreview, stamp: Time) -> JointTrajectory:
+    """A command preview as trajectory_msgs/JointTrajectory: the header stamps its first point
+    (the cycle's command), each point's ``time_from_start`` its offset from it."""
+    msg = JointTrajectory(joint_names=list(names))
+    msg.header.stamp = stamp
+    for t, command in zip(preview.times_s, preview.commands, strict=True):
+        nanoseconds = round(t * 1e9)
+        msg.points.append(
+            JointTrajectoryPoint(
+                positions=command.positions.tolist(),
+                velocities=command.velocities.tolist(),
+                effort=command.efforts.tolist(),
+                time_from_start=Duration(
+                    sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000
+                ),
+            )
+        )
+    return msg
+
+
+def preview_of(msg: JointTrajectory, names: list[str]) -> tuple[float, CommandPreview] | str:
+    """The preview in ``msg`` with the joints in ``names`` order and its start stamp (s), or why it
+    cannot be one: a joint missing or unknown, points of the wrong length, times not increasing."""
+    if sorted(msg.joint_names) != sorted(names) or len(set(msg.joint_names)) != len(names):
+        return "joint_trajectory must name each joint once"
+    if not msg.points:
+        return "joint_trajectory has no point"
+    order = [msg.joint_names.index(n) for n in names]
+    n = len(names)
+    times, commands = [], []
+    for point_msg in msg.points:
+        if len(point_msg.positions) != n or len(point_msg.velocities) != n or len(point_msg.effort) != n:
+            return "each point needs positions, velocities and efforts for every joint"
+        t = point_msg.time_from_start.sec + point_msg.time_from_start.nanosec * 1e-9
+        if times and t <= times[-1]:
+            return "point times must increase"
+        times.append(t)
+        commands.append(
+            JointCommand(
+                np.asarray(point_msg.positions, float)[order],
+                np.asarray(point_msg.velocities, float)[order],
+                np.asarray(point_msg.effort, float)[order],
+            )
+        )
+    return seconds_of(msg.header.stamp), CommandPreview(tuple(times), tuple(commands))

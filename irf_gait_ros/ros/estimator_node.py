@@ -7,8 +7,13 @@ the sole poses and contact weights it stands on) and ``odom`` (the pelvis, nav_m
 reading sent again with the same stamp (the simulator re-sends its state while it waits in
 lock-step) is answered with the same estimate, not estimated twice. Readings are gathered by stamp,
 so a cycle whose readings arrive interleaved with the next one's (a loaded machine) is not lost. It
-never reads the simulator's truth (evaluation only). Its health goes to ``/diagnostics`` once a
-second: estimates made, readings refused (not finite), the readings' period, the feet in contact.
+never reads the simulator's truth (evaluation only).
+
+Every reading passes ``estimation.ReadingGuard`` first: one that is not finite, past its sensor's
+range, malformed, or stamped out of order or far from the robot's time is dropped and counted, and
+the estimate goes on with the good ones (a cycle missing a reading is skipped; the planner advances
+by the next state's stamp). Its health goes to ``/diagnostics`` once a second: estimates made,
+readings dropped by reason, the readings' period, the feet in contact.
 """
 
 from __future__ import annotations
@@ -22,14 +27,15 @@ from irf_gait_msgs.msg import ComState
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.qos import QoSProfile, QoSReliabilityPolicy
 from sensor_msgs.msg import Imu, JointState
 
 from irf_gait_ros.config import default_config_dir
 from irf_gait_ros.estimation.kinematic_inertial import Estimate, KinematicInertialEstimator
+from irf_gait_ros.estimation.reading_guard import ON_TIME, REASONS, RESENT, ReadingGuard
 from irf_gait_ros.robot.description import SIDES, actuated_joint_names
 from irf_gait_ros.robot.interface import SensorReadings
 from irf_gait_ros.ros.common import (
-    NEWEST,
     RELIABLE,
     imu_reading_of,
     point,
@@ -52,6 +58,7 @@ from irf_gait_ros.ros.params import describe, node_config
 
 SECTIONS = ("robot", "mpc", "sim", "estimation")
 PENDING_STAMPS = 8  # incomplete cycles kept waiting for their last reading
+SENSOR_QUEUE = QoSProfile(depth=8, reliability=QoSReliabilityPolicy.RELIABLE)
 
 
 class EstimatorNode(Node):
@@ -64,7 +71,6 @@ class EstimatorNode(Node):
         self.frame_id = self.declare_parameter("frame_id", "world").value
         self.estimator = KinematicInertialEstimator(self.config)
         self.names = actuated_joint_names()
-        self.index = {name: i for i, name in enumerate(self.names)}
         self.pub_com = self.create_publisher(ComState, "com_state", RELIABLE)
         self.pub_odom = self.create_publisher(Odometry, "odom", RELIABLE)
         # Readings by stamp until the four of one stamp are in: under load the next cycle's joint
@@ -73,19 +79,24 @@ class EstimatorNode(Node):
         # The last estimate: its stamp, the estimate and its two messages (re-sent for a re-send).
         self.last: tuple[float, Estimate, tuple[Odometry, ComState]] | None = None
         self.estimates = 0
-        self.refused_readings = 0  # readings that were not finite
+        self.guard = ReadingGuard(self.config, self.names)
+        # Complete-or-not cycles stamped off the robot's time: a restarted robot's (ReadingGuard).
+        self.off_time: dict[float, dict[str, object]] = {}
         self.periods = TimingStats()  # between the stamps of two estimates
         self.last_estimate_wall = -float("inf")
         self.diagnostics = DiagnosticsPublisher(self)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(DIAGNOSTICS_PERIOD_S, self.publish_diagnostics, clock=steady)
-        # The newest reading of each (NEWEST): after a pause (the robot stack's process busy
-        # planning a walk) the estimate resumes from the robot's present, not from a backlog.
-        self.create_subscription(JointState, "joint_states", self.on_joints, NEWEST)
-        self.create_subscription(Imu, "imu", self.on_imu, NEWEST)
+        # A short queue of each (SENSOR_QUEUE readings): a burst of bad packets must not push a
+        # cycle's good reading out before it is read (with a queue of one, bursts of five cost the
+        # lock-step robot its handshake: com_state went silent past the planner's timeout). After a
+        # pause (the robot stack's process busy) the backlog is at most that many cycles, read in
+        # stamp order, and the planner takes the newest state.
+        self.create_subscription(JointState, "joint_states", self.on_joints, SENSOR_QUEUE)
+        self.create_subscription(Imu, "imu", self.on_imu, SENSOR_QUEUE)
         for side in SIDES:
             self.create_subscription(
-                WrenchStamped, f"foot_wrench/{side}", lambda msg, s=side: self.on_wrench(s, msg), NEWEST
+                WrenchStamped, f"foot_wrench/{side}", lambda msg, s=side: self.on_wrench(s, msg), SENSOR_QUEUE
             )
         self.get_logger().info(
             f"loaded configuration from {default_config_dir()}:\n" + describe(self.config, SECTIONS)
@@ -93,64 +104,72 @@ class EstimatorNode(Node):
 
     # ----- inputs -----------------------------------------------------------------------------
     def on_joints(self, msg: JointState) -> None:
-        n = len(self.names)
-        q, v, e = np.full(n, np.nan), np.zeros(n), np.zeros(n)
-        for k, name in enumerate(msg.name):
-            i = self.index.get(name)
-            if i is None:
-                continue
-            q[i] = msg.position[k] if k < len(msg.position) else np.nan
-            v[i] = msg.velocity[k] if k < len(msg.velocity) else 0.0
-            e[i] = msg.effort[k] if k < len(msg.effort) else 0.0
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v)) and np.all(np.isfinite(e))):
-            self.refused_readings += 1
-            self.get_logger().warn(
-                "joint_states: a joint is missing or not finite", throttle_duration_sec=1.0
-            )
+        joints = self.guard.joints(msg.name, msg.position, msg.velocity, msg.effort)
+        if isinstance(joints, str):
+            self._dropped("joint_states", joints)
             return
-        self._reading(msg.header.stamp, "joints", (q, v, e))
+        self._reading(msg.header.stamp, "joints", joints)
 
     def on_imu(self, msg: Imu) -> None:
         reading = imu_reading_of(msg)
-        if reading is None:
-            self.refused_readings += 1
-            self.get_logger().warn("imu: not finite or not set", throttle_duration_sec=1.0)
+        q = msg.orientation
+        reason = self.guard.imu((q.x, q.y, q.z, q.w), reading)
+        if reason:
+            self._dropped("imu", reason)
             return
         self._reading(msg.header.stamp, "imu", reading)
 
     def on_wrench(self, side: str, msg: WrenchStamped) -> None:
         values = wrench_array(msg.wrench)
-        if not np.all(np.isfinite(values)):
-            self.refused_readings += 1
-            self.get_logger().warn(f"foot_wrench/{side}: not finite", throttle_duration_sec=1.0)
+        reason = self.guard.wrench(values)
+        if reason:
+            self._dropped(f"foot_wrench/{side}", reason)
             return
         self._reading(msg.header.stamp, side, values)
+
+    def _dropped(self, topic: str, reason: str) -> None:
+        self.get_logger().warn(f"{topic}: a reading dropped ({reason})", throttle_duration_sec=1.0)
 
     # ----- one estimate per control cycle -----------------------------------------------------
     def _reading(self, header_stamp, kind: str, value: object) -> None:
         t = seconds_of(header_stamp)
-        if self.last is not None and self.last[0] == t:  # a re-send: the same estimate again
+        where = self.guard.time_of(t)
+        if where == RESENT:  # a re-send: the same estimate again
             self.publish(*self.last[2])
             return
-        self.pending.setdefault(t, {})[kind] = value
-        self.try_estimate(t, header_stamp)
-
-    def try_estimate(self, t: float, header_stamp) -> None:
-        """Estimate once all four readings of stamp ``t`` are in; older incomplete ones are dropped."""
-        readings = self.pending[t]
-        if len(readings) < 2 + len(SIDES):
-            if len(self.pending) > PENDING_STAMPS:
-                del self.pending[min(self.pending)]
+        if where == ON_TIME:
+            self.pending.setdefault(t, {})[kind] = value
+            self.try_estimate(t, header_stamp, self.pending)
             return
-        for stamp in [s for s in self.pending if s <= t]:
-            del self.pending[stamp]
-        if self.last is not None and t < self.last[0]:  # a restarted robot (or simulator)
-            self.get_logger().info(f"time went back ({self.last[0]:.3f} -> {t:.3f} s): new odometry")
-            self.estimator.reset()
+        self._dropped(kind, f"{where}: stamp {t:.3f} s, robot time {self.guard.robot_time_s:.3f} s")
+        # Kept aside: a run of whole cycles off the robot's time is a restarted robot.
+        self.off_time.setdefault(t, {})[kind] = value
+        if len(self.off_time[t]) == 2 + len(SIDES):
+            readings = self.off_time.pop(t)
+            self.off_time = {s: r for s, r in self.off_time.items() if s > t}
+            if self.guard.complete_off_time(t):
+                self.get_logger().info(f"a new robot time from {t:.3f} s: the estimate starts over")
+                self.pending, self.off_time = {t: readings}, {}
+                self.estimator.reset()
+                self.last = None
+                self.try_estimate(t, header_stamp, self.pending)
+        elif len(self.off_time) > PENDING_STAMPS:
+            del self.off_time[min(self.off_time)]
+
+    def try_estimate(self, t: float, header_stamp, pending: dict[float, dict[str, object]]) -> None:
+        """Estimate once all four readings of stamp ``t`` are in; older incomplete ones are dropped."""
+        readings = pending[t]
+        if len(readings) < 2 + len(SIDES):
+            if len(pending) > PENDING_STAMPS:
+                del pending[min(pending)]
+            return
+        for stamp in [s for s in pending if s <= t]:
+            del pending[stamp]
         q, v, e = readings["joints"]
         wrenches = {s: readings[s] for s in SIDES}
         imu = readings["imu"]
         estimate = self.estimator.update(SensorReadings(t, q, v, e, imu, wrenches))
+        self.guard.estimated(t)
         if self.last is not None:
             self.periods.add(t - self.last[0])
         self.estimates += 1
@@ -163,7 +182,8 @@ class EstimatorNode(Node):
         age = time.monotonic() - self.last_estimate_wall
         values: dict[str, object] = {
             "estimates": self.estimates,
-            "readings not finite": self.refused_readings,
+            "readings dropped": sum(self.guard.dropped.values()),
+            **{f"readings dropped: {reason}": self.guard.dropped[reason] for reason in REASONS},
             "last estimate age [s]": age,
         }
         values |= self.periods.figures("reading period")

@@ -51,6 +51,7 @@ from rclpy.node import Node
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import Marker, MarkerArray
 
 from irf_gait_ros.config import default_config_dir
@@ -69,6 +70,7 @@ from irf_gait_ros.ros.common import (
     seconds_of,
     sole_pose,
     stamp_of,
+    trajectory_msg,
     vector,
     wrench_array,
     yaw_quaternion,
@@ -125,6 +127,10 @@ class PlannerNode(Node):
         self.dt = self.config.mpc.control_period_s
         self.pub_setpoint = self.create_publisher(GaitSetpoint, "gait_setpoint", RELIABLE)
         self.pub_joints = self.create_publisher(JointState, "joint_commands", RELIABLE)
+        # Each command's preview (control/preview.py), for the hardware to play while no newer
+        # command comes: stamped as the command, which it begins with.
+        self.pub_trajectory = self.create_publisher(JointTrajectory, "joint_trajectory", RELIABLE)
+        self.preview_on = self.config.control.preview_horizon_s > 0.0
         self.pub_status = self.create_publisher(PlannerStatus, "planner_status", LATCHED)
         self.pub_path = self.create_publisher(Path, "planned_com_path", RELIABLE)
         self.pub_markers = self.create_publisher(MarkerArray, "footprints", RELIABLE)
@@ -461,6 +467,9 @@ class PlannerNode(Node):
             return
         stamp = stamp_of(t_command)
         self._publish_joints(cycle, stamp)
+        if self.preview_on:  # after the command: it is not on the path from a state to its command
+            preview = self.controller.preview(cycle)
+            self.pub_trajectory.publish(trajectory_msg(self.controller.joint_names, preview, stamp))
         planned = cycle.planned
         if planned.walking and planned.output is not None:
             self.pub_setpoint.publish(self._setpoint(planned, stamp))

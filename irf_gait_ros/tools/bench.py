@@ -45,7 +45,9 @@ def controller_bench(request: WalkRequest, config: Config) -> dict[str, Any]:
     try:
         controller, estimator = GaitController(config), KinematicInertialEstimator(config)
         sample = sim.place_and_settle(controller.standing_command().joints)
-        controller.request(request, measurement_of_estimate(estimator.update(sample.sensors), sample.sensors.foot_wrenches))
+        controller.request(
+            request, measurement_of_estimate(estimator.update(sample.sensors), sample.sensors.foot_wrenches)
+        )
         parts: dict[str, list[float]] = {k: [] for k in ("cycle", "plan", "ik", "feedforward", "feedback")}
         estimator_s, physics_s = [], []
         fell = ""
@@ -78,7 +80,9 @@ def controller_bench(request: WalkRequest, config: Config) -> dict[str, Any]:
         sim.close()
     return {
         "controller_cycle_ms": _stats_ms(parts["cycle"]),
-        "controller_split_ms": {k: _percentiles_ms(parts[k]) for k in ("plan", "ik", "feedforward", "feedback")},
+        "controller_split_ms": {
+            k: _percentiles_ms(parts[k]) for k in ("plan", "ik", "feedforward", "feedback")
+        },
         "estimator_ms": _percentiles_ms(estimator_s),
         "physics_step_ms": _percentiles_ms(physics_s),
         "closed_loop_cycles": len(parts["cycle"]),

@@ -85,6 +85,18 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument(
         "--push-duration", type=float, default=0.1, help="s (a constant force impulse / duration)"
     )
+    sim.add_argument(
+        "--command-hold-at", type=float, default=None, help="s of the walk: no new command from then on"
+    )
+    sim.add_argument(
+        "--command-hold-s", type=float, default=0.1, help="s without a new command (a late controller)"
+    )
+    sim.add_argument(
+        "--preview",
+        choices=("on", "off"),
+        default="on",
+        help="during a hold, the robot plays the last preview",
+    )
     sim.add_argument("--gui", action="store_true", help="open the PyBullet window")
     sim.add_argument("--bag", type=Path, help="also write the walk as a rosbag2 (MCAP) into this new folder")
     push = sub.add_parser("push", help="the largest push survived in each direction, stabilizer on and off")
@@ -305,7 +317,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
         wrench_figure,
         zmp_tracking_figure,
     )
-    from irf_gait_ros.tools.sim_run import Push, compare_lateral, run_sim
+    from irf_gait_ros.tools.sim_run import CommandHold, Push, compare_lateral, run_sim
 
     config = loop_config(args, load_config())
     request = walk_request(args, config)
@@ -315,7 +327,14 @@ def cmd_sim(args: argparse.Namespace) -> int:
             raise IrfGaitError("--push-impulse must be >= 0 and --push-duration > 0")
         push = Push(args.push_impulse, args.push_dir, args.push_step, args.push_duration)
     estimator = args.estimator == "on"
-    result = run_sim(config, request, gui=args.gui, push=push, estimator=estimator)
+    hold = None
+    if args.command_hold_at is not None:
+        if not (math.isfinite(args.command_hold_at) and args.command_hold_at >= 0.0):
+            raise IrfGaitError("--command-hold-at must be a time >= 0 s of the walk")
+        if not (0.0 < args.command_hold_s <= 10.0):
+            raise IrfGaitError("--command-hold-s must be > 0 and at most 10 s")
+        hold = CommandHold(args.command_hold_at, args.command_hold_s, args.preview == "on")
+    result = run_sim(config, request, gui=args.gui, push=push, estimator=estimator, hold=hold)
     results = [result]
     if result.model != "lip":  # Figs 18/19 side by side: the same walk planned by the plain LIP
         results.append(run_sim(config, request.replace(model="lip"), push=push, estimator=estimator))

@@ -62,6 +62,7 @@ def sim_summary(result: SimResult) -> dict[str, Any]:
         "sensor_noise": result.config.sim.sensor_noise,
         "step_length_used_m": result.footsteps.request.step_length_m,  # after any shortening
         **({"push": result.push} if result.push is not None else {}),
+        **({"command_hold": result.command_hold.as_dict()} if result.command_hold is not None else {}),
         **(path_following(result) if result.footsteps.request.path is not None else {}),
         "realtime_factor": result.realtime_factor,
         "sim_time_s": result.sim_s,

@@ -23,7 +23,7 @@ from irf_gait_ros.errors import IrfGaitError
 from irf_gait_ros.estimation.kinematic_inertial import Estimate, KinematicInertialEstimator
 from irf_gait_ros.planning.footsteps import SUPPORT_NAMES, FootstepPlan
 from irf_gait_ros.planning.request import WalkRequest
-from irf_gait_ros.robot.interface import CONTACT_FZ_N
+from irf_gait_ros.robot.interface import CONTACT_FZ_N, CommandPreview
 from irf_gait_ros.tools.metrics import fall_reason, to_irf_batch, zmp_errors
 from irf_gait_ros.tools.push import Push
 from sim_bridge.physics_process import PhysicsProcess
@@ -68,6 +68,21 @@ class SimLog:
     sole_yaw_right: list[float] = field(default_factory=list)
 
 
+@dataclass(frozen=True)
+class CommandHold:
+    """No new command reaches the robot for ``duration_s`` from the walk's time ``at_s`` (s): a late
+    or frozen controller. The robot plays the last command's preview (``preview``) or holds the
+    last command; its estimator runs on; the controller then catches up on the missed periods in
+    one cycle, as the planner node does on a late state."""
+
+    at_s: float
+    duration_s: float
+    preview: bool = True
+
+    def as_dict(self) -> dict[str, float | bool]:
+        return {"at_s": self.at_s, "duration_s": self.duration_s, "preview": self.preview}
+
+
 @dataclass
 class SimResult:
     config: Config
@@ -82,6 +97,7 @@ class SimResult:
     planner_error: str = ""  # why the walk stopped early without a fall (the MPC had no solution)
     push: dict[str, float | int | str] | None = None  # the push given (Push.as_dict), if any
     estimator: bool = True  # the controller saw the estimator's state (False: the ground truth)
+    command_hold: CommandHold | None = None
 
     @property
     def model(self) -> str:
@@ -127,26 +143,33 @@ class ClosedLoop:
         gui: bool = False,
         push: Push | None = None,
         estimator: bool = True,
+        hold: CommandHold | None = None,
     ) -> None:
-        self.config, self.request, self.push = config, request, push
+        self.config, self.request, self.push, self.hold = config, request, push, hold
         self.push_start_s = math.nan
         self.estimator = KinematicInertialEstimator(config) if estimator else None
         self.estimate: Estimate | None = None
         self._estimated: SimSample | None = None
         self.controller = GaitController(config)
+        self._preview: CommandPreview | None = None  # the last command's (with a hold to play it in)
         # Physics beside the controller (physics_process.py) unless the MPC needs each new state first.
         parallel = config.sim.parallel_physics and not self.controller.needs_state_before_planning
         self.sim: SimulatedRobot | PhysicsProcess = (
             PhysicsProcess(config, gui) if parallel else SimulatedRobot(config, gui=gui)
         )
 
-    def _next(self, sample: SimSample | None) -> PreparedCycle | str | None:
+    def _next(
+        self, sample: SimSample | None, periods: int = 1, stale: PreparedCycle | None = None
+    ) -> PreparedCycle | str | None:
         """The next cycle planned up to its feedback; None at the end of the walk, or the reason the
-        planner failed. ``sample`` is the state the MPC may start from."""
+        planner failed. ``sample`` is the state the MPC may start from; ``periods`` the control
+        periods it advances (after a hold: the cycle ``stale`` was planned, not sent, and the plan
+        moves on from it)."""
         if not self.controller.session.walking:
             return None
         try:
-            return self.controller.prepare(self._measure(sample) if sample is not None else None)
+            measurement = self._measure(sample) if sample is not None else None
+            return self.controller.prepare(measurement, periods - 1 if stale is not None else periods)
         except IrfGaitError as exc:  # the walk stops here; the log up to now stays valid
             return str(exc)
 
@@ -185,8 +208,23 @@ class ClosedLoop:
         sim_s = 0.0
         feedback = controller.needs_state_before_planning
         upcoming = self._next(sample)
+        hold, cycle = self.hold, None
         while isinstance(upcoming, PreparedCycle):
+            if hold is not None and cycle is not None and upcoming.planned.output.t >= hold.at_s - 1e-9:
+                sample, fall = self._held(cycle, hold)
+                hold = None
+                sim_s += sim.dt * round(self.hold.duration_s / sim.dt)
+                if fall:
+                    break
+                # The plan catches up on the periods the robot went on without it, in one cycle.
+                upcoming = self._next(
+                    sample, periods=round(self.hold.duration_s / sim.dt) + 1, stale=upcoming
+                )
+                if not isinstance(upcoming, PreparedCycle):
+                    break
             cycle = controller.finish(upcoming, self._measure(sample))
+            if hold is not None and hold.preview:
+                self._preview = controller.preview(cycle)
             sim.start(cycle.command.joints)
             if feedback:
                 sample = sim.wait()
@@ -209,8 +247,24 @@ class ClosedLoop:
             config, self.request, footsteps, log, bool(fall), fall, controller.session.steps_done, wall,
             sim_s + config.sim.settle_s, planner_error,
             self.push.as_dict(self.push_start_s) if self.push is not None else None,
-            self.estimator is not None,
+            self.estimator is not None, self.hold,
         )  # fmt: skip
+
+    def _held(self, last: ControlCycle, hold: CommandHold) -> tuple[SimSample, str]:
+        """The periods of ``hold``: the robot plays the preview of the ``last`` command sent (or
+        holds it); its estimator takes each reading. The last sample, and the fall if one came."""
+        sim, dt = self.sim, self.sim.dt
+        preview = self._preview if hold.preview else None
+        sample = None
+        for j in range(1, round(hold.duration_s / dt) + 1):
+            joints = preview.command_at(j * dt) if preview is not None else last.command.joints
+            sim.start(joints)
+            sample = sim.wait()
+            self._measure(sample)  # the estimator runs on
+            fall = fall_reason(float(sample.base_pos[2]), sample.pelvis.tilt_rad, self.config)
+            if fall:
+                return sample, fall
+        return sample, ""
 
     def _record(self, log: SimLog, cycle: ControlCycle, sample: SimSample) -> None:
         out, ik = cycle.setpoint, cycle.command.ik
@@ -252,9 +306,14 @@ class ClosedLoop:
 
 
 def run_sim(
-    config: Config, request: WalkRequest, gui: bool = False, push: Push | None = None, estimator: bool = True
+    config: Config,
+    request: WalkRequest,
+    gui: bool = False,
+    push: Push | None = None,
+    estimator: bool = True,
+    hold: CommandHold | None = None,
 ) -> SimResult:
-    loop = ClosedLoop(config, request, gui, push, estimator)
+    loop = ClosedLoop(config, request, gui, push, estimator, hold)
     try:
         return loop.run()
     finally:
