@@ -46,6 +46,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+from collections import Counter
 
 import numpy as np
 from geometry_msgs.msg import PointStamped, WrenchStamped
@@ -150,6 +151,8 @@ class BridgeNode(Node):
         # it applies (the controller stamps a command with its state's stamp plus one period): 0 in
         # lock-step, and in real time when the command came within the period it was made for.
         self.command_lags = TimingStats()
+        # And over the whole run, in control periods (real time: the stamps are on the loop's ticks).
+        self.lag_periods: Counter[int] = Counter()
         self.command_stamp_s: float | None = None
         self.missed_deadlines = 0
         self.last_step_wall: float | None = None
@@ -274,7 +277,9 @@ class BridgeNode(Node):
         self.steps += 1
         step_stamp_s = self._stamp_s(self.sample)
         if self.command_stamp_s is not None and step_stamp_s is not None:
-            self.command_lags.add(max(step_stamp_s - self.command_stamp_s, 0.0))
+            lag = max(step_stamp_s - self.command_stamp_s, 0.0)
+            self.command_lags.add(lag)
+            self.lag_periods[round(lag / self.robot.dt)] += 1
         self.publish(self.sample)
         self.step_times.add(time.perf_counter() - start)
 
@@ -325,6 +330,7 @@ class BridgeNode(Node):
         values |= self.periods.figures("period") | self.step_times.figures("step")
         values |= self.command_lags.figures("command lag")
         values |= {f"period {k}": v for k, v in self.periods.on_target_since_start().items()}
+        values |= self._lag_percentiles()
         on_time = self.periods.within()
         values |= {
             "periods within 0.5 ms [%]": 100 * on_time,
@@ -341,6 +347,17 @@ class BridgeNode(Node):
             level, message = OK, "waiting for the first joint_commands"
         loop = status("irf_sim_bridge: hardware loop", level, message, values, "bhr6_sim")
         self.diagnostics.publish([loop])
+
+    def _lag_percentiles(self) -> dict[str, float]:
+        """The commands' lag over the whole run: p50, p99 and max (ms, whole control periods)."""
+        if not self.lag_periods:
+            return {}
+        lags = sorted(self.lag_periods)
+        counts = np.cumsum([self.lag_periods[k] for k in lags])
+        ms = {f"command lag p{q:g}, all [ms]": q / 100 for q in (50, 99)}
+        for key, q in ms.items():
+            ms[key] = lags[int(np.searchsorted(counts, q * counts[-1]))] * self.robot.dt * 1e3
+        return ms | {"command lag max, all [ms]": lags[-1] * self.robot.dt * 1e3}
 
     def _stamp_s(self, sample: SimSample) -> float | None:
         """The stamp (s) of ``sample``. Lock-step: sim time. Real time: the scheduled end of the step

@@ -2,11 +2,17 @@
 the walk action, ``/diagnostics`` and a Ctrl-C while walking.
 
     .venv/bin/python tools/ros_timing.py [--mode lockstep|realtime] [--walk-s 60] [--load N] [--stack]
+        [--freeze-ms 100 --freezes 3] [--preview on|off] [--until-done]
 
 It sends a ``walk`` goal long enough to walk ``--walk-s`` seconds of the robot's time, records the
 ``gait_setpoint`` stamps (their gaps: within 0.5 ms of 4 ms, p50/p99/max) and the action's feedback,
 reads the nodes' ``/diagnostics``, then sends SIGINT to all three while the robot walks and checks
 that each exits 0 with no traceback. ``--load N`` runs N busy processes meanwhile (a loaded machine).
+``--freezes K --freeze-ms D`` stops the planner's process (SIGSTOP) K times for D ms at random moments
+of the walk (``--seed``) and continues it (SIGCONT): a frozen controller. ``--preview off`` starts
+the planner without the command preview (``control.preview_horizon_s:=0``). ``--until-done`` waits
+for the walk's result (DONE) after the measured time. The processes' resident memory is sampled
+every 5 s. The last line, ``RESULT {...}``, is the run's figures as JSON.
 Checks: the robot does not fall; lock-step: >= 99 % of the setpoint gaps within 0.5 ms of 4 ms;
 real time: >= 99 % of the bridge loop's periods within 0.5 ms of 4 ms unless loaded (the planner's
 gaps and the commands' lag are printed). Prints one line per figure; exit 1 when a check fails.
@@ -15,6 +21,7 @@ gaps and the commands' lag are printed). Prints one line per figure; exit 1 when
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import signal
 import subprocess
@@ -76,6 +83,17 @@ class Probe(Node):
         return bool(done())
 
 
+def resident_kb(pid: int) -> int:
+    """A process's resident memory (VmRSS, kB); 0 once it is gone."""
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1])
+    except OSError:
+        pass
+    return 0
+
+
 def gap_figures(stamps: list[float]) -> dict[str, float]:
     gaps = np.diff(np.asarray(stamps))
     if gaps.size == 0:
@@ -99,11 +117,21 @@ def main() -> int:
     parser.add_argument(
         "--stack", action="store_true", help="estimator and planner in one process (irf_robot_stack)"
     )
+    parser.add_argument("--freezes", type=int, default=0, help="times the planner is stopped (SIGSTOP)")
+    parser.add_argument("--freeze-ms", type=float, default=100.0, help="how long each freeze lasts [ms]")
+    parser.add_argument("--seed", type=int, default=0, help="of the freezes' moments")
+    parser.add_argument("--preview", choices=("on", "off"), default="on", help="the command preview")
+    parser.add_argument("--until-done", action="store_true", help="wait for the walk's result")
     args = parser.parse_args()
     logs = Path(tempfile.mkdtemp(prefix="irf_timing_"))
     bridge_args = [] if args.mode == "lockstep" else ["--ros-args", "-p", "mode:=realtime"]
     procs = {}
-    robot = [("irf_robot_stack", [])] if args.stack else [("irf_state_estimator", []), ("irf_planner", [])]
+    planner_args = [] if args.preview == "on" else ["--ros-args", "-p", "control.preview_horizon_s:=0.0"]
+    robot = (
+        [("irf_robot_stack", planner_args)]
+        if args.stack
+        else [("irf_state_estimator", []), ("irf_planner", planner_args)]
+    )
     for name, extra in (("irf_sim_bridge", bridge_args), *robot):
         err = open(logs / f"{name}.err", "w")  # noqa: SIM115 (closed with the process)
         proc = subprocess.Popen([str(BIN / name), *extra], stdout=subprocess.DEVNULL, stderr=err)
@@ -112,6 +140,18 @@ def main() -> int:
     rclpy.init()
     probe = Probe()
     ok = True
+    frozen = procs["irf_robot_stack" if args.stack else "irf_planner"][0]
+    rng = np.random.default_rng(args.seed)
+    # The freezes' moments (s of the walk): random, 5 s in at the earliest and 3 s apart at least.
+    moments: list[float] = []
+    while len(moments) < args.freezes:
+        t = float(rng.uniform(5.0, max(args.walk_s - 3.0, 6.0)))
+        if all(abs(t - m) >= 3.0 for m in moments):
+            moments.append(t)
+    moments.sort()
+    freezes_done: list[float] = []
+    memory: dict[str, list[tuple[float, int]]] = {name: [] for name in procs}
+    result: dict[str, object] = {"mode": args.mode, "stack": args.stack, "load": args.load}
     try:
         assert probe.walk.wait_for_server(timeout_sec=60.0), "no walk action server"
         steps = int(np.ceil(args.walk_s / 0.6)) + 4
@@ -127,7 +167,26 @@ def main() -> int:
         load += [subprocess.Popen(busy) for _ in range(args.load)]
         first = probe.spin_until(lambda: probe.stamps, 60.0)
         t0 = time.monotonic()
-        probe.spin_until(lambda: probe.stamps[-1] - probe.stamps[0] >= args.walk_s, 3 * args.walk_s + 60)
+        next_sample = t0
+
+        def walked() -> float:
+            return probe.stamps[-1] - probe.stamps[0]
+
+        def measured() -> bool:
+            nonlocal next_sample
+            if moments and walked() >= moments[0]:
+                at = moments.pop(0)
+                frozen.send_signal(signal.SIGSTOP)
+                time.sleep(args.freeze_ms / 1e3)
+                frozen.send_signal(signal.SIGCONT)
+                freezes_done.append(at)
+            if time.monotonic() >= next_sample:
+                next_sample += 5.0
+                for name, (proc, _) in procs.items():
+                    memory[name].append((time.monotonic() - t0, resident_kb(proc.pid)))
+            return walked() >= args.walk_s
+
+        probe.spin_until(measured, 3 * args.walk_s + 60)
         wall = time.monotonic() - t0
         figures = gap_figures(probe.stamps)
         print(
@@ -149,6 +208,26 @@ def main() -> int:
         for name, values in sorted(probe.diagnostics.items()):
             print(f"diagnostics {name}: {values}")
         ok &= len(probe.diagnostics) >= 5
+        if args.until_done:
+            outcome = handle.get_result_async()
+            probe.spin_until(outcome.done, 120.0)
+            answer = outcome.result().result if outcome.done() else None
+            walk_status = "no result" if answer is None else "done" if answer.success else answer.message
+            print(f"walk result: {walk_status} ({answer.steps_done if answer else 0} steps); freezes at "
+                  f"{freezes_done} s of the walk")  # fmt: skip
+            result["walk_result"] = walk_status
+            ok &= walk_status == "done"
+        result |= {
+            "walked_s": round(walked(), 2), "fell_at_s": probe.fell_at, "freezes_at_s": freezes_done,
+            "freeze_ms": args.freeze_ms, "preview": args.preview, "setpoint_gaps": figures,
+        }  # fmt: skip
+        for name, samples in memory.items():
+            rss = [kb for _, kb in samples]
+            if rss:
+                warm = rss[min(len(rss) - 1, 12)]  # after a minute
+                print(f"resident memory {name}: {rss[0]} kB at start, {warm} kB after 1 min, "
+                      f"{rss[-1]} kB at end")  # fmt: skip
+                result[f"rss_kb {name}"] = {"start": rss[0], "warm": warm, "end": rss[-1], "max": max(rss)}
         if args.mode == "realtime":  # the loop's real rhythm (wall clock), over the whole run
             loop = probe.diagnostics.get("irf_sim_bridge: hardware loop", {})
             on_time = float(loop.get("period within 0.5 ms, all [%]", "nan"))
@@ -167,6 +246,13 @@ def main() -> int:
                 f"within 0.5 ms {cycle.get('state periods within 0.5 ms [%]')} % (last 10 s)"
             )
             ok &= on_time >= 99.0 or args.load > 0  # under load: reported, not required
+            keys = ("compute p50 [ms]", "compute p99 [ms]", "compute max, all [ms]",
+                    "missed deadlines (compute > period)", "state period within 0.5 ms, all [%]")  # fmt: skip
+            result |= {f"planner {k}": cycle.get(k) for k in keys}
+            keys = ("period within 0.5 ms, all [%]", "missed deadlines", "command lag p50, all [ms]",
+                    "command lag p99, all [ms]", "command lag max, all [ms]",
+                    "periods played from a preview", "longest preview run [periods]")  # fmt: skip
+            result |= {f"bridge {k}": loop.get(k) for k in keys}
     finally:
         for proc in load:
             proc.kill()
@@ -187,6 +273,8 @@ def main() -> int:
             print(f"SIGINT while walking: {name} exit {code}, traceback {traceback}")
             ok &= code == 0 and not traceback
     print("ALL CHECKS PASSED" if ok else "SOME CHECKS FAILED", f"(logs in {logs})")
+    result["ok"] = bool(ok)
+    print("RESULT " + json.dumps(result))
     return 0 if ok else 1
 
 

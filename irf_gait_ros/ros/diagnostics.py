@@ -31,10 +31,12 @@ class TimingStats:
         self.count = 0
         self.target_s, self.tolerance_s = target_s, tolerance_s
         self.on_target = 0
+        self.max_s = 0.0  # the largest of all so far
 
     def add(self, seconds: float) -> None:
         self.values.append(seconds)
         self.count += 1
+        self.max_s = max(self.max_s, seconds)
         if self.target_s is not None and abs(seconds - self.target_s) <= self.tolerance_s + 1e-9:
             self.on_target += 1
 

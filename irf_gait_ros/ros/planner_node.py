@@ -93,7 +93,10 @@ CMD_VEL_STEPS = 4  # steps planned ahead per cmd_vel; the walk stops with a clos
 STANDING_RESEND_S = 0.2  # until the robot answers, its standing command is sent this often (steady)
 VIZ_FOOTHOLDS, VIZ_FOOTHOLDS_BEHIND = 12, 4  # footprints drawn: from 4 steps back, 12 in all
 LATE_PERIOD_S = 0.0005  # a state period this far off the control period is late (diagnostics)
-MAX_CATCH_UP = 25  # control periods the plan advances over at most on one state (100 ms)
+# Control periods the plan advances over at most on one state: the planner's default com_timeout_s
+# (0.5 s), past which it faults anyway. A robot that played its preview through a frozen planner
+# (tested to 0.3-0.5 s, README) is that much further on; the plan must follow it, not stay behind.
+MAX_CATCH_UP = 125
 
 
 def _param(
@@ -551,6 +554,10 @@ class PlannerNode(Node):
         on_time = self.state_periods.within()
         cycle_values: dict[str, object] = {"cycles": self.compute.count, "control period [ms]": dt * 1e3}
         cycle_values |= self.compute.figures("compute") | self.state_periods.figures("state period")
+        cycle_values |= {
+            f"state period {k}": v for k, v in self.state_periods.on_target_since_start().items()
+        }
+        cycle_values["compute max, all [ms]"] = self.compute.max_s * 1e3
         cycle_values |= {
             "state periods within 0.5 ms [%]": 100 * on_time,
             "late state periods": self.state_periods.count - self.state_periods.on_target,
