@@ -228,6 +228,9 @@ class ControlConfig:
     preview_horizon_s: float = field(
         metadata=_num(0.0, 1.0, "s", "how far each command's preview reaches (0: none)", read_only=True)
     )
+    preview_period_s: float = field(
+        metadata=_num(0.0, 1.0, "s", "a new preview this often (0: with every command)", read_only=True)
+    )
     ik_iterations_per_cycle: int = field(
         metadata=_num(1, 100, "", "Gauss-Newton IK iterations per control cycle", read_only=True)
     )

@@ -20,11 +20,12 @@ as in lock-step). The node spins under SCHED_FIFO at ``rt_priority``
 (``node_main``), above the estimator and the planner: on a machine shared with them it wakes on
 time.
 
-Each command may come with its preview (``joint_trajectory``, trajectory_msgs/JointTrajectory
-stamped as the command, whose first point it is): the plan's next commands, 40 ms apart. In real
-time, a step whose newest command is stale (made for an earlier step: the controller is late or
-frozen) plays that command's preview at the step's time instead, and holds its last point past its
-end, as ros2_control's joint_trajectory_controller plays a trajectory by its own clock;
+A command may come with a preview (``joint_trajectory``, trajectory_msgs/JointTrajectory stamped
+as the command, whose first point it is): the plan's next commands, 40 ms apart (the planner makes
+one every ``control.preview_period_s``). In real time, a step whose newest command is stale (made
+for an earlier step: the controller is late or frozen) plays the newest preview at the step's time
+instead, and holds its last point past its end, as ros2_control's joint_trajectory_controller plays
+a trajectory by its own clock;
 ``/diagnostics`` counts the periods so played and the longest run of them. Lock-step never plays
 one: there every step has its command.
 
@@ -140,6 +141,11 @@ class BridgeNode(Node):
         self.preview_periods = 0
         self.preview_run = 0
         self.preview_longest = 0
+        self.commands_since_step = 0  # commands come since the last step (a run of stale ones ends)
+        # The simulator's truth, for evaluation in /diagnostics: the lowest COM height so far and
+        # the stamp of the first state below the fall height (sim.fall_height_m).
+        self.lowest_com_m: float | None = None
+        self.fell_at_s: float | None = None
         self.steps = 0
         self.wall_start = time.perf_counter()
         self.sample: SimSample | None = None  # none until placed by the first command
@@ -192,6 +198,7 @@ class BridgeNode(Node):
             return
         stamp_s = seconds_of(msg.header.stamp)
         self.command_stamp_s = stamp_s if stamp_s > 0.0 else None
+        self.commands_since_step += 1
         if self.sample is None:  # the first command: the robot is placed in it and settles
             self.sample = self.robot.place_and_settle(self._command())
             self.wall_start = time.perf_counter()
@@ -224,10 +231,9 @@ class BridgeNode(Node):
         if self.mode != "realtime" or self.preview is None or None in (step_stamp_s, self.command_stamp_s):
             return None
         start_s, preview = self.preview
-        lag = step_stamp_s - self.command_stamp_s
-        if abs(start_s - self.command_stamp_s) > 1e-6 or lag < 0.5 * self.robot.dt:
-            return None  # the command is fresh, or the preview is not its own
-        return preview.command_at(lag)
+        if step_stamp_s - self.command_stamp_s < 0.5 * self.robot.dt or start_s > self.command_stamp_s + 1e-6:
+            return None  # the command is fresh, or the preview is of a command not come yet
+        return preview.command_at(step_stamp_s - start_s)
 
     def _refusal(self, msg: JointState) -> str:
         """Take ``msg`` as the held command, clamped into the joints' limits (``robot/limits.py``),
@@ -271,8 +277,11 @@ class BridgeNode(Node):
         else:
             self.robot.command_arrays(played.positions, played.velocities, played.efforts)
             self.preview_periods += 1
-            self.preview_run += 1
+            # The run: periods played since the last command came (a late command, one period
+            # old, starts a run of one; a frozen controller, a long one).
+            self.preview_run = 1 if self.commands_since_step else self.preview_run + 1
             self.preview_longest = max(self.preview_longest, self.preview_run)
+        self.commands_since_step = 0
         self.sample = self.robot.advance()
         self.steps += 1
         step_stamp_s = self._stamp_s(self.sample)
@@ -340,6 +349,8 @@ class BridgeNode(Node):
             "periods played from a preview": self.preview_periods,
             "longest preview run [periods]": self.preview_longest,
             "realtime factor": self.realtime_factor,
+            "lowest COM height (truth) [m]": self.lowest_com_m if self.lowest_com_m is not None else math.nan,
+            "fell at (stamp) [s]": self.fell_at_s if self.fell_at_s is not None else math.nan,
         }
         late = self.mode == "realtime" and on_time == on_time and on_time < 0.99
         level, message = (WARN, "periods off the control period") if late else (OK, "ok")
@@ -357,7 +368,9 @@ class BridgeNode(Node):
         ms = {f"command lag p{q:g}, all [ms]": q / 100 for q in (50, 99)}
         for key, q in ms.items():
             ms[key] = lags[int(np.searchsorted(counts, q * counts[-1]))] * self.robot.dt * 1e3
-        return ms | {"command lag max, all [ms]": lags[-1] * self.robot.dt * 1e3}
+        histogram = " ".join(f"{k}:{self.lag_periods[k]}" for k in lags)
+        return ms | {"command lag max, all [ms]": lags[-1] * self.robot.dt * 1e3,
+                     "command lag histogram [periods:count]": histogram}  # fmt: skip
 
     def _stamp_s(self, sample: SimSample) -> float | None:
         """The stamp (s) of ``sample``. Lock-step: sim time. Real time: the scheduled end of the step
@@ -383,12 +396,18 @@ class BridgeNode(Node):
         joints.header.stamp = stamp
         # Ground truth first: the sensor readings that follow trigger the robot stack's cycle.
         pelvis = self._pelvis_odometry(sample, stamp)
-        com = ComState(position=point(sample.com), velocity=vector(sample.com_vel))
-        com.header.stamp, com.header.frame_id = stamp, self.frame_id
-        com.pelvis_orientation = pelvis.pose.pose.orientation
-        com.pelvis_angular_velocity = pelvis.twist.twist.angular
-        self.pub_true_com.publish(com)
-        self.pub_true_pelvis.publish(pelvis)
+        if self.pub_true_com.get_subscription_count():
+            com = ComState(position=point(sample.com), velocity=vector(sample.com_vel))
+            com.header.stamp, com.header.frame_id = stamp, self.frame_id
+            com.pelvis_orientation = pelvis.pose.pose.orientation
+            com.pelvis_angular_velocity = pelvis.twist.twist.angular
+            self.pub_true_com.publish(com)
+        if self.pub_true_pelvis.get_subscription_count():
+            self.pub_true_pelvis.publish(pelvis)
+        if self.lowest_com_m is None or sample.com[2] < self.lowest_com_m:
+            self.lowest_com_m = float(sample.com[2])
+            if self.lowest_com_m < self.config.sim.fall_height_m and self.fell_at_s is None:
+                self.fell_at_s = stamp_s
         for side in SIDES:
             msg = WrenchStamped(wrench=wrench(sensors.foot_wrenches[side]))
             msg.header.stamp, msg.header.frame_id = stamp, sole_frame(side)

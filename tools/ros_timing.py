@@ -34,8 +34,9 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from irf_gait_msgs.action import Walk
-from irf_gait_msgs.msg import ComState, GaitSetpoint, PlannerStatus
+from irf_gait_msgs.msg import GaitSetpoint, PlannerStatus
 from rclpy.action import ActionClient
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 
 from irf_gait_ros.ros.common import RELIABLE, seconds_of
@@ -52,21 +53,17 @@ class Probe(Node):
         self.feedback: list[Walk.Feedback] = []
         self.create_subscription(GaitSetpoint, "gait_setpoint", self.on_setpoint, RELIABLE)
         self.create_subscription(DiagnosticArray, "/diagnostics", self.on_diagnostics, RELIABLE)
-        self.com_z_min = float("inf")  # the simulator's truth: did the robot stay up?
-        self.fell_at: float | None = None  # the robot's time of the first COM below 0.6 m
-        self.create_subscription(ComState, "ground_truth/com_state", self.on_truth, RELIABLE)
+        # The simulator's truth, from the bridge's /diagnostics (a 250 Hz ground-truth topic would
+        # cost the bridge and this probe CPU the nodes under test need): did the robot stay up?
+        self.com_z_min = float("inf")
+        self.fell_at: float | None = None  # s into the walk of the first COM below the fall height
         self.states: list[tuple[int, str]] = []
         self.create_subscription(PlannerStatus, "planner_status", self.on_status, RELIABLE)
         self.walk = ActionClient(self, Walk, "walk")
+        self.spinner: EventsExecutor | None = None
 
     def on_setpoint(self, msg: GaitSetpoint) -> None:
         self.stamps.append(seconds_of(msg.header.stamp))
-
-    def on_truth(self, msg: ComState) -> None:
-        if self.stamps:
-            self.com_z_min = min(self.com_z_min, msg.position.z)
-            if msg.position.z < 0.6 and self.fell_at is None:
-                self.fell_at = seconds_of(msg.header.stamp) - self.stamps[0]
 
     def on_status(self, msg: PlannerStatus) -> None:
         if not self.states or self.states[-1][0] != msg.state:
@@ -75,11 +72,22 @@ class Probe(Node):
     def on_diagnostics(self, msg: DiagnosticArray) -> None:
         for s in msg.status:
             self.diagnostics[s.name] = {kv.key: kv.value for kv in s.values}
+            if s.name == "irf_sim_bridge: hardware loop" and self.stamps:
+                values = self.diagnostics[s.name]
+                self.com_z_min = float(values.get("lowest COM height (truth) [m]", "inf"))
+                fell = float(values.get("fell at (stamp) [s]", "nan"))
+                if fell == fell and self.fell_at is None:
+                    self.fell_at = fell - self.stamps[0]
 
     def spin_until(self, done, timeout_s: float) -> bool:
+        # One executor for the whole run, the nodes' own kind: rclpy.spin_once(node) builds one
+        # per call, which made this probe a quarter of a core on a machine with none to spare.
+        if self.spinner is None:
+            self.spinner = EventsExecutor()
+            self.spinner.add_node(self)
         end = time.monotonic() + timeout_s
         while not done() and time.monotonic() < end:
-            rclpy.spin_once(self, timeout_sec=0.01)
+            self.spinner.spin_once(timeout_sec=0.01)
         return bool(done())
 
 
@@ -92,6 +100,34 @@ def resident_kb(pid: int) -> int:
     except OSError:
         pass
     return 0
+
+
+def cpu_s(pid: int) -> float:
+    """A process's CPU time so far (user + system, s); nan once it is gone."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return float("nan")
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def lag_histogram(text: str | None) -> dict[int, int]:
+    """The bridge's ``command lag histogram [periods:count]`` as {periods: count}."""
+    return {int(k): int(v) for k, v in (pair.split(":") for pair in (text or "").split())}
+
+
+def lag_figures(before: dict[int, int], after: dict[int, int]) -> dict[str, float]:
+    """The commands' lag (ms) p50/p99/max over the steps between two histograms: the walk alone,
+    without the standstill before it (where the walk's planning holds the standing command)."""
+    counts = {k: after[k] - before.get(k, 0) for k in after if after[k] > before.get(k, 0)}
+    if not counts:
+        return {}
+    lags = sorted(counts)
+    cumulative = np.cumsum([counts[k] for k in lags])
+    pick = {
+        q: lags[int(np.searchsorted(cumulative, q * cumulative[-1]))] * PERIOD_S * 1e3 for q in (0.5, 0.99)
+    }
+    return {"p50_ms": pick[0.5], "p99_ms": pick[0.99], "max_ms": lags[-1] * PERIOD_S * 1e3}
 
 
 def gap_figures(stamps: list[float]) -> dict[str, float]:
@@ -122,6 +158,7 @@ def main() -> int:
     parser.add_argument("--seed", type=int, default=0, help="of the freezes' moments")
     parser.add_argument("--preview", choices=("on", "off"), default="on", help="the command preview")
     parser.add_argument("--until-done", action="store_true", help="wait for the walk's result")
+    parser.add_argument("--profile", type=Path, help="run the robot's processes under cProfile, into here")
     args = parser.parse_args()
     logs = Path(tempfile.mkdtemp(prefix="irf_timing_"))
     bridge_args = [] if args.mode == "lockstep" else ["--ros-args", "-p", "mode:=realtime"]
@@ -134,7 +171,11 @@ def main() -> int:
     )
     for name, extra in (("irf_sim_bridge", bridge_args), *robot):
         err = open(logs / f"{name}.err", "w")  # noqa: SIM115 (closed with the process)
-        proc = subprocess.Popen([str(BIN / name), *extra], stdout=subprocess.DEVNULL, stderr=err)
+        command = [str(BIN / name), *extra]
+        if args.profile is not None:
+            args.profile.mkdir(parents=True, exist_ok=True)
+            command = [sys.executable, "-m", "cProfile", "-o", str(args.profile / f"{name}.prof"), *command]
+        proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=err)
         procs[name] = (proc, err)
     load: list[subprocess.Popen] = []
     rclpy.init()
@@ -166,7 +207,15 @@ def main() -> int:
         busy = [sys.executable, "-c", "while True: pass"]
         load += [subprocess.Popen(busy) for _ in range(args.load)]
         first = probe.spin_until(lambda: probe.stamps, 60.0)
+        probe.diagnostics.clear()  # the bridge's lag so far: the standstill and the walk's planning
+        probe.spin_until(lambda: "irf_sim_bridge: hardware loop" in probe.diagnostics, 3.0)
+        lag_before = lag_histogram(
+            probe.diagnostics.get("irf_sim_bridge: hardware loop", {}).get(
+                "command lag histogram [periods:count]"
+            )
+        )
         t0 = time.monotonic()
+        cpu0 = {name: cpu_s(proc.pid) for name, (proc, _) in procs.items()} | {"probe": time.process_time()}
         next_sample = t0
 
         def walked() -> float:
@@ -188,6 +237,10 @@ def main() -> int:
 
         probe.spin_until(measured, 3 * args.walk_s + 60)
         wall = time.monotonic() - t0
+        cpu1 = {name: cpu_s(proc.pid) for name, (proc, _) in procs.items()} | {"probe": time.process_time()}
+        shares = {name: round(100 * (cpu1[name] - cpu0[name]) / wall, 1) for name in cpu0}
+        print(f"CPU over the walk [% of one core]: {shares}")
+        result["cpu_percent"] = shares
         figures = gap_figures(probe.stamps)
         print(
             f"mode {args.mode}, load {args.load}: {figures} over "
@@ -253,6 +306,11 @@ def main() -> int:
                     "command lag p99, all [ms]", "command lag max, all [ms]",
                     "periods played from a preview", "longest preview run [periods]")  # fmt: skip
             result |= {f"bridge {k}": loop.get(k) for k in keys}
+            walk_lag = lag_figures(
+                lag_before, lag_histogram(loop.get("command lag histogram [periods:count]"))
+            )
+            print(f"command lag over the walk: {walk_lag}")
+            result["walk command lag"] = walk_lag
     finally:
         for proc in load:
             proc.kill()

@@ -133,8 +133,9 @@ def _transpose_times(a: list[list[float]], b: list[list[float]]) -> list[list[fl
 class AnalyticIk:
     """The whole-body IK of ``WholeBodyIk`` (same targets, same result) with the legs in closed form."""
 
-    def __init__(self, oracle: WholeBodyIk) -> None:
+    def __init__(self, oracle: WholeBodyIk, com_tolerance_m: float = _COM_TOL_M) -> None:
         self.oracle = oracle
+        self.com_tolerance_m = com_tolerance_m
         self.model = oracle.model
         self.data = self.model.createData()
         self.sole_ids = oracle.sole_ids
@@ -242,7 +243,7 @@ class AnalyticIk:
                     inverse = inverse + np.outer(step - h_moved, step @ inverse) / denominator
             error = com - reached
             ex, ey, ez = error.tolist()
-            if max(abs(ex), abs(ey), abs(ez)) < _COM_TOL_M:
+            if max(abs(ex), abs(ey), abs(ez)) < self.com_tolerance_m:
                 break
             step = inverse @ error
             reached_last = reached

@@ -25,6 +25,11 @@ from irf_gait_ros.planning.footsteps import SUPPORT_LEFT, SUPPORT_RIGHT
 from irf_gait_ros.planning.session import WalkSession
 from irf_gait_ros.robot.interface import CommandPreview, JointCommand
 
+# The preview's IK stops at 0.1 mm of COM error (one quasi-Newton step, mostly, from the last
+# cycle's solution of the same sample): a hundred times below the preview's own error between its
+# points 40 ms apart (up to 0.02 rad at the swing knee), at a third of the cycle IK's cost.
+PREVIEW_COM_TOL_M = 1e-4
+
 
 class PreviewMaker:
     """The preview of each cycle's command, ``control.preview_horizon_s`` ahead."""
@@ -38,7 +43,7 @@ class PreviewMaker:
         self.model = model
         self.dynamics = InverseDynamics(model, whole_body.ik.sole_ids, whole_body.joint_names)
         samples = int(np.ceil(self.horizon_s / config.mpc.horizon_sample_s)) + 1
-        self.solvers = [AnalyticIk(whole_body.ik) for _ in range(samples)]
+        self.solvers = [AnalyticIk(whole_body.ik, PREVIEW_COM_TOL_M) for _ in range(samples)]
         robot = config.robot
         self.sole_half_size = (robot.foot_length_m / 2, robot.foot_width_m / 2)
 

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
 
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
@@ -58,7 +59,7 @@ from irf_gait_ros.ros.params import describe, node_config
 
 SECTIONS = ("robot", "mpc", "sim", "estimation")
 PENDING_STAMPS = 8  # incomplete cycles kept waiting for their last reading
-SENSOR_QUEUE = QoSProfile(depth=8, reliability=QoSReliabilityPolicy.RELIABLE)
+SENSOR_QUEUE = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE)
 
 
 class EstimatorNode(Node):
@@ -73,6 +74,10 @@ class EstimatorNode(Node):
         self.names = actuated_joint_names()
         self.pub_com = self.create_publisher(ComState, "com_state", RELIABLE)
         self.pub_odom = self.create_publisher(Odometry, "odom", RELIABLE)
+        # Nodes in this process that take each com_state as it is made, as an rclcpp component
+        # container's intra-process transport would (rclpy has none: through DDS, the one message
+        # per cycle cost its serialization and a copy in both nodes).
+        self.listeners: list[Callable[[ComState], None]] = []
         # Readings by stamp until the four of one stamp are in: under load the next cycle's joint
         # states may arrive before this cycle's last wrench, and neither cycle must be lost.
         self.pending: dict[float, dict[str, object]] = {}
@@ -217,8 +222,13 @@ class EstimatorNode(Node):
         return odom, com
 
     def publish(self, odom: Odometry, com: ComState) -> None:
-        self.pub_odom.publish(odom)
-        self.pub_com.publish(com)  # last: it triggers the planner's cycle
+        # A topic nobody reads costs no serialization (in the robot stack, com_state often).
+        if self.pub_odom.get_subscription_count():
+            self.pub_odom.publish(odom)
+        if self.pub_com.get_subscription_count():
+            self.pub_com.publish(com)
+        for listener in self.listeners:  # last: it triggers the planner's cycle
+            listener(com)
 
 
 def main(args: list[str] | None = None) -> None:

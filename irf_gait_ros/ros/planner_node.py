@@ -48,7 +48,6 @@ from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
@@ -111,7 +110,9 @@ def _param(
 class PlannerNode(Node):
     """Turn commands and COM state in; setpoints, joint commands and status out, one cycle per 4 ms."""
 
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, subscribe_com_state: bool = True, **kwargs) -> None:
+        """``subscribe_com_state`` False: an estimator in this process hands each com_state to
+        ``on_com_state`` itself (``irf_robot_stack``)."""
         super().__init__("irf_planner", **kwargs)
         self.config = node_config(self, SECTIONS)
         declare_rt_priority(self)
@@ -134,13 +135,16 @@ class PlannerNode(Node):
         # command comes: stamped as the command, which it begins with.
         self.pub_trajectory = self.create_publisher(JointTrajectory, "joint_trajectory", RELIABLE)
         self.preview_on = self.config.control.preview_horizon_s > 0.0
+        self.preview_every = max(1, round(self.config.control.preview_period_s / self.dt))
+        self.cycles_to_preview = 0  # control cycles until the next preview is made
         self.pub_status = self.create_publisher(PlannerStatus, "planner_status", LATCHED)
         self.pub_path = self.create_publisher(Path, "planned_com_path", RELIABLE)
         self.pub_markers = self.create_publisher(MarkerArray, "footprints", RELIABLE)
         self.create_subscription(TurnCommand, "turn_command", self.on_turn_command, RELIABLE)
         self.create_subscription(Twist, "cmd_vel", self.on_cmd_vel, RELIABLE)
         self.create_subscription(Path, "follow_path", self.on_follow_path, RELIABLE)
-        self.create_subscription(ComState, "com_state", self.on_com_state, NEWEST)
+        if subscribe_com_state:
+            self.create_subscription(ComState, "com_state", self.on_com_state, NEWEST)
         self.create_subscription(PointStamped, "zmp_measured", self.on_zmp, NEWEST)
         self.walk_server = ActionServer(
             self,
@@ -148,6 +152,7 @@ class PlannerNode(Node):
             "walk",
             execute_callback=self.execute_walk,
             goal_callback=self.on_walk_goal,
+            handle_accepted_callback=self.on_walk_accepted,
             cancel_callback=self.on_walk_cancel,
         )
         self.create_service(Trigger, "stop", self.on_stop)
@@ -174,9 +179,9 @@ class PlannerNode(Node):
         self.timeouts = 0  # com_state silences past com_timeout_s
         self.invalid_states = 0  # com_state messages that were not finite
         self.last_imu_wall = -math.inf
-        # The walk action's goal in progress, its result future, and this step's ZMP errors.
+        # The walk action's goal in progress, and this step's ZMP errors.
         self.goal: ServerGoalHandle | None = None
-        self.goal_done: Future | None = None
+        self.goal_outcomes: dict[int, tuple[str, str]] = {}  # ended goals (by id) until executed
         self.step_zmp_errors: list[float] = []
         self.feedback_steps = 0
         self.cmd_vel_last = -math.inf
@@ -219,12 +224,18 @@ class PlannerNode(Node):
         self.step_zmp_errors.clear()
         return GoalResponse.ACCEPT
 
-    async def execute_walk(self, goal_handle: ServerGoalHandle) -> Walk.Result:
-        """Waits for the walk to end (``control_cycle`` settles the future), then reports it."""
-        self.goal, self.goal_done = goal_handle, Future()
-        if self.session.state != WALKING:  # it ended (or faulted) before the goal was executed
+    def on_walk_accepted(self, goal_handle: ServerGoalHandle) -> None:
+        """The walk started when its goal was accepted (``on_walk_goal``); the goal is executed
+        when the walk ends (``_end_goal``), and answers at once. Not a coroutine awaiting the
+        walk's end, as rclpy's examples have it: in Jazzy an awaiting task is polled on every spin
+        (ros2/rclpy#1405), 12,700 times a second, which cost this node a third of a core."""
+        self.goal = goal_handle
+        if self.session.state != WALKING:  # it ended (or faulted) before it was accepted
             self._end_goal(*self._outcome())
-        outcome, message = await self.goal_done
+
+    def execute_walk(self, goal_handle: ServerGoalHandle) -> Walk.Result:
+        """The walk's end, as ``_end_goal`` settled it: succeeded, canceled or aborted."""
+        outcome, message = self.goal_outcomes.pop(id(goal_handle), ("aborted", "the walk ended unseen"))
         steps = int(self.session.steps_done)
         if outcome == "succeeded":
             goal_handle.succeed()
@@ -266,9 +277,9 @@ class PlannerNode(Node):
     def _end_goal(self, outcome: str, message: str) -> None:
         if self.goal is None:
             return
-        done, self.goal, self.goal_done = self.goal_done, None, None
-        if done is not None and not done.done():
-            done.set_result((outcome, message))
+        goal, self.goal = self.goal, None
+        self.goal_outcomes[id(goal)] = (outcome, message)
+        goal.execute()  # the executor runs execute_walk next
 
     def _step_feedback(self, planned) -> None:
         """Once per landing: the steps done, the support, and this step's ZMP error (RMS, m)."""
@@ -470,7 +481,10 @@ class PlannerNode(Node):
             return
         stamp = stamp_of(t_command)
         self._publish_joints(cycle, stamp)
-        if self.preview_on:  # after the command: it is not on the path from a state to its command
+        self.cycles_to_preview -= 1
+        if self.preview_on and (self.cycles_to_preview <= 0 or not self.walked_last_cycle):
+            # After the command: the preview is not on the path from a state to its command.
+            self.cycles_to_preview = self.preview_every
             preview = self.controller.preview(cycle)
             self.pub_trajectory.publish(trajectory_msg(self.controller.joint_names, preview, stamp))
         planned = cycle.planned
