@@ -350,7 +350,8 @@ class BridgeNode(Node):
             "longest preview run [periods]": self.preview_longest,
             "realtime factor": self.realtime_factor,
             "lowest COM height (truth) [m]": self.lowest_com_m if self.lowest_com_m is not None else math.nan,
-            "fell at (stamp) [s]": self.fell_at_s if self.fell_at_s is not None else math.nan,
+            # In full: a stamp in real time is the clock's (1.8e9 s), past /diagnostics' 4 digits.
+            "fell at (stamp) [s]": f"{self.fell_at_s:.3f}" if self.fell_at_s is not None else "nan",
         }
         late = self.mode == "realtime" and on_time == on_time and on_time < 0.99
         level, message = (WARN, "periods off the control period") if late else (OK, "ok")

@@ -280,7 +280,8 @@ def main() -> int:
                 warm = rss[min(len(rss) - 1, 12)]  # after a minute
                 print(f"resident memory {name}: {rss[0]} kB at start, {warm} kB after 1 min, "
                       f"{rss[-1]} kB at end")  # fmt: skip
-                result[f"rss_kb {name}"] = {"start": rss[0], "warm": warm, "end": rss[-1], "max": max(rss)}
+                result[f"rss_kb {name}"] = {"start": rss[0], "warm": warm, "end": rss[-1], "max": max(rss),
+                                            "every_min": rss[::12]}  # fmt: skip
         if args.mode == "realtime":  # the loop's real rhythm (wall clock), over the whole run
             loop = probe.diagnostics.get("irf_sim_bridge: hardware loop", {})
             on_time = float(loop.get("period within 0.5 ms, all [%]", "nan"))

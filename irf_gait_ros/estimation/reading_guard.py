@@ -11,7 +11,9 @@ A reading is dropped, with the reason counted, when it is
 - ``out of order``: stamped before the robot's time (the stamp of the last estimate: that cycle
   is over);
 - ``far from the robot's time``: stamped more than ``estimation.max_reading_gap_s`` after it (a
-  sender's wall clock, say, while the robot runs on its own time).
+  sender's wall clock, say, while the robot runs on its own time), plus the wall time since that
+  estimate: a robot stack that was itself held up (its process busy planning a long walk, say)
+  finds the robot's time moved on by as much, and its readings are not bad.
 
 The robot's time is the stream's own: the first complete cycle sets it, each estimate advances it.
 A robot that restarts (its time starts over) or a stream that began on a bad stamp would otherwise
@@ -68,6 +70,7 @@ class ReadingGuard:
         self.index = {name: i for i, name in enumerate(self.names)}
         self.dropped = dict.fromkeys(REASONS, 0)
         self.robot_time_s: float | None = None  # the last estimate's stamp
+        self.estimated_wall_s = 0.0  # and the wall (monotonic) time it was made at
         self._run: list[float] = []  # complete cycles in a row off the robot's time, in line
 
     # ----- the readings -------------------------------------------------------------------------
@@ -122,12 +125,13 @@ class ReadingGuard:
         return ""
 
     # ----- the robot's time ---------------------------------------------------------------------
-    def time_of(self, t_s: float) -> str:
-        """Where a reading stamped ``t_s`` stands: ON_TIME (after the robot's time, within the gap),
-        RESENT (the last estimate's own stamp), or the reason it is off the robot's time (counted
-        as dropped; ``complete_off_time`` may yet make its cycle a new timeline)."""
+    def time_of(self, t_s: float, wall_s: float) -> str:
+        """Where a reading stamped ``t_s`` and read at ``wall_s`` (monotonic, s) stands: ON_TIME
+        (after the robot's time, within the gap and the wall time since), RESENT (the last
+        estimate's own stamp), or the reason it is off the robot's time (counted as dropped;
+        ``complete_off_time`` may yet make its cycle a new timeline)."""
         now = self.robot_time_s
-        if now is None or now < t_s <= now + self.max_gap_s:
+        if now is None or now < t_s <= now + self.max_gap_s + max(wall_s - self.estimated_wall_s, 0.0):
             return ON_TIME
         if t_s == now:
             return RESENT
@@ -148,9 +152,9 @@ class ReadingGuard:
         self.robot_time_s = None
         return True
 
-    def estimated(self, t_s: float) -> None:
-        """An estimate was made at ``t_s``: the robot's time."""
-        self.robot_time_s = t_s
+    def estimated(self, t_s: float, wall_s: float) -> None:
+        """An estimate was made at ``t_s`` (the robot's time), at ``wall_s`` (monotonic, s)."""
+        self.robot_time_s, self.estimated_wall_s = t_s, wall_s
         self._run = []
 
     def _drop(self, reason: str) -> str:

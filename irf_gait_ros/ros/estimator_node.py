@@ -138,7 +138,7 @@ class EstimatorNode(Node):
     # ----- one estimate per control cycle -----------------------------------------------------
     def _reading(self, header_stamp, kind: str, value: object) -> None:
         t = seconds_of(header_stamp)
-        where = self.guard.time_of(t)
+        where = self.guard.time_of(t, time.monotonic())
         if where == RESENT:  # a re-send: the same estimate again
             self.publish(*self.last[2])
             return
@@ -174,7 +174,7 @@ class EstimatorNode(Node):
         wrenches = {s: readings[s] for s in SIDES}
         imu = readings["imu"]
         estimate = self.estimator.update(SensorReadings(t, q, v, e, imu, wrenches))
-        self.guard.estimated(t)
+        self.guard.estimated(t, time.monotonic())
         if self.last is not None:
             self.periods.add(t - self.last[0])
         self.estimates += 1

@@ -84,25 +84,29 @@ def test_imu_and_wrench_past_their_sensors_range_are_dropped() -> None:
 @pytest.mark.parametrize("start_s", [0.0, 1234.5678])
 def test_the_robot_time_drops_stamps_out_of_order_or_far_and_follows_a_restart(start_s: float) -> None:
     guard, dt = _guard(), CONFIG.mpc.control_period_s
-    assert guard.time_of(start_s) == ON_TIME  # the first reading sets the robot's time
-    guard.estimated(start_s)
+    assert guard.time_of(start_s, 0.0) == ON_TIME  # the first reading sets the robot's time
+    guard.estimated(start_s, 0.0)
     t = start_s
     for k in range(1, 200):
         t = start_s + k * dt
-        assert guard.time_of(t) == ON_TIME
-        guard.estimated(t)
+        assert guard.time_of(t, k * dt) == ON_TIME
+        guard.estimated(t, k * dt)
         if k % 20 == 0:  # a burst now and then: old stamps, a wall clock, the epoch
-            assert guard.time_of(t) == RESENT
-            assert guard.time_of(t - 3 * dt) == OUT_OF_ORDER
-            assert guard.time_of(t + EST.max_reading_gap_s + 1.0) == FAR_IN_TIME
-            assert guard.time_of(1.8e9) == FAR_IN_TIME
+            assert guard.time_of(t, k * dt) == RESENT
+            assert guard.time_of(t - 3 * dt, k * dt) == OUT_OF_ORDER
+            assert guard.time_of(t + EST.max_reading_gap_s + 1.0, k * dt) == FAR_IN_TIME
+            assert guard.time_of(1.8e9, k * dt) == FAR_IN_TIME
             # A few whole cycles off the robot's time, between two of its own: still dropped.
             assert not any(
                 guard.complete_off_time(1.8e9 + j * dt) for j in range(EST.restart_after_cycles - 1)
             )
-    assert guard.time_of(t + 5 * dt) == ON_TIME  # a robot loop that caught up on missed periods
-    assert guard.dropped[OUT_OF_ORDER] == 9 and guard.dropped[FAR_IN_TIME] == 18
+    wall = 199 * dt
+    assert guard.time_of(t + 5 * dt, wall) == ON_TIME  # a robot loop that caught up on missed periods
+    # This process was held up 3 s (planning a long walk): the robot's time moved on as much.
+    assert guard.time_of(t + 3.0, wall + 3.0) == ON_TIME
+    assert guard.time_of(t + 3.0 + EST.max_reading_gap_s + 0.1, wall + 3.0) == FAR_IN_TIME
+    assert guard.dropped[OUT_OF_ORDER] == 9 and guard.dropped[FAR_IN_TIME] == 18 + 1
     # The robot restarts at 0: its whole cycles come in line with each other, none on the old time.
     restarted = [guard.complete_off_time(j * dt) for j in range(EST.restart_after_cycles)]
     assert restarted == [False] * (EST.restart_after_cycles - 1) + [True]
-    assert guard.time_of(EST.restart_after_cycles * dt) == ON_TIME
+    assert guard.time_of(EST.restart_after_cycles * dt, wall) == ON_TIME

@@ -206,3 +206,17 @@ def test_the_fast_turn_walks_on_after_the_issue_pushes(direction: str, impulse_n
     assert not result.fell and result.steps_completed == 12
     # The push did move the robot: its DCM left the plan by several centimetres.
     assert np.nanmax(np.linalg.norm(np.array(result.log.dcm_error), axis=1)) > 0.04
+
+
+def test_the_preview_carries_the_robot_through_a_hold_that_the_last_command_does_not() -> None:
+    """No new command for 0.4 s from mid single support of step 5 (2 km/h, r 0.67 m right): the
+    robot playing the last preview walks on to the end; holding the last command, it falls.
+    Bisected at four moments of the step (README, "Real time"): the preview carries it 0.30-1.0 s,
+    the held command 0.17-0.27 s."""
+    from irf_gait_ros.tools.sim_run import CommandHold, run_sim
+
+    request = _request(steps=8, step_length_m=0.33, step_duration_s=0.6, radius_m=0.67, direction="right")
+    played = run_sim(CONFIG, request, hold=CommandHold(3.64, 0.4, preview=True))
+    assert not played.fell and played.steps_completed == 8 and played.command_hold.duration_s == 0.4
+    held = run_sim(CONFIG, request, hold=CommandHold(3.64, 0.4, preview=False))
+    assert held.fell

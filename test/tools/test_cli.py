@@ -160,3 +160,20 @@ def test_a_bag_folder_that_exists_is_a_one_line_error(tmp_path: Path, command: s
     proc = subprocess.run(args, capture_output=True, text=True)
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1 and "already exists" in proc.stderr, proc.stderr
+
+
+@pytest.mark.parametrize(
+    ("args", "reason"),
+    [
+        (["--command-hold-at", "nan"], "--command-hold-at must be a time >= 0 s of the walk"),
+        (
+            ["--command-hold-at", "3", "--command-hold-s", "0"],
+            "--command-hold-s must be > 0 and at most 10 s",
+        ),
+        (["--command-hold-at", "3", "--preview", "maybe"], "invalid choice: 'maybe'"),
+    ],
+)
+def test_bad_command_holds_give_one_line_and_exit_2(tmp_path: Path, args, reason) -> None:
+    proc = subprocess.run([str(BIN), "sim", *args, "--out", str(tmp_path)], capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert proc.stderr.count("\n") == 1 and reason in proc.stderr, proc.stderr
