@@ -304,6 +304,11 @@ def cmd_soak(args: argparse.Namespace) -> int:
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
+    if args.command_hold_at is not None:  # before the simulator is loaded (it prints on stderr)
+        if not (math.isfinite(args.command_hold_at) and args.command_hold_at >= 0.0):
+            raise IrfGaitError("--command-hold-at must be a time >= 0 s of the walk")
+        if not (0.0 < args.command_hold_s <= 10.0):
+            raise IrfGaitError("--command-hold-s must be > 0 and at most 10 s")
     if args.bag is not None:  # before the simulator is loaded
         from irf_gait_ros.ros.bag_types import check_new_bag_folder
 
@@ -329,10 +334,6 @@ def cmd_sim(args: argparse.Namespace) -> int:
     estimator = args.estimator == "on"
     hold = None
     if args.command_hold_at is not None:
-        if not (math.isfinite(args.command_hold_at) and args.command_hold_at >= 0.0):
-            raise IrfGaitError("--command-hold-at must be a time >= 0 s of the walk")
-        if not (0.0 < args.command_hold_s <= 10.0):
-            raise IrfGaitError("--command-hold-s must be > 0 and at most 10 s")
         hold = CommandHold(args.command_hold_at, args.command_hold_s, args.preview == "on")
     result = run_sim(config, request, gui=args.gui, push=push, estimator=estimator, hold=hold)
     results = [result]

@@ -190,7 +190,9 @@ def test_physics_in_its_own_process_gives_the_same_walk() -> None:
     for name in ("zmp_meas", "com", "wrench_left", "wrench_right", "joint_torque"):
         a, b = np.array(getattr(parallel, name)), np.array(getattr(serial, name))
         assert np.array_equal(np.isnan(a), np.isnan(b)), name
-        assert np.nanmax(np.abs(a - b)) < 1e-6, name
+        # Rounding scales with the value: 1e-6 of a metre, and of a wrench's 200-700 N (1.5e-6 N
+        # was seen on a 220 N force, a relative 7e-9).
+        assert np.nanmax(np.abs(a - b)) < 1e-6 * max(1.0, float(np.nanmax(np.abs(b)))), name
 
 
 @pytest.mark.parametrize(("direction", "impulse_ns"), [("left", 15.0), ("forward", 20.0)])
