@@ -8,7 +8,6 @@ the walk ends DONE, and the estimator's ``/diagnostics`` counts what it dropped,
 import copy
 import math
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -19,7 +18,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from irf_gait_msgs.msg import ComState, PlannerStatus, TurnCommand
 from rclpy.node import Node
-from ros_fixtures import ros_context, spin_until
+from ros_fixtures import assert_clean_exits, interrupt, ros_context, spin_until
 from sensor_msgs.msg import Imu, JointState
 
 from irf_gait_ros.estimation.reading_guard import REASONS
@@ -162,15 +161,5 @@ def test_bursts_of_bad_readings_mid_walk_never_stop_the_robot(tmp_path: Path, mo
             executor.remove_node(node)
             node.destroy_node()
     finally:
-        for proc in procs:
-            proc.send_signal(signal.SIGINT)
-        codes = {}
-        for name, proc in zip(logs, procs, strict=True):
-            try:
-                codes[name] = proc.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                raise
-    for name, code in codes.items():
-        text = logs[name].read_text()
-        assert code == 0 and "Traceback" not in text, (name, code, text[-2000:])
+        codes = interrupt(procs, list(logs))
+    assert_clean_exits(codes, logs)

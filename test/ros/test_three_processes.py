@@ -5,7 +5,6 @@ with exit code 0 and no traceback. With the bridge in real time (its deadline lo
 clock, the stack keeping up as it can), the robot walks the turn to DONE without falling."""
 
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -14,7 +13,7 @@ from pathlib import Path
 import pytest
 from irf_gait_msgs.msg import ComState, PlannerStatus, TurnCommand
 from rclpy.node import Node
-from ros_fixtures import ros_context, spin_until
+from ros_fixtures import assert_clean_exits, interrupt, ros_context, spin_until
 
 from irf_gait_ros.ros.common import LATCHED, RELIABLE
 
@@ -101,15 +100,5 @@ def test_the_processes_walk_a_turn_and_stop_cleanly_on_sigint(
             executor.remove_node(probe)
             probe.destroy_node()
     finally:
-        for proc in procs:
-            proc.send_signal(signal.SIGINT)
-        codes = {}
-        for script, proc in zip(logs, procs, strict=True):
-            try:
-                codes[script] = proc.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                raise
-    for script, code in codes.items():
-        text = logs[script].read_text()
-        assert code == 0 and "Traceback" not in text, (script, code, text[-2000:])
+        codes = interrupt(procs, list(logs))
+    assert_clean_exits(codes, logs)
