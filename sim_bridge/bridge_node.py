@@ -25,9 +25,8 @@ as the command, whose first point it is): the plan's next commands, 40 ms apart 
 one every ``control.preview_period_s``). In real time, a step whose newest command is stale (made
 for an earlier step: the controller is late or frozen) plays the newest preview at the step's time
 instead, and holds its last point past its end, as ros2_control's joint_trajectory_controller plays
-a trajectory by its own clock;
-``/diagnostics`` counts the periods so played and the longest run of them. Lock-step never plays
-one: there every step has its command.
+a trajectory by its own clock; ``/diagnostics`` counts the periods so played and the longest run
+of them. Lock-step never plays one: there every step has its command.
 
 A command is a joint-impedance command (sensor_msgs/JointState): per joint the target angle, velocity
 and feedforward torque, run by the simulated joint servos at every physics step. The bridge guards
@@ -82,6 +81,7 @@ from irf_gait_ros.ros.diagnostics import (
     WARN,
     DiagnosticsPublisher,
     TimingStats,
+    histogram_percentile,
     status,
 )
 from irf_gait_ros.ros.node_main import declare_rt_priority, spin_main
@@ -364,14 +364,13 @@ class BridgeNode(Node):
         """The commands' lag over the whole run: p50, p99 and max (ms, whole control periods)."""
         if not self.lag_periods:
             return {}
-        lags = sorted(self.lag_periods)
-        counts = np.cumsum([self.lag_periods[k] for k in lags])
-        ms = {f"command lag p{q:g}, all [ms]": q / 100 for q in (50, 99)}
-        for key, q in ms.items():
-            ms[key] = lags[int(np.searchsorted(counts, q * counts[-1]))] * self.robot.dt * 1e3
-        histogram = " ".join(f"{k}:{self.lag_periods[k]}" for k in lags)
-        return ms | {"command lag max, all [ms]": lags[-1] * self.robot.dt * 1e3,
-                     "command lag histogram [periods:count]": histogram}  # fmt: skip
+        lags, period_ms = self.lag_periods, self.robot.dt * 1e3
+        return {
+            "command lag p50, all [ms]": histogram_percentile(lags, 0.5) * period_ms,
+            "command lag p99, all [ms]": histogram_percentile(lags, 0.99) * period_ms,
+            "command lag max, all [ms]": max(lags) * period_ms,
+            "command lag histogram [periods:count]": " ".join(f"{k}:{lags[k]}" for k in sorted(lags)),
+        }
 
     def _stamp_s(self, sample: SimSample) -> float | None:
         """The stamp (s) of ``sample``. Lock-step: sim time. Real time: the scheduled end of the step
@@ -396,14 +395,18 @@ class BridgeNode(Node):
         )
         joints.header.stamp = stamp
         # Ground truth first: the sensor readings that follow trigger the robot stack's cycle.
-        pelvis = self._pelvis_odometry(sample, stamp)
-        if self.pub_true_com.get_subscription_count():
+        truth_com, truth_pelvis = (
+            p.get_subscription_count() for p in (self.pub_true_com, self.pub_true_pelvis)
+        )
+        if truth_com or truth_pelvis:
+            pelvis = self._pelvis_odometry(sample, stamp)
+        if truth_com:
             com = ComState(position=point(sample.com), velocity=vector(sample.com_vel))
             com.header.stamp, com.header.frame_id = stamp, self.frame_id
             com.pelvis_orientation = pelvis.pose.pose.orientation
             com.pelvis_angular_velocity = pelvis.twist.twist.angular
             self.pub_true_com.publish(com)
-        if self.pub_true_pelvis.get_subscription_count():
+        if truth_pelvis:
             self.pub_true_pelvis.publish(pelvis)
         if self.lowest_com_m is None or sample.com[2] < self.lowest_com_m:
             self.lowest_com_m = float(sample.com[2])

@@ -40,6 +40,7 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 
 from irf_gait_ros.ros.common import RELIABLE, seconds_of
+from irf_gait_ros.ros.diagnostics import histogram_percentile
 
 BIN = Path(sys.executable).parent
 PERIOD_S, TOLERANCE_S = 0.004, 0.0005
@@ -122,12 +123,12 @@ def lag_figures(before: dict[int, int], after: dict[int, int]) -> dict[str, floa
     counts = {k: after[k] - before.get(k, 0) for k in after if after[k] > before.get(k, 0)}
     if not counts:
         return {}
-    lags = sorted(counts)
-    cumulative = np.cumsum([counts[k] for k in lags])
-    pick = {
-        q: lags[int(np.searchsorted(cumulative, q * cumulative[-1]))] * PERIOD_S * 1e3 for q in (0.5, 0.99)
+    period_ms = PERIOD_S * 1e3
+    return {
+        "p50_ms": histogram_percentile(counts, 0.5) * period_ms,
+        "p99_ms": histogram_percentile(counts, 0.99) * period_ms,
+        "max_ms": max(counts) * period_ms,
     }
-    return {"p50_ms": pick[0.5], "p99_ms": pick[0.99], "max_ms": lags[-1] * PERIOD_S * 1e3}
 
 
 def gap_figures(stamps: list[float]) -> dict[str, float]:

@@ -30,7 +30,7 @@ from irf_gait_ros.control.preview import PreviewMaker
 from irf_gait_ros.control.stabilizer import DcmStabilizer, StabilizerOutput, dcm
 from irf_gait_ros.control.whole_body import PendingCommand, WholeBodyCommand, WholeBodyController
 from irf_gait_ros.errors import ConfigError
-from irf_gait_ros.planning.footsteps import SUPPORT_LEFT, SUPPORT_RIGHT
+from irf_gait_ros.planning.footsteps import stance_side
 from irf_gait_ros.planning.planner import CycleOutput
 from irf_gait_ros.planning.request import WalkRequest
 from irf_gait_ros.planning.session import WALKING, SessionCycle, WalkSession
@@ -107,11 +107,6 @@ def stance_pose(soles: dict[str, tuple[FloatArray, FloatArray]]) -> tuple[FloatA
     yaws = [float(np.arctan2(rot[1, 0], rot[0, 0])) for _, rot in (soles["left"], soles["right"])]
     mean = yaws[0] + 0.5 * float(np.angle(np.exp(1j * (yaws[1] - yaws[0]))))
     return centre, mean
-
-
-def stance_side(support: int) -> str | None:
-    """The side carrying the robot in single support (None in double support)."""
-    return {SUPPORT_LEFT: "left", SUPPORT_RIGHT: "right"}.get(support)
 
 
 class GaitController:

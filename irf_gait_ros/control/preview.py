@@ -18,10 +18,10 @@ import numpy as np
 import pinocchio as pin
 
 from irf_gait_ros.config import Config
-from irf_gait_ros.control.dynamics import InverseDynamics, reference_wrenches, support_shares
+from irf_gait_ros.control.dynamics import InverseDynamics
 from irf_gait_ros.control.leg_ik import AnalyticIk
 from irf_gait_ros.control.whole_body import WholeBodyCommand, WholeBodyController
-from irf_gait_ros.planning.footsteps import SUPPORT_LEFT, SUPPORT_RIGHT
+from irf_gait_ros.planning.footsteps import stance_side
 from irf_gait_ros.planning.session import WalkSession
 from irf_gait_ros.robot.interface import CommandPreview, JointCommand
 
@@ -41,11 +41,10 @@ class PreviewMaker:
         self.whole_body = whole_body
         model = whole_body.ik.model
         self.model = model
+        # Its own scratch data: the cycle's command may still refer to the controller's.
         self.dynamics = InverseDynamics(model, whole_body.ik.sole_ids, whole_body.joint_names)
         samples = int(np.ceil(self.horizon_s / config.mpc.horizon_sample_s)) + 1
         self.solvers = [AnalyticIk(whole_body.ik, PREVIEW_COM_TOL_M) for _ in range(samples)]
-        robot = config.robot
-        self.sole_half_size = (robot.foot_length_m / 2, robot.foot_width_m / 2)
 
     def restart(self) -> None:
         for solver in self.solvers:
@@ -71,14 +70,11 @@ class PreviewMaker:
             t = (i - k) * self.dt
             v = pin.difference(self.model, q_last, result.q) / (t - t_last)
             a = (v - v_last) / (t - t_last)
-            support = int(fs.support[min(i, fs.support.size - 1)])
-            stance = {SUPPORT_LEFT: "left", SUPPORT_RIGHT: "right"}.get(support)
-            shares = support_shares(zmp[j], soles, stance)
+            stance = stance_side(int(fs.support[min(i, fs.support.size - 1)]))
             com_acc = robot.omega**2 * (com[j] - zmp[j])  # Eq 5 (LIP, world), m/s^2
-            reference = reference_wrenches(
-                robot.mass_kg, robot.gravity_mps2, zmp[j], com_acc, soles, shares, self.sole_half_size
+            _, ff = self.whole_body.planned_feedforward(
+                result.q, v, a, zmp[j], com_acc, soles, stance, self.dynamics
             )
-            ff = self.dynamics.feedforward(result.q, v, a, reference)
             commands.append(limits.clamp(JointCommand(result.joints, v[v_index], ff.torques)))
             times.append(t)
             q_last, v_last, t_last = result.q, v, t

@@ -16,7 +16,13 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from irf_gait_ros.config import Config
-from irf_gait_ros.control.dynamics import InverseDynamics, SoleTargets, reference_wrenches, support_shares
+from irf_gait_ros.control.dynamics import (
+    FeedForward,
+    InverseDynamics,
+    SoleTargets,
+    reference_wrenches,
+    support_shares,
+)
 from irf_gait_ros.control.kinematics import IkResult, WholeBodyIk
 from irf_gait_ros.control.leg_ik import AnalyticIk
 from irf_gait_ros.robot.description import NOMINAL_POSTURE, SIDES, actuated_joint_names, build_urdf
@@ -200,6 +206,27 @@ class WholeBodyController:
         joints = JointCommand(c.joints.positions, c.joints.velocities, c.joints.efforts + torques)
         return WholeBodyCommand(joints, c.ik, c.base_residual)
 
+    def planned_feedforward(
+        self,
+        q: FloatArray,
+        v: FloatArray,
+        a: FloatArray,
+        zmp: FloatArray,
+        com_acc: FloatArray,
+        soles: SoleTargets,
+        stance: str | None,
+        dynamics: InverseDynamics | None = None,
+    ) -> tuple[dict[str, float], FeedForward]:
+        """The inverse dynamics of a planned motion: the feet's shares of the weight at the ZMP,
+        their reference wrenches (the LIP's COM acceleration ``com_acc``, Eq 5) and the RNEA
+        torques of ``(q, v, a)``. ``dynamics``: another solver's scratch data (the preview's)."""
+        robot = self.config.robot
+        shares = support_shares(zmp, soles, stance)
+        reference = reference_wrenches(
+            robot.mass_kg, robot.gravity_mps2, zmp, com_acc, soles, shares, self.sole_half_size
+        )
+        return shares, (dynamics or self.dynamics).feedforward(q, v, a, reference)
+
     def _prepare(
         self,
         result: IkResult,
@@ -219,12 +246,7 @@ class WholeBodyController:
             v = pin.difference(model, self._q_last, q) / elapsed_s
             a = (v - self._v_last) / elapsed_s
         self._q_last, self._v_last = q.copy(), v
-        robot = self.config.robot
-        shares = support_shares(zmp, soles, stance)
-        reference = reference_wrenches(
-            robot.mass_kg, robot.gravity_mps2, zmp, com_acc, soles, shares, self.sole_half_size
-        )
-        ff = self.dynamics.feedforward(q, v, a, reference)
+        shares, ff = self.planned_feedforward(q, v, a, zmp, com_acc, soles, stance)
         joints = JointCommand(result.joints, v[self.dynamics.v_index], ff.torques)
         command = WholeBodyCommand(joints, result, ff.base_residual)
         return PendingCommand(command, shares, yaw, com_velocity)

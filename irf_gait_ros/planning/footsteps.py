@@ -37,6 +37,13 @@ FloatArray = NDArray[np.float64]
 
 SUPPORT_DOUBLE, SUPPORT_LEFT, SUPPORT_RIGHT = 0, 1, 2
 SUPPORT_NAMES = {SUPPORT_DOUBLE: "double", SUPPORT_LEFT: "left", SUPPORT_RIGHT: "right"}
+
+
+def stance_side(support: int) -> str | None:
+    """The side carrying the robot in single support (None in double support)."""
+    return {SUPPORT_LEFT: "left", SUPPORT_RIGHT: "right"}.get(support)
+
+
 _SIDE_SIGN = {"left": -1.0, "right": 1.0}  # IRF x of a foot is sign * w_hip / 2 (x points right)
 MAX_TURN_PER_STEP_RAD = 0.7  # hip-yaw travel per step (Fig. 15); beyond it the feet collide and slip
 

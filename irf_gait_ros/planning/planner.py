@@ -163,9 +163,10 @@ class TurningWalkPlanner:
         k0, solutions = self.last_solution
         index = k0 + self.horizon.control_steps
         reach = int(np.searchsorted(index, self.k + horizon_s / self.dt - 1e-9)) + 1
-        com, velocity, zmp, heading = self.impl.predicted_world(solutions, min(reach, index.size))
-        ahead = index[: com.shape[0]] > self.k
-        return com[ahead], velocity[ahead], zmp[ahead], heading[ahead], index[: com.shape[0]][ahead]
+        index = index[: min(reach, index.size)]
+        com, velocity, zmp, heading = self.impl.predicted_world(solutions, index.size)
+        ahead = index > self.k
+        return com[ahead], velocity[ahead], zmp[ahead], heading[ahead], index[ahead]
 
     def predicted_com_world(self) -> FloatArray:
         """The last solution's predicted COM at the horizon samples (world, (N, 2), m); empty before."""

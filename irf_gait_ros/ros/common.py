@@ -32,7 +32,7 @@ def stamp_of(seconds: float) -> Time:
     return Time(sec=total // 1_000_000_000, nanosec=total % 1_000_000_000)
 
 
-def seconds_of(stamp: Time) -> float:
+def seconds_of(stamp: Time | Duration) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 
@@ -159,7 +159,7 @@ def preview_of(msg: JointTrajectory, names: list[str]) -> tuple[float, CommandPr
     for point_msg in msg.points:
         if len(point_msg.positions) != n or len(point_msg.velocities) != n or len(point_msg.effort) != n:
             return "each point needs positions, velocities and efforts for every joint"
-        t = point_msg.time_from_start.sec + point_msg.time_from_start.nanosec * 1e-9
+        t = seconds_of(point_msg.time_from_start)
         if times and t <= times[-1]:
             return "point times must increase"
         times.append(t)

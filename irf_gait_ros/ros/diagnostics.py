@@ -9,7 +9,7 @@ wants, with their unit in the key.
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -20,6 +20,14 @@ from irf_gait_ros.ros.common import RELIABLE
 
 DIAGNOSTICS_PERIOD_S = 1.0
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+
+
+def histogram_percentile(counts: Mapping[int, int], q: float) -> int:
+    """The ``q``-quantile (0..1) of whole numbers given as ``{value: count}`` (counts > 0): the
+    smallest value with at least ``q`` of the count at or below it."""
+    values = sorted(counts)
+    cumulative = np.cumsum([counts[v] for v in values])
+    return values[int(np.searchsorted(cumulative, q * cumulative[-1]))]
 
 
 class TimingStats:

@@ -28,7 +28,6 @@ from irf_gait_msgs.msg import ComState
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, QoSReliabilityPolicy
 from sensor_msgs.msg import Imu, JointState
 
 from irf_gait_ros.config import default_config_dir
@@ -37,6 +36,7 @@ from irf_gait_ros.estimation.reading_guard import ON_TIME, REASONS, RESENT, Read
 from irf_gait_ros.robot.description import SIDES, actuated_joint_names
 from irf_gait_ros.robot.interface import SensorReadings
 from irf_gait_ros.ros.common import (
+    NEWEST,
     RELIABLE,
     imu_reading_of,
     point,
@@ -59,7 +59,6 @@ from irf_gait_ros.ros.params import describe, node_config
 
 SECTIONS = ("robot", "mpc", "sim", "estimation")
 PENDING_STAMPS = 8  # incomplete cycles kept waiting for their last reading
-SENSOR_QUEUE = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE)
 
 
 class EstimatorNode(Node):
@@ -92,16 +91,16 @@ class EstimatorNode(Node):
         self.diagnostics = DiagnosticsPublisher(self)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(DIAGNOSTICS_PERIOD_S, self.publish_diagnostics, clock=steady)
-        # A short queue of each (SENSOR_QUEUE readings): a burst of bad packets must not push a
-        # cycle's good reading out before it is read (with a queue of one, bursts of five cost the
-        # lock-step robot its handshake: com_state went silent past the planner's timeout). After a
-        # pause (the robot stack's process busy) the backlog is at most that many cycles, read in
-        # stamp order, and the planner takes the newest state.
-        self.create_subscription(JointState, "joint_states", self.on_joints, SENSOR_QUEUE)
-        self.create_subscription(Imu, "imu", self.on_imu, SENSOR_QUEUE)
+        # The newest reading of each (NEWEST): after a pause (the robot stack's process busy
+        # planning a walk) the estimate resumes from the robot's present, not from a backlog. (A
+        # queue of 8 kept bursts of bad packets from pushing a good reading out, but in real time
+        # it made the commands lag 36 ms p50 instead of 4-8; a reading pushed out skips its cycle,
+        # which the planner's catch-up and the lock-step bridge's re-send carry.)
+        self.create_subscription(JointState, "joint_states", self.on_joints, NEWEST)
+        self.create_subscription(Imu, "imu", self.on_imu, NEWEST)
         for side in SIDES:
             self.create_subscription(
-                WrenchStamped, f"foot_wrench/{side}", lambda msg, s=side: self.on_wrench(s, msg), SENSOR_QUEUE
+                WrenchStamped, f"foot_wrench/{side}", lambda msg, s=side: self.on_wrench(s, msg), NEWEST
             )
         self.get_logger().info(
             f"loaded configuration from {default_config_dir()}:\n" + describe(self.config, SECTIONS)
@@ -144,7 +143,7 @@ class EstimatorNode(Node):
             return
         if where == ON_TIME:
             self.pending.setdefault(t, {})[kind] = value
-            self.try_estimate(t, header_stamp, self.pending)
+            self.try_estimate(t, header_stamp)
             return
         self._dropped(kind, f"{where}: stamp {t:.3f} s, robot time {self.guard.robot_time_s:.3f} s")
         # Kept aside: a run of whole cycles off the robot's time is a restarted robot.
@@ -157,19 +156,19 @@ class EstimatorNode(Node):
                 self.pending, self.off_time = {t: readings}, {}
                 self.estimator.reset()
                 self.last = None
-                self.try_estimate(t, header_stamp, self.pending)
+                self.try_estimate(t, header_stamp)
         elif len(self.off_time) > PENDING_STAMPS:
             del self.off_time[min(self.off_time)]
 
-    def try_estimate(self, t: float, header_stamp, pending: dict[float, dict[str, object]]) -> None:
+    def try_estimate(self, t: float, header_stamp) -> None:
         """Estimate once all four readings of stamp ``t`` are in; older incomplete ones are dropped."""
-        readings = pending[t]
+        readings = self.pending[t]
         if len(readings) < 2 + len(SIDES):
-            if len(pending) > PENDING_STAMPS:
-                del pending[min(pending)]
+            if len(self.pending) > PENDING_STAMPS:
+                del self.pending[min(self.pending)]
             return
-        for stamp in [s for s in pending if s <= t]:
-            del pending[stamp]
+        for stamp in [s for s in self.pending if s <= t]:
+            del self.pending[stamp]
         q, v, e = readings["joints"]
         wrenches = {s: readings[s] for s in SIDES}
         imu = readings["imu"]

@@ -158,18 +158,15 @@ class ClosedLoop:
             PhysicsProcess(config, gui) if parallel else SimulatedRobot(config, gui=gui)
         )
 
-    def _next(
-        self, sample: SimSample | None, periods: int = 1, stale: PreparedCycle | None = None
-    ) -> PreparedCycle | str | None:
+    def _next(self, sample: SimSample | None, periods: int = 1) -> PreparedCycle | str | None:
         """The next cycle planned up to its feedback; None at the end of the walk, or the reason the
         planner failed. ``sample`` is the state the MPC may start from; ``periods`` the control
-        periods it advances (after a hold: the cycle ``stale`` was planned, not sent, and the plan
-        moves on from it)."""
+        periods the plan advances."""
         if not self.controller.session.walking:
             return None
         try:
             measurement = self._measure(sample) if sample is not None else None
-            return self.controller.prepare(measurement, periods - 1 if stale is not None else periods)
+            return self.controller.prepare(measurement, periods)
         except IrfGaitError as exc:  # the walk stops here; the log up to now stays valid
             return str(exc)
 
@@ -212,18 +209,20 @@ class ClosedLoop:
         while isinstance(upcoming, PreparedCycle):
             if hold is not None and cycle is not None and upcoming.planned.output.t >= hold.at_s - 1e-9:
                 sample, fall = self._held(cycle, hold)
+                held = round(hold.duration_s / sim.dt)
                 hold = None
-                sim_s += sim.dt * round(self.hold.duration_s / sim.dt)
+                sim_s += sim.dt * held
                 if fall:
                     break
-                # The plan catches up on the periods the robot went on without it, in one cycle.
-                upcoming = self._next(
-                    sample, periods=round(self.hold.duration_s / sim.dt) + 1, stale=upcoming
-                )
+                # ``upcoming`` was planned, not sent; the plan moves on from it over the periods
+                # the robot went on without a command, in one cycle.
+                upcoming = self._next(sample, periods=held)
                 if not isinstance(upcoming, PreparedCycle):
                     break
             cycle = controller.finish(upcoming, self._measure(sample))
             if hold is not None and hold.preview:
+                # Every cycle up to the hold, not only the last: the preview's IK is warm-started
+                # from its previous solve (from cold, a 0.52 s hold at 3.64 s was a fall).
                 self._preview = controller.preview(cycle)
             sim.start(cycle.command.joints)
             if feedback:
