@@ -395,16 +395,33 @@ def default_config_dir() -> Path:
         return checkout
 
 
+def read_text_file(path: Path, what: str) -> str:
+    """The text of an input file (UTF-8), or ConfigError with a one-line reason: missing, a folder,
+    not readable, or not text. ``what`` names the input for the message (``--path``, ``config``)."""
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"{what} {path}: no such file") from None
+    except IsADirectoryError:
+        raise ConfigError(f"{what} {path}: is a folder, not a file") from None
+    except PermissionError:
+        raise ConfigError(f"{what} {path}: not readable (permission denied)") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{what} {path}: not a UTF-8 text file (byte {exc.start})") from None
+    except OSError as exc:
+        raise ConfigError(f"{what} {path}: cannot be read ({exc.strerror or exc})") from None
+
+
 def load_config(config_dir: Path | str | None = None) -> Config:
     """Load robot, gait, mpc, control, sim and estimation .yaml from one folder, validated."""
     folder = Path(config_dir) if config_dir is not None else default_config_dir()
     sections: dict[str, Any] = {}
     for section in SECTIONS:
         path = folder / f"{section}.yaml"
+        if not path.exists():
+            raise ConfigError(f"config file not found: {path}")
         try:
-            raw = yaml.safe_load(path.read_text())
-        except FileNotFoundError:
-            raise ConfigError(f"config file not found: {path}") from None
+            raw = yaml.safe_load(read_text_file(path, "config file"))
         except yaml.YAMLError as exc:
             raise ConfigError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
         if not isinstance(raw, dict) or not isinstance(raw.get(section), dict):

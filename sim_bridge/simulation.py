@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -81,7 +82,7 @@ class _Client(BulletClient):
 class SimulatedRobot:
     """One robot in one PyBullet client (DIRECT by default, GUI on request)."""
 
-    def __init__(self, config: Config, gui: bool = False, urdf_dir: Path | None = None) -> None:
+    def __init__(self, config: Config, gui: bool = False) -> None:
         self.config = config
         sim = config.sim
         if gui and not os.environ.get("DISPLAY"):
@@ -101,13 +102,14 @@ class SimulatedRobot:
         )
         c.setAdditionalSearchPath(pybullet_data.getDataPath())
         self.floor = c.loadURDF("plane.urdf")
-        self.urdf_path = write_urdf(config, urdf_dir)
-        self.robot = c.loadURDF(
-            str(self.urdf_path),
-            [0.0, 0.0, 1.0],
-            flags=pybullet.URDF_USE_INERTIA_FROM_FILE,
-            useFixedBase=False,
-        )
+        # PyBullet loads a URDF from a file only; it reads it whole, so the file goes right after.
+        with tempfile.TemporaryDirectory(prefix="irf_gait_urdf_") as folder:
+            self.robot = c.loadURDF(
+                str(write_urdf(config, Path(folder))),
+                [0.0, 0.0, 1.0],
+                flags=pybullet.URDF_USE_INERTIA_FROM_FILE,
+                useFixedBase=False,
+            )
         index = {c.getJointInfo(self.robot, i)[1].decode(): i for i in range(c.getNumJoints(self.robot))}
         self.link_index = {
             c.getJointInfo(self.robot, i)[12].decode(): i for i in range(c.getNumJoints(self.robot))

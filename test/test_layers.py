@@ -90,3 +90,41 @@ def test_nothing_in_the_robot_stack_subscribes_to_ground_truth() -> None:
     """Ground truth (``ground_truth/*``) is for evaluation and monitors: no node of the stack reads it."""
     for path in sorted((ROOT / PACKAGE / "ros").rglob("*.py")):
         assert "ground_truth" not in path.read_text(), path
+
+
+def _module_name(path: Path) -> str:
+    rel = path.relative_to(ROOT).with_suffix("")
+    parts = rel.parts[:-1] if rel.name == "__init__" else rel.parts
+    return ".".join(parts)
+
+
+def test_no_module_imports_one_that_imports_it_back() -> None:
+    """The project's modules form no import cycle, lazy imports included (a cycle is two modules
+    that are one concept, or a concept in the wrong one)."""
+    files = {_module_name(p): p for p in _modules()}
+    graph: dict[str, set[str]] = {}
+    for name, path in files.items():
+        targets = set()
+        for imported in _imports(path):
+            # ``from a.b import c`` names module a.b.c when there is one, else a.b.
+            while imported and imported not in files:
+                imported = imported.rpartition(".")[0]
+            if imported and imported != name:
+                targets.add(imported)
+        graph[name] = targets
+    cycles = []
+    state: dict[str, int] = {}  # 1: on the current path, 2: done
+
+    def visit(node: str, trail: list[str]) -> None:
+        state[node] = 1
+        for nxt in sorted(graph[node]):
+            if state.get(nxt) == 1:
+                cycles.append(" -> ".join([*trail[trail.index(nxt) :], nxt]))
+            elif nxt not in state:
+                visit(nxt, [*trail, nxt])
+        state[node] = 2
+
+    for start in sorted(graph):
+        if start not in state:
+            visit(start, [start])
+    assert not cycles, cycles

@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 
 from irf_gait_ros.control.kinematics import IkResult, WholeBodyIk
 from irf_gait_ros.errors import ConfigError, InvalidRequestError
+from irf_gait_ros.robot.attitude import quaternion_xyzw
 from irf_gait_ros.robot.description import LEG_JOINTS, SIDES
 
 FloatArray = NDArray[np.float64]
@@ -215,7 +216,7 @@ class AnalyticIk:
             raise InvalidRequestError("IK target is not finite")
         if tilt[0] or tilt[1]:
             rotation = pin.rpy.rpyToMatrix(tilt[0], tilt[1], yaw)
-            r_pelvis, self.q[3:7] = rotation.tolist(), pin.Quaternion(rotation).coeffs()
+            r_pelvis, self.q[3:7] = rotation.tolist(), quaternion_xyzw(rotation)
         else:  # level (the walk): the quaternion (x, y, z, w) of a yaw, written out
             r_pelvis = _yaw_rotation(yaw)
             self.q[3:7] = (0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw))

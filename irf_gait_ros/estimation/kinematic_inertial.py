@@ -31,6 +31,7 @@ from numpy.typing import NDArray
 
 from irf_gait_ros.config import Config
 from irf_gait_ros.estimation.contact import ContactDetector
+from irf_gait_ros.robot.attitude import quaternion_xyzw
 from irf_gait_ros.robot.description import SIDES
 from irf_gait_ros.robot.interface import PelvisState, SensorReadings
 from irf_gait_ros.robot.model import floating_base_model, joint_indices
@@ -84,8 +85,7 @@ class KinematicInertialEstimator:
         omega_world = rotation @ np.asarray(readings.imu.angular_velocity, float)
         q = pin.neutral(self.model)
         q[self.q_index] = readings.joint_positions
-        quat = pin.Quaternion(rotation)
-        q[3:7] = [quat.x, quat.y, quat.z, quat.w]
+        q[3:7] = quaternion_xyzw(rotation)
         model, data = self.model, self.data
         pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacements(model, data)

@@ -258,13 +258,19 @@ def _path_footsteps(
     pad_s: float | None,
 ) -> FootstepPlan:
     """Footsteps along ``request.path`` from the standstill at ``origin``, heading ``heading0``
-    (``paths.py``): one step length for the whole path, shortened where its tightest turn needs it;
-    as many steps as the path is long (at most ``request.steps``); the first turn's foot first."""
+    (``paths.py``): one step length for the whole path, shortened where its tightest turn needs it
+    and so that a whole number of steps ends with the feet together at the path's end (unless
+    ``request.steps`` stops the walk before); the first turn's foot first."""
     smooth = smooth_path(request.path, start=origin, heading=heading0)
     curvature = smooth.max_curvature
     radius = math.inf if curvature < 1e-6 else 1.0 / curvature
     walk = fit_step_length(dataclasses.replace(request, radius_m=radius), config)
-    steps = min(request.steps, max(1, math.floor(smooth.length_m / walk.step_length_m)))
+    # The feet close at the path's end: n steps of at most the asked length cover it, and one more
+    # brings the trailing foot beside the leading one. Fewer when ``request.steps`` caps the walk.
+    strides = max(1, math.ceil(smooth.length_m / walk.step_length_m - 1e-9))
+    if strides + 1 <= request.steps:
+        walk = dataclasses.replace(walk, step_length_m=smooth.length_m / strides)
+    steps = min(request.steps, strides + 1)
     first_turn = float(np.mean(smooth.reference.kappa(np.linspace(0.0, walk.step_length_m, 20))))
     side = "left" if first_turn > 0.0 else "right"
     walk = dataclasses.replace(walk, steps=steps, direction=side)

@@ -9,8 +9,8 @@ runs the Sec. 4 cycle with whichever it is given and never asks which one it has
   Eqs 6-7, computed along the horizon from the forward plan's speed.
 * :class:`IrfFullModel`: the IRF LIP with every inertial term of the rotating frame (the COM's own
   radius, the Coriolis term), linearized each cycle about the last solution.
-* :class:`WorldModel`: the baseline: one coupled 2-D LIP in the world, the rotated support polygons
-  as half-planes.
+* :class:`WorldModel`: the baseline: one coupled 2-D LIP in the world, its ZMP region the IRF's AZR
+  laid in the world as a box turned to the path's heading.
 
 States are ``(2, 3)`` arrays, rows lateral/forward (IRF) or X/Y (world), columns ``(c, cdot, p)``
 in m, m/s, m.
@@ -481,7 +481,7 @@ class IrfFullModel(IrfModel):
 
 
 class WorldModel(PlanModel):
-    """The ``world`` baseline: one coupled 2-D QP with the support polygons' half-planes."""
+    """The ``world`` baseline: one coupled 2-D QP, its ZMP in a rotated box per sample (the AZR)."""
 
     name = "world"
 

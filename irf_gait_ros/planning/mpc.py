@@ -4,8 +4,9 @@ Two problems share the same horizon, the same exact LIP prediction (``lip.py``) 
 stability constraint:
 
 * :class:`AxisMpc`: one IRF axis (the paper's method: two small decoupled QPs with box constraints).
-* :class:`WorldMpc`: the ``world`` baseline, one coupled 2-D QP in the world frame with the support
-  polygon's half-planes (rotated feet) as general linear constraints.
+* :class:`WorldMpc`: the ``world`` baseline, one coupled 2-D QP in the world frame whose ZMP region
+  per sample is a box turned to the path's heading (two two-sided rows, along and across it), as
+  general linear constraints.
 
 Like ``qpmpc``, each QP is built once (Hessian, prediction matrices, stability row); every control
 cycle only the initial state, the references, the bounds and the cost vector change; the solver is

@@ -15,7 +15,6 @@ Used alike by the controller (Pinocchio model), the estimator and the simulator 
 
 from __future__ import annotations
 
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -267,9 +266,8 @@ def build_urdf(config: Config) -> str:
     return "\n".join(['<?xml version="1.0"?>', '<robot name="bhr6_sim">', *parts, "</robot>", ""])
 
 
-def write_urdf(config: Config, folder: Path | None = None) -> Path:
-    """Write the URDF (PyBullet loads from a file); returns its path."""
-    folder = folder or Path(tempfile.mkdtemp(prefix="irf_gait_urdf_"))
+def write_urdf(config: Config, folder: Path) -> Path:
+    """Write the URDF into ``folder`` (PyBullet loads from a file); returns its path."""
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / "bhr6_sim.urdf"
     path.write_text(build_urdf(config))

@@ -11,6 +11,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from irf_gait_ros.config import Config
+from irf_gait_ros.robot.attitude import quaternion_xyzw
 from irf_gait_ros.robot.description import SIDES, actuated_joint_names, build_urdf, foot_link
 
 FloatArray = NDArray[np.float64]
@@ -30,5 +31,4 @@ def base_pose_on_floor(config: Config, joint_positions: FloatArray) -> tuple[Flo
     soles = {s: data.oMf[model.getFrameId(foot_link(s))] * below for s in SIDES}
     middle = pin.SE3(soles["left"].rotation, 0.5 * (soles["left"].translation + soles["right"].translation))
     base = middle.inverse()  # the base pose in a frame whose origin is the soles' midpoint
-    quat = pin.Quaternion(base.rotation)
-    return base.translation.copy(), np.array([quat.x, quat.y, quat.z, quat.w])
+    return base.translation.copy(), quaternion_xyzw(base.rotation)

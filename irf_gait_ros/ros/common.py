@@ -13,6 +13,7 @@ from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 from sensor_msgs.msg import Imu
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from irf_gait_ros.robot.attitude import quaternion_xyzw
 from irf_gait_ros.robot.interface import CommandPreview, ImuReading, JointCommand, PelvisState
 
 FloatArray = NDArray[np.float64]
@@ -99,8 +100,8 @@ def imu_reading_of(imu: Imu) -> ImuReading | None:
 
 
 def rotation_quaternion(rotation: FloatArray) -> Quaternion:
-    quat = pin.Quaternion(np.asarray(rotation, float))
-    return Quaternion(x=quat.x, y=quat.y, z=quat.z, w=quat.w)
+    x, y, z, w = quaternion_xyzw(rotation)
+    return Quaternion(x=float(x), y=float(y), z=float(z), w=float(w))
 
 
 def pose_of(position: FloatArray, rotation: FloatArray) -> Pose:

@@ -25,9 +25,14 @@ SKIPPED = ("/rosout", "/parameter_events")  # node plumbing, not the robot's dat
 
 
 def get_message(msgtype: str) -> type:
-    """The Python class of ``pkg/msg/Name`` (what rosidl_runtime_py does; not in these wheels)."""
+    """The Python class of ``pkg/msg/Name``, or of an action's topic message ``pkg/action/Name_Part``
+    (what rosidl_runtime_py's get_message does; it is not in these wheels)."""
     package, kind, name = msgtype.split("/")
-    return getattr(importlib.import_module(f"{package}.{kind}"), name)
+    module = importlib.import_module(f"{package}.{kind}")
+    if kind == "action" and not hasattr(module, name):  # e.g. Walk_FeedbackMessage: Walk.Impl's
+        action, part = name.rsplit("_", 1)
+        return getattr(getattr(module, action).Impl, part)
+    return getattr(module, name)
 
 
 class BagRecorder(Node):

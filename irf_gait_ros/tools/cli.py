@@ -17,10 +17,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-from irf_gait_ros.config import MODEL_NAMES, Config, load_config
+from irf_gait_ros.config import MODEL_NAMES, Config, load_config, read_text_file
 from irf_gait_ros.errors import ConfigError, IrfGaitError
 from irf_gait_ros.planning.request import WalkRequest
-from irf_gait_ros.tools.push import PUSH_DIRECTIONS
+from irf_gait_ros.tools.sim_run import PUSH_DIRECTIONS
 
 
 class _Parser(argparse.ArgumentParser):
@@ -46,7 +46,9 @@ def _add_gait_flags(p: argparse.ArgumentParser) -> None:
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="irf-gait", description="Turning-walk planning in the involute reference frame.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
-    _add_gait_flags(sub.add_parser("plan", help="offline plan of a walk (no simulator, no ROS)"))
+    plan = sub.add_parser("plan", help="offline plan of a walk (no simulator, no ROS)")
+    _add_gait_flags(plan)
+    _add_leg_momentum_flag(plan)
     paper = sub.add_parser("paper", help="the paper's four Sec. 5 cases, figures and table")
     paper.add_argument("--out", type=Path, required=True)
     bench = sub.add_parser(
@@ -114,14 +116,18 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _add_loop_flags(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--stabilizer", choices=("on", "off"), default="on", help="DCM stabilizer (default on)")
+def _add_leg_momentum_flag(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--leg-momentum",
         choices=("on", "off"),
         default="on",
         help="plan with the legs' momentum (off: Eq 6 as is)",
     )
+
+
+def _add_loop_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--stabilizer", choices=("on", "off"), default="on", help="DCM stabilizer (default on)")
+    _add_leg_momentum_flag(p)
     p.add_argument(
         "--estimator",
         choices=("on", "off"),
@@ -204,7 +210,7 @@ def read_waypoints(path: Path) -> list[tuple[float, float]]:
     """``x,y`` per line (m, world); a header line, blank lines and ``#`` comments are skipped."""
     points: list[tuple[float, float]] = []
     header_allowed = True
-    for number, line in enumerate(path.read_text().splitlines(), 1):
+    for number, line in enumerate(read_text_file(path, "--path").splitlines(), 1):
         text = line.split("#", 1)[0].strip()
         if not text:
             continue
@@ -236,6 +242,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from irf_gait_ros.tools.report import plan_json, plan_walk
 
     config = load_config()
+    config = dataclasses.replace(
+        config, mpc=dataclasses.replace(config.mpc, leg_momentum=args.leg_momentum == "on")
+    )
     walk = plan_walk(walk_request(args, config), config)
     data = plan_json(walk)
     path = _write_json(args.out, "plan.json", data)

@@ -14,7 +14,6 @@ import json
 import math
 import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -22,51 +21,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from irf_gait_ros.config import Config
-from irf_gait_ros.errors import IrfGaitError
-from irf_gait_ros.planning.footsteps import FootstepPlan
 from irf_gait_ros.planning.request import WalkRequest
+from irf_gait_ros.tools.sim_run import PUSH_DIRECTIONS, Push, run_sim
 
 FloatArray = NDArray[np.float64]
-PUSH_DIRECTIONS = ("left", "right", "forward", "backward")
-
-
-@dataclass(frozen=True)
-class Push:
-    """An evaluation push: ``impulse_ns`` (N s) as a constant force ``impulse / duration`` on the
-    pelvis, ``direction`` in the robot's heading frame, from the middle of step ``step``'s single
-    support (steps counted from 1)."""
-
-    impulse_ns: float
-    direction: str = "left"
-    step: int = 4
-    duration_s: float = 0.1
-
-    def timing(self, footsteps: FootstepPlan) -> tuple[FloatArray, float]:
-        """The force (N, world) and its start time (s) on this walk's plan."""
-        if not 1 <= self.step <= len(footsteps.swings):
-            raise IrfGaitError(f"--push-step must be within 1..{len(footsteps.swings)}, got {self.step}")
-        swing = footsteps.swings[self.step - 1]
-        t_start = 0.5 * (swing.t_start + swing.t_end)
-        heading = float(footsteps.path.heading(footsteps.zmp_ref[footsteps.index(t_start), 1]))
-        c, s = math.cos(heading), math.sin(heading)
-        unit = {"forward": (c, s), "backward": (-c, -s), "left": (-s, c), "right": (s, -c)}[self.direction]
-        force = self.impulse_ns / self.duration_s * np.array([unit[0], unit[1], 0.0])
-        return force, t_start
-
-    def as_dict(self, t_start: float) -> dict[str, float | int | str]:
-        return {
-            "impulse_ns": self.impulse_ns,
-            "direction": self.direction,
-            "step": self.step,
-            "duration_s": self.duration_s,
-            "t_start_s": t_start,
-        }
 
 
 def survives(config: Config, request: WalkRequest, push: Push, estimator: bool) -> bool:
     """Whether the robot walks every step of ``request`` after ``push`` without falling."""
-    from irf_gait_ros.tools.sim_run import run_sim
-
     result = run_sim(config, request, push=push, estimator=estimator)
     return (
         not result.fell

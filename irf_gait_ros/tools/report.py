@@ -139,6 +139,11 @@ def plan_json(walk: PlannedWalk) -> dict[str, Any]:
         "alpha": arr("alpha"),
         "support": support_names(log),
         "com_lip_irf": np.round(walk.lip_log.array("com_irf"), 6).tolist(),
+        # The legs' ZMP shift the plan was made with (world, m; zero with --leg-momentum off): the
+        # COM moves as the LIP does about zmp + leg_zmp_shift (planning/momentum.py).
+        "leg_zmp_shift": np.round(
+            walk.legs_world[np.round(log.array("t") / walk.footsteps.dt).astype(int)], 6
+        ).tolist(),
         **{k: np.round(v, 6).tolist() for k, v in feet.items()},
         "footsteps": [
             {"side": f.side, "x": f.x, "y": f.y, "yaw": f.yaw, "t_start": f.t_start, "t_end": f.t_end}

@@ -25,7 +25,6 @@ from irf_gait_ros.planning.footsteps import SUPPORT_NAMES, FootstepPlan
 from irf_gait_ros.planning.request import WalkRequest
 from irf_gait_ros.robot.interface import CONTACT_FZ_N, CommandPreview
 from irf_gait_ros.tools.metrics import fall_reason, to_irf_batch, zmp_errors
-from irf_gait_ros.tools.push import Push
 from sim_bridge.physics_process import PhysicsProcess
 from sim_bridge.simulation import SimSample, SimulatedRobot
 
@@ -66,6 +65,42 @@ class SimLog:
     com_vel_ref: list[FloatArray] = field(default_factory=list)
     sole_yaw_left: list[float] = field(default_factory=list)  # ground truth, rad (slip, envelope)
     sole_yaw_right: list[float] = field(default_factory=list)
+
+
+PUSH_DIRECTIONS = ("left", "right", "forward", "backward")
+
+
+@dataclass(frozen=True)
+class Push:
+    """An evaluation push: ``impulse_ns`` (N s) as a constant force ``impulse / duration`` on the
+    pelvis, ``direction`` in the robot's heading frame, from the middle of step ``step``'s single
+    support (steps counted from 1)."""
+
+    impulse_ns: float
+    direction: str = "left"
+    step: int = 4
+    duration_s: float = 0.1
+
+    def timing(self, footsteps: FootstepPlan) -> tuple[FloatArray, float]:
+        """The force (N, world) and its start time (s) on this walk's plan."""
+        if not 1 <= self.step <= len(footsteps.swings):
+            raise IrfGaitError(f"--push-step must be within 1..{len(footsteps.swings)}, got {self.step}")
+        swing = footsteps.swings[self.step - 1]
+        t_start = 0.5 * (swing.t_start + swing.t_end)
+        heading = float(footsteps.path.heading(footsteps.zmp_ref[footsteps.index(t_start), 1]))
+        c, s = math.cos(heading), math.sin(heading)
+        unit = {"forward": (c, s), "backward": (-c, -s), "left": (-s, c), "right": (s, -c)}[self.direction]
+        force = self.impulse_ns / self.duration_s * np.array([unit[0], unit[1], 0.0])
+        return force, t_start
+
+    def as_dict(self, t_start: float) -> dict[str, float | int | str]:
+        return {
+            "impulse_ns": self.impulse_ns,
+            "direction": self.direction,
+            "step": self.step,
+            "duration_s": self.duration_s,
+            "t_start_s": t_start,
+        }
 
 
 @dataclass(frozen=True)

@@ -199,8 +199,7 @@ def test_physics_in_its_own_process_gives_the_same_walk() -> None:
 def test_the_fast_turn_walks_on_after_the_issue_pushes(direction: str, impulse_ns: float) -> None:
     """Pushed for 0.1 s from the middle of step 4's single support, 2 km/h r 0.67 m right: 15 N s
     outward (left) and 20 N s forward, and the robot walks all 12 steps."""
-    from irf_gait_ros.tools.push import Push
-    from irf_gait_ros.tools.sim_run import run_sim
+    from irf_gait_ros.tools.sim_run import Push, run_sim
 
     request = _request(steps=12, step_length_m=0.33, step_duration_s=0.6, radius_m=0.67, direction="right")
     result = run_sim(CONFIG, request, push=Push(impulse_ns, direction, step=4, duration_s=0.1))

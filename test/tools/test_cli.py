@@ -1,10 +1,13 @@
 """`irf-gait`: JSON per the contract, one-line errors on bad arguments."""
 
 import json
+import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from irf_gait_ros.tools.cli import main
@@ -44,6 +47,38 @@ def test_straight_plan_has_no_shift(tmp_path: Path) -> None:
     assert abs(s["com_shift_max_m"]) < 1e-9  # irf = lip when straight (up to the solver's rounding)
 
 
+def _lip_residual(data: dict, with_legs: bool) -> float:
+    """RMS (m/s^2) of the LIP's law c'' = omega^2 (c - p - d) along a straight plan, read from
+    plan.json alone: ``d`` its ``leg_zmp_shift``, ``p`` its ``zmp`` (held over each period)."""
+    from irf_gait_ros.config import load_config
+
+    omega = load_config().robot.omega
+    c, v, p, d = (np.array(data[k])[:, :2] for k in ("com", "com_vel", "zmp", "leg_zmp_shift"))
+    acc = np.diff(v, axis=0) / data["dt"]
+    pivot = p[:-1] + (d[:-1] if with_legs else 0.0)
+    residual = acc - omega**2 * (0.5 * (c[:-1] + c[1:]) - pivot)
+    return float(np.sqrt(np.mean(residual**2)))
+
+
+def test_plan_json_gives_the_legs_shift_its_zmp_includes(tmp_path: Path) -> None:
+    walks = {}
+    for legs in ("on", "off"):
+        out = tmp_path / legs
+        assert (
+            main(["plan", "--radius", "inf", "--steps", "6", "--leg-momentum", legs, "--out", str(out)]) == 0
+        )
+        walks[legs] = json.loads((out / "plan.json").read_text())
+    on, off = walks["on"], walks["off"]
+    assert len(on["leg_zmp_shift"]) == len(on["t"])
+    assert np.abs(off["leg_zmp_shift"]).max() == 0.0
+    assert 0.03 < np.abs(on["leg_zmp_shift"]).max() < 0.3  # the legs' swing: cm, not mm or m
+    # The plan's physics checks from the JSON: with the legs' shift the law holds to rounding and
+    # the ZMP's hold over each period; without it, it misses by the shift itself.
+    assert _lip_residual(on, with_legs=True) < 0.05
+    assert _lip_residual(off, with_legs=True) < 0.05
+    assert _lip_residual(on, with_legs=False) > 10 * _lip_residual(on, with_legs=True)
+
+
 @pytest.mark.parametrize(
     ("args", "reason"),
     [
@@ -61,6 +96,63 @@ def test_bad_arguments_give_one_line_and_exit_2(tmp_path: Path, args, reason) ->
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1 and reason in proc.stderr, proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def _unreadable(tmp_path: Path, kind: str) -> Path:
+    """An input file a user may hand over by mistake: binary, another encoding, a folder, hidden."""
+    path = tmp_path / f"{kind}.csv"
+    if kind == "binary":
+        path.write_bytes(np.random.default_rng(3).bytes(3000))
+    elif kind == "latin-1":
+        path.write_bytes("x,y # d\xe9part\n0,0\n1,0\n".encode("latin-1"))
+    elif kind == "folder":
+        path.mkdir()
+    elif kind == "missing":
+        pass
+    return path
+
+
+@pytest.mark.parametrize(
+    ("kind", "reason"),
+    [
+        ("binary", "not a UTF-8 text file"),
+        ("latin-1", "not a UTF-8 text file"),
+        ("folder", "is a folder, not a file"),
+        ("missing", "no such file"),
+    ],
+)
+@pytest.mark.parametrize("command", ["plan", "sim"])
+def test_an_unreadable_path_file_is_a_one_line_error(
+    tmp_path: Path, command: str, kind: str, reason: str
+) -> None:
+    path = _unreadable(tmp_path, kind)
+    args = [str(BIN), command, "--path", str(path), "--out", str(tmp_path / "out")]
+    proc = subprocess.run(args, capture_output=True, text=True)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.count("\n") == 1 and f"--path {path}: {reason}" in proc.stderr, proc.stderr
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root reads a file whatever its permissions")
+def test_a_path_file_without_read_permission_is_a_one_line_error(tmp_path: Path) -> None:
+    path = tmp_path / "hidden.csv"
+    path.write_text("0,0\n1,0\n")
+    path.chmod(0)
+    proc = subprocess.run(
+        [str(BIN), "plan", "--path", str(path), "--out", str(tmp_path)], capture_output=True, text=True
+    )
+    assert proc.returncode == 2 and "not readable (permission denied)" in proc.stderr, proc.stderr
+
+
+def test_an_unreadable_config_file_is_a_one_line_error(tmp_path: Path) -> None:
+    config = tmp_path / "config"
+    shutil.copytree(Path(__file__).resolve().parents[2] / "config", config)
+    (config / "gait.yaml").write_bytes(b"\xff\xfe\x00gait:\n")
+    env = {**os.environ, "IRF_GAIT_CONFIG_DIR": str(config)}
+    proc = subprocess.run(
+        [str(BIN), "plan", "--out", str(tmp_path / "out")], capture_output=True, text=True, env=env
+    )
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.count("\n") == 1 and "gait.yaml: not a UTF-8 text file" in proc.stderr, proc.stderr
 
 
 def test_bench_times_the_three_models_on_one_walk(tmp_path: Path) -> None:
