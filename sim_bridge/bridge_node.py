@@ -1,13 +1,8 @@
 """The `irf_sim_bridge` node: the simulated BHR-6 as a hardware interface on ROS 2 topics.
 
-From its start the bridge publishes the robot's sensors, as a hardware interface does whether or
-not commands come (RViz, monitors and recorders work before a planner starts): the robot stands in
-its default posture (``robot.description.NOMINAL_POSTURE``, held by its joint servos) and steps
-every control period of wall time. The first ``joint_commands`` places it in that command's posture,
-soles on the floor, and lets it settle (``SimulatedRobot.place_and_settle``), the simulator's stand-in
-for the robot being set down for its walk, so that a walk starts as it would with no standby before
-it; the stamps go on from the standby's. The bridge knows the robot description and the messages,
-nothing of the controller.
+The robot is placed in the posture of the first ``joint_commands`` it receives, soles on the floor,
+and settles there (``SimulatedRobot.place_and_settle``); until then it publishes nothing. The bridge
+knows the robot description and the messages, nothing of the controller.
 
 Lock-step mode (default): the bridge owns time. It publishes ``/clock`` and the robot's state, then
 waits; each ``joint_commands`` message is applied and the physics advances exactly one control
@@ -66,7 +61,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from irf_gait_ros.config import default_config_dir
 from irf_gait_ros.errors import ConfigError
-from irf_gait_ros.robot.description import NOMINAL_POSTURE, SIDES, actuated_joint_names, sole_frame
+from irf_gait_ros.robot.description import SIDES, actuated_joint_names, sole_frame
 from irf_gait_ros.robot.interface import CommandPreview, JointCommand
 from irf_gait_ros.robot.limits import JointLimits
 from irf_gait_ros.ros.common import (
@@ -124,7 +119,7 @@ class BridgeNode(Node):
         self.robot = SimulatedRobot(self.config, gui=self.gui)
         self.names = actuated_joint_names()
         # The joint-impedance command held until the next joint_commands: angle, velocity, torque.
-        self.targets = np.array([NOMINAL_POSTURE.get(name, 0.0) for name in self.names])
+        self.targets = np.zeros(len(self.names))
         self.target_velocities = np.zeros_like(self.targets)
         self.efforts = np.zeros_like(self.targets)
         self.index = {name: i for i, name in enumerate(self.names)}
@@ -156,12 +151,7 @@ class BridgeNode(Node):
         self.fell_at_s: float | None = None
         self.steps = 0
         self.wall_start = time.perf_counter()
-        # Standing by in the default posture until the first command places the robot for its walk.
-        self.sample: SimSample = self.robot.place_and_settle(self._command())
-        self.commanded = False
-        self.just_placed = False  # real time: the placement's long step is not a missed deadline
-        self.clock_offset_s = 0.0  # lock-step: the standby's time, which the placed robot's goes on from
-        self.last_stamp_s = 0.0
+        self.sample: SimSample | None = None  # none until placed by the first command
         self.last_publish_wall = time.monotonic()
         # Wall time between two steps (the loop's real rhythm, whatever the stamps say).
         self.periods = TimingStats(target_s=self.config.mpc.control_period_s, tolerance_s=PERIOD_TOLERANCE_S)
@@ -180,17 +170,12 @@ class BridgeNode(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.mode == "lockstep":
             self.create_timer(self.resend_period_s, self.resend, clock=steady)
-            # The standby's steps (real time: the loop's own); cancelled at the first command.
-            self.standby_timer = self.create_timer(
-                self.config.mpc.control_period_s, self.standby_step, clock=steady
-            )
             self.create_timer(DIAGNOSTICS_PERIOD_S, self.publish_diagnostics, clock=steady)
         # Real time: the loop publishes them right after a step, where the period has the most
         # slack (a timer's callback could fall just before a deadline and make the step late).
         self.next_diagnostics_s = time.perf_counter() + DIAGNOSTICS_PERIOD_S
         self.get_logger().info(
-            f"mode {self.mode}; standing by in the default posture, publishing, until the first "
-            f"joint_commands; loaded configuration from "
+            f"mode {self.mode}; waiting for the first joint_commands; loaded configuration from "
             f"{default_config_dir()}:\n" + describe(self.config, SECTIONS)
         )
 
@@ -211,37 +196,18 @@ class BridgeNode(Node):
             # The hardware keeps its last valid command (and, in lock-step, time goes on with it).
             self.get_logger().warn(f"joint_commands refused: {refused}", throttle_duration_sec=1.0)
             self.refused += 1
-            if self.commanded and self.mode == "lockstep":
+            if self.sample is not None and self.mode == "lockstep":
                 self.step_once()
             return
         stamp_s = seconds_of(msg.header.stamp)
         self.command_stamp_s = stamp_s if stamp_s > 0.0 else None
         self.commands_since_step += 1
-        if not self.commanded:  # the first command: the robot is placed in it and settles
-            self._place()
+        if self.sample is None:  # the first command: the robot is placed in it and settles
+            self.sample = self.robot.place_and_settle(self._command())
+            self.wall_start = time.perf_counter()
+            self.publish(self.sample)
         elif self.mode == "lockstep":
             self.step_once()
-
-    def standby_step(self) -> None:
-        """Lock-step, before the first command: one step in the default posture, published."""
-        if not self.commanded:
-            self.step_once()
-
-    def _place(self) -> None:
-        """The first command: the robot placed in its posture, settled, and its walk's figures
-        started; the stamps go on from the standby's (lock-step: one period after its last)."""
-        self.commanded = True
-        if self.mode == "lockstep":
-            self.standby_timer.cancel()
-        self.sample = self.robot.place_and_settle(self._command())
-        self.clock_offset_s = self.last_stamp_s + self.robot.dt - self.sample.t
-        self.wall_start = time.perf_counter()
-        self.steps = 0
-        self.lowest_com_m, self.fell_at_s = None, None
-        if self.mode == "lockstep":
-            self.publish(self.sample)
-        else:  # the loop's next tick steps and publishes it; that tick starts its periods anew
-            self.just_placed = True
 
     def on_trajectory(self, msg: JointTrajectory) -> None:
         """The preview of a command (``joint_trajectory``, stamped as the command it begins with):
@@ -340,6 +306,7 @@ class BridgeNode(Node):
         deadline = time.perf_counter() + period
         # The schedule on the ROS clock: its offset from the steady counter, taken once.
         ros_minus_counter = self.get_clock().now().nanoseconds * 1e-9 - time.perf_counter()
+        placed = self.sample is not None
         while not stop.is_set():
             # Serve commands until shortly before the deadline, then wait out the rest exactly.
             while (left := deadline - time.perf_counter()) > SPIN_WAIT_S:
@@ -349,24 +316,25 @@ class BridgeNode(Node):
             late = math.floor((time.perf_counter() - deadline) / period)
             if late > 0:  # whole periods passed since this deadline (a step or a callback ran long)
                 deadline += late * period
-                if not self.just_placed:
+                if placed:
                     # The world does not wait: the physics catches up with the held command, as
                     # time goes on for a real robot, and the next state's stamp says how much passed.
                     self.missed_deadlines += late
                     for _ in range(min(late, MAX_CATCH_UP)):
                         self.robot.advance()
-            if self.just_placed:  # by the first command: its clock starts on this tick
-                self.just_placed = False
-                self.last_step_wall = None
-            self.tick_ros_s = deadline + period + ros_minus_counter  # the state after the step
-            self.step_once()
+            if self.sample is not None:
+                if not placed:  # just placed (the first command): its clock starts on this tick
+                    placed = True
+                    self.last_step_wall = None
+                self.tick_ros_s = deadline + period + ros_minus_counter  # the state after the step
+                self.step_once()
             if time.perf_counter() >= self.next_diagnostics_s:
                 self.next_diagnostics_s += DIAGNOSTICS_PERIOD_S
                 self.publish_diagnostics()
             deadline += period
 
     def resend(self) -> None:
-        if time.monotonic() - self.last_publish_wall > self.resend_period_s:
+        if self.sample is not None and time.monotonic() - self.last_publish_wall > self.resend_period_s:
             self.publish(self.sample)
 
     def publish_diagnostics(self) -> None:
@@ -390,8 +358,8 @@ class BridgeNode(Node):
         }
         late = self.mode == "realtime" and on_time == on_time and on_time < 0.99
         level, message = (WARN, "periods off the control period") if late else (OK, "ok")
-        if not self.commanded:
-            level, message = OK, "standing by in the default posture: waiting for the first joint_commands"
+        if self.sample is None:
+            level, message = OK, "waiting for the first joint_commands"
         loop = status("irf_sim_bridge: hardware loop", level, message, values, "bhr6_sim")
         self.diagnostics.publish([loop])
 
@@ -413,14 +381,12 @@ class BridgeNode(Node):
         hardware loop stamps its samples by its own tick, and the planner advances its plan by the
         stamps; the loop's real wake-up jitter is measured apart (``periods``, in /diagnostics).
         None in real time before the first tick (the placement: stamped with the clock's now)."""
-        return sample.t + self.clock_offset_s if self.mode == "lockstep" else self.tick_ros_s
+        return sample.t if self.mode == "lockstep" else self.tick_ros_s
 
     def publish(self, sample: SimSample) -> None:
         self.last_publish_wall = time.monotonic()
         stamp_s = self._stamp_s(sample)
         stamp = stamp_of(stamp_s) if stamp_s is not None else self.get_clock().now().to_msg()
-        if stamp_s is not None:
-            self.last_stamp_s = stamp_s
         if self.mode == "lockstep":
             self.pub_clock.publish(ClockMsg(clock=stamp))
         sensors = sample.sensors

@@ -12,7 +12,8 @@ from pathlib import Path
 
 from irf_gait_ros.config import load_config
 from irf_gait_ros.planning.request import WalkRequest
-from irf_gait_ros.tools.sim_run import CommandHold, run_sim
+from irf_gait_ros.tools.disturbances import CommandHold
+from irf_gait_ros.tools.sim_run import run_sim
 
 # Walk times (s): the start of a single support, its middle and its end, and a double support
 # (steps start at 1.0 s and last 0.6 s, the last 0.12 s of each in double support).

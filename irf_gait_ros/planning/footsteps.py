@@ -165,13 +165,20 @@ class FootstepPlan:
         (n, 3) and yaws (n,)."""
         t = np.arange(self.support.size) * self.dt
         position, yaw = np.zeros((t.size, 3)), np.zeros(t.size)
-        for f in sorted((f for f in self.footholds if f.side == side), key=lambda f: f.t_start):
-            later = t + 1e-9 >= f.t_start
-            position[later, :2] = (f.x, f.y)
-            yaw[later] = f.yaw
+        # Each foothold from its start (``t + 1e-9 >= t_start``) until the next one's: slices of the
+        # sorted timeline, so a walk of any length costs one pass.
+        held = sorted((f for f in self.footholds if f.side == side), key=lambda f: f.t_start)
+        firsts = [int(np.searchsorted(t, f.t_start - 1e-9, side="left")) for f in held] + [t.size]
+        for f, first, until in zip(held, firsts[:-1], firsts[1:], strict=True):
+            position[first:until, :2] = (f.x, f.y)
+            yaw[first:until] = f.yaw
         for swing in self.swings:
-            inside = (t > swing.t_start) & (t < swing.t_end)
-            if swing.side != side or not np.any(inside):
+            # The samples strictly inside the swing (t_start < t < t_end).
+            inside = slice(
+                int(np.searchsorted(t, swing.t_start, side="right")),
+                int(np.searchsorted(t, swing.t_end, side="left")),
+            )
+            if swing.side != side or inside.stop <= inside.start:
                 continue
             a = self.footholds[swing.from_index]
             along, height = self._swing_splines(swing)
@@ -525,6 +532,21 @@ def _fill_timeline(plan: FootstepPlan) -> None:
         plan.vel_ref[span, 1] = (y1 - y0) / (t1 - t0)
 
 
+def _contacts_per_sample(plan: FootstepPlan, t_grid: FloatArray) -> list[list[Foothold]]:
+    """``plan.on_ground(t)`` at every time of ``t_grid`` (sorted), in one pass over the footholds:
+    each foothold is entered in the samples of its contact, in the footholds' order, so the lists
+    are the same as ``on_ground``'s. Linear in the walk's length (``on_ground`` per sample is
+    quadratic: 28 s for a 1,000-step walk)."""
+    eps = 1e-9
+    contacts: list[list[Foothold]] = [[] for _ in range(t_grid.size)]
+    for f in plan.footholds:
+        first = int(np.searchsorted(t_grid, f.t_start - eps, side="left"))
+        last = int(np.searchsorted(t_grid, f.t_end + eps, side="right"))
+        for i in range(first, last):
+            contacts[i].append(f)
+    return contacts
+
+
 def _fill_boxes(
     plan: FootstepPlan,
     keys: list[tuple[float, tuple[FloatArray, FloatArray], tuple[int, ...]]],
@@ -537,9 +559,10 @@ def _fill_boxes(
     key_t = np.array([k[0] for k in keys])
     # Moving boxes in double support are fitted again, in one batch per support polygon.
     refit: dict[tuple, list[int]] = {}
+    contacts = _contacts_per_sample(plan, t_grid)
     for i, t in enumerate(t_grid):
         j = int(np.searchsorted(key_t, t + 1e-9, side="right")) - 1
-        on = plan.on_ground(t) if t <= plan.duration_s else None
+        on = contacts[i] if t <= plan.duration_s else None
         if j >= len(keys) - 1:
             lo, hi = keys[-1][1]
         else:

@@ -20,7 +20,7 @@ from typing import Any, NoReturn
 from irf_gait_ros.config import MODEL_NAMES, Config, load_config, read_text_file
 from irf_gait_ros.errors import ConfigError, IrfGaitError
 from irf_gait_ros.planning.request import WalkRequest
-from irf_gait_ros.tools.sim_run import PUSH_DIRECTIONS
+from irf_gait_ros.tools.disturbances import PUSH_DIRECTIONS
 
 
 class _Parser(argparse.ArgumentParser):
@@ -322,6 +322,10 @@ def cmd_sim(args: argparse.Namespace) -> int:
         from irf_gait_ros.ros.bag_types import check_new_bag_folder
 
         check_new_bag_folder(args.bag)
+    from irf_gait_ros.tools.disturbances import CommandHold, Push
+
+    config = loop_config(args, load_config())
+    request = walk_request(args, config)  # a bad --path too, before the simulator is loaded
     from irf_gait_ros.tools.report import plan_walk
     from irf_gait_ros.tools.sim_report import (
         closed_loop_figure,
@@ -331,10 +335,8 @@ def cmd_sim(args: argparse.Namespace) -> int:
         wrench_figure,
         zmp_tracking_figure,
     )
-    from irf_gait_ros.tools.sim_run import CommandHold, Push, compare_lateral, run_sim
+    from irf_gait_ros.tools.sim_run import compare_lateral, run_sim
 
-    config = loop_config(args, load_config())
-    request = walk_request(args, config)
     push = None
     if args.push_impulse is not None:
         if not (args.push_impulse >= 0.0 and args.push_duration > 0.0):
@@ -399,8 +401,6 @@ def _figure(value: float | None, scale: float, unit: str, digits: int = 2) -> st
 
 
 def cmd_push(args: argparse.Namespace) -> int:
-    from irf_gait_ros.tools.push import run_push_search
-
     config = load_config()
     request = walk_request(args, config)
     if not (args.max_impulse > 0 and args.tolerance > 0 and args.push_duration > 0):
@@ -409,6 +409,8 @@ def cmd_push(args: argparse.Namespace) -> int:
     unknown = sorted(set(directions) - set(PUSH_DIRECTIONS))
     if unknown or not directions:
         raise IrfGaitError(f"--directions takes {', '.join(PUSH_DIRECTIONS)}; got {args.directions!r}")
+    from irf_gait_ros.tools.push import run_push_search  # the simulator: after the checks
+
     path = run_push_search(
         config, request, args.out, args.push_step, args.push_duration, args.max_impulse, args.tolerance,
         args.estimator == "on", directions,

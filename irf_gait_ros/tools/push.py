@@ -22,7 +22,8 @@ from numpy.typing import NDArray
 
 from irf_gait_ros.config import Config
 from irf_gait_ros.planning.request import WalkRequest
-from irf_gait_ros.tools.sim_run import PUSH_DIRECTIONS, Push, run_sim
+from irf_gait_ros.tools.disturbances import PUSH_DIRECTIONS, Push
+from irf_gait_ros.tools.sim_run import run_sim
 
 FloatArray = NDArray[np.float64]
 

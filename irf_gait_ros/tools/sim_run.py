@@ -24,6 +24,7 @@ from irf_gait_ros.estimation.kinematic_inertial import Estimate, KinematicInerti
 from irf_gait_ros.planning.footsteps import SUPPORT_NAMES, FootstepPlan
 from irf_gait_ros.planning.request import WalkRequest
 from irf_gait_ros.robot.interface import CONTACT_FZ_N, CommandPreview
+from irf_gait_ros.tools.disturbances import CommandHold, Push
 from irf_gait_ros.tools.metrics import fall_reason, to_irf_batch, zmp_errors
 from sim_bridge.physics_process import PhysicsProcess
 from sim_bridge.simulation import SimSample, SimulatedRobot
@@ -65,57 +66,6 @@ class SimLog:
     com_vel_ref: list[FloatArray] = field(default_factory=list)
     sole_yaw_left: list[float] = field(default_factory=list)  # ground truth, rad (slip, envelope)
     sole_yaw_right: list[float] = field(default_factory=list)
-
-
-PUSH_DIRECTIONS = ("left", "right", "forward", "backward")
-
-
-@dataclass(frozen=True)
-class Push:
-    """An evaluation push: ``impulse_ns`` (N s) as a constant force ``impulse / duration`` on the
-    pelvis, ``direction`` in the robot's heading frame, from the middle of step ``step``'s single
-    support (steps counted from 1)."""
-
-    impulse_ns: float
-    direction: str = "left"
-    step: int = 4
-    duration_s: float = 0.1
-
-    def timing(self, footsteps: FootstepPlan) -> tuple[FloatArray, float]:
-        """The force (N, world) and its start time (s) on this walk's plan."""
-        if not 1 <= self.step <= len(footsteps.swings):
-            raise IrfGaitError(f"--push-step must be within 1..{len(footsteps.swings)}, got {self.step}")
-        swing = footsteps.swings[self.step - 1]
-        t_start = 0.5 * (swing.t_start + swing.t_end)
-        heading = float(footsteps.path.heading(footsteps.zmp_ref[footsteps.index(t_start), 1]))
-        c, s = math.cos(heading), math.sin(heading)
-        unit = {"forward": (c, s), "backward": (-c, -s), "left": (-s, c), "right": (s, -c)}[self.direction]
-        force = self.impulse_ns / self.duration_s * np.array([unit[0], unit[1], 0.0])
-        return force, t_start
-
-    def as_dict(self, t_start: float) -> dict[str, float | int | str]:
-        return {
-            "impulse_ns": self.impulse_ns,
-            "direction": self.direction,
-            "step": self.step,
-            "duration_s": self.duration_s,
-            "t_start_s": t_start,
-        }
-
-
-@dataclass(frozen=True)
-class CommandHold:
-    """No new command reaches the robot for ``duration_s`` from the walk's time ``at_s`` (s): a late
-    or frozen controller. The robot plays the last command's preview (``preview``) or holds the
-    last command; its estimator runs on; the controller then catches up on the missed periods in
-    one cycle, as the planner node does on a late state."""
-
-    at_s: float
-    duration_s: float
-    preview: bool = True
-
-    def as_dict(self) -> dict[str, float | bool]:
-        return {"at_s": self.at_s, "duration_s": self.duration_s, "preview": self.preview}
 
 
 @dataclass

@@ -40,7 +40,16 @@ def test_a_sampled_circle_becomes_arcs_of_its_curvature_through_its_points() -> 
 def test_figure_eight_turns_both_ways_in_one_walk_with_the_feet_along_the_heading() -> None:
     request = WalkRequest.from_defaults(CONFIG.gait, steps=10000).along(figure_eight())
     plan = plan_footsteps(request, CONFIG)
-    assert plan.request.steps == math.floor(4 * np.pi / 0.33)  # as long as the path
+    # As long as the path: whole steps of at most 0.33 m cover it, and the last closes the feet at
+    # its end.
+    length = smooth_path(figure_eight(), start=(0.0, 0.0), heading=0.0).length_m
+    assert plan.request.steps == math.ceil(length / 0.33) + 1
+    assert plan.request.step_length_m == pytest.approx(length / (plan.request.steps - 1))
+    assert plan.request.step_length_m <= 0.33
+    last_two = plan.footholds[-2:]
+    middle = np.mean([(f.x, f.y) for f in last_two], axis=0)
+    end = plan.path.to_world(0.0, length)
+    assert np.linalg.norm(middle - end) < 1e-6 and {f.side for f in last_two} == {"left", "right"}
     kappas = plan.path.kappas
     assert kappas.max() > 0.8 and kappas.min() < -0.8  # left, then right, in one walk
     assert len({sw.group for sw in plan.swings}) == 1  # no stop: one command, one reference speed

@@ -59,8 +59,7 @@ def test_bad_commands_sent_straight_to_the_bridge_leave_the_robot_standing() -> 
 
         assert spin_until(executor, lambda: pub.get_subscription_count() > 0, 10.0)
         send(stand.positions)  # placed in the standing posture
-        assert spin_until(executor, lambda: bridge.commanded, 20.0)
-        heights.clear()  # the standby's, in the default posture, before the placement
+        assert spin_until(executor, lambda: bridge.sample is not None and heights, 20.0)
         for _ in range(50):  # it stands on the valid command
             send(stand.positions)
             spin_until(executor, lambda: False, 0.005)

@@ -88,7 +88,7 @@ def test_the_bridge_plays_the_preview_while_no_command_comes(mode: str) -> None:
 
         assert spin_until(executor, lambda: commands.get_subscription_count() > 0, 10.0)
         command(0.0)  # placed standing
-        assert spin_until(executor, lambda: bridge.commanded, 30.0)
+        assert spin_until(executor, lambda: bridge.sample is not None and stamps, 30.0)
         stop = threading.Event()
         loop = threading.Thread(target=bridge.spin, args=(executor, stop))
         loop.start()

@@ -1,6 +1,10 @@
 """The simulated BHR-6: Table 1 figures, ankle F/T sensing against the contact points, and the IK."""
 
 import math
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -199,7 +203,8 @@ def test_physics_in_its_own_process_gives_the_same_walk() -> None:
 def test_the_fast_turn_walks_on_after_the_issue_pushes(direction: str, impulse_ns: float) -> None:
     """Pushed for 0.1 s from the middle of step 4's single support, 2 km/h r 0.67 m right: 15 N s
     outward (left) and 20 N s forward, and the robot walks all 12 steps."""
-    from irf_gait_ros.tools.sim_run import Push, run_sim
+    from irf_gait_ros.tools.disturbances import Push
+    from irf_gait_ros.tools.sim_run import run_sim
 
     request = _request(steps=12, step_length_m=0.33, step_duration_s=0.6, radius_m=0.67, direction="right")
     result = run_sim(CONFIG, request, push=Push(impulse_ns, direction, step=4, duration_s=0.1))
@@ -214,10 +219,31 @@ def test_the_preview_carries_the_robot_through_a_hold_that_the_last_command_does
     robot playing the last preview walks on to the end; holding the last command, it falls.
     Bisected at four moments of the step (README, "Real time"): the preview carries it 0.30-1.0 s,
     the held command 0.17-0.27 s."""
-    from irf_gait_ros.tools.sim_run import CommandHold, run_sim
+    from irf_gait_ros.tools.disturbances import CommandHold
+    from irf_gait_ros.tools.sim_run import run_sim
 
     request = _request(steps=8, step_length_m=0.33, step_duration_s=0.6, radius_m=0.67, direction="right")
     played = run_sim(CONFIG, request, hold=CommandHold(3.64, 0.4, preview=True))
     assert not played.fell and played.steps_completed == 8 and played.command_hold.duration_s == 0.4
     held = run_sim(CONFIG, request, hold=CommandHold(3.64, 0.4, preview=False))
     assert held.fell
+
+
+def test_a_closed_loop_walk_leaves_nothing_in_the_temp_dir(tmp_path) -> None:
+    """`irf-gait sim` (the simulator, its physics process, the controller) writes its URDF to a
+    temporary folder and removes it: a temp dir of its own is empty after the walk."""
+    temp = tmp_path / "tmp"
+    temp.mkdir()
+    env = {**os.environ, "TMPDIR": str(temp)}
+    command = [
+        str(Path(sys.executable).parent / "irf-gait"),
+        "sim",
+        "--steps",
+        "2",
+        "--out",
+        str(tmp_path / "out"),
+    ]
+    proc = subprocess.run(command, capture_output=True, text=True, env=env, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "out" / "sim.json").is_file()
+    assert sorted(p.name for p in temp.iterdir()) == []
