@@ -6,7 +6,7 @@ PYTHON3 ?= python3
 STAMP_DEPS := $(VENV)/.stamp-deps
 STAMP_MSGS := $(VENV)/.stamp-msgs
 STAMP_PKG := $(VENV)/.stamp-pkg
-MSG_SOURCES := $(shell find msg_defs -type f) tools/build_msgs.sh
+MSG_SOURCES := $(shell find msg_defs -type f) scripts/build_msgs.sh
 # Keep test runs private: their own DDS domain, discovery on this machine only.
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 
@@ -24,7 +24,7 @@ $(STAMP_DEPS): requirements.txt | $(PY)
 	@touch $@
 
 $(STAMP_MSGS): $(STAMP_DEPS) $(MSG_SOURCES)
-	bash tools/build_msgs.sh $(VENV)
+	bash scripts/build_msgs.sh $(VENV)
 	@touch $@
 
 $(STAMP_PKG): $(STAMP_MSGS) setup.py setup.cfg package.xml

@@ -18,7 +18,6 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from irf_gait_ros.errors import InvalidRequestError
-from irf_gait_ros.robot.model import add_sole_frames
 
 FloatArray = NDArray[np.float64]
 
@@ -43,21 +42,20 @@ def _yaw_rotation(yaw: float) -> FloatArray:
 
 
 class WholeBodyIk:
-    """IK on a floating-base Pinocchio model built from a URDF string."""
+    """IK on a floating-base Pinocchio model (read only: the IK keeps its own data)."""
 
     def __init__(
         self,
-        urdf: str,
+        model: pin.Model,
+        sole_ids: dict[str, int],
         joint_names: list[str],
-        sole_frames: dict[str, tuple[str, float]],
         nominal: dict[str, float] | None = None,
     ) -> None:
-        """``sole_frames``: side -> (foot link name, sole depth below the link origin, m)."""
-        self.model = pin.buildModelFromXML(urdf, pin.JointModelFreeFlyer())
-        self.data = self.model.createData()
+        """``sole_ids``: side -> the model's frame at the centre of that sole."""
+        self.model = model
         self.joint_names = list(joint_names)
         self.q_index = np.array([self.model.joints[self.model.getJointId(n)].idx_q for n in joint_names])
-        self.sole_ids = add_sole_frames(self.model, sole_frames)
+        self.sole_ids = dict(sole_ids)
         self.data = self.model.createData()
         self.base_id = self.model.getFrameId("pelvis")
         self.q_nominal = pin.neutral(self.model)

@@ -1,10 +1,14 @@
 """The robot description as a floating-base Pinocchio model, with a frame at the centre of each sole.
 
-Shared by the robot's own stack: the whole-body IK (``control/``) and the state estimator
-(``estimation/``) see the same kinematics, and the same sole frames the F/T wrenches are given in.
+One model per process, built once from the description and shared (``floating_base_model``): the
+whole-body IK and the dynamics (``control/``), the state estimator (``estimation/``) and the floor
+placement see the same kinematics, and the same sole frames the F/T wrenches are given in. The
+model is read only; each consumer makes its own ``pin.Data``.
 """
 
 from __future__ import annotations
+
+import functools
 
 import numpy as np
 import pinocchio as pin
@@ -36,9 +40,19 @@ def sole_frames_of(config: Config) -> dict[str, tuple[str, float]]:
 
 
 def floating_base_model(config: Config) -> tuple[pin.Model, dict[str, int]]:
-    """The description's model on a free-flyer base, with its sole frames (side -> frame id)."""
-    model = pin.buildModelFromXML(build_urdf(config), pin.JointModelFreeFlyer())
-    return model, add_sole_frames(model, sole_frames_of(config))
+    """The description's model on a free-flyer base, with its sole frames (side -> frame id): the
+    process's one model of the robot (the same object for every consumer of the same description).
+    Read only: make a ``pin.Data`` of it for each use."""
+    return _model_of(build_urdf(config), tuple(sorted(sole_frames_of(config).items())))
+
+
+@functools.lru_cache(maxsize=4)
+def _model_of(
+    urdf: str, sole_frames: tuple[tuple[str, tuple[str, float]], ...]
+) -> tuple[pin.Model, dict[str, int]]:
+    """Built once per description (the URDF text and the soles): parsing the URDF is the cost."""
+    model = pin.buildModelFromXML(urdf, pin.JointModelFreeFlyer())
+    return model, add_sole_frames(model, dict(sole_frames))
 
 
 def joint_indices(model: pin.Model) -> tuple[NDArray[np.intp], NDArray[np.intp]]:

@@ -12,7 +12,8 @@ from numpy.typing import NDArray
 
 from irf_gait_ros.config import Config
 from irf_gait_ros.robot.attitude import quaternion_xyzw
-from irf_gait_ros.robot.description import SIDES, actuated_joint_names, build_urdf, foot_link
+from irf_gait_ros.robot.description import SIDES, actuated_joint_names, foot_link
+from irf_gait_ros.robot.model import floating_base_model
 
 FloatArray = NDArray[np.float64]
 
@@ -21,7 +22,7 @@ def base_pose_on_floor(config: Config, joint_positions: FloatArray) -> tuple[Flo
     """Base (pelvis frame) position and quaternion xyzw that put both soles' centres, in the
     posture ``joint_positions`` (rad, actuated order), with their midpoint at the world origin on
     the floor, the left sole's axes those of the world."""
-    model = pin.buildModelFromXML(build_urdf(config), pin.JointModelFreeFlyer())
+    model, _ = floating_base_model(config)
     data = model.createData()
     q = pin.neutral(model)
     for name, angle in zip(actuated_joint_names(), joint_positions, strict=True):

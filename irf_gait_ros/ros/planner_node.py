@@ -39,7 +39,7 @@ import time
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point, PointStamped, PoseStamped, Twist, Vector3
+from geometry_msgs.msg import PointStamped, Twist
 from irf_gait_msgs.action import Walk
 from irf_gait_msgs.msg import ComState, GaitSetpoint, PlannerStatus, TurnCommand
 from nav_msgs.msg import Path
@@ -49,15 +49,15 @@ from rclpy.action.server import ServerGoalHandle
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
-from visualization_msgs.msg import Marker, MarkerArray
+from visualization_msgs.msg import MarkerArray
 
 from irf_gait_ros.config import default_config_dir
 from irf_gait_ros.control.gait_controller import ControlCycle, GaitController, Measurement
 from irf_gait_ros.errors import IrfGaitError, RequestError, StalePlanError
-from irf_gait_ros.planning.azr import box_boundary
-from irf_gait_ros.planning.session import DONE, FAULT, STATE_NAMES, WALKING, command_request
+from irf_gait_ros.planning.session import FAULT, STATE_NAMES, WALKING, command_request
 from irf_gait_ros.ros.common import (
     LATCHED,
     NEWEST,
@@ -72,7 +72,6 @@ from irf_gait_ros.ros.common import (
     trajectory_msg,
     vector,
     wrench_array,
-    yaw_quaternion,
 )
 from irf_gait_ros.ros.diagnostics import (
     DIAGNOSTICS_PERIOD_S,
@@ -85,12 +84,13 @@ from irf_gait_ros.ros.diagnostics import (
 )
 from irf_gait_ros.ros.node_main import declare_rt_priority, spin_main
 from irf_gait_ros.ros.params import describe, node_config
+from irf_gait_ros.ros.planner_viz import com_path, footprints
+from irf_gait_ros.ros.walk_action import WalkGoals
 
 SECTIONS = ("robot", "gait", "mpc", "control", "sim")  # sim: the body the controller's model is built of
 PATH_MAX_STEPS = 10000  # a follow_path walk: as many steps as the path is long
 CMD_VEL_STEPS = 4  # steps planned ahead per cmd_vel; the walk stops with a closing step when they stop
 STANDING_RESEND_S = 0.2  # until the robot answers, its standing command is sent this often (steady)
-VIZ_FOOTHOLDS, VIZ_FOOTHOLDS_BEHIND = 12, 4  # footprints drawn: from 4 steps back, 12 in all
 LATE_PERIOD_S = 0.0005  # a state period this far off the control period is late (diagnostics)
 # Control periods the plan advances over at most on one state: the planner's default com_timeout_s
 # (0.5 s), past which it faults anyway. A robot that played its preview through a frozen planner
@@ -179,11 +179,7 @@ class PlannerNode(Node):
         self.timeouts = 0  # com_state silences past com_timeout_s
         self.invalid_states = 0  # com_state messages that were not finite
         self.last_imu_wall = -math.inf
-        # The walk action's goal in progress, and this step's ZMP errors.
-        self.goal: ServerGoalHandle | None = None
-        self.goal_outcomes: dict[int, tuple[str, str]] = {}  # ended goals (by id) until executed
-        self.step_zmp_errors: list[float] = []
-        self.feedback_steps = 0
+        self.walk_goals = WalkGoals(self.session)  # the walk action's goal in progress
         self.cmd_vel_last = -math.inf
         self.cmd_vel_replanned = -math.inf
         # A change of the walk planned beside the control cycle (a robot that does not wait):
@@ -202,7 +198,7 @@ class PlannerNode(Node):
     def on_turn_command(self, msg: TurnCommand) -> None:
         command = (msg.steps, msg.step_length, msg.step_duration, msg.radius, int(msg.direction), msg.model)
         if self._apply(*command):
-            self._end_goal("aborted", "superseded by a turn_command")
+            self.walk_goals.end("aborted", "superseded by a turn_command")
 
     # ----- the walk action and the stop service -----------------------------------------------------
     def on_walk_goal(self, goal: Walk.Goal) -> GoalResponse:
@@ -215,38 +211,24 @@ class PlannerNode(Node):
             int(goal.direction),
             goal.model,
         )
-        previous = self.goal
+        previous = self.walk_goals.goal
         if not self._apply(*command):
             return GoalResponse.REJECT
         if previous is not None:
-            self._end_goal("aborted", "superseded by a newer walk goal")
-        self.feedback_steps = 0
-        self.step_zmp_errors.clear()
+            self.walk_goals.end("aborted", "superseded by a newer walk goal")
+        self.walk_goals.started()
         return GoalResponse.ACCEPT
 
     def on_walk_accepted(self, goal_handle: ServerGoalHandle) -> None:
-        """The walk started when its goal was accepted (``on_walk_goal``); the goal is executed
-        when the walk ends (``_end_goal``), and answers at once. Not a coroutine awaiting the
-        walk's end, as rclpy's examples have it: in Jazzy an awaiting task is polled on every spin
-        (ros2/rclpy#1405), 12,700 times a second, which cost this node a third of a core."""
-        self.goal = goal_handle
-        if self.session.state != WALKING:  # it ended (or faulted) before it was accepted
-            self._end_goal(*self._outcome())
+        """The walk started when its goal was accepted; the goal is executed when the walk ends
+        (``walk_action.WalkGoals``)."""
+        self.walk_goals.accepted(goal_handle)
 
     def execute_walk(self, goal_handle: ServerGoalHandle) -> Walk.Result:
-        """The walk's end, as ``_end_goal`` settled it: succeeded, canceled or aborted."""
-        outcome, message = self.goal_outcomes.pop(id(goal_handle), ("aborted", "the walk ended unseen"))
-        steps = int(self.session.steps_done)
-        if outcome == "succeeded":
-            goal_handle.succeed()
-        elif outcome == "canceled":
-            goal_handle.canceled()
-        else:
-            goal_handle.abort()
-        return Walk.Result(success=outcome == "succeeded", steps_done=steps, message=message)
+        return self.walk_goals.execute(goal_handle)
 
     def on_walk_cancel(self, goal_handle: ServerGoalHandle) -> CancelResponse:
-        halted = goal_handle is self.goal and self.session.halt("walk goal canceled")
+        halted = goal_handle is self.walk_goals.goal and self.session.halt("walk goal canceled")
         self._busy_done()  # planning the stop blocked this node's executor
         if not halted:
             return CancelResponse.REJECT
@@ -264,37 +246,6 @@ class PlannerNode(Node):
             self.publish_status()
         return response
 
-    def _outcome(self) -> tuple[str, str]:
-        """How the walk that just ended ends its goal: succeeded, canceled (halted) or aborted."""
-        if self.session.state == DONE:
-            if self.goal is not None and self.goal.is_cancel_requested:
-                return "canceled", self.session.message
-            if self.session.message.startswith("stopped"):  # the stop service ended it early
-                return "aborted", f"{self.session.message}, by the stop service"
-            return "succeeded", self.session.message
-        return "aborted", self.session.message
-
-    def _end_goal(self, outcome: str, message: str) -> None:
-        if self.goal is None:
-            return
-        goal, self.goal = self.goal, None
-        self.goal_outcomes[id(goal)] = (outcome, message)
-        goal.execute()  # the executor runs execute_walk next
-
-    def _step_feedback(self, planned) -> None:
-        """Once per landing: the steps done, the support, and this step's ZMP error (RMS, m)."""
-        if self.goal is None or self.session.steps_done == self.feedback_steps:
-            return
-        self.feedback_steps = self.session.steps_done
-        errors = np.asarray(self.step_zmp_errors)
-        self.step_zmp_errors.clear()
-        feedback = Walk.Feedback(
-            steps_done=int(self.session.steps_done),
-            support=int(planned.output.support) if planned.output is not None else 0,
-            zmp_error=float(np.sqrt(np.mean(errors**2))) if errors.size else float("nan"),
-        )
-        self.goal.publish_feedback(feedback)
-
     def on_follow_path(self, msg: Path) -> None:
         """Walk along the path (world; its frame must be ``frame_id``), at the gait's default step
         length and time, as many steps as it is long; REJECTED with the reason otherwise."""
@@ -308,7 +259,7 @@ class PlannerNode(Node):
         gait = self.config.gait
         command = (PATH_MAX_STEPS, gait.step_length_m, gait.step_duration_s, 0.0, 1, "")
         if self._apply(*command, path=waypoints):
-            self._end_goal("aborted", "superseded by a follow_path")
+            self.walk_goals.end("aborted", "superseded by a follow_path")
 
     def _apply(self, *command, quiet: bool = False, path: list | None = None) -> bool:
         """A TurnCommand's fields (SI) as a walk (along ``path``, world waypoints, when given):
@@ -375,7 +326,7 @@ class PlannerNode(Node):
             self.change_retries = 0
             self.get_logger().warn(f"rejected: {exc}")
             self.publish_status(override=(PlannerStatus.REJECTED, f"rejected: {exc}"))
-            self._end_goal("aborted", f"rejected: {exc}")
+            self.walk_goals.end("aborted", f"rejected: {exc}")
             return
         self.change_retries = 0
         if not self.change_quiet:
@@ -404,7 +355,7 @@ class PlannerNode(Node):
         direction = 1 if w > 0 else -1
         if self._apply(CMD_VEL_STEPS, v * step_time, step_time, radius, direction, "", quiet=walking):
             self.cmd_vel_replanned = now
-            self._end_goal("aborted", "superseded by cmd_vel")
+            self.walk_goals.end("aborted", "superseded by cmd_vel")
 
     def on_com_state(self, msg: ComState) -> None:
         self.last_state_wall = time.monotonic()
@@ -477,7 +428,7 @@ class PlannerNode(Node):
             self.session.fault(f"planner failed mid-walk: {exc}")
             self.get_logger().error(self.session.message)
             self.publish_status()
-            self._end_goal("aborted", self.session.message)
+            self.walk_goals.end("aborted", self.session.message)
             return
         stamp = stamp_of(t_command)
         self._publish_joints(cycle, stamp)
@@ -491,8 +442,9 @@ class PlannerNode(Node):
         if planned.walking and planned.output is not None:
             self.pub_setpoint.publish(self._setpoint(planned, stamp))
             if self.zmp_measured is not None and planned.output.support != 0:
-                self.step_zmp_errors.append(float(np.linalg.norm(self.zmp_measured - planned.output.zmp)))
-            self._step_feedback(planned)
+                error = float(np.linalg.norm(self.zmp_measured - planned.output.zmp))
+                self.walk_goals.step_zmp_errors.append(error)
+            self.walk_goals.feedback(int(planned.output.support))
         if planned.message:
             self.fallbacks += 1
             self.get_logger().warn(planned.message, throttle_duration_sec=1.0)
@@ -504,7 +456,7 @@ class PlannerNode(Node):
         if self.session.state != before:
             self.publish_status()
             if self.session.state != WALKING:
-                self._end_goal(*self._outcome())
+                self.walk_goals.end(*self.walk_goals.outcome())
 
     def _publish_joints(self, cycle: ControlCycle, stamp: Time) -> None:
         joints = cycle.command.joints
@@ -550,7 +502,7 @@ class PlannerNode(Node):
                 self.session.fault(f"com_state silent for {silent:.2f} s (timeout {self.com_timeout_s} s)")
                 self.get_logger().error(self.session.message)
                 self.publish_status()
-                self._end_goal("aborted", self.session.message)
+                self.walk_goals.end("aborted", self.session.message)
 
     def publish_status(self, override: tuple[int, str] | None = None) -> None:
         msg = PlannerStatus()
@@ -612,42 +564,9 @@ class PlannerNode(Node):
         planner = self.session.planner
         if planner is None or self.session.state != WALKING:
             return
-        fs = planner.footsteps
-        now = stamp_of(self.sim_time)  # the robot's time, as the setpoints
-        path = Path()
-        path.header.stamp, path.header.frame_id = now, self.frame_id
-        for p in planner.predicted_com_world():
-            pose = PoseStamped()
-            pose.header = path.header
-            pose.pose.position = point([*p, self.config.robot.com_height_m])
-            path.poses.append(pose)
-        self.pub_path.publish(path)
-        markers = MarkerArray()
-        robot = self.config.robot
-        # The footholds around the current step only: a long walk's hundred markers, converted and
-        # serialized in this node's one thread, would hold its control cycle up for milliseconds.
-        on_ground = [i for i, f in enumerate(fs.footholds) if f.t_start <= planner.t + 1e-9]
-        first = max(0, (on_ground[-1] if on_ground else 0) - VIZ_FOOTHOLDS_BEHIND)
-        markers.markers.append(Marker(ns="footprints", action=Marker.DELETEALL))
-        for i, f in list(enumerate(fs.footholds))[first : first + VIZ_FOOTHOLDS]:
-            m = Marker(ns="footprints", id=i, type=Marker.CUBE, action=Marker.ADD)
-            m.header = path.header
-            m.pose.position = Point(x=f.x, y=f.y, z=0.005)
-            m.pose.orientation = yaw_quaternion(f.yaw)
-            m.scale = Vector3(x=robot.foot_length_m, y=robot.foot_width_m, z=0.01)
-            m.color.r, m.color.g, m.color.b, m.color.a = (
-                (0.2, 0.4, 1.0, 0.6) if f.side == "left" else (1.0, 0.3, 0.2, 0.6)
-            )
-            markers.markers.append(m)
-        k = min(planner.k, fs.support.size - 1)
-        box = fs.path.to_world(*box_boundary(fs.zmp_lo[k], fs.zmp_hi[k]).T)
-        azr = Marker(ns="azr", id=0, type=Marker.POINTS, action=Marker.ADD)
-        azr.header = path.header
-        azr.scale = Vector3(x=0.005, y=0.005, z=0.0)
-        azr.color.g, azr.color.a = 1.0, 1.0
-        azr.points = [Point(x=float(p[0]), y=float(p[1]), z=0.01) for p in box]
-        markers.markers.append(azr)
-        self.pub_markers.publish(markers)
+        header = Header(stamp=stamp_of(self.sim_time), frame_id=self.frame_id)  # the robot's time
+        self.pub_path.publish(com_path(planner, header, self.config.robot.com_height_m))
+        self.pub_markers.publish(footprints(planner, header, self.config.robot))
 
 
 def main(args: list[str] | None = None) -> None:

@@ -113,6 +113,25 @@ def build_parser() -> argparse.ArgumentParser:
         default=",".join(PUSH_DIRECTIONS),
         help="comma-separated subset of the push directions",
     )
+    report = sub.add_parser(
+        "report", help="measure the tables of docs/results.md (and the README's headline) anew"
+    )
+    report.add_argument(
+        "--sections",
+        type=_words,
+        default=None,
+        help="comma-separated: paper, plans, closed_loop, bench, envelope (default: all; the others kept)",
+    )
+    report.add_argument(
+        "--readme",
+        type=Path,
+        default=Path("README.md"),
+        help="whose headline table to refresh (if it exists)",
+    )
+    report.add_argument(
+        "--render-only", action="store_true", help="measure nothing: render the files from results.json"
+    )
+    report.add_argument("--out", type=Path, required=True, help="the results folder (docs/)")
     return parser
 
 
@@ -148,6 +167,10 @@ def _floats(text: str) -> tuple[float, ...]:
         return tuple(float(x) for x in text.split(","))
     except ValueError:
         raise argparse.ArgumentTypeError(f"not a comma-separated list of numbers: {text!r}") from None
+
+
+def _words(text: str) -> list[str]:
+    return [x.strip() for x in text.split(",") if x.strip()]
 
 
 def _names(text: str) -> tuple[str, ...]:
@@ -435,7 +458,23 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_report(args: argparse.Namespace) -> int:
+    from irf_gait_ros.tools.results import SECTIONS, write_report
+
+    sections = list(SECTIONS) if args.sections is None else args.sections
+    unknown = sorted(set(sections) - set(SECTIONS))
+    if args.render_only:
+        sections = []
+    elif unknown or not sections:
+        raise IrfGaitError(f"--sections takes {', '.join(SECTIONS)}; got {','.join(sections)!r}")
+    path = write_report(load_config(), args.out, sections, args.readme)
+    measured = ", ".join(sections) or "nothing (rendered)"
+    print(f"report: measured {measured}; wrote {path} and {path.with_suffix('.json')}")
+    return 0
+
+
 COMMANDS = {
+    "report": cmd_report,
     "plan": cmd_plan,
     "paper": cmd_paper,
     "push": cmd_push,

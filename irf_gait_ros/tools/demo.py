@@ -1,16 +1,23 @@
-"""`make demo` / `irf-gait demo`: the three nodes in one process, a scripted walk sent over topics.
+"""`make demo` / `irf-gait demo`: the three nodes as three processes, a scripted walk sent over topics.
 
 The sequence (a right turn at 2 km/h on r_c = 0.67 m, a straight walk, a left turn at 1 km/h on
 r_c = 1.06 m) is published as TurnCommands by a script node that waits for each walk's DONE; the
-PyBullet bridge (the hardware), the state estimator and the planner run in lock-step on sim time.
-Each walk starts where the estimator puts the robot (re-anchoring). At the end: plots, summary.md and
-summary.json under the output folder.
+PyBullet bridge (the hardware), the state estimator and the planner run in lock-step on sim time,
+each in its own process as a robot runs them (``irf_sim_bridge``, ``irf_state_estimator``,
+``irf_planner``; their logs go to ``<out>/logs``). The script and the bag recorder run in this process
+on rclpy's EventsExecutor: in one process with a SingleThreadedExecutor the demo ran at a realtime
+factor of 0.34. Each walk starts where the estimator puts the robot (re-anchoring). At the end:
+plots, summary.md and summary.json under the output folder.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import shutil
+import signal
+import subprocess
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,20 +25,21 @@ from typing import Any
 
 import numpy as np
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, WrenchStamped
 from irf_gait_msgs.msg import ComState, GaitSetpoint, PlannerStatus, TurnCommand
 from nav_msgs.msg import Odometry
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 
 from irf_gait_ros.config import Config, load_config
 from irf_gait_ros.control.on_plan import zmp_on_plan
+from irf_gait_ros.errors import IrfGaitError
+from irf_gait_ros.planning.azr import foot_rectangle
 from irf_gait_ros.planning.irf_frame import ReferencePath
 from irf_gait_ros.robot.description import SIDES
 from irf_gait_ros.ros.common import LATCHED, RELIABLE, array_of, seconds_of, wrench_array, yaw_of
-from irf_gait_ros.ros.planner_node import PlannerNode
 from irf_gait_ros.tools.metrics import fall_reason, to_irf_batch, zmp_errors
 
 SEQUENCE = [
@@ -67,7 +75,9 @@ class WalkRecord:
     fell: bool = False
     fall_reason: str = ""
     status: str = ""
-    path: ReferencePath | None = None  # the walk's reference path (its IRF), taken at its end
+    kappa: float = 0.0  # the walk's curvature (1/m, + left), as commanded
+    path: ReferencePath | None = None  # the walk's IRF: from its standstill, where its first setpoint stands
+    footprints: dict[tuple[str, int, int], tuple[float, float, float]] = field(default_factory=dict)
 
 
 class DemoScript:
@@ -94,6 +104,10 @@ class DemoScript:
         self.last_zmp: list[float] | None = None
         self.wrenches = {side: np.zeros(6) for side in SIDES}  # in each sole's frame
         self.com_z = 1.0
+        self.planner_cycle: dict[str, str] = {}  # the planner's /diagnostics: its control cycle
+        self.first_state: tuple[float, float] | None = None  # (stamp, wall) of the first com_state
+        self.last_state: tuple[float, float] = (0.0, 0.0)
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self.on_diagnostics, RELIABLE)
 
     @property
     def current(self) -> WalkRecord | None:
@@ -110,6 +124,10 @@ class DemoScript:
         rec = self.current
         if rec is None or self.state != PlannerStatus.WALKING:
             return  # before this walk was accepted: a late setpoint of the walk before
+        if rec.path is None:  # the walk's IRF starts at its standstill's feet (footsteps.plan_footsteps)
+            left, right = array_of(msg.left_foot.position), array_of(msg.right_foot.position)
+            middle = 0.5 * (left[:2] + right[:2])
+            rec.path = ReferencePath.constant(rec.kappa, middle, yaw_of(msg.left_foot.orientation))
         rec.t.append(seconds_of(msg.header.stamp))
         rec.zmp_ref.append([msg.zmp.x, msg.zmp.y])
         rec.zmp_ref_irf.append([msg.zmp_irf.x, msg.zmp_irf.y])
@@ -119,11 +137,34 @@ class DemoScript:
             "left": (array_of(msg.left_foot.position), yaw_of(msg.left_foot.orientation)),
             "right": (array_of(msg.right_foot.position), yaw_of(msg.right_foot.orientation)),
         }
+        for side, (position, yaw) in soles.items():  # the stance soles: the walk's footprints
+            if msg.support in (
+                GaitSetpoint.DOUBLE,
+                GaitSetpoint.LEFT if side == "left" else GaitSetpoint.RIGHT,
+            ):
+                key = (side, round(position[0] * 200), round(position[1] * 200))  # one per 5 mm
+                rec.footprints.setdefault(key, (float(position[0]), float(position[1]), yaw))
         placed = zmp_on_plan(self.wrenches, soles)
         rec.zmp_on_plan.append(list(placed) if placed is not None else [math.nan, math.nan])
         rec.com.append([msg.com.x, msg.com.y])
 
+    @property
+    def realtime_factor(self) -> float:
+        """Sim time over wall time since the robot's first state."""
+        if self.first_state is None or self.last_state[1] <= self.first_state[1]:
+            return math.nan
+        return (self.last_state[0] - self.first_state[0]) / (self.last_state[1] - self.first_state[1])
+
+    def on_diagnostics(self, msg: DiagnosticArray) -> None:
+        for s in msg.status:
+            if s.name == "irf_planner: control cycle":
+                self.planner_cycle = {v.key: v.value for v in s.values}
+
     def on_com(self, msg: ComState, which: str) -> None:
+        if which == "com_est":
+            self.last_state = (seconds_of(msg.header.stamp), time.perf_counter())
+            if self.first_state is None:
+                self.first_state = self.last_state
         if self.current is not None and self.state == PlannerStatus.WALKING:
             getattr(self.current, which)[seconds_of(msg.header.stamp)] = list(array_of(msg.position))
 
@@ -149,7 +190,7 @@ def walk_errors(rec: WalkRecord) -> dict[str, float]:
     includes the robot's drift over the floor (``world_*``)."""
     if not rec.t or rec.path is None:
         nan = {"zmp_err_lateral_rms_m": math.nan, "zmp_err_forward_rms_m": math.nan}
-        return {**nan, **{f"world_{k}": v for k, v in nan.items()}}
+        return {**nan, **{f"world_{k}": v for k, v in nan.items()}, "estimator_com_err_rms_m": math.nan}
     ref, hints = np.array(rec.zmp_ref_irf), np.array(rec.zmp_ref_irf)[:, 1]
     on_plan = zmp_errors(ref, to_irf_batch(rec.path, np.array(rec.zmp_on_plan), hints))
     world = zmp_errors(ref, to_irf_batch(rec.path, np.array(rec.zmp_meas), hints))
@@ -159,43 +200,74 @@ def walk_errors(rec: WalkRecord) -> dict[str, float]:
     return {**on_plan, **{f"world_{k}": v for k, v in world.items()}, "estimator_com_err_rms_m": estimator}
 
 
+NODES = (
+    ("irf_sim_bridge", []),
+    ("irf_state_estimator", []),
+    ("irf_planner", ["--ros-args", "-p", "use_sim_time:=true"]),
+)
+
+
+def _start_nodes(logs: Path) -> dict[str, subprocess.Popen]:
+    """The robot's three nodes, each in its own process (the console scripts beside this Python)."""
+    logs.mkdir(parents=True, exist_ok=True)
+    procs = {}
+    for name, args in NODES:
+        with open(logs / f"{name}.log", "w") as log:
+            beside = Path(sys.executable).parent / name  # the venv's; else the PATH's (a workspace)
+            found = str(beside) if beside.exists() else shutil.which(name)
+            if found is None:
+                raise IrfGaitError(f"{name} is not installed beside {sys.executable} nor on the PATH")
+            command = [found, *args]
+            procs[name] = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT)
+    return procs
+
+
+def _stop_nodes(procs: dict[str, subprocess.Popen]) -> None:
+    """SIGINT, as Ctrl-C in a terminal; killed if a node has not ended within 10 s."""
+    for proc in procs.values():
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+    for proc in procs.values():
+        try:
+            proc.wait(timeout=10.0)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
 def run_demo(out: Path, timeout_per_walk_s: float = 240.0, bag: Path | None = None) -> dict[str, Any]:
     """The scripted walks; with ``bag``, every topic is also recorded there (rosbag2, MCAP)."""
-    from irf_gait_ros.ros.estimator_node import EstimatorNode
-    from sim_bridge.bridge_node import BridgeNode
-
     out.mkdir(parents=True, exist_ok=True)
-    for name in (
-        "irf_planner",
-        "irf_sim_bridge",
-        "irf_state_estimator",
-    ):  # the demo prints its own progress lines
-        rclpy.logging.set_logger_level(name, rclpy.logging.LoggingSeverity.WARN)
     context = Context()
     rclpy.init(context=context)
-    executor = SingleThreadedExecutor(context=context)
+    executor = EventsExecutor(context=context)
     nodes: list[Node] = []
+    procs: dict[str, subprocess.Popen] = {}
     started = time.perf_counter()
     try:
-        bridge = BridgeNode(context=context)
-        estimator = EstimatorNode(context=context)
-        planner = PlannerNode(
-            context=context, parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, True)]
-        )
         script = DemoScript(context, load_config())
-        nodes = [bridge, estimator, planner, script.node]
+        nodes = [script.node]
         if bag is not None:
             from irf_gait_ros.ros.recorder import BagRecorder
 
             nodes.append(BagRecorder(bag, context=context))
         for node in nodes:
             executor.add_node(node)
-        deadline = time.monotonic() + 20.0
+        procs = _start_nodes(out / "logs")
+        deadline = time.monotonic() + 90.0  # three processes start on two cores
         while script.last_zmp is None and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.01)
+            for name, proc in procs.items():
+                if proc.poll() is not None:
+                    raise IrfGaitError(
+                        f"{name} ended at its start (exit {proc.returncode}): see {out / 'logs'}"
+                    )
+        if script.last_zmp is None:
+            raise IrfGaitError(f"the robot did not answer in 90 s: see {out / 'logs'}")
         for i, (name, command) in enumerate(SEQUENCE, 1):
             print(f"[demo] walk {i}/{len(SEQUENCE)}: {name} ({command.steps} steps)", flush=True)
-            script.records.append(WalkRecord(name))
+            kappa = 0.0 if math.isinf(command.radius) else command.direction / command.radius
+            script.records.append(WalkRecord(name, kappa=kappa))
             script.state = PlannerStatus.IDLE
             script.pub.publish(command)
             end = time.monotonic() + timeout_per_walk_s
@@ -207,18 +279,20 @@ def run_demo(out: Path, timeout_per_walk_s: float = 240.0, bag: Path | None = No
                 if time.monotonic() >= next_line:
                     next_line += 2.0
                     print(
-                        f"[demo]   step {script.steps_done}/{command.steps}, sim t {bridge.robot.t:.1f} s, "
-                        f"realtime factor {bridge.realtime_factor:.2f}, COM height {script.com_z:.2f} m",
+                        f"[demo]   step {script.steps_done}/{command.steps}, "
+                        f"sim t {script.last_state[0]:.1f} s, "
+                        f"realtime factor {script.realtime_factor:.2f}, COM height {script.com_z:.2f} m",
                         flush=True,
                     )
             rec = script.current
-            if planner.session.planner is not None:
-                rec.path = planner.session.planner.footsteps.path
             print(f"[demo]   accepted: {rec.accepted}", flush=True)
             print(f"[demo]   {'FELL, ' if rec.fell else ''}status: {script.message}", flush=True)
-        cycle_ms = np.array(planner.compute.values) * 1e3
-        summary = _summary(script, bridge, cycle_ms, time.perf_counter() - started)
+        end = time.monotonic() + 1.5  # the planner's next /diagnostics, with the last walk in it
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.01)
+        summary = _summary(script, time.perf_counter() - started)
     finally:
+        _stop_nodes(procs)
         for node in nodes:
             executor.remove_node(node)
             node.destroy_node()
@@ -228,8 +302,8 @@ def run_demo(out: Path, timeout_per_walk_s: float = 240.0, bag: Path | None = No
     return summary
 
 
-def _summary(script: DemoScript, bridge, cycle_ms: np.ndarray, wall_s: float) -> dict[str, Any]:
-    walks = []
+def _summary(script: DemoScript, wall_s: float) -> dict[str, Any]:
+    walks, cycle = [], script.planner_cycle
     for rec in script.records:
         walks.append(
             {
@@ -247,15 +321,23 @@ def _summary(script: DemoScript, bridge, cycle_ms: np.ndarray, wall_s: float) ->
         "walks": walks,
         "falls": sum(1 for w in walks if w["fell"]),
         "steps_total": sum(w["steps_done"] for w in walks),
+        # the planner's /diagnostics: p50 / p99 over its last 2,000 cycles, the max over all
         "planner_cycle_ms": {
-            "p50": float(np.percentile(cycle_ms, 50)) if cycle_ms.size else math.nan,
-            "p99": float(np.percentile(cycle_ms, 99)) if cycle_ms.size else math.nan,
-            "max": float(cycle_ms.max()) if cycle_ms.size else math.nan,
+            "p50": _figure(cycle.get("compute p50 [ms]")),
+            "p99": _figure(cycle.get("compute p99 [ms]")),
+            "max": _figure(cycle.get("compute max, all [ms]")),
         },
-        "sim_time_s": bridge.robot.t,
-        "realtime_factor": bridge.realtime_factor,
+        "sim_time_s": script.last_state[0],
+        "realtime_factor": script.realtime_factor,
         "wall_s": wall_s,
     }
+
+
+def _figure(text: str | None) -> float:
+    try:
+        return float(text) if text is not None else math.nan
+    except ValueError:
+        return math.nan
 
 
 def _write(out: Path, script: DemoScript, summary: dict[str, Any]) -> None:
@@ -263,6 +345,7 @@ def _write(out: Path, script: DemoScript, summary: dict[str, Any]) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.patches import Polygon
 
     (out / "summary.json").write_text(json.dumps(summary, indent=1, allow_nan=True))
     lines = ["# irf_gait_ros demo", "",
@@ -288,23 +371,37 @@ def _write(out: Path, script: DemoScript, summary: dict[str, Any]) -> None:
         "up from walk to walk (its feet land a few mm short of the plan each step).",
     ]
     (out / "summary.md").write_text("\n".join(lines) + "\n")
-    fig, (top, lat) = plt.subplots(1, 2, figsize=(13, 5))
-    for rec in script.records:
+    fig, (top, lat) = plt.subplots(1, 2, figsize=(14, 5.5), gridspec_kw={"width_ratios": [1.2, 1]})
+    robot = load_config().robot
+    for i, (rec, w) in enumerate(zip(script.records, summary["walks"], strict=True)):
         if not rec.t:
             continue
-        ref, meas, com = np.array(rec.zmp_ref), np.array(rec.zmp_meas), np.array(rec.com)
-        top.plot(ref[:, 0], ref[:, 1], lw=0.8, label=f"{rec.name}: planned ZMP")
-        top.plot(com[:, 0], com[:, 1], lw=1.2, label=f"{rec.name}: planned COM")
-        top.plot(meas[:, 0], meas[:, 1], ".", ms=1)
+        colour = f"C{i}"
+        for x, y_, yaw in rec.footprints.values():
+            corners = foot_rectangle((x, y_), yaw, robot.foot_length_m, robot.foot_width_m)
+            top.add_patch(Polygon(corners, closed=True, fill=False, ec=colour, lw=0.6, alpha=0.7))
+        ref, meas = np.array(rec.zmp_ref), np.array(rec.zmp_meas)
+        top.plot(ref[:, 0], ref[:, 1], "-", color=colour, lw=0.9, label=f"{i + 1}. {rec.name}: planned ZMP")
+        top.plot(
+            meas[:, 0], meas[:, 1], ".", color=colour, ms=1.2, alpha=0.5, label=f"{i + 1}. measured ZMP (F/T)"
+        )
         t = np.array(rec.t)
+        lateral = (np.array(rec.zmp_on_plan) - ref) if len(rec.zmp_on_plan) == len(ref) else meas - ref
         a = np.array(rec.alpha)
-        err = meas - ref
-        lat.plot(t, (err[:, 0] * np.sin(a) - err[:, 1] * np.cos(a)) * 100, lw=0.7, label=rec.name)
+        rms = w["zmp_err_lateral_rms_m"] * 100
+        lat.plot(
+            t, (lateral[:, 0] * np.sin(a) - lateral[:, 1] * np.cos(a)) * 100, lw=0.7, color=colour,
+            label=f"{i + 1}. {rec.name}: RMS {rms:.2f} cm",
+        )  # fmt: skip
+    top.add_patch(Polygon(np.zeros((3, 2)), fill=False, ec="0.4", lw=0.6, label="footprints (stance soles)"))
     top.set_aspect("equal")
-    top.set_title("top view (dots: measured ZMP)")
-    top.legend(fontsize=7)
+    top.set_xlabel("world x [m]")
+    top.set_ylabel("world y [m]")
+    top.set_title("the three walks: footprints, planned and measured ZMP")
+    top.legend(fontsize=7, loc="best")
     lat.set_xlabel("sim t [s]")
     lat.set_ylabel("measured - planned ZMP, lateral [cm]")
+    lat.set_title("lateral ZMP error (the F/T ZMP on the planned footholds)")
     lat.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(out / "demo.png", dpi=100)

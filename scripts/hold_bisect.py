@@ -1,7 +1,7 @@
 """The longest command hold the robot survives (irf-gait sim --command-hold-*), with and without the
 preview, bisected at several moments of the step: 2 km/h, r 0.67 m right, 12 steps.
 
-    .venv/bin/python tools/hold_bisect.py [--out out/hold.json]
+    .venv/bin/python scripts/hold_bisect.py [--out out/hold.json]
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """The three nodes as a user starts them, with no arguments (the bridge's ``mode`` aside): the rhythm,
 the walk action, ``/diagnostics`` and a Ctrl-C while walking.
 
-    .venv/bin/python tools/ros_timing.py [--mode lockstep|realtime] [--walk-s 60] [--load N] [--stack]
+    .venv/bin/python scripts/ros_timing.py [--mode lockstep|realtime] [--walk-s 60] [--load N] [--stack]
         [--freeze-ms 100 --freezes 3] [--preview on|off] [--until-done]
 
 It sends a ``walk`` goal long enough to walk ``--walk-s`` seconds of the robot's time, records the
