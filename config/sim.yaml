@@ -47,6 +47,9 @@ sim:
   # irf-gait sim steps the physics in a process of its own while the controller prepares the next
   # cycle (sim_bridge/physics_process.py): the same walk (to rounding) on two cores. With
   # control.com_feedback_gain > 0 the MPC needs each new state before it plans, and the loop is serial.
+  # PyBullet is the package's engine; MuJoCo (its own soft-contact model, sim_bridge/mujoco_sim.py)
+  # walks the same robot beside it, so that no closed-loop figure is an artefact of one contact model.
+  engine: pybullet
   parallel_physics: true
   physics_substeps: 4            # per 4 ms control period: 1 ms physics steps
   solver_iterations: 60

@@ -47,6 +47,9 @@ def _flag(doc: str) -> dict[str, Any]:
     return {"flag": True, "doc": doc, "read_only": True}
 
 
+ENGINES = ("pybullet", "mujoco")
+
+
 def _choice(choices: tuple[str, ...], doc: str) -> dict[str, Any]:
     return {"choices": choices, "doc": doc, "read_only": False}
 
@@ -173,6 +176,7 @@ class SimConfig:
     leg_damping_nms_per_rad: float = _pos("leg joint impedance damping", "N m s/rad", hi=1e3)
     upper_body_stiffness_nm_per_rad: float = _pos("waist, arm and head joint stiffness", "N m/rad", hi=1e5)
     upper_body_damping_nms_per_rad: float = _pos("waist, arm and head joint damping", "N m s/rad", hi=1e3)
+    engine: str = field(metadata=_choice(ENGINES, "physics engine (pybullet, or mujoco beside it)"))
     parallel_physics: bool = field(metadata=_flag("run the physics in its own process, beside the control"))
     physics_substeps: int = field(
         metadata=_num(1, 64, "", "physics steps per control period", read_only=True)

@@ -149,6 +149,7 @@ def gap_figures(stamps: list[float]) -> dict[str, float]:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    parser.add_argument("--engine", choices=("pybullet", "mujoco"), default="pybullet", help="the bridge's")
     parser.add_argument("--walk-s", type=float, default=60.0, help="robot time walked while measured [s]")
     parser.add_argument("--load", type=int, default=0, help="busy processes meanwhile")
     parser.add_argument(
@@ -162,7 +163,7 @@ def main() -> int:
     parser.add_argument("--profile", type=Path, help="run the robot's processes under cProfile, into here")
     args = parser.parse_args()
     logs = Path(tempfile.mkdtemp(prefix="irf_timing_"))
-    bridge_args = [] if args.mode == "lockstep" else ["--ros-args", "-p", "mode:=realtime"]
+    bridge_args = ["--ros-args", "-p", f"mode:={args.mode}", "-p", f"engine:={args.engine}"]
     procs = {}
     planner_args = [] if args.preview == "on" else ["--ros-args", "-p", "control.preview_horizon_s:=0.0"]
     robot = (

@@ -1,8 +1,9 @@
 """The `irf_sim_bridge` node: the simulated BHR-6 as a hardware interface on ROS 2 topics.
 
-The robot is placed in the posture of the first ``joint_commands`` it receives, soles on the floor,
-and settles there (``SimulatedRobot.place_and_settle``); until then it publishes nothing. The bridge
-knows the robot description and the messages, nothing of the controller.
+The robot (on ``sim.engine``: PyBullet, or MuJoCo) is placed in the posture of the first
+``joint_commands`` it receives, soles on the floor, and settles there
+(``RobotSimulator.place_and_settle``); until then it publishes nothing. The bridge knows the robot
+description and the messages, nothing of the controller.
 
 Lock-step mode (default): the bridge owns time. It publishes ``/clock`` and the robot's state, then
 waits; each ``joint_commands`` message is applied and the physics advances exactly one control
@@ -43,6 +44,7 @@ ground truth goes to ``ground_truth/com_state`` and ``ground_truth/pelvis``, for
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import sys
 import time
@@ -59,7 +61,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from irf_gait_ros.config import default_config_dir
+from irf_gait_ros.config import ENGINES, default_config_dir
 from irf_gait_ros.errors import ConfigError
 from irf_gait_ros.robot.description import SIDES, actuated_joint_names, sole_frame
 from irf_gait_ros.robot.interface import CommandPreview, JointCommand
@@ -86,7 +88,8 @@ from irf_gait_ros.ros.diagnostics import (
 )
 from irf_gait_ros.ros.node_main import declare_rt_priority, spin_main
 from irf_gait_ros.ros.params import describe, node_config
-from sim_bridge.simulation import SimSample, SimulatedRobot
+from sim_bridge.engines import make_simulator
+from sim_bridge.simulation import SimSample
 
 SECTIONS = ("robot", "mpc", "sim")  # mpc: its control period is the bridge's step
 MODES = ("lockstep", "realtime")
@@ -100,7 +103,7 @@ LAG_HISTOGRAM_LAST_BIN = 250
 
 
 class BridgeNode(Node):
-    """Owns the PyBullet robot; joint commands in, sensors (and the clock) out."""
+    """Owns the simulated robot (PyBullet or MuJoCo); joint commands in, sensors (and the clock) out."""
 
     def __init__(self, **kwargs) -> None:
         super().__init__("irf_sim_bridge", **kwargs)
@@ -116,7 +119,17 @@ class BridgeNode(Node):
         declare_rt_priority(self)
         self.gui = bool(self.declare_parameter("gui", False).value)
         self.frame_id = self.declare_parameter("frame_id", "world").value
-        self.robot = SimulatedRobot(self.config, gui=self.gui)
+        engine = self.declare_parameter(
+            "engine",
+            self.config.sim.engine,
+            ParameterDescriptor(description=f"physics engine: {', '.join(ENGINES)}", read_only=True),
+        ).value
+        if engine not in ENGINES:
+            raise ConfigError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
+        self.config = dataclasses.replace(
+            self.config, sim=dataclasses.replace(self.config.sim, engine=engine)
+        )
+        self.robot = make_simulator(self.config, gui=self.gui)
         self.names = actuated_joint_names()
         # The joint-impedance command held until the next joint_commands: angle, velocity, torque.
         self.targets = np.zeros(len(self.names))

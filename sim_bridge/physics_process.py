@@ -7,8 +7,9 @@ the state that cycle ``k`` returns: the same computations in the same order as o
 do them, on two cores. The walk is the same to rounding (``test_sim_robot.py``: ~1e-11 m, as
 between two runs in one process, where proxsuite instances differ in their last bits).
 
-The interface is the one :class:`SimulatedRobot` offers the closed loop: ``place_and_settle``,
-``read``, ``start`` (send a command; the physics starts) and ``wait`` (its sample).
+The interface is the one a simulated robot (``simulation.RobotSimulator``) offers the closed loop:
+``place_and_settle``, ``read``, ``start`` (send a command; the physics starts) and ``wait`` (its
+sample).
 """
 
 from __future__ import annotations
@@ -25,16 +26,18 @@ from numpy.typing import NDArray
 from irf_gait_ros.config import Config
 from irf_gait_ros.errors import IrfGaitError
 from irf_gait_ros.robot.interface import JointCommand
-from sim_bridge.simulation import SimSample, SimulatedRobot
+from sim_bridge.engines import make_simulator
+from sim_bridge.simulation import SimSample
 
 FloatArray = NDArray[np.float64]
 
 
 def _serve(conn: Connection, config: Config, gui: bool) -> None:
-    """The worker: one SimulatedRobot, driven by (operation, arguments) messages; each answer is
+    """The worker: one simulated robot (on ``sim.engine``), driven by (operation, arguments)
+    messages; each answer is
     ("ok", value) or ("error", a one-line reason), so the caller raises the worker's own errors."""
     try:
-        robot = SimulatedRobot(config, gui=gui)
+        robot = make_simulator(config, gui=gui)
     except IrfGaitError as exc:
         conn.send(("error", str(exc)))
         conn.close()
@@ -65,7 +68,7 @@ def _serve(conn: Connection, config: Config, gui: bool) -> None:
 
 
 class PhysicsProcess:
-    """A SimulatedRobot in a fresh interpreter (``python -m sim_bridge.physics_process``).
+    """A simulated robot in a fresh interpreter (``python -m sim_bridge.physics_process``).
 
     Not multiprocessing's fork (the caller may hold threads, e.g. DDS) nor its spawn (that re-runs
     the caller's main script): a plain subprocess, with a socket pair for the messages.

@@ -11,7 +11,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = "irf_gait_ros"
-FOREIGN_TO_CORE = {"rclpy", "pybullet", "pybullet_data", "pybullet_utils", "matplotlib"}
+FOREIGN_TO_CORE = {"rclpy", "pybullet", "pybullet_data", "pybullet_utils", "mujoco", "matplotlib"}
 ROS = {"rclpy", "rcl_interfaces", "builtin_interfaces", "std_msgs", "geometry_msgs", "sensor_msgs",
        "nav_msgs", "visualization_msgs", "rosgraph_msgs", "irf_gait_msgs", "diagnostic_msgs"}  # fmt: skip
 
@@ -21,7 +21,10 @@ RULES: dict[str, tuple[set[str], set[str]]] = {
     "robot": ({"config", "errors", "robot"}, FOREIGN_TO_CORE | ROS),
     "control": ({"config", "errors", "planning", "robot", "control"}, FOREIGN_TO_CORE | ROS),
     "estimation": ({"config", "errors", "robot", "estimation"}, FOREIGN_TO_CORE | ROS),
-    "ros": ({"config", "errors", "planning", "robot", "control", "estimation", "ros"}, {"pybullet"}),
+    "ros": (
+        {"config", "errors", "planning", "robot", "control", "estimation", "ros"},
+        {"pybullet", "mujoco"},
+    ),
     "config": ({"errors"}, FOREIGN_TO_CORE | ROS),
     "errors": (set(), FOREIGN_TO_CORE | ROS),
     "sim_bridge": ({"config", "errors", "robot", "ros", "sim_bridge"}, set()),

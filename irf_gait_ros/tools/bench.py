@@ -39,9 +39,9 @@ def controller_bench(request: WalkRequest, config: Config) -> dict[str, Any]:
     from irf_gait_ros.estimation.kinematic_inertial import KinematicInertialEstimator
     from irf_gait_ros.tools.metrics import fall_reason
     from irf_gait_ros.tools.sim_run import measurement_of_estimate
-    from sim_bridge.simulation import SimulatedRobot
+    from sim_bridge.engines import make_simulator
 
-    sim = SimulatedRobot(config)
+    sim = make_simulator(config)
     try:
         controller, estimator = GaitController(config), KinematicInertialEstimator(config)
         sample = sim.place_and_settle(controller.standing_command().joints)

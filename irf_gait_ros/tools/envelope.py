@@ -147,6 +147,7 @@ def run_envelope(
     }
     cells.sort(key=lambda c: order[(c["model"], c["radius_m"], c["step_time_s"])])
     data = {
+        "engine": config.sim.engine,
         "step_length_m": step_length_m,
         "steps": steps,
         "models": list(models),
@@ -197,7 +198,8 @@ def _label(cell: dict[str, Any]) -> str:
 
 def _write_table(data: dict[str, Any], path: Path) -> None:
     lines = [
-        f"# Turning envelope: {data['steps']} steps of {data['step_length_m']:g} m "
+        f"# Turning envelope ({data.get('engine', 'pybullet')}): {data['steps']} steps of "
+        f"{data['step_length_m']:g} m "
         "(shortened where the hip yaw needs it)",
         "",
         "Per cell: ZMP error RMS lateral / forward [cm] when walked, FELL (steps done) or refused. "

@@ -40,6 +40,7 @@ CLOSED_LOOP_CASES: tuple[tuple[str, float, str, float], ...] = (
     ("3 km/h (T 0.4 s), r_c 0.67 m, right", 0.67, "right", 0.4),
 )
 ENVELOPE_JSON = Path("envelope") / "envelope.json"  # under the report's folder (docs/)
+ENVELOPE_MUJOCO_JSON = Path("envelope_mujoco") / "envelope.json"  # irf-gait envelope --engine mujoco
 
 
 def _git(*args: str) -> str:
@@ -96,8 +97,8 @@ def measure_plans(config: Config, out: Path) -> dict[str, Any]:
 
 
 def measure_closed_loop(config: Config, out: Path) -> dict[str, Any]:
-    """``irf-gait sim --steps 12 [--radius R --direction D --step-time T]``: `irf` and `lip` on the
-    simulated robot, estimator, sensor noise and stabilizer on (the defaults)."""
+    """``irf-gait sim --steps 12 [--radius R --direction D --step-time T] [--engine E]``: `irf` and
+    `lip` on the simulated robot, estimator, sensor noise and stabilizer on (the defaults)."""
     from irf_gait_ros.tools.sim_report import sim_summary
     from irf_gait_ros.tools.sim_run import run_sim
 
@@ -112,6 +113,13 @@ def measure_closed_loop(config: Config, out: Path) -> dict[str, Any]:
     return {"rows": rows}
 
 
+def measure_mujoco(config: Config, out: Path) -> dict[str, Any]:
+    """The closed-loop cases on the second engine (``irf-gait sim --engine mujoco``)."""
+    return measure_closed_loop(
+        dataclasses.replace(config, sim=dataclasses.replace(config.sim, engine="mujoco")), out
+    )
+
+
 def measure_bench(config: Config, out: Path) -> dict[str, Any]:
     """``irf-gait bench``: the controller cycle and its split per model, the estimator and physics."""
     from irf_gait_ros.tools.bench import run_bench
@@ -119,26 +127,57 @@ def measure_bench(config: Config, out: Path) -> dict[str, Any]:
     return run_bench(WalkRequest.from_defaults(config.gait), config)
 
 
-def measure_envelope(config: Config, out: Path) -> dict[str, Any]:
-    """What ``irf-gait envelope --out docs/envelope`` wrote (six minutes: run it on its own)."""
-    path = out / ENVELOPE_JSON
+def _envelope_cells(path: Path) -> list[dict[str, Any]]:
     if not path.is_file():
         raise IrfGaitError(f"{path}: no envelope to report; run irf-gait envelope --out {path.parent} first")
-    cells = json.loads(path.read_text())["cells"]
+    return json.loads(path.read_text())["cells"]
+
+
+def _walked(cells: list[dict[str, Any]]) -> dict[str, dict[str, int]]:
     walked: dict[str, dict[str, int]] = {}
     for c in cells:
         counts = walked.setdefault(c["model"], {"cells": 0, "walked": 0})
         counts["cells"] += 1
         counts["walked"] += 0 if c["fell"] else 1
-    return {"walked": walked, "commit": _commit(path)}
+    return walked
+
+
+def measure_envelope(config: Config, out: Path) -> dict[str, Any]:
+    """What ``irf-gait envelope --out docs/envelope`` wrote (six minutes: run it on its own)."""
+    path = out / ENVELOPE_JSON
+    return {"walked": _walked(_envelope_cells(path)), "commit": _commit(path)}
+
+
+def measure_envelope_mujoco(config: Config, out: Path) -> dict[str, Any]:
+    """What ``irf-gait envelope --engine mujoco --out docs/envelope_mujoco`` wrote, and the cells
+    whose outcome (walked or fell) differs from PyBullet's envelope."""
+    path = out / ENVELOPE_MUJOCO_JSON
+    cells = _envelope_cells(path)
+    key = ("model", "radius_m", "step_time_s")
+    pybullet = {tuple(c[k] for k in key): c for c in _envelope_cells(out / ENVELOPE_JSON)}
+    changed = [
+        {"model": c["model"], "radius_m": c["radius_m"], "step_time_s": c["step_time_s"],
+         "mujoco": _outcome(c), "pybullet": _outcome(pybullet[tuple(c[k] for k in key)])}
+        for c in cells
+        if tuple(c[k] for k in key) in pybullet and c["fell"] != pybullet[tuple(c[k] for k in key)]["fell"]
+    ]  # fmt: skip
+    return {"walked": _walked(cells), "changed": changed, "commit": _commit(path)}
+
+
+def _outcome(cell: dict[str, Any]) -> str:
+    if cell["fell"]:
+        return f"fell after {cell['steps_completed']} steps"
+    return f"walked ({_cm(cell['zmp_err_lateral_rms_m'], 1)} / {_cm(cell['zmp_err_forward_rms_m'], 1)} cm)"
 
 
 MEASURES: dict[str, Callable[[Config, Path], dict[str, Any]]] = {
     "paper": measure_paper,
     "plans": measure_plans,
     "closed_loop": measure_closed_loop,
+    "mujoco": measure_mujoco,
     "bench": measure_bench,
     "envelope": measure_envelope,
+    "envelope_mujoco": measure_envelope_mujoco,
 }
 SECTIONS = tuple(MEASURES)
 
@@ -254,12 +293,28 @@ def render_envelope(section: dict[str, Any]) -> list[str]:
     return lines
 
 
+def render_envelope_mujoco(section: dict[str, Any]) -> list[str]:
+    lines = render_envelope(section)
+    changed = section["figures"]["changed"]
+    lines += ["", f"Cells whose outcome differs from PyBullet's: {len(changed)}."]
+    if changed:
+        lines += ["", "| model | r [m] | T_step [s] | MuJoCo | PyBullet |", "| --- | --- | --- | --- | --- |"]
+        for c in changed:
+            radius = "straight" if c["radius_m"] is None else c["radius_m"]
+            lines.append(
+                f"| `{c['model']}` | {radius} | {c['step_time_s']:.3f} | {c['mujoco']} | {c['pybullet']} |"
+            )
+    return lines
+
+
 def headline(data: dict[str, Any]) -> list[str]:
     """The README's headline table: a few figures of the sections, each with its command."""
     paper = {r["case"]: r for r in data["paper"]["figures"]["cases"]}["d"]
     plans = {r["model"]: r for r in data["plans"]["figures"]["rows"]}
     fast = data["closed_loop"]["figures"]["rows"][0]
     irf, lip = fast["irf"], fast["lip"]
+    mj_fast = data["mujoco"]["figures"]["rows"][0]
+    mj_irf, mj_lip = mj_fast["irf"], mj_fast["lip"]
     cycle = data["bench"]["figures"]["irf"]["controller_cycle_ms"]
     walked = data["envelope"]["figures"]["walked"]
     return [
@@ -274,6 +329,10 @@ def headline(data: dict[str, Any]) -> list[str]:
         f"{_cm(irf['zmp_err_lateral_rms_m'])} / {_cm(irf['zmp_err_forward_rms_m'])} cm RMS, "
         f"{irf['steps_completed']} steps | `irf-gait sim` |",
         f"| the same walk planned by the plain LIP | {_lip_outcome(lip, irf)} | `irf-gait sim --model lip` |",
+        f"| the same two walks on MuJoCo, the second contact model: `irf` / `lip` | "
+        f"{_cm(mj_irf['zmp_err_lateral_rms_m'])} / {_cm(mj_irf['zmp_err_forward_rms_m'])} cm, "
+        f"{mj_irf['steps_completed']} steps / {_lip_outcome(mj_lip, mj_irf)} "
+        "| `irf-gait sim --engine mujoco` |",
         f"| turning envelope (radius x speed, 30 cells), walked by `irf` / `lip` | "
         f"{walked['irf']['walked']} / {walked['lip']['walked']} of {walked['irf']['cells']} "
         f"| `irf-gait envelope` |",
@@ -286,8 +345,10 @@ RENDERERS: dict[str, Callable[[dict[str, Any]], list[str]]] = {
     "paper": render_paper,
     "plans": render_plans,
     "closed_loop": render_closed_loop,
+    "mujoco": render_closed_loop,  # the same table, on the second engine
     "bench": render_bench,
     "envelope": render_envelope,
+    "envelope_mujoco": render_envelope_mujoco,
 }
 
 

@@ -57,6 +57,7 @@ def sim_summary(result: SimResult) -> dict[str, Any]:
         **walk_zmp_errors(result),
         # JSON has no NaN: a figure that was not measured (no estimator, no sample) is null.
         **{k: (None if math.isnan(v) else v) for k, v in closed_loop_errors(result).items()},
+        "engine": result.config.sim.engine,
         "stabilizer": result.config.control.stabilizer,
         "estimator": result.estimator,
         "sensor_noise": result.config.sim.sensor_noise,

@@ -26,8 +26,9 @@ from irf_gait_ros.planning.request import WalkRequest
 from irf_gait_ros.robot.interface import CONTACT_FZ_N, CommandPreview
 from irf_gait_ros.tools.disturbances import CommandHold, Push
 from irf_gait_ros.tools.metrics import fall_reason, to_irf_batch, zmp_errors
+from sim_bridge.engines import make_simulator
 from sim_bridge.physics_process import PhysicsProcess
-from sim_bridge.simulation import SimSample, SimulatedRobot
+from sim_bridge.simulation import RobotSimulator, SimSample
 
 FloatArray = NDArray[np.float64]
 
@@ -139,8 +140,8 @@ class ClosedLoop:
         self._preview: CommandPreview | None = None  # the last command's (with a hold to play it in)
         # Physics beside the controller (physics_process.py) unless the MPC needs each new state first.
         parallel = config.sim.parallel_physics and not self.controller.needs_state_before_planning
-        self.sim: SimulatedRobot | PhysicsProcess = (
-            PhysicsProcess(config, gui) if parallel else SimulatedRobot(config, gui=gui)
+        self.sim: RobotSimulator | PhysicsProcess = (
+            PhysicsProcess(config, gui) if parallel else make_simulator(config, gui=gui)
         )
 
     def _next(self, sample: SimSample | None, periods: int = 1) -> PreparedCycle | str | None:

@@ -107,9 +107,12 @@ def _xyz(msg: ComState) -> np.ndarray:
 
 
 @pytest.fixture
-def system():
+def system(request):
+    """The three nodes and the probe; ``@pytest.mark.parametrize("system", [...], indirect=True)``
+    gives the bridge's parameters."""
+    bridge_parameters = getattr(request, "param", [])
     with ros_context() as (context, executor):
-        bridge = BridgeNode(context=context)
+        bridge = BridgeNode(context=context, parameter_overrides=bridge_parameters)
         estimator = EstimatorNode(context=context)
         planner = PlannerNode(
             context=context, parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, True)]
@@ -251,3 +254,23 @@ def test_cmd_vel_walks_while_it_keeps_coming(system) -> None:
         spin_until(executor, lambda: False, 0.1)
     assert PlannerStatus.WALKING in probe.states_since(mark)
     assert _wait_state(system, PlannerStatus.DONE, mark, 120.0)  # stops at a standstill after
+
+
+MUJOCO = [Parameter("engine", Parameter.Type.STRING, "mujoco")]
+
+
+@pytest.mark.parametrize("system", [MUJOCO], indirect=True, ids=["mujoco"])
+def test_the_bridge_on_mujoco_walks_a_short_turn(system) -> None:
+    """The second engine behind the same bridge (``-p engine:=mujoco``): the fast turn over ROS, in
+    lock-step, to DONE without falling, one setpoint per control period."""
+    from sim_bridge.mujoco_sim import MujocoRobot
+
+    probe = system["probe"]
+    assert isinstance(system["bridge"].robot, MujocoRobot)
+    mark, heights_before = len(probe.status), len(probe.com_heights)
+    probe.send()
+    assert _wait_state(system, PlannerStatus.WALKING, mark, 10.0)
+    assert _wait_state(system, PlannerStatus.DONE, mark, 120.0), probe.status[-3:]
+    assert min(probe.com_heights[heights_before:]) > 0.75
+    gaps = np.diff(np.array(probe.setpoints))
+    assert len(gaps) > 1000 and np.mean(np.abs(gaps - 0.004) < 0.0005) >= 0.99
