@@ -89,7 +89,7 @@ from irf_gait_ros.ros.diagnostics import (
 from irf_gait_ros.ros.node_main import declare_rt_priority, spin_main
 from irf_gait_ros.ros.params import describe, node_config
 from sim_bridge.engines import make_simulator
-from sim_bridge.simulation import SimSample
+from sim_bridge.hardware import SimSample
 
 SECTIONS = ("robot", "mpc", "sim")  # mpc: its control period is the bridge's step
 MODES = ("lockstep", "realtime")

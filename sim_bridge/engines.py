@@ -1,10 +1,10 @@
 """The physics engine a simulated robot runs on (``sim.engine``): PyBullet (``simulation.py``) or
-MuJoCo (``mujoco_sim.py``), behind one interface (``simulation.RobotSimulator``)."""
+MuJoCo (``mujoco_sim.py``), behind one interface (``hardware.RobotSimulator``)."""
 
 from __future__ import annotations
 
 from irf_gait_ros.config import Config
-from sim_bridge.simulation import RobotSimulator
+from sim_bridge.hardware import RobotSimulator
 
 
 def make_simulator(config: Config, gui: bool = False) -> RobotSimulator:

@@ -21,9 +21,8 @@ from numpy.typing import NDArray
 
 from irf_gait_ros.config import Config
 from irf_gait_ros.robot.description import SIDES, build_urdf, foot_link
-from irf_gait_ros.robot.interface import JointCommand, PelvisState
-from sim_bridge.sensors import zmp_from_wrenches
-from sim_bridge.simulation import RobotSimulator, SimSample
+from irf_gait_ros.robot.interface import JointCommand
+from sim_bridge.hardware import RobotSimulator, SimSample
 
 FloatArray = NDArray[np.float64]
 PELVIS = "pelvis"
@@ -141,40 +140,25 @@ class MujocoRobot(RobotSimulator):
         if not self._sensor_mean:  # placed, not stepped yet: the readings of this state
             mujoco.mj_rnePostConstraint(m, d)
             mujoco.mj_sensorAcc(m, d)
-        wrench, wrench_sole, sole, sole_rot = {}, {}, {}, {}
+        feet = {}
         for s in SIDES:
             body = self.foot[s]
             rot = d.xmat[body].reshape(3, 3).copy()
-            sole_rot[s] = rot
             reaction = self._sensor_mean[s] if self._sensor_mean else self._reaction(s)
             foot_com = d.xipos[body].copy()
             foot_vel = (foot_com - self._foot_com[s]) / self.dt
             self._foot_com[s] = foot_com
-            wrench[s], wrench_sole[s], sole[s] = self.foot_wrench(
-                s, reaction, d.xpos[body].copy(), rot, foot_com, foot_vel
-            )
-        zmp = zmp_from_wrenches([wrench[s] for s in SIDES], [sole[s] for s in SIDES])
-        pelvis_rotation = d.xmat[self.pelvis].reshape(3, 3).copy()
-        omega = pelvis_rotation @ d.qvel[3:6]  # a free joint's angular velocity is in its body's axes
-        pelvis_velocity = d.qvel[:3].copy()  # of the pelvis frame's origin, world
-        joint_pos = d.qpos[self.qpos_index].copy()
-        joint_vel = d.qvel[self.dof_index].copy()
-        sensors = self._sensors(pelvis_rotation, omega, pelvis_velocity, joint_pos, joint_vel, wrench_sole)
-        return SimSample(
-            t=self.t,
-            com=com,
-            com_vel=com_vel,
-            base_pos=d.qpos[:3].copy(),
-            base_yaw=float(np.arctan2(pelvis_rotation[1, 0], pelvis_rotation[0, 0])),
-            pelvis=PelvisState(pelvis_rotation, omega),
-            joint_pos=joint_pos,
-            joint_vel=joint_vel,
-            joint_torque=self._torque_mean.copy(),
-            wrench=wrench,
-            wrench_sole=wrench_sole,
-            sole=sole,
-            sole_rotation=sole_rot,
-            zmp=zmp,
-            cop_contact=self._cop if self._sensor_mean else None,
-            sensors=sensors,
+            feet[s] = (*self.foot_wrench(s, reaction, d.xpos[body].copy(), rot, foot_com, foot_vel), rot)
+        rotation = d.xmat[self.pelvis].reshape(3, 3).copy()
+        return self.sample(
+            com,
+            com_vel,
+            d.qpos[:3].copy(),  # the pelvis frame's origin (a free joint's position)
+            rotation,
+            rotation @ d.qvel[3:6],  # a free joint's angular velocity is in its body's axes
+            d.qvel[:3].copy(),  # the pelvis origin's velocity, world
+            d.qpos[self.qpos_index].copy(),
+            d.qvel[self.dof_index].copy(),
+            feet,
+            self._cop if self._sensor_mean else None,
         )

@@ -7,7 +7,7 @@ the state that cycle ``k`` returns: the same computations in the same order as o
 do them, on two cores. The walk is the same to rounding (``test_sim_robot.py``: ~1e-11 m, as
 between two runs in one process, where proxsuite instances differ in their last bits).
 
-The interface is the one a simulated robot (``simulation.RobotSimulator``) offers the closed loop:
+The interface is the one a simulated robot (``hardware.RobotSimulator``) offers the closed loop:
 ``place_and_settle``, ``read``, ``start`` (send a command; the physics starts) and ``wait`` (its
 sample).
 """
@@ -27,7 +27,7 @@ from irf_gait_ros.config import Config
 from irf_gait_ros.errors import IrfGaitError
 from irf_gait_ros.robot.interface import JointCommand
 from sim_bridge.engines import make_simulator
-from sim_bridge.simulation import SimSample
+from sim_bridge.hardware import SimSample
 
 FloatArray = NDArray[np.float64]
 

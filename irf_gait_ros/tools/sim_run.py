@@ -27,8 +27,8 @@ from irf_gait_ros.robot.interface import CONTACT_FZ_N, CommandPreview
 from irf_gait_ros.tools.disturbances import CommandHold, Push
 from irf_gait_ros.tools.metrics import fall_reason, to_irf_batch, zmp_errors
 from sim_bridge.engines import make_simulator
+from sim_bridge.hardware import RobotSimulator, SimSample
 from sim_bridge.physics_process import PhysicsProcess
-from sim_bridge.simulation import RobotSimulator, SimSample
 
 FloatArray = NDArray[np.float64]
 
