@@ -410,21 +410,7 @@ class BridgeNode(Node):
             effort=sensors.joint_efforts.tolist(),
         )
         joints.header.stamp = stamp
-        # zmp_measured before the readings: the planner's cycle they trigger takes it (walk feedback).
-        if sample.zmp is not None:
-            zmp = PointStamped(point=point(sample.zmp))
-            zmp.header.stamp, zmp.header.frame_id = stamp, self.frame_id
-            self.pub_zmp.publish(zmp)
-        for side in SIDES:
-            msg = WrenchStamped(wrench=wrench(sensors.foot_wrenches[side]))
-            msg.header.stamp, msg.header.frame_id = stamp, sole_frame(side)
-            self.pub_wrench[side].publish(msg)
-        imu = imu_reading_msg(sensors.imu)
-        imu.header.stamp, imu.header.frame_id = stamp, "pelvis"
-        self.pub_imu.publish(imu)
-        self.pub_joints.publish(joints)
-        # The sensors before the ground truth: they trigger the robot stack's cycle, which the lock-step
-        # waits on; what only monitors and the evaluation read comes after (the same content).
+        # Ground truth first: the sensor readings that follow trigger the robot stack's cycle.
         truth_com, truth_pelvis = (
             p.get_subscription_count() for p in (self.pub_true_com, self.pub_true_pelvis)
         )
@@ -442,6 +428,18 @@ class BridgeNode(Node):
             self.lowest_com_m = float(sample.com[2])
             if self.lowest_com_m < self.config.sim.fall_height_m and self.fell_at_s is None:
                 self.fell_at_s = stamp_s
+        for side in SIDES:
+            msg = WrenchStamped(wrench=wrench(sensors.foot_wrenches[side]))
+            msg.header.stamp, msg.header.frame_id = stamp, sole_frame(side)
+            self.pub_wrench[side].publish(msg)
+        if sample.zmp is not None:
+            zmp = PointStamped(point=point(sample.zmp))
+            zmp.header.stamp, zmp.header.frame_id = stamp, self.frame_id
+            self.pub_zmp.publish(zmp)
+        imu = imu_reading_msg(sensors.imu)
+        imu.header.stamp, imu.header.frame_id = stamp, "pelvis"
+        self.pub_imu.publish(imu)
+        self.pub_joints.publish(joints)
 
     def _pelvis_odometry(self, sample: SimSample, stamp) -> Odometry:
         odom = Odometry()
