@@ -69,6 +69,7 @@ class MujocoRobot(RobotSimulator):
         self.pelvis = m.body(PELVIS).id
         self.foot = {s: m.body(foot_link(s)).id for s in SIDES}
         self.foot_geoms = {m.geom(i).id for i in range(m.ngeom) if m.geom_bodyid[i] in self.foot.values()}
+        self.sensor_site = {s: m.site(f"{s}_ft").id for s in SIDES}
         self.sensor_address = {
             s: (m.sensor(f"{s}_mjSENS_FORCE").adr[0], m.sensor(f"{s}_mjSENS_TORQUE").adr[0]) for s in SIDES
         }
@@ -126,7 +127,7 @@ class MujocoRobot(RobotSimulator):
         force and torque sensors give the one the foot (the site's body) receives from its parent,
         in the site's axes."""
         force_at, torque_at = self.sensor_address[side]
-        rot = self.data.site_xmat[self.model.site(f"{side}_ft").id].reshape(3, 3)
+        rot = self.data.site_xmat[self.sensor_site[side]].reshape(3, 3)
         force = self.data.sensordata[force_at : force_at + 3]
         torque = self.data.sensordata[torque_at : torque_at + 3]
         return np.concatenate([rot @ force, rot @ torque])

@@ -372,7 +372,7 @@ def _write(out: Path, script: DemoScript, summary: dict[str, Any]) -> None:
     ]
     (out / "summary.md").write_text("\n".join(lines) + "\n")
     fig, (top, lat) = plt.subplots(1, 2, figsize=(14, 5.5), gridspec_kw={"width_ratios": [1.2, 1]})
-    robot = load_config().robot
+    robot = script.config.robot
     for i, (rec, w) in enumerate(zip(script.records, summary["walks"], strict=True)):
         if not rec.t:
             continue
