@@ -264,6 +264,12 @@ def run_demo(out: Path, timeout_per_walk_s: float = 240.0, bag: Path | None = No
                     )
         if script.last_zmp is None:
             raise IrfGaitError(f"the robot did not answer in 90 s: see {out / 'logs'}")
+        # The planner's process may see the robot before it has matched the script's publisher: a
+        # turn_command sent before then is lost, and the walk never starts.
+        while script.pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.01)
+        if script.pub.get_subscription_count() == 0:
+            raise IrfGaitError(f"the planner did not subscribe to turn_command in 90 s: see {out / 'logs'}")
         for i, (name, command) in enumerate(SEQUENCE, 1):
             print(f"[demo] walk {i}/{len(SEQUENCE)}: {name} ({command.steps} steps)", flush=True)
             kappa = 0.0 if math.isinf(command.radius) else command.direction / command.radius
