@@ -10,16 +10,25 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import Executor, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
+
+from irf_gait_ros.ros.common import RELIABLE
 
 
 @contextmanager
-def ros_context() -> Iterator[tuple[Context, SingleThreadedExecutor]]:
-    """A private rclpy Context with a SingleThreadedExecutor bound to it; torn down on exit."""
+def ros_context(events: bool = False) -> Iterator[tuple[Context, Executor]]:
+    """A private rclpy Context with an executor bound to it; torn down on exit.
+
+    ``events``: rclpy's EventsExecutor (the nodes' own) instead of the SingleThreadedExecutor. A
+    probe beside real-time processes uses it: the SingleThreadedExecutor took 12-33 % of a core
+    for two 250 Hz topics, on a 2-core machine the bridge and the robot stack already fill."""
     context = Context()
     rclpy.init(context=context)
-    executor = SingleThreadedExecutor(context=context)
+    executor = EventsExecutor(context=context) if events else SingleThreadedExecutor(context=context)
     try:
         yield context, executor
     finally:
@@ -27,7 +36,7 @@ def ros_context() -> Iterator[tuple[Context, SingleThreadedExecutor]]:
         rclpy.try_shutdown(context=context)
 
 
-def spin_until(executor: SingleThreadedExecutor, done: Callable[[], bool], timeout_s: float) -> bool:
+def spin_until(executor: Executor, done: Callable[[], bool], timeout_s: float) -> bool:
     """spin_once in a loop until done() holds or the wall-clock deadline passes; returns done()."""
     deadline = time.monotonic() + timeout_s
     while not done() and time.monotonic() < deadline:
@@ -54,3 +63,35 @@ def assert_clean_exits(codes: dict[str, int], logs: dict[str, Path]) -> None:
     for name, code in codes.items():
         text = logs[name].read_text()
         assert code == 0 and "Traceback" not in text, (name, code, text[-2000:])
+
+
+class BridgeTruth:
+    """The simulator's truth from the bridge's ``/diagnostics`` (1 Hz): the lowest COM height so
+    far and its refused commands. A probe of a real-time walk reads these rather than the 250 Hz
+    ground-truth topic, whose traffic costs the processes under test the CPU they need."""
+
+    LOOP = "irf_sim_bridge: hardware loop"
+
+    def __init__(self, node: Node) -> None:
+        self.values: dict[str, str] = {}
+        self.received = 0
+        node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, RELIABLE)
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            if status.name == self.LOOP:
+                self.values = {kv.key: kv.value for kv in status.values}
+                self.received += 1
+
+    @property
+    def lowest_com_m(self) -> float:
+        return float(self.values.get("lowest COM height (truth) [m]", "nan"))
+
+    @property
+    def refused_commands(self) -> int:
+        return int(self.values.get("refused joint_commands", "0"))
+
+    def refresh(self, executor: Executor, timeout_s: float = 5.0) -> bool:
+        """Wait for the bridge's next report (after what the caller waited for)."""
+        seen = self.received
+        return spin_until(executor, lambda: self.received > seen, timeout_s)

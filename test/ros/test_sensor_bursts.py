@@ -2,8 +2,9 @@
 as a user starts them) walks a fast turn, in lock-step and in real time, a probe injects bursts of
 every kind of bad reading on the sensor topics: not finite, past the sensor's range, malformed,
 stamped out of order, and whole cycles stamped by a clock an hour off the robot's time. No
-process dies, no command is non-finite, the planner never reports FAULT, the robot does not fall,
-the walk ends DONE, and the estimator's ``/diagnostics`` counts what it dropped, by reason."""
+process dies, the bridge refuses no command (none is non-finite), the planner never reports FAULT,
+the robot does not fall, the walk ends DONE, and the estimator's ``/diagnostics`` counts what it
+dropped, by reason."""
 
 import copy
 import math
@@ -16,9 +17,9 @@ from pathlib import Path
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
-from irf_gait_msgs.msg import ComState, PlannerStatus, TurnCommand
+from irf_gait_msgs.msg import PlannerStatus, TurnCommand
 from rclpy.node import Node
-from ros_fixtures import assert_clean_exits, interrupt, ros_context, spin_until
+from ros_fixtures import BridgeTruth, assert_clean_exits, interrupt, ros_context, spin_until
 from sensor_msgs.msg import Imu, JointState
 
 from irf_gait_ros.estimation.reading_guard import REASONS
@@ -102,26 +103,17 @@ def test_bursts_of_bad_readings_mid_walk_never_stop_the_robot(tmp_path: Path, mo
         for n in names
     ]
     try:
-        with ros_context() as (context, executor):
+        with ros_context(events=mode == "realtime") as (context, executor):
             node = Node("probe", context=context)
             injector = Injector(node)
             status: list[tuple[int, str]] = []
             node.create_subscription(
                 PlannerStatus, "planner_status", lambda m: status.append((m.state, m.message)), LATCHED
             )
-            heights: list[float] = []
-            node.create_subscription(
-                ComState, "ground_truth/com_state", lambda m: heights.append(m.position.z), RELIABLE
-            )
-            finite = [True]
-            node.create_subscription(
-                JointState,
-                "joint_commands",
-                lambda m: finite.__setitem__(
-                    0, finite[0] and all(map(math.isfinite, [*m.position, *m.velocity, *m.effort]))
-                ),
-                RELIABLE,
-            )
+            # The simulator's truth and the bridge's guard, from its /diagnostics (not the 250 Hz
+            # topics, which cost the processes under test CPU): the lowest COM height, and the
+            # commands refused (a non-finite one, one past a joint limit, a malformed one).
+            truth = BridgeTruth(node)
             dropped: dict[str, int] = {}
 
             def on_diagnostics(msg: DiagnosticArray) -> None:
@@ -152,7 +144,8 @@ def test_bursts_of_bad_readings_mid_walk_never_stop_the_robot(tmp_path: Path, mo
             assert k >= 12  # every kind of burst, twice at least
             states = [s for s, _ in status[mark:]]
             assert PlannerStatus.FAULT not in states, status[mark:]
-            assert finite[0] and min(heights) > 0.75
+            assert truth.refresh(executor), "no /diagnostics from the bridge"
+            assert truth.refused_commands == 0 and truth.lowest_com_m > 0.75, truth.values
             end = time.monotonic() + 2.5  # the estimator's next /diagnostics
             spin_until(executor, lambda: time.monotonic() > end, 5.0)
             assert dropped.get("readings dropped", 0) > 0, dropped

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 from irf_gait_msgs.msg import ComState, PlannerStatus, TurnCommand
 from rclpy.node import Node
-from ros_fixtures import assert_clean_exits, interrupt, ros_context, spin_until
+from ros_fixtures import BridgeTruth, assert_clean_exits, interrupt, ros_context, spin_until
 
 from irf_gait_ros.ros.common import LATCHED, RELIABLE
 
@@ -48,7 +48,7 @@ def test_the_processes_walk_a_turn_and_stop_cleanly_on_sigint(
         for n in names
     ]
     try:
-        with ros_context() as (context, executor):
+        with ros_context(events=mode == "realtime") as (context, executor):
             probe = Node("probe", context=context)
             status: list[int] = []
             messages: list[str] = []
@@ -59,16 +59,15 @@ def test_the_processes_walk_a_turn_and_stop_cleanly_on_sigint(
                 lambda m: (status.append(m.state), messages.append(m.message)),
                 LATCHED,
             )
-            probe.create_subscription(
+            estimates = probe.create_subscription(
                 ComState, "com_state", lambda m: contacts.append(m.left_contact + m.right_contact), RELIABLE
             )
-            heights: list[float] = []  # the simulator's truth: did the robot stay up?
-            probe.create_subscription(
-                ComState, "ground_truth/com_state", lambda m: heights.append(m.position.z), RELIABLE
-            )
+            truth = BridgeTruth(probe)  # the simulator's: did the robot stay up?
             commands = probe.create_publisher(TurnCommand, "turn_command", RELIABLE)
             executor.add_node(probe)
             assert spin_until(executor, lambda: status and contacts, 60.0), "the nodes did not come up"
+            if mode == "realtime":  # up: the probe leaves the 250 Hz topic to the processes under test
+                probe.destroy_subscription(estimates)
             mark = len(status)
             steps = 20 if interrupt_walking else 3 if mode == "lockstep" else 8
             commands.publish(
@@ -94,7 +93,8 @@ def test_the_processes_walk_a_turn_and_stop_cleanly_on_sigint(
                 # were seen unloaded for 1-2 states of a walk, in 3 of 5 runs: not asserted there).
                 if mode == "lockstep":
                     assert min(contacts) > 0.99
-                assert min(heights) > 0.75  # walking height (0.8 m) all along: no fall
+                assert truth.refresh(executor), "no /diagnostics from the bridge"
+                assert truth.lowest_com_m > 0.75  # walking height (0.8 m) all along: no fall
             publishers = [p.node_name for p in probe.get_publishers_info_by_topic("com_state")]
             assert publishers == ["irf_state_estimator"]
             executor.remove_node(probe)
