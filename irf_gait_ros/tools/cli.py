@@ -20,6 +20,7 @@ from typing import Any, NoReturn
 from irf_gait_ros.config import ENGINES, MODEL_NAMES, Config, load_config, read_text_file
 from irf_gait_ros.errors import ConfigError, IrfGaitError
 from irf_gait_ros.planning.request import WalkRequest
+from irf_gait_ros.tools.campaign import CellRunner
 from irf_gait_ros.tools.disturbances import PUSH_DIRECTIONS
 
 
@@ -69,7 +70,7 @@ def build_parser() -> argparse.ArgumentParser:
     envelope.add_argument("--step-times", type=_floats, default=None, help="s, comma-separated")
     envelope.add_argument("--step-length", type=float, default=0.33, help="m of COM arc per step")
     envelope.add_argument("--steps", type=int, default=8, help="per cell (8: steady walking from the third)")
-    envelope.add_argument("--jobs", type=int, default=None, help="parallel processes (default: the cores)")
+    _add_campaign_flags(envelope)
     _add_engine_flag(envelope)
     envelope.add_argument("--out", type=Path, required=True)
     demo = sub.add_parser("demo", help="the ROS 2 demo: planner and bridge nodes, a scripted walk")
@@ -115,6 +116,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=",".join(PUSH_DIRECTIONS),
         help="comma-separated subset of the push directions",
     )
+    _add_campaign_flags(push)
     report = sub.add_parser(
         "report", help="measure the tables of docs/results.md (and the README's headline) anew"
     )
@@ -144,6 +146,24 @@ def _add_leg_momentum_flag(p: argparse.ArgumentParser) -> None:
         default="on",
         help="plan with the legs' momentum (off: Eq 6 as is)",
     )
+
+
+def _add_campaign_flags(p: argparse.ArgumentParser) -> None:
+    """Where a campaign's cells run (``tools/campaign.py``): local processes, or Dask."""
+    p.add_argument(
+        "--jobs", type=int, default=None, help="parallel processes or local Dask workers (default: the cores)"
+    )
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--scheduler", default=None, help="a running Dask scheduler, e.g. tcp://host:8786")
+    where.add_argument(
+        "--cluster", choices=("local",), default=None, help="a Dask LocalCluster of --jobs workers"
+    )
+
+
+def campaign_runner(args: argparse.Namespace) -> CellRunner:
+    """The campaign's runner from ``--jobs``, ``--scheduler`` and ``--cluster`` (checked here, before
+    any simulator loads)."""
+    return CellRunner(jobs=args.jobs, scheduler=args.scheduler, cluster=args.cluster)
 
 
 def _add_engine_flag(p: argparse.ArgumentParser) -> None:
@@ -210,9 +230,10 @@ def cmd_envelope(args: argparse.Namespace) -> int:
         raise ConfigError("--radii must be > 0 (inf = straight) and --step-times finite and > 0")
     if (args.jobs is not None and args.jobs < 1) or args.steps < 1:
         raise ConfigError("--jobs and --steps must be >= 1")
+    runner = campaign_runner(args)
     data = envelope.run_envelope(
         config, args.models or envelope.DEFAULT_MODELS, tuple(radii), tuple(step_times), args.step_length,
-        args.steps, args.out, args.jobs,
+        args.steps, args.out, runner=runner,
     )  # fmt: skip
     walked = sum(1 for c in data["cells"] if c["fell"] is False)
     print(
@@ -449,11 +470,12 @@ def cmd_push(args: argparse.Namespace) -> int:
     unknown = sorted(set(directions) - set(PUSH_DIRECTIONS))
     if unknown or not directions:
         raise IrfGaitError(f"--directions takes {', '.join(PUSH_DIRECTIONS)}; got {args.directions!r}")
+    runner = campaign_runner(args)
     from irf_gait_ros.tools.push import run_push_search  # the simulator: after the checks
 
     path = run_push_search(
         config, request, args.out, args.push_step, args.push_duration, args.max_impulse, args.tolerance,
-        args.estimator == "on", directions,
+        args.estimator == "on", directions, runner,
     )  # fmt: skip
     print((args.out / "push.md").read_text())
     print(f"wrote {path}, push.md and push.png in {args.out}")

@@ -2,7 +2,7 @@
 
 Each cell (model, radius, step time) is one closed-loop walk of ``steps`` steps in the simulator
 (the defaults of ``irf-gait sim``: estimator, sensor noise and stabilizer on), run in parallel
-processes, one physics process each. Per cell:
+processes, one physics process each, or on a Dask cluster (``campaign.CellRunner``). Per cell:
 
 - ``fell``, ``steps_completed``; the ZMP errors (measured minus planned, IRF, RMS over the walk);
 - ``torque_max_frac``: the largest joint torque the servos applied, as a fraction of that joint's
@@ -25,9 +25,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
 import sys
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +35,7 @@ from irf_gait_ros.config import Config
 from irf_gait_ros.errors import IrfGaitError
 from irf_gait_ros.planning.request import WalkRequest
 from irf_gait_ros.robot.limits import JointLimits
+from irf_gait_ros.tools.campaign import CellRunner
 from irf_gait_ros.tools.sim_report import sim_summary
 from irf_gait_ros.tools.sim_run import SimResult, run_sim
 
@@ -115,9 +114,11 @@ def run_envelope(
     steps: int,
     out: Path,
     jobs: int | None = None,
+    runner: CellRunner | None = None,
 ) -> dict[str, Any]:
-    """Every cell, in ``jobs`` processes (default: the cores); writes the JSON, heatmaps and table.
-    A request the grid cannot make (ConfigError) is refused before any cell runs."""
+    """Every cell, where ``runner`` says (default: ``jobs`` local processes, the cores); writes the
+    JSON, heatmaps and table. A request the grid cannot make (ConfigError) is refused before any
+    cell runs."""
     # One physics process per cell: the cells themselves fill the cores.
     config = dataclasses.replace(config, sim=dataclasses.replace(config.sim, parallel_physics=False))
     requests = [
@@ -134,18 +135,8 @@ def run_envelope(
         for step_time in step_times
     ]
     out.mkdir(parents=True, exist_ok=True)
-    cells: list[dict[str, Any]] = []
-    workers = max(1, min(len(requests), jobs or os.cpu_count() or 1))
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = [pool.submit(_cell_job, (config, r)) for r in requests]
-        for done, future in enumerate(as_completed(futures), 1):
-            cells.append(future.result())
-            _progress(done, len(requests), cells[-1])
-    order = {
-        (r.model, None if math.isinf(r.radius_m) else r.radius_m, r.step_duration_s): i
-        for i, r in enumerate(requests)
-    }
-    cells.sort(key=lambda c: order[(c["model"], c["radius_m"], c["step_time_s"])])
+    runner = runner or CellRunner(jobs=jobs)
+    cells = runner.run(_cell_job, [(config, r) for r in requests], _progress)
     data = {
         "engine": config.sim.engine,
         "step_length_m": step_length_m,

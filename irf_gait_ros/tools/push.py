@@ -4,7 +4,8 @@ The push is a constant force ``impulse / duration`` on the pelvis, in the robot'
 from the middle of a step's single support (contract). ``irf-gait push`` bisects, per direction
 and with the stabilizer on and off, for the largest impulse after which the robot still walks every
 step of the walk without a fall: on the walk its gait flags give and, for a turn, on the same walk
-straight. The bisections run in parallel processes on the machine's cores.
+straight. The bisections run in parallel processes on the machine's cores, or on a Dask cluster
+(``campaign.CellRunner``).
 """
 
 from __future__ import annotations
@@ -12,8 +13,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +21,7 @@ from numpy.typing import NDArray
 
 from irf_gait_ros.config import Config
 from irf_gait_ros.planning.request import WalkRequest
+from irf_gait_ros.tools.campaign import CellRunner
 from irf_gait_ros.tools.disturbances import PUSH_DIRECTIONS, Push
 from irf_gait_ros.tools.sim_run import run_sim
 
@@ -76,8 +76,10 @@ def run_push_search(
     tolerance: float,
     estimator: bool = True,
     directions: tuple[str, ...] = PUSH_DIRECTIONS,
+    runner: CellRunner | None = None,
 ) -> Path:
-    """Every (walk, stabilizer, direction) bisection; writes push.json, push.md and push.png."""
+    """Every (walk, stabilizer, direction) bisection, where ``runner`` says (default: local
+    processes on the cores); writes push.json, push.md and push.png."""
     out.mkdir(parents=True, exist_ok=True)
     # One physics process per walk here: the bisections themselves fill the cores.
     config = dataclasses.replace(config, sim=dataclasses.replace(config.sim, parallel_physics=False))
@@ -103,14 +105,13 @@ def run_push_search(
                         estimator,
                     )
                 )
-    results: dict[tuple, dict[str, Any]] = {}
-    with ProcessPoolExecutor(max_workers=max(1, min(len(jobs), os.cpu_count() or 1))) as pool:
-        futures = [pool.submit(_job, job) for job in jobs]
-        for done, future in enumerate(as_completed(futures), 1):
-            key, value = future.result()
-            results[key] = value
-            print(f"[{done}/{len(jobs)}] {key[0]}, stabilizer {'on' if key[1] else 'off'}, {key[2]}: "
-                  f"{value['max_survived_ns']:.1f} N s", flush=True)  # fmt: skip
+
+    def progress(done: int, total: int, result: tuple[tuple, dict[str, Any]]) -> None:
+        (walk, stabilizer, direction), value = result
+        print(f"[{done}/{total}] {walk}, stabilizer {'on' if stabilizer else 'off'}, {direction}: "
+              f"{value['max_survived_ns']:.1f} N s", flush=True)  # fmt: skip
+
+    results = dict((runner or CellRunner()).run(_job, jobs, progress))
     rows = []
     for name, walk in walks.items():
         for stabilizer in (True, False):
