@@ -305,6 +305,117 @@ class EstimationConfig:
     )
 
 
+TERRAIN_BOX_KEYS = ("x", "y", "yaw", "length", "width", "height")
+MAX_SLOPE_DEG = 15.0
+MAX_BOX_HEIGHT_M = 0.3
+
+
+@dataclass(frozen=True)
+class TerrainBox:
+    """A box on the floor (world): centre ``x``, ``y`` (m), ``yaw`` (rad), ``length`` along its
+    yaw, ``width`` across it and ``height`` above the floor (m)."""
+
+    x: float
+    y: float
+    yaw: float
+    length: float
+    width: float
+    height: float
+
+    def covers(self, x: float, y: float) -> bool:
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        dx, dy = x - self.x, y - self.y
+        return abs(c * dx + s * dy) <= 0.5 * self.length and abs(-s * dx + c * dy) <= 0.5 * self.width
+
+
+@dataclass(frozen=True)
+class Terrain:
+    """The floor the simulated robot walks on (``--terrain FILE.yaml``, the bridge's ``terrain``):
+    the floor plane tilted ``slope_deg`` (about the world x axis, then y; through the origin) and
+    boxes standing on it. The simulator builds it; nothing of the robot's own stack reads it."""
+
+    boxes: tuple[TerrainBox, ...] = ()
+    slope_deg: tuple[float, float] = (0.0, 0.0)
+    name: str = ""
+
+    @property
+    def flat(self) -> bool:
+        return not self.boxes and self.slope_deg == (0.0, 0.0)
+
+    def floor_rotation(self) -> tuple[tuple[float, float, float], ...]:
+        """The floor's rotation ``Rx(slope x) Ry(slope y)`` (rows), the world's for a level floor."""
+        a, b = (math.radians(v) for v in self.slope_deg)
+        ca, sa, cb, sb = math.cos(a), math.sin(a), math.cos(b), math.sin(b)
+        return ((cb, 0.0, sb), (sa * sb, ca, -sa * cb), (-ca * sb, sa, ca * cb))
+
+    def plane_height(self, x: float, y: float) -> float:
+        """The tilted floor plane's height (m) at world ``(x, y)``."""
+        (_, _, nx), (_, _, ny), (_, _, nz) = self.floor_rotation()  # the floor's normal: R e_z
+        return -(nx * x + ny * y) / nz
+
+    def box_pose(self, box: TerrainBox) -> tuple[tuple[float, float, float], tuple[float, ...]]:
+        """A box's centre (world, m) and its rotation (rows): standing on the tilted floor at its
+        ``(x, y)``, turned ``yaw`` about the floor's normal."""
+        r = self.floor_rotation()
+        c, s = math.cos(box.yaw), math.sin(box.yaw)
+        yawed = ((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0))
+        rotation = tuple(
+            tuple(sum(r[i][k] * yawed[k][j] for k in range(3)) for j in range(3)) for i in range(3)
+        )
+        lift = 0.5 * box.height
+        base = (box.x, box.y, self.plane_height(box.x, box.y))
+        centre = tuple(base[i] + r[i][2] * lift for i in range(3))
+        return centre, rotation
+
+    def height_at(self, x: float, y: float) -> float:
+        """The floor's height (m) at world ``(x, y)``: the plane's, or the top of the highest box there."""
+        floor = self.plane_height(x, y)
+        tops = [self.plane_height(b.x, b.y) + b.height for b in self.boxes if b.covers(x, y)]
+        return max([floor, *tops])
+
+
+def load_terrain(path: Path | str) -> Terrain:
+    """A terrain file (``config/terrain/``): ``boxes:`` a list of ``{x, y, yaw, length, width,
+    height}`` (m, rad, world; on the floor) and ``slope_deg: {x, y}``; ConfigError with a one-line
+    reason when it is not that."""
+    where = f"terrain {path}"
+    try:
+        raw = yaml.safe_load(read_text_file(Path(path), "terrain"))
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{where}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    if raw is None:
+        raw = {}
+    if not isinstance(raw, dict) or set(raw) - {"boxes", "slope_deg"}:
+        raise ConfigError(f"{where}: expected the keys boxes and slope_deg only")
+
+    def number(value: Any, what: str, lo: float, hi: float, lo_open: bool = False) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ConfigError(f"{where}: {what} must be a finite number, got {value!r}")
+        if (value <= lo if lo_open else value < lo) or value > hi:
+            raise ConfigError(f"{where}: {what} must be in {'(' if lo_open else '['}{lo}, {hi}], got {value}")
+        return float(value)
+
+    slope = raw.get("slope_deg") or {"x": 0.0, "y": 0.0}
+    if not isinstance(slope, dict) or set(slope) != {"x", "y"}:
+        raise ConfigError(f"{where}: slope_deg must be {{x: DEG, y: DEG}}")
+    tilt = tuple(number(slope[a], f"slope_deg.{a}", -MAX_SLOPE_DEG, MAX_SLOPE_DEG) for a in ("x", "y"))
+    boxes = raw.get("boxes") or []
+    if not isinstance(boxes, list):
+        raise ConfigError(f"{where}: boxes must be a list")
+    parsed = []
+    for i, box in enumerate(boxes):
+        if not isinstance(box, dict) or set(box) != set(TERRAIN_BOX_KEYS):
+            raise ConfigError(f"{where}: box {i} must give exactly {', '.join(TERRAIN_BOX_KEYS)}")
+        spans = {"x": (-1e3, 1e3), "y": (-1e3, 1e3), "yaw": (-10.0, 10.0), "length": (0.0, 100.0)}
+        spans |= {"width": (0.0, 100.0), "height": (0.0, MAX_BOX_HEIGHT_M)}
+        values = {
+            k: number(box[k], f"box {i} {k}", *spans[k], lo_open=k in ("length", "width", "height"))
+            for k in TERRAIN_BOX_KEYS
+        }
+        parsed.append(TerrainBox(**values))
+    return Terrain(tuple(parsed), tilt, Path(path).stem)  # type: ignore[arg-type]
+
+
 @dataclass(frozen=True)
 class Config:
     """Everything the planner and the simulator need; one instance serves every case."""
@@ -315,6 +426,9 @@ class Config:
     control: ControlConfig
     sim: SimConfig
     estimation: EstimationConfig
+    # The simulated floor (not a section of config/: a file given per run, ``--terrain``): the
+    # simulator builds it, and the robot's own stack is not told of it.
+    terrain: Terrain = Terrain()
 
 
 SECTIONS: dict[str, type] = {

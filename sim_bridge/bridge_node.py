@@ -61,7 +61,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from irf_gait_ros.config import ENGINES, default_config_dir
+from irf_gait_ros.config import ENGINES, default_config_dir, load_terrain
 from irf_gait_ros.errors import ConfigError
 from irf_gait_ros.robot.description import SIDES, actuated_joint_names, sole_frame
 from irf_gait_ros.robot.interface import CommandPreview, JointCommand
@@ -129,6 +129,16 @@ class BridgeNode(Node):
         self.config = dataclasses.replace(
             self.config, sim=dataclasses.replace(self.config.sim, engine=engine)
         )
+        terrain = self.declare_parameter(
+            "terrain",
+            "",
+            ParameterDescriptor(
+                description="a floor that is not flat, e.g. config/terrain/step_up.yaml ('': flat)",
+                read_only=True,
+            ),
+        ).value
+        if terrain:
+            self.config = dataclasses.replace(self.config, terrain=load_terrain(terrain))
         self.robot = make_simulator(self.config, gui=self.gui)
         self.names = actuated_joint_names()
         # The joint-impedance command held until the next joint_commands: angle, velocity, torque.

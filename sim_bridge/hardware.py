@@ -16,6 +16,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from irf_gait_ros.config import Config
+from irf_gait_ros.robot.attitude import quaternion_xyzw
 from irf_gait_ros.robot.description import SIDES, actuated_joint_names, describe_robot, is_leg_joint
 from irf_gait_ros.robot.interface import ImuReading, JointCommand, PelvisState, SensorReadings
 from irf_gait_ros.robot.placement import base_pose_on_floor
@@ -92,12 +93,34 @@ class RobotSimulator:
     def place_and_settle(self, command: JointCommand) -> SimSample:
         """Place the robot in the posture of ``command``, soles on the floor about the origin, hold
         the command for ``sim.settle_s``, and start the clock at 0; returns the state then."""
-        self.reset(*base_pose_on_floor(self.config, command.positions), command)
+        position, quaternion = base_pose_on_floor(self.config, command.positions)
+        terrain = self.config.terrain
+        if not terrain.flat:  # set down with the soles on the floor: tilted with it, onto any box
+            tilt = np.array(terrain.floor_rotation())
+            position = tilt @ position + np.array([0.0, 0.0, self._box_lift()])
+            base = pin.XYZQUATToSE3(np.concatenate([np.zeros(3), quaternion])).rotation
+            quaternion = quaternion_xyzw(tilt @ base)
+        self.reset(position, quaternion, command)
         sample = self.read()
         for _ in range(round(self.config.sim.settle_s / self.dt)):
             sample = self.advance()
         self.t = 0.0  # the clock starts now: the state returned is stamped 0, not settle_s
         return dataclasses.replace(sample, t=0.0)
+
+    def _box_lift(self) -> float:
+        """How far the terrain's boxes raise the soles at the start (m): to the top of the highest
+        box under a sole corner (the robot is placed on it; 0 on the floor itself)."""
+        terrain, robot = self.config.terrain, self.config.robot
+        half_length, half_width, half_gap = (
+            0.5 * v for v in (robot.foot_length_m, robot.foot_width_m, robot.hip_width_m)
+        )
+        corners = [
+            (a * half_length, b * half_gap + c * half_width)
+            for a in (-1, 1)
+            for b in (-1, 1)
+            for c in (-1, 1)
+        ]
+        return max(terrain.height_at(x, y) - terrain.plane_height(x, y) for x, y in corners)
 
     def _reset_state(self, stand: JointCommand) -> None:
         """After an engine placed the robot: hold ``stand``, the clock and the sensor history anew."""

@@ -20,12 +20,19 @@ import numpy as np
 from numpy.typing import NDArray
 
 from irf_gait_ros.config import Config
+from irf_gait_ros.robot.attitude import quaternion_xyzw
 from irf_gait_ros.robot.description import SIDES, build_urdf, foot_link
 from irf_gait_ros.robot.interface import JointCommand
 from sim_bridge.hardware import RobotSimulator, SimSample
 
 FloatArray = NDArray[np.float64]
 PELVIS = "pelvis"
+
+
+def _wxyz(rotation) -> list[float]:
+    """MuJoCo's quaternion (w, x, y, z) of a rotation given as rows."""
+    x, y, z, w = quaternion_xyzw(np.array(rotation, float))
+    return [w, x, y, z]
 
 
 def build_model(config: Config) -> mujoco.MjModel:
@@ -40,9 +47,24 @@ def build_model(config: Config) -> mujoco.MjModel:
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     spec.body(PELVIS).add_freejoint()
     friction = [sim.friction, sim.spinning_friction, 1e-4]  # sliding, torsional (m), rolling
+    terrain = config.terrain
     spec.worldbody.add_geom(
-        type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0.0, 0.0, 1.0], friction=friction, condim=4
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        size=[0.0, 0.0, 1.0],
+        friction=friction,
+        condim=4,
+        quat=_wxyz(terrain.floor_rotation()),
     )
+    for box in terrain.boxes:  # on the floor, with the floor's contact
+        centre, rotation = terrain.box_pose(box)
+        spec.worldbody.add_geom(
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[0.5 * box.length, 0.5 * box.width, 0.5 * box.height],
+            pos=list(centre),
+            quat=_wxyz(rotation),
+            friction=friction,
+            condim=4,
+        )
     for geom in spec.geoms:
         if geom.type == mujoco.mjtGeom.mjGEOM_BOX:  # the soles
             geom.friction, geom.condim = friction, 4

@@ -27,8 +27,9 @@ import pybullet_data
 from numpy.typing import NDArray
 from pybullet_utils.bullet_client import BulletClient
 
-from irf_gait_ros.config import Config
+from irf_gait_ros.config import Config, Terrain
 from irf_gait_ros.errors import IrfGaitError
+from irf_gait_ros.robot.attitude import quaternion_xyzw
 from irf_gait_ros.robot.description import (
     SIDES,
     foot_link,
@@ -72,6 +73,7 @@ class SimulatedRobot(RobotSimulator):
         )
         c.setAdditionalSearchPath(pybullet_data.getDataPath())
         self.floor = c.loadURDF("plane.urdf")
+        self.floor_bodies = {self.floor, *self._build_terrain(config.terrain)}
         # PyBullet loads a URDF from a file only; it reads it whole, so the file goes right after.
         with tempfile.TemporaryDirectory(prefix="irf_gait_urdf_") as folder:
             self.robot = c.loadURDF(
@@ -101,11 +103,40 @@ class SimulatedRobot(RobotSimulator):
                 contactStiffness=sim.contact_stiffness,
                 contactDamping=sim.contact_damping,
             )
-        c.changeDynamics(self.floor, -1, lateralFriction=sim.friction, spinningFriction=sim.spinning_friction)
+        for body in self.floor_bodies:
+            c.changeDynamics(body, -1, lateralFriction=sim.friction, spinningFriction=sim.spinning_friction)
         self.masses = np.array(
             [c.getDynamicsInfo(self.robot, -1)[0]]
             + [c.getDynamicsInfo(self.robot, i)[0] for i in range(c.getNumJoints(self.robot))]
         )
+
+    def _build_terrain(self, terrain: Terrain) -> list[int]:
+        """The floor plane tilted by the terrain's slope and its boxes, as static bodies; their ids."""
+        c = self.client
+        if terrain.flat:
+            return []
+        c.resetBasePositionAndOrientation(
+            self.floor, [0.0, 0.0, 0.0], quaternion_xyzw(np.array(terrain.floor_rotation()))
+        )
+        bodies = []
+        for box in terrain.boxes:
+            centre, rotation = terrain.box_pose(box)
+            shape = c.createCollisionShape(
+                pybullet.GEOM_BOX, halfExtents=[0.5 * box.length, 0.5 * box.width, 0.5 * box.height]
+            )
+            bodies.append(
+                c.createMultiBody(
+                    baseMass=0.0,
+                    baseCollisionShapeIndex=shape,
+                    basePosition=list(centre),
+                    baseOrientation=quaternion_xyzw(np.array(rotation)),
+                )
+            )
+        return bodies
+
+    def _floor_contacts(self) -> list[tuple]:
+        """The robot's contact points with the floor and the terrain's boxes."""
+        return [p for p in self.client.getContactPoints(self.robot) if p[2] in self.floor_bodies]
 
     def close(self) -> None:
         if self.client is not None:
@@ -160,7 +191,7 @@ class SimulatedRobot(RobotSimulator):
             self.client.stepSimulation()
             for s in SIDES:
                 raw[s] += np.array(self.client.getJointState(self.robot, self.sensor[s])[2])
-            for point in self.client.getContactPoints(self.robot, self.floor):
+            for point in self._floor_contacts():
                 cop_sum += point[9] * np.array(point[6][:2])
                 fn_sum += point[9]
         self.t += self.dt
@@ -220,7 +251,7 @@ class SimulatedRobot(RobotSimulator):
 
     def contact_cop(self) -> FloatArray | None:
         """Centre of pressure of all robot-floor contact points (normal-force weighted), world xy."""
-        points = self.client.getContactPoints(self.robot, self.floor)
+        points = self._floor_contacts()
         if not points:
             return None
         forces = np.array([p[9] for p in points])

@@ -17,7 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-from irf_gait_ros.config import ENGINES, MODEL_NAMES, Config, load_config, read_text_file
+from irf_gait_ros.config import ENGINES, MODEL_NAMES, Config, load_config, load_terrain, read_text_file
 from irf_gait_ros.errors import ConfigError, IrfGaitError
 from irf_gait_ros.planning.request import WalkRequest
 from irf_gait_ros.tools.campaign import CellRunner
@@ -71,7 +71,7 @@ def build_parser() -> argparse.ArgumentParser:
     envelope.add_argument("--step-length", type=float, default=0.33, help="m of COM arc per step")
     envelope.add_argument("--steps", type=int, default=8, help="per cell (8: steady walking from the third)")
     _add_campaign_flags(envelope)
-    _add_engine_flag(envelope)
+    _add_world_flags(envelope)
     envelope.add_argument("--out", type=Path, required=True)
     demo = sub.add_parser("demo", help="the ROS 2 demo: planner and bridge nodes, a scripted walk")
     demo.add_argument("--out", type=Path, required=True)
@@ -106,7 +106,7 @@ def build_parser() -> argparse.ArgumentParser:
     push = sub.add_parser("push", help="the largest push survived in each direction, stabilizer on and off")
     _add_gait_flags(push)
     push.add_argument("--estimator", choices=("on", "off"), default="on")
-    _add_engine_flag(push)
+    _add_world_flags(push)
     push.add_argument("--push-step", type=int, default=4)
     push.add_argument("--push-duration", type=float, default=0.1)
     push.add_argument("--max-impulse", type=float, default=60.0, help="N s: the bisection's upper end")
@@ -166,21 +166,28 @@ def campaign_runner(args: argparse.Namespace) -> CellRunner:
     return CellRunner(jobs=args.jobs, scheduler=args.scheduler, cluster=args.cluster)
 
 
-def _add_engine_flag(p: argparse.ArgumentParser) -> None:
+def _add_world_flags(p: argparse.ArgumentParser) -> None:
+    """The simulated world: its physics engine and its floor."""
     p.add_argument(
         "--engine", choices=ENGINES, default=None, help="physics engine (default: sim.yaml's, pybullet)"
     )
+    p.add_argument(
+        "--terrain", type=Path, default=None, help="a floor that is not flat (config/terrain/*.yaml)"
+    )
 
 
-def with_engine(args: argparse.Namespace, config: Config) -> Config:
-    """The configuration on the engine ``--engine`` asks for (sim.yaml's when not given)."""
-    if args.engine is None:
-        return config
-    return dataclasses.replace(config, sim=dataclasses.replace(config.sim, engine=args.engine))
+def with_world(args: argparse.Namespace, config: Config) -> Config:
+    """The configuration on the engine ``--engine`` asks for (sim.yaml's when not given) and on the
+    floor of ``--terrain`` (flat when not given)."""
+    if args.engine is not None:
+        config = dataclasses.replace(config, sim=dataclasses.replace(config.sim, engine=args.engine))
+    if args.terrain is not None:
+        config = dataclasses.replace(config, terrain=load_terrain(args.terrain))
+    return config
 
 
 def _add_loop_flags(p: argparse.ArgumentParser) -> None:
-    _add_engine_flag(p)
+    _add_world_flags(p)
     p.add_argument("--stabilizer", choices=("on", "off"), default="on", help="DCM stabilizer (default on)")
     _add_leg_momentum_flag(p)
     p.add_argument(
@@ -194,7 +201,7 @@ def _add_loop_flags(p: argparse.ArgumentParser) -> None:
 def loop_config(args: argparse.Namespace, config: Config) -> Config:
     """The configuration with the closed-loop flags applied (``--stabilizer``, ``--leg-momentum``)."""
     control = dataclasses.replace(config.control, stabilizer=args.stabilizer == "on")
-    config = with_engine(args, config)
+    config = with_world(args, config)
     mpc = dataclasses.replace(config.mpc, leg_momentum=args.leg_momentum == "on")
     return dataclasses.replace(config, control=control, mpc=mpc)
 
@@ -223,7 +230,7 @@ def _names(text: str) -> tuple[str, ...]:
 def cmd_envelope(args: argparse.Namespace) -> int:
     from irf_gait_ros.tools import envelope
 
-    config = with_engine(args, load_config())
+    config = with_world(args, load_config())
     radii = args.radii or envelope.DEFAULT_RADII
     step_times = args.step_times or envelope.default_step_times(args.step_length)
     if any(not (r > 0.0) for r in radii) or any(not (0.0 < t < math.inf) for t in step_times):
@@ -462,7 +469,7 @@ def _figure(value: float | None, scale: float, unit: str, digits: int = 2) -> st
 
 
 def cmd_push(args: argparse.Namespace) -> int:
-    config = with_engine(args, load_config())
+    config = with_world(args, load_config())
     request = walk_request(args, config)
     if not (args.max_impulse > 0 and args.tolerance > 0 and args.push_duration > 0):
         raise IrfGaitError("--max-impulse, --tolerance and --push-duration must be > 0")

@@ -125,7 +125,15 @@ def run_push_search(
                 })  # fmt: skip
     path = out / "push.json"
     path.write_text(
-        json.dumps({"tolerance_ns": tolerance, "max_impulse_ns": max_impulse, "rows": rows}, indent=1)
+        json.dumps(
+            {
+                "tolerance_ns": tolerance,
+                "max_impulse_ns": max_impulse,
+                "terrain": config.terrain.name if not config.terrain.flat else "flat",
+                "rows": rows,
+            },
+            indent=1,
+        )
     )
     _write_table(rows, out / "push.md", max_impulse, directions)
     _plot(rows, out / "push.png", directions)

@@ -46,6 +46,29 @@ def path_following(result: SimResult) -> dict[str, Any]:
     }
 
 
+def terrain_summary(result: SimResult) -> dict[str, Any]:
+    """The floor walked (``--terrain``; "flat" without one) and the first step that meets it: the
+    first swing whose planned foothold is more than 1 mm higher or lower, at its centre or a corner,
+    than the floor the robot started on (null: none)."""
+    terrain, robot = result.config.terrain, result.config.robot
+    if terrain.flat:
+        return {"terrain": "flat", "terrain_met_at_step": None}
+    half_length, half_width = 0.5 * robot.foot_length_m, 0.5 * robot.foot_width_m
+    points = [(a * half_length, b * half_width) for a in (-1, 0, 1) for b in (-1, 0, 1)]
+
+    def heights(foothold) -> list[float]:
+        c, s = np.cos(foothold.yaw), np.sin(foothold.yaw)
+        return [terrain.height_at(foothold.x + c * u - s * v, foothold.y + s * u + c * v) for u, v in points]
+
+    footholds = result.footsteps.footholds  # the two standing feet first, then one per swing
+    start = float(np.mean([h for f in footholds[:2] for h in heights(f)]))
+    met = next(
+        (k - 1 for k, f in enumerate(footholds[2:], 2) if max(abs(h - start) for h in heights(f)) > 1e-3),
+        None,
+    )
+    return {"terrain": terrain.name or "custom", "terrain_met_at_step": met}
+
+
 def sim_summary(result: SimResult) -> dict[str, Any]:
     return {
         "model": result.model,
@@ -58,6 +81,7 @@ def sim_summary(result: SimResult) -> dict[str, Any]:
         # JSON has no NaN: a figure that was not measured (no estimator, no sample) is null.
         **{k: (None if math.isnan(v) else v) for k, v in closed_loop_errors(result).items()},
         "engine": result.config.sim.engine,
+        **terrain_summary(result),
         "stabilizer": result.config.control.stabilizer,
         "estimator": result.estimator,
         "sensor_noise": result.config.sim.sensor_noise,

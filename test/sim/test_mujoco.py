@@ -21,8 +21,8 @@ def _engine(config, engine: str):
     return dataclasses.replace(config, sim=dataclasses.replace(config.sim, engine=engine))
 
 
-def _standing(engine: str):
-    config = _engine(QUIET, engine)
+def _standing(engine: str, config=QUIET):
+    config = _engine(config, engine)
     robot = make_simulator(config)
     try:
         sample = robot.place_and_settle(GaitController(config).standing_command().joints)
@@ -79,3 +79,23 @@ def test_irf_walks_the_fast_turn_on_mujoco_and_the_plain_lip_falls() -> None:
         assert on_mujoco[key] <= 1.5 * on_pybullet[key], (key, on_mujoco, on_pybullet)
     lip = run_sim(mujoco, request.replace(model="lip"))
     assert lip.fell and lip.steps_completed < 12
+
+
+def test_the_yaw_reading_at_rest_that_parts_the_engines_is_pybullets_spinning_friction() -> None:
+    """At rest PyBullet's ankle F/T sensors read a yaw moment of ~1.6 N m and a lateral force of
+    ~1.7 N on both feet, of one sign: a net yaw torque and side force on a robot that does not move,
+    which no floor exerts (its contact points carry < 0.03 N sideways). It is the torsional-friction
+    constraint of PyBullet's contacts (``sim.spinning_friction``): without it the whole six-axis
+    wrench of each foot agrees with MuJoCo's within 1 % of the load and 1 mm of centre-of-pressure
+    offset, the yaw moment included, while MuJoCo's own torsional friction (``condim`` 4) reads 0."""
+    no_spin = dataclasses.replace(QUIET, sim=dataclasses.replace(QUIET.sim, spinning_friction=0.0))
+    _, pb_default = _standing("pybullet")
+    _, pb = _standing("pybullet", no_spin)
+    _, mj = _standing("mujoco")
+    for side in SIDES:
+        a, b, default = mj.wrench_sole[side], pb.wrench_sole[side], pb_default.wrench_sole[side]
+        load = b[2]
+        assert np.all(np.abs(a[:3] - b[:3]) <= 0.01 * load), (side, a, b)
+        assert np.all(np.abs(a[3:] - b[3:]) / load <= 1e-3), (side, a, b)  # yaw moment included
+        assert abs(a[5]) / load < 1e-4
+        assert abs(default[5]) / load > 2e-3 and abs(default[1]) > 0.005 * load, default  # the artefact
