@@ -48,13 +48,15 @@ def path_following(result: SimResult) -> dict[str, Any]:
 
 def terrain_summary(result: SimResult) -> dict[str, Any]:
     """The floor walked (``--terrain``; "flat" without one) and the first step that meets it: the
-    first swing whose planned foothold is more than 1 mm higher or lower, at its centre or a corner,
-    than the floor the robot started on (null: none)."""
+    first swing whose planned foothold is more than 1 mm higher or lower, anywhere on its sole (a
+    2 cm grid), than the floor the robot started on (null: none)."""
     terrain, robot = result.config.terrain, result.config.robot
     if terrain.flat:
         return {"terrain": "flat", "terrain_met_at_step": None}
     half_length, half_width = 0.5 * robot.foot_length_m, 0.5 * robot.foot_width_m
-    points = [(a * half_length, b * half_width) for a in (-1, 0, 1) for b in (-1, 0, 1)]
+    grid_u = np.linspace(-half_length, half_length, round(2 * half_length / 0.02) + 1)
+    grid_v = np.linspace(-half_width, half_width, round(2 * half_width / 0.02) + 1)
+    points = [(float(u), float(v)) for u in grid_u for v in grid_v]
 
     def heights(foothold) -> list[float]:
         c, s = np.cos(foothold.yaw), np.sin(foothold.yaw)
