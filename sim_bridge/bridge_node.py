@@ -1,14 +1,21 @@
 """The `irf_sim_bridge` node: the simulated BHR-6 as a hardware interface on ROS 2 topics.
 
-The robot (on ``sim.engine``: PyBullet, or MuJoCo) is placed in the posture of the first
-``joint_commands`` it receives, soles on the floor, and settles there
-(``RobotSimulator.place_and_settle``); until then it publishes nothing. The bridge knows the robot
-description and the messages, nothing of the controller.
+The robot (on ``sim.engine``: PyBullet, or MuJoCo) is set down at the bridge's start in its
+default posture (``robot.kinematics.standing_command``: the standstill its controller also first
+commands, with the static torques of its weight), soles on the floor, and settles there
+(``RobotSimulator.place_and_settle``); it stands by, held there by its servos, and publishes its
+sensors at the control rate, as a robot's hardware interface does before any controller is up, until the first
+valid ``joint_commands`` comes. The bridge knows the robot description and the messages, nothing
+of the controller.
 
-Lock-step mode (default): the bridge owns time. It publishes ``/clock`` and the robot's state, then
-waits; each ``joint_commands`` message is applied and the physics advances exactly one control
-period, so no cycle is dropped whatever the machine's load. While it waits it re-sends the last state
-every ``resend_period_s`` of wall time (a planner that starts later still gets the handshake going).
+Lock-step mode (default): the bridge owns time. Standing by, it steps once per control period of
+wall time. From the first command on it publishes ``/clock`` and the robot's state, then waits;
+each ``joint_commands`` message made for the present state (stamped one period after it, or not
+stamped) is applied and the physics advances exactly one control period, so no cycle is dropped
+whatever the machine's load; a command made for an earlier state (one in flight when the standby
+ended: the first command ends it with a step) is held without a step. While it waits it re-sends
+the last state every ``resend_period_s`` of wall time (a planner that starts later still gets the
+handshake going).
 Real-time mode: the physics steps every control period of the steady clock with the latest command,
 in a deadline-scheduled loop (``spin``): the node sleeps until shortly before each deadline, serving
 its subscriptions meanwhile, then waits out the rest and steps (an rclpy wall timer jitters by
@@ -65,6 +72,7 @@ from irf_gait_ros.config import ENGINES, default_config_dir, load_terrain
 from irf_gait_ros.errors import ConfigError
 from irf_gait_ros.robot.description import SIDES, actuated_joint_names, sole_frame
 from irf_gait_ros.robot.interface import CommandPreview, JointCommand
+from irf_gait_ros.robot.kinematics import standing_command
 from irf_gait_ros.robot.limits import JointLimits
 from irf_gait_ros.ros.common import (
     RELIABLE,
@@ -174,7 +182,6 @@ class BridgeNode(Node):
         self.fell_at_s: float | None = None
         self.steps = 0
         self.wall_start = time.perf_counter()
-        self.sample: SimSample | None = None  # none until placed by the first command
         self.last_publish_wall = time.monotonic()
         # Wall time between two steps (the loop's real rhythm, whatever the stamps say).
         self.periods = TimingStats(target_s=self.config.mpc.control_period_s, tolerance_s=PERIOD_TOLERANCE_S)
@@ -191,14 +198,26 @@ class BridgeNode(Node):
         self.tick_ros_s: float | None = None  # real time: the scheduled instant of this step (ROS clock)
         self.diagnostics = DiagnosticsPublisher(self)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
+        # Standing by until the first valid command: set down in the default posture, held there.
+        hold = standing_command(self.config)
+        self.targets, self.target_velocities, self.efforts = hold.positions, hold.velocities, hold.efforts
+        self.standby = True
+        self.sample = self.robot.place_and_settle(self._command())
+        self.wall_start = time.perf_counter()
+        self.standby_timer = None
         if self.mode == "lockstep":
             self.create_timer(self.resend_period_s, self.resend, clock=steady)
             self.create_timer(DIAGNOSTICS_PERIOD_S, self.publish_diagnostics, clock=steady)
+            self.standby_timer = self.create_timer(
+                self.config.mpc.control_period_s, self.step_once, clock=steady
+            )
+        self.publish(self.sample)
         # Real time: the loop publishes them right after a step, where the period has the most
         # slack (a timer's callback could fall just before a deadline and make the step late).
         self.next_diagnostics_s = time.perf_counter() + DIAGNOSTICS_PERIOD_S
         self.get_logger().info(
-            f"mode {self.mode}; waiting for the first joint_commands; loaded configuration from "
+            f"mode {self.mode}; standing by in the default posture until the first joint_commands; "
+            "loaded configuration from "
             f"{default_config_dir()}:\n" + describe(self.config, SECTIONS)
         )
 
@@ -219,17 +238,20 @@ class BridgeNode(Node):
             # The hardware keeps its last valid command (and, in lock-step, time goes on with it).
             self.get_logger().warn(f"joint_commands refused: {refused}", throttle_duration_sec=1.0)
             self.refused += 1
-            if self.sample is not None and self.mode == "lockstep":
+            if self.mode == "lockstep" and not self.standby:
                 self.step_once()
             return
         stamp_s = seconds_of(msg.header.stamp)
         self.command_stamp_s = stamp_s if stamp_s > 0.0 else None
         self.commands_since_step += 1
-        if self.sample is None:  # the first command: the robot is placed in it and settles
-            self.sample = self.robot.place_and_settle(self._command())
-            self.wall_start = time.perf_counter()
-            self.publish(self.sample)
-        elif self.mode == "lockstep":
+        first, self.standby = self.standby, False
+        if first and self.standby_timer is not None:  # the robot leaves its default posture for it
+            self.standby_timer.cancel()
+        if self.mode == "lockstep" and (
+            first
+            or self.command_stamp_s is None
+            or self.command_stamp_s > self.sample.t + 0.5 * self.robot.dt
+        ):
             self.step_once()
 
     def on_trajectory(self, msg: JointTrajectory) -> None:
@@ -329,7 +351,6 @@ class BridgeNode(Node):
         deadline = time.perf_counter() + period
         # The schedule on the ROS clock: its offset from the steady counter, taken once.
         ros_minus_counter = self.get_clock().now().nanoseconds * 1e-9 - time.perf_counter()
-        placed = self.sample is not None
         while not stop.is_set():
             # Serve commands until shortly before the deadline, then wait out the rest exactly.
             while (left := deadline - time.perf_counter()) > SPIN_WAIT_S:
@@ -339,25 +360,20 @@ class BridgeNode(Node):
             late = math.floor((time.perf_counter() - deadline) / period)
             if late > 0:  # whole periods passed since this deadline (a step or a callback ran long)
                 deadline += late * period
-                if placed:
-                    # The world does not wait: the physics catches up with the held command, as
-                    # time goes on for a real robot, and the next state's stamp says how much passed.
-                    self.missed_deadlines += late
-                    for _ in range(min(late, MAX_CATCH_UP)):
-                        self.robot.advance()
-            if self.sample is not None:
-                if not placed:  # just placed (the first command): its clock starts on this tick
-                    placed = True
-                    self.last_step_wall = None
-                self.tick_ros_s = deadline + period + ros_minus_counter  # the state after the step
-                self.step_once()
+                # The world does not wait: the physics catches up with the held command, as time
+                # goes on for a real robot, and the next state's stamp says how much passed.
+                self.missed_deadlines += late
+                for _ in range(min(late, MAX_CATCH_UP)):
+                    self.robot.advance()
+            self.tick_ros_s = deadline + period + ros_minus_counter  # the state after the step
+            self.step_once()
             if time.perf_counter() >= self.next_diagnostics_s:
                 self.next_diagnostics_s += DIAGNOSTICS_PERIOD_S
                 self.publish_diagnostics()
             deadline += period
 
     def resend(self) -> None:
-        if self.sample is not None and time.monotonic() - self.last_publish_wall > self.resend_period_s:
+        if time.monotonic() - self.last_publish_wall > self.resend_period_s:
             self.publish(self.sample)
 
     def publish_diagnostics(self) -> None:
@@ -381,8 +397,8 @@ class BridgeNode(Node):
         }
         late = self.mode == "realtime" and on_time == on_time and on_time < 0.99
         level, message = (WARN, "periods off the control period") if late else (OK, "ok")
-        if self.sample is None:
-            level, message = OK, "waiting for the first joint_commands"
+        if self.standby:
+            level, message = OK, "standing by in the default posture: no joint_commands yet"
         loop = status("irf_sim_bridge: hardware loop", level, message, values, "bhr6_sim")
         self.diagnostics.publish([loop])
 

@@ -27,10 +27,10 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from irf_gait_ros.control.kinematics import IkResult, WholeBodyIk
 from irf_gait_ros.errors import ConfigError, InvalidRequestError
 from irf_gait_ros.robot.attitude import quaternion_xyzw
 from irf_gait_ros.robot.description import LEG_JOINTS, SIDES
+from irf_gait_ros.robot.kinematics import IkResult, WholeBodyIk
 
 FloatArray = NDArray[np.float64]
 

@@ -12,8 +12,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from irf_gait_ros.control.dynamics import SoleTargets
 from irf_gait_ros.robot.description import SIDES
+from irf_gait_ros.robot.dynamics import SoleTargets
 from irf_gait_ros.robot.interface import CONTACT_FZ_N
 
 FloatArray = NDArray[np.float64]

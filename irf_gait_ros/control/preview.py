@@ -18,11 +18,11 @@ import numpy as np
 import pinocchio as pin
 
 from irf_gait_ros.config import Config
-from irf_gait_ros.control.dynamics import InverseDynamics
 from irf_gait_ros.control.leg_ik import AnalyticIk
 from irf_gait_ros.control.whole_body import WholeBodyCommand, WholeBodyController
 from irf_gait_ros.planning.footsteps import stance_side
 from irf_gait_ros.planning.session import WalkSession
+from irf_gait_ros.robot.dynamics import InverseDynamics
 from irf_gait_ros.robot.interface import CommandPreview, JointCommand
 
 # The preview's IK stops at 0.1 mm of COM error (one quasi-Newton step, mostly, from the last

@@ -40,7 +40,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from irf_gait_ros.config import Config
-from irf_gait_ros.control.dynamics import SoleTargets, sole_points, support_shares
+from irf_gait_ros.robot.dynamics import SoleTargets, sole_points, support_shares
 
 FloatArray = NDArray[np.float64]
 

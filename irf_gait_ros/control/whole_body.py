@@ -16,29 +16,21 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from irf_gait_ros.config import Config
-from irf_gait_ros.control.dynamics import (
+from irf_gait_ros.control.leg_ik import AnalyticIk
+from irf_gait_ros.robot.description import SIDES, actuated_joint_names
+from irf_gait_ros.robot.dynamics import (
     FeedForward,
     InverseDynamics,
     SoleTargets,
     reference_wrenches,
     support_shares,
 )
-from irf_gait_ros.control.kinematics import IkResult, WholeBodyIk
-from irf_gait_ros.control.leg_ik import AnalyticIk
-from irf_gait_ros.robot.description import NOMINAL_POSTURE, SIDES, actuated_joint_names
 from irf_gait_ros.robot.interface import JointCommand, PelvisState
+from irf_gait_ros.robot.kinematics import IkResult, make_ik
 from irf_gait_ros.robot.limits import JointLimits
-from irf_gait_ros.robot.model import floating_base_model
 
 FloatArray = NDArray[np.float64]
 MAX_ANKLE_OFFSET_RAD = 0.1  # the foot damping's reach: a CoP across the sole is a few hundredths
-
-
-def make_ik(config: Config) -> WholeBodyIk:
-    """The IK of the robot description, starting near the nominal posture."""
-    ik = WholeBodyIk(*floating_base_model(config), actuated_joint_names(), NOMINAL_POSTURE)
-    ik.q[2] = config.robot.com_height_m - 0.05
-    return ik
 
 
 @dataclass(frozen=True)

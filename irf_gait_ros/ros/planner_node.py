@@ -471,11 +471,12 @@ class PlannerNode(Node):
 
     def send_standing_until_state(self) -> None:
         """While the robot does not answer (before it starts, or after it was lost), offer it the
-        standing command: a (simulated) robot starts from the posture it is first commanded."""
+        standing command, stamped as a command for the robot's present (its clock's now plus one
+        period): a lock-step robot steps for it, so a restarted one gets its time going."""
         if not self.have_state:
             planned = self.session.standing()
             cycle = ControlCycle(self.controller.standing_command(), planned)
-            self._publish_joints(cycle, self.get_clock().now().to_msg())
+            self._publish_joints(cycle, stamp_of(self.get_clock().now().nanoseconds * 1e-9 + self.dt))
 
     def _setpoint(self, planned, stamp: Time) -> GaitSetpoint:
         out = planned.output

@@ -87,8 +87,9 @@ def test_the_bridge_plays_the_preview_while_no_command_comes(mode: str) -> None:
             commands.publish(msg)
 
         assert spin_until(executor, lambda: commands.get_subscription_count() > 0, 10.0)
-        command(0.0)  # placed standing
-        assert spin_until(executor, lambda: bridge.sample is not None and stamps, 30.0)
+        command(0.0)  # the first command: the robot leaves its standby (standing, as it was)
+        if mode == "lockstep":  # it steps for the command; in real time the loop below steps
+            assert spin_until(executor, lambda: stamps, 30.0)
         stop = threading.Event()
         loop = threading.Thread(target=bridge.spin, args=(executor, stop))
         loop.start()

@@ -8,6 +8,7 @@ import threading
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 BIN = Path(sys.executable).parent
@@ -96,3 +97,55 @@ def test_parameters_are_validated_when_set() -> None:
             assert good.successful and node.get_parameter("gait.steps").value == 6
         finally:
             node.destroy_node()
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_the_bridge_alone_publishes_its_sensors_from_its_start(mode: str) -> None:
+    """Started with no controller, the bridge sets the robot down in its default posture and
+    publishes ``joint_states`` (and the other sensors) at the control rate within 5 s, stamps one
+    period apart, the robot standing; a hardware interface does not wait for its controller."""
+    from rclpy.node import Node
+    from ros_fixtures import BridgeTruth, ros_context, spin_until
+    from sensor_msgs.msg import Imu, JointState
+
+    from irf_gait_ros.ros.common import RELIABLE, seconds_of
+
+    with ros_context(events=True) as (context, executor):
+        probe = Node("probe", context=context)
+        stamps: list[float] = []
+        arrivals: list[float] = []
+        imu: list[float] = []
+
+        def on_joints(msg: JointState) -> None:
+            stamps.append(seconds_of(msg.header.stamp))
+            arrivals.append(time.monotonic())
+
+        probe.create_subscription(JointState, "joint_states", on_joints, RELIABLE)
+        probe.create_subscription(Imu, "imu", lambda m: imu.append(seconds_of(m.header.stamp)), RELIABLE)
+        truth = BridgeTruth(probe)
+        executor.add_node(probe)
+        started = time.monotonic()
+        proc = _start("irf_sim_bridge", "--ros-args", "-p", f"mode:={mode}")
+        output = _Output(proc)
+        try:
+            assert spin_until(executor, lambda: len(stamps) > 0, 30.0), output.text[-2000:]
+            first_s = arrivals[0] - started
+            mark = len(stamps)
+            end = time.monotonic() + 1.0
+            spin_until(executor, lambda: time.monotonic() > end, 5.0)
+            assert truth.refresh(executor, 5.0)
+        finally:
+            executor.remove_node(probe)
+            probe.destroy_node()
+            proc.send_signal(signal.SIGINT)
+            rc = proc.wait(timeout=15)
+    out = output.finish()
+    assert rc == 0 and "Traceback" not in out, out[-2000:]
+    assert first_s < 5.0, first_s
+    window = np.array(stamps[mark:])
+    rate = (len(arrivals) - mark) / (arrivals[-1] - arrivals[mark])
+    assert rate > 200.0, rate  # 250 Hz, less the machine's hiccups
+    gaps = np.diff(window)
+    assert np.median(gaps) == pytest.approx(0.004, abs=1e-6) and gaps.min() > 0.0
+    assert imu and truth.lowest_com_m > 0.75, truth.values  # the robot stands
+    assert "standing by in the default posture" in out

@@ -5,9 +5,9 @@ import pinocchio as pin
 import pytest
 
 from irf_gait_ros.config import load_config
-from irf_gait_ros.control.dynamics import InverseDynamics, reference_wrenches, support_shares
 from irf_gait_ros.control.whole_body import make_ik
 from irf_gait_ros.robot.description import actuated_joint_names
+from irf_gait_ros.robot.dynamics import InverseDynamics, reference_wrenches, support_shares
 
 CONFIG = load_config()
 SOLES = {"left": (np.array([0.0, 0.075, 0.0]), 0.0), "right": (np.array([0.0, -0.075, 0.0]), 0.0)}
@@ -105,7 +105,7 @@ def test_pelvis_torques_do_the_work_of_the_wrench_on_the_pelvis(setup) -> None:
 def test_the_base_rows_inverse_is_the_linear_solve(setup) -> None:
     """solve_base_transpose (the closed form of J_b^-T) equals numpy's solve, at turned and tilted
     base poses."""
-    from irf_gait_ros.control.dynamics import solve_base_transpose
+    from irf_gait_ros.robot.dynamics import solve_base_transpose
 
     ik, _, q0 = setup
     model, data = ik.model, ik.model.createData()

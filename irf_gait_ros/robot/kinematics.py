@@ -7,6 +7,10 @@ the stacked task errors (COM 3, left sole 6, right sole 6, pelvis orientation 3)
 arms and head held at a nominal posture by a small regularisation, warm-started from the last
 solution so one or two iterations per 4 ms cycle suffice. Frame Jacobians, the COM Jacobian and the
 SE(3) logarithms are Pinocchio's.
+
+It is the robot description's own IK (Pinocchio, no controller): the controller's standing pose and
+the simulator's default posture are one solve of it (``standing_posture``), so a robot set down by
+its hardware stands as the controller will first command it.
 """
 
 from __future__ import annotations
@@ -17,7 +21,12 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from irf_gait_ros.config import Config
 from irf_gait_ros.errors import InvalidRequestError
+from irf_gait_ros.robot.description import NOMINAL_POSTURE, actuated_joint_names
+from irf_gait_ros.robot.dynamics import InverseDynamics, reference_wrenches, support_shares
+from irf_gait_ros.robot.interface import JointCommand
+from irf_gait_ros.robot.model import floating_base_model
 
 FloatArray = NDArray[np.float64]
 
@@ -140,3 +149,47 @@ class WholeBodyIk:
             q[7:] = np.clip(q[7:], self.lower[7:], self.upper[7:])
         self.q = q
         return IkResult(q[self.q_index].copy(), q.copy(), pos_err, rot_err, it)
+
+
+def make_ik(config: Config) -> WholeBodyIk:
+    """The IK of the robot description, starting near the nominal posture."""
+    ik = WholeBodyIk(*floating_base_model(config), actuated_joint_names(), NOMINAL_POSTURE)
+    ik.q[2] = config.robot.com_height_m - 0.05
+    return ik
+
+
+def standing_targets(config: Config) -> tuple[FloatArray, float, dict[str, tuple[FloatArray, float]]]:
+    """The robot's default standstill: heading 0, the soles side by side ``robot.hip_width_m``
+    apart about the origin, the COM over their middle at ``robot.com_height_m`` (m, rad, world).
+    The walk session's standstill before its first walk is this one (a test checks it)."""
+    half = config.robot.hip_width_m / 2
+    soles = {"left": (np.array([0.0, half, 0.0]), 0.0), "right": (np.array([0.0, -half, 0.0]), 0.0)}
+    return np.array([0.0, 0.0, config.robot.com_height_m]), 0.0, soles
+
+
+def standing_posture(config: Config) -> FloatArray:
+    """The joint angles (rad, actuated order) of the default standstill: the converged IK that the
+    controller's standing command also solves (``WholeBodyController.stand``)."""
+    com, yaw, soles = standing_targets(config)
+    return make_ik(config).solve(com, yaw, soles, max_iterations=100).joints
+
+
+def standing_command(config: Config) -> JointCommand:
+    """The default standstill held still: its joint angles (``standing_posture``), no velocity, and
+    the static torques that carry the robot's weight on both soles (``dynamics``: the weight split
+    by where the COM stands between the feet, Eq 5 with no acceleration), N m. It is the
+    controller's first standing command (a test checks it), which the simulator's hardware holds
+    from its start until a controller commands."""
+    com, yaw, soles = standing_targets(config)
+    ik = make_ik(config)
+    result = ik.solve(com, yaw, soles, max_iterations=100)
+    robot, names = config.robot, actuated_joint_names()
+    dynamics = InverseDynamics(ik.model, ik.sole_ids, names)
+    shares = support_shares(com[:2], soles, None)
+    half_size = (robot.foot_length_m / 2, robot.foot_width_m / 2)
+    reference = reference_wrenches(
+        robot.mass_kg, robot.gravity_mps2, com[:2], np.zeros(2), soles, shares, half_size
+    )
+    still = np.zeros(ik.model.nv)
+    torques = dynamics.feedforward(result.q, still, still, reference).torques
+    return JointCommand(result.joints, still[dynamics.v_index], torques)
