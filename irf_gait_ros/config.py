@@ -342,6 +342,11 @@ class Terrain:
     def flat(self) -> bool:
         return not self.boxes and self.slope_deg == (0.0, 0.0)
 
+    @property
+    def label(self) -> str:
+        """What the outputs call this floor: "flat", or its file's name ("custom" without one)."""
+        return "flat" if self.flat else self.name or "custom"
+
     def floor_rotation(self) -> tuple[tuple[float, float, float], ...]:
         """The floor's rotation ``Rx(slope x) Ry(slope y)`` (rows), the world's for a level floor."""
         a, b = (math.radians(v) for v in self.slope_deg)
@@ -402,12 +407,12 @@ def load_terrain(path: Path | str) -> Terrain:
     boxes = raw.get("boxes") or []
     if not isinstance(boxes, list):
         raise ConfigError(f"{where}: boxes must be a list")
+    spans = {"x": (-1e3, 1e3), "y": (-1e3, 1e3), "yaw": (-10.0, 10.0), "length": (0.0, 100.0)}
+    spans |= {"width": (0.0, 100.0), "height": (0.0, MAX_BOX_HEIGHT_M)}
     parsed = []
     for i, box in enumerate(boxes):
         if not isinstance(box, dict) or set(box) != set(TERRAIN_BOX_KEYS):
             raise ConfigError(f"{where}: box {i} must give exactly {', '.join(TERRAIN_BOX_KEYS)}")
-        spans = {"x": (-1e3, 1e3), "y": (-1e3, 1e3), "yaw": (-10.0, 10.0), "length": (0.0, 100.0)}
-        spans |= {"width": (0.0, 100.0), "height": (0.0, MAX_BOX_HEIGHT_M)}
         values = {
             k: number(box[k], f"box {i} {k}", *spans[k], lo_open=k in ("length", "width", "height"))
             for k in TERRAIN_BOX_KEYS

@@ -57,7 +57,6 @@ import sys
 import time
 from collections import Counter
 
-import numpy as np
 from geometry_msgs.msg import PointStamped, WrenchStamped
 from irf_gait_msgs.msg import ComState
 from nav_msgs.msg import Odometry
@@ -149,10 +148,10 @@ class BridgeNode(Node):
             self.config = dataclasses.replace(self.config, terrain=load_terrain(terrain))
         self.robot = make_simulator(self.config, gui=self.gui)
         self.names = actuated_joint_names()
-        # The joint-impedance command held until the next joint_commands: angle, velocity, torque.
-        self.targets = np.zeros(len(self.names))
-        self.target_velocities = np.zeros_like(self.targets)
-        self.efforts = np.zeros_like(self.targets)
+        # The joint-impedance command held until the next joint_commands: angle, velocity, torque;
+        # until the first, the default standstill (the robot stands by in it).
+        hold = standing_command(self.config)
+        self.targets, self.target_velocities, self.efforts = hold.positions, hold.velocities, hold.efforts
         self.index = {name: i for i, name in enumerate(self.names)}
         self.limits = JointLimits.of(self.config)
         self.refused = 0  # joint_commands refused (past a limit, not finite, malformed)
@@ -181,7 +180,6 @@ class BridgeNode(Node):
         self.lowest_com_m: float | None = None
         self.fell_at_s: float | None = None
         self.steps = 0
-        self.wall_start = time.perf_counter()
         self.last_publish_wall = time.monotonic()
         # Wall time between two steps (the loop's real rhythm, whatever the stamps say).
         self.periods = TimingStats(target_s=self.config.mpc.control_period_s, tolerance_s=PERIOD_TOLERANCE_S)
@@ -199,8 +197,6 @@ class BridgeNode(Node):
         self.diagnostics = DiagnosticsPublisher(self)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         # Standing by until the first valid command: set down in the default posture, held there.
-        hold = standing_command(self.config)
-        self.targets, self.target_velocities, self.efforts = hold.positions, hold.velocities, hold.efforts
         self.standby = True
         self.sample = self.robot.place_and_settle(self._command())
         self.wall_start = time.perf_counter()

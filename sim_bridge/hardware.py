@@ -122,6 +122,18 @@ class RobotSimulator:
         ]
         return max(terrain.height_at(x, y) - terrain.plane_height(x, y) for x, y in corners)
 
+    def _end_period(
+        self, raw: dict[str, FloatArray], cop_sum: FloatArray, fn_sum: float, applied: FloatArray
+    ) -> SimSample:
+        """An engine's ``advance`` ends here: the clock moves on one control period, and the F/T
+        reactions, the contact centre of pressure and the servo torques summed over its physics
+        steps become their means; then the state is read."""
+        self.t += self.dt
+        self._sensor_mean = {s: raw[s] / self.substeps for s in SIDES}
+        self._cop = cop_sum / fn_sum if fn_sum > 1e-6 else None
+        self._torque_mean = applied / self.substeps
+        return self.read()
+
     def _reset_state(self, stand: JointCommand) -> None:
         """After an engine placed the robot: hold ``stand``, the clock and the sensor history anew."""
         self.command(stand)

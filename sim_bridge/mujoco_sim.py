@@ -138,11 +138,7 @@ class MujocoRobot(RobotSimulator):
                     mujoco.mj_contactForce(m, d, k, force6)
                     cop_sum += force6[0] * contact.pos[:2]
                     fn_sum += force6[0]
-        self.t += self.dt
-        self._sensor_mean = {s: raw[s] / self.substeps for s in SIDES}
-        self._cop = cop_sum / fn_sum if fn_sum > 1e-6 else None
-        self._torque_mean = applied / self.substeps
-        return self.read()
+        return self._end_period(raw, cop_sum, fn_sum, applied)
 
     def _reaction(self, side: str) -> FloatArray:
         """The wrench the ankle applies to the foot, world axes, about the sensor's origin: MuJoCo's

@@ -194,11 +194,7 @@ class SimulatedRobot(RobotSimulator):
             for point in self._floor_contacts():
                 cop_sum += point[9] * np.array(point[6][:2])
                 fn_sum += point[9]
-        self.t += self.dt
-        self._sensor_mean = {s: raw[s] / self.substeps for s in SIDES}
-        self._cop = cop_sum / fn_sum if fn_sum > 1e-6 else None
-        self._torque_mean = applied / self.substeps
-        return self.read()
+        return self._end_period(raw, cop_sum, fn_sum, applied)
 
     def read(self) -> SimSample:
         c = self.client

@@ -9,7 +9,7 @@ solution so one or two iterations per 4 ms cycle suffice. Frame Jacobians, the C
 SE(3) logarithms are Pinocchio's.
 
 It is the robot description's own IK (Pinocchio, no controller): the controller's standing pose and
-the simulator's default posture are one solve of it (``standing_posture``), so a robot set down by
+the simulator's default posture are one solve of it (``standing_command``), so a robot set down by
 its hardware stands as the controller will first command it.
 """
 
@@ -167,15 +167,9 @@ def standing_targets(config: Config) -> tuple[FloatArray, float, dict[str, tuple
     return np.array([0.0, 0.0, config.robot.com_height_m]), 0.0, soles
 
 
-def standing_posture(config: Config) -> FloatArray:
-    """The joint angles (rad, actuated order) of the default standstill: the converged IK that the
-    controller's standing command also solves (``WholeBodyController.stand``)."""
-    com, yaw, soles = standing_targets(config)
-    return make_ik(config).solve(com, yaw, soles, max_iterations=100).joints
-
-
 def standing_command(config: Config) -> JointCommand:
-    """The default standstill held still: its joint angles (``standing_posture``), no velocity, and
+    """The default standstill held still: its joint angles (the converged IK of ``standing_targets``,
+    as ``WholeBodyController.stand`` solves it), no velocity, and
     the static torques that carry the robot's weight on both soles (``dynamics``: the weight split
     by where the COM stands between the feet, Eq 5 with no acceleration), N m. It is the
     controller's first standing command (a test checks it), which the simulator's hardware holds

@@ -139,7 +139,7 @@ def run_envelope(
     cells = runner.run(_cell_job, [(config, r) for r in requests], _progress)
     data = {
         "engine": config.sim.engine,
-        "terrain": config.terrain.name if not config.terrain.flat else "flat",
+        "terrain": config.terrain.label,
         "step_length_m": step_length_m,
         "steps": steps,
         "models": list(models),

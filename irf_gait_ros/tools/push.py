@@ -129,7 +129,7 @@ def run_push_search(
             {
                 "tolerance_ns": tolerance,
                 "max_impulse_ns": max_impulse,
-                "terrain": config.terrain.name if not config.terrain.flat else "flat",
+                "terrain": config.terrain.label,
                 "rows": rows,
             },
             indent=1,

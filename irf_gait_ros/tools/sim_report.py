@@ -52,7 +52,7 @@ def terrain_summary(result: SimResult) -> dict[str, Any]:
     2 cm grid), than the floor the robot started on (null: none)."""
     terrain, robot = result.config.terrain, result.config.robot
     if terrain.flat:
-        return {"terrain": "flat", "terrain_met_at_step": None}
+        return {"terrain": terrain.label, "terrain_met_at_step": None}
     half_length, half_width = 0.5 * robot.foot_length_m, 0.5 * robot.foot_width_m
     grid_u = np.linspace(-half_length, half_length, round(2 * half_length / 0.02) + 1)
     grid_v = np.linspace(-half_width, half_width, round(2 * half_width / 0.02) + 1)
@@ -68,7 +68,7 @@ def terrain_summary(result: SimResult) -> dict[str, Any]:
         (k - 1 for k, f in enumerate(footholds[2:], 2) if max(abs(h - start) for h in heights(f)) > 1e-3),
         None,
     )
-    return {"terrain": terrain.name or "custom", "terrain_met_at_step": met}
+    return {"terrain": terrain.label, "terrain_met_at_step": met}
 
 
 def sim_summary(result: SimResult) -> dict[str, Any]:

@@ -6,7 +6,7 @@ import numpy as np
 from irf_gait_ros.config import load_config
 from irf_gait_ros.control.gait_controller import GaitController
 from irf_gait_ros.planning.session import WalkSession
-from irf_gait_ros.robot.kinematics import make_ik, standing_command, standing_posture, standing_targets
+from irf_gait_ros.robot.kinematics import make_ik, standing_command, standing_targets
 
 CONFIG = load_config()
 
@@ -16,7 +16,6 @@ def test_the_default_posture_is_the_controllers_standing_command() -> None:
     the same angles, no velocity, the same static torques."""
     hold = standing_command(CONFIG)
     command = GaitController(CONFIG).standing_command().joints
-    assert np.array_equal(standing_posture(CONFIG), command.positions)
     for mine, theirs in zip(
         (hold.positions, hold.velocities, hold.efforts),
         (command.positions, command.velocities, command.efforts),
@@ -38,4 +37,4 @@ def test_the_default_posture_reaches_its_targets() -> None:
     com, yaw, soles = standing_targets(CONFIG)
     result = make_ik(CONFIG).solve(com, yaw, soles, max_iterations=100)
     assert result.position_error_m < 1e-6 and result.orientation_error_rad < 1e-6
-    assert np.array_equal(result.joints, standing_posture(CONFIG))
+    assert np.array_equal(result.joints, standing_command(CONFIG).positions)
