@@ -21,7 +21,12 @@ in a deadline-scheduled loop (``spin``): the node sleeps until shortly before ea
 its subscriptions meanwhile, then waits out the rest and steps (an rclpy wall timer jitters by
 several ms on a loaded machine). A deadline found already passed is counted as missed and the
 schedule moves on to the next one; the physics catches up on the missed periods with the held
-command (the world does not wait for a late controller) and the next stamp shows the gap. Stamps
+command, or its preview when stale (the world does not wait for a late controller), and the next
+stamp shows the gap. Up to ``MAX_CATCH_UP`` periods: later than that, the bridge's own process was
+held up (the machine stalled, whatever its priority), and the simulated world stands still for the
+rest, as a simulator falling behind real time does; the stamps go on from where the physics is
+(``/diagnostics``: world paused), so that the robot stack, which plans by them, never runs ahead of
+the robot. Stamps
 are the steady moment of each step; ``/diagnostics`` gives the commands' lag (a step's stamp minus
 the stamp of the command it applies: 0 when the command came within the period it was made for,
 as in lock-step). The node spins under SCHED_FIFO at ``rt_priority``
@@ -180,6 +185,7 @@ class BridgeNode(Node):
         self.lowest_com_m: float | None = None
         self.fell_at_s: float | None = None
         self.steps = 0
+        self.paused_s = 0.0  # real time: the simulated world stood still this long (spin)
         self.last_publish_wall = time.monotonic()
         # Wall time between two steps (the loop's real rhythm, whatever the stamps say).
         self.periods = TimingStats(target_s=self.config.mpc.control_period_s, tolerance_s=PERIOD_TOLERANCE_S)
@@ -309,22 +315,28 @@ class BridgeNode(Node):
         )
         return ""
 
+    def _apply_at(self, step_stamp_s: float | None) -> None:
+        """Command the step ending at ``step_stamp_s``: the held command, or, when it is stale, its
+        preview's (``_command_for``), counted."""
+        played = self._command_for(step_stamp_s)
+        if played is None:
+            self._apply()
+            self.preview_run = 0
+            return
+        self.robot.command_arrays(played.positions, played.velocities, played.efforts)
+        self.preview_periods += 1
+        # The run: periods played since the last command came (a late command, one period old,
+        # starts a run of one; a frozen controller, a long one).
+        self.preview_run = 1 if self.commands_since_step else self.preview_run + 1
+        self.preview_longest = max(self.preview_longest, self.preview_run)
+        self.commands_since_step = 0
+
     def step_once(self) -> None:
         start = time.perf_counter()
         if self.last_step_wall is not None:
             self.periods.add(start - self.last_step_wall)
         self.last_step_wall = start
-        played = self._command_for(self.tick_ros_s)
-        if played is None:
-            self._apply()
-            self.preview_run = 0
-        else:
-            self.robot.command_arrays(played.positions, played.velocities, played.efforts)
-            self.preview_periods += 1
-            # The run: periods played since the last command came (a late command, one period
-            # old, starts a run of one; a frozen controller, a long one).
-            self.preview_run = 1 if self.commands_since_step else self.preview_run + 1
-            self.preview_longest = max(self.preview_longest, self.preview_run)
+        self._apply_at(self.tick_ros_s)
         self.commands_since_step = 0
         self.sample = self.robot.advance()
         self.steps += 1
@@ -355,12 +367,21 @@ class BridgeNode(Node):
                 pass
             late = math.floor((time.perf_counter() - deadline) / period)
             if late > 0:  # whole periods passed since this deadline (a step or a callback ran long)
-                deadline += late * period
-                # The world does not wait: the physics catches up with the held command, as time
-                # goes on for a real robot, and the next state's stamp says how much passed.
+                # The world does not wait: the physics catches up on them with the command each
+                # would have had (the held one, or its preview's when stale), as time goes on for
+                # a real robot, and the next state's stamp says how much passed.
                 self.missed_deadlines += late
-                for _ in range(min(late, MAX_CATCH_UP)):
+                caught_up = min(late, MAX_CATCH_UP)
+                for i in range(caught_up):
+                    self._apply_at(deadline + (i + 1) * period + ros_minus_counter)
                     self.robot.advance()
+                # Later than that, this process itself was held up (the machine stalled): the
+                # simulated world stood still meanwhile, and its stamps go on from where it
+                # stopped, so that they count only the time the physics went through.
+                paused = (late - caught_up) * period
+                ros_minus_counter -= paused
+                self.paused_s += paused
+                deadline += late * period
             self.tick_ros_s = deadline + period + ros_minus_counter  # the state after the step
             self.step_once()
             if time.perf_counter() >= self.next_diagnostics_s:
@@ -382,6 +403,8 @@ class BridgeNode(Node):
         values |= {
             "periods within 0.5 ms [%]": 100 * on_time,
             "missed deadlines": self.missed_deadlines,
+            # Past MAX_CATCH_UP missed periods at once, the simulated world stood still (spin).
+            "world paused [s]": round(self.paused_s, 3),
             "refused joint_commands": self.refused,
             "refused joint_trajectory": self.refused_previews,
             "periods played from a preview": self.preview_periods,

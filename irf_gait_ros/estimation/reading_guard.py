@@ -18,9 +18,13 @@ A reading is dropped, with the reason counted, when it is
 The robot's time is the stream's own: the first complete cycle sets it, each estimate advances it.
 A robot that restarts (its time starts over) or a stream that began on a bad stamp would otherwise
 be locked out for good: when ``estimation.restart_after_cycles`` complete cycles in a row come off
-the robot's time but in line with each other (each within the gap of the one before), the robot's
+the robot's time but in line with each other (each stamped within the gap after the one before,
+and read within the gap of wall time after it: a stream, as a robot sends its cycles), the robot's
 time is theirs from then on. A burst of bad packets is no such run: its readings are single, not
-complete cycles of every sensor at one stamp.
+complete cycles of every sensor at one stamp; nor are two bursts of whole cycles a second apart
+(stamped by a clock an hour off, say), whose stamps may be in line: on a loaded machine the sender
+stamped the second by a reading of the robot it had taken late, and with the estimate silent
+meanwhile nothing ended the run (CI took such a pair for a restart, and the walk was lost).
 
 Pure numpy, no ROS: the estimator node (``ros/estimator_node.py``) calls it on every reading.
 """
@@ -71,7 +75,8 @@ class ReadingGuard:
         self.dropped = dict.fromkeys(REASONS, 0)
         self.robot_time_s: float | None = None  # the last estimate's stamp
         self.estimated_wall_s = 0.0  # and the wall (monotonic) time it was made at
-        self._run: list[float] = []  # complete cycles in a row off the robot's time, in line
+        # Complete cycles in a row off the robot's time, in line: (stamp, wall time read), s.
+        self._run: list[tuple[float, float]] = []
 
     # ----- the readings -------------------------------------------------------------------------
     def joints(
@@ -137,15 +142,19 @@ class ReadingGuard:
             return RESENT
         return self._drop(OUT_OF_ORDER if t_s < now else FAR_IN_TIME)
 
-    def complete_off_time(self, t_s: float) -> bool:
-        """A complete cycle (every sensor at one stamp) off the robot's time: True when it is the
-        ``restart_after_cycles``-th in a row in line with the one before, i.e. the robot's time is
-        now this stream's (the caller starts its estimate over)."""
-        if self._run and t_s == self._run[-1]:
+    def complete_off_time(self, t_s: float, wall_s: float) -> bool:
+        """A complete cycle (every sensor at one stamp) off the robot's time, its last reading read
+        at ``wall_s`` (monotonic, s): True when it is the ``restart_after_cycles``-th in a row in
+        line with the one before (stamped after it within the gap, and read within the gap of wall
+        time after it), i.e. the robot's time is now this stream's (the caller starts its estimate
+        over)."""
+        if self._run and t_s == self._run[-1][0]:
             return False  # the same cycle re-sent (a lock-step robot waiting): not one more
-        if self._run and not (self._run[-1] < t_s <= self._run[-1] + self.max_gap_s):
-            self._run = []
-        self._run.append(t_s)
+        if self._run:
+            last_t, last_wall = self._run[-1]
+            if not (last_t < t_s <= last_t + self.max_gap_s and wall_s - last_wall <= self.max_gap_s):
+                self._run = []
+        self._run.append((t_s, wall_s))
         if len(self._run) < self.restart_after:
             return False
         self._run = []

@@ -124,6 +124,10 @@ class WalkSession:
         # A walk halted with the feet apart: the next one continues from its footholds (and state).
         self._resume: TurningWalkPlanner | None = None
         self._steps_before = 0  # steps of the halted walk a resumed plan starts with (not this walk's)
+        # A change just taken over mid-walk, until its first cycle: the walk it replaced and that
+        # walk's message, to go back to (``cycle``).
+        self._before_change: tuple[TurningWalkPlanner, str] | None = None
+        self.refused_change = ""  # why the last change was given up at its first cycle ("": none)
 
     @property
     def walking(self) -> bool:
@@ -191,6 +195,7 @@ class WalkSession:
         starts); StalePlanError when the walk it was planned from has changed or has come too near
         the change's first new step meanwhile (plan it again from now)."""
         walking = planned.changes is not None
+        self._before_change = None
         if walking:
             live = self.planner
             if live is not planned.changes or self.state != WALKING or self._halted:
@@ -198,6 +203,7 @@ class WalkSession:
             if live.t + live.dt > planned.changes_at_s - 1e-9:
                 raise StalePlanError("the change was planned too late for the next step")
             planned.planner.continue_from(live)
+            self._before_change = (live, self.message)
         elif self.walking or self._resume is not planned.resume:
             raise StalePlanError("the walk changed while this walk was planned")
         request, footsteps = planned.request, planned.footsteps
@@ -291,7 +297,20 @@ class WalkSession:
             return self.standing()
         height = self.config.robot.com_height_m
         planner = self.planner
-        out = planner.cycle(periods)
+        before, self._before_change = self._before_change, None
+        try:
+            out = planner.cycle(periods)
+        except IrfGaitError as exc:
+            if before is None:
+                raise
+            # A change was checked from the walk as it was when it was asked for; taken over later
+            # (planned beside a cycle on a loaded machine), it may not be carried from where the
+            # walk is now (its MPC has no solution). The walk in progress goes on, as it was: it
+            # was not cycled since, so it catches up on this cycle's periods.
+            planner, self.message = before
+            self.planner = planner
+            self.refused_change = f"the change cannot be carried from where the walk is now ({exc})"
+            out = planner.cycle(periods)
         fs = planner.footsteps
         soles = {side: fs.foot_at(side, planner.k) for side in ("left", "right")}
         self.steps_done = fs.swings_ended(out.t) - self._steps_before
@@ -342,6 +361,7 @@ class WalkSession:
         self.planner = None
         self._resume = None
         self._halted = False
+        self._before_change = None
         self.state = FAULT
         self.message = reason
 

@@ -151,7 +151,7 @@ class EstimatorNode(Node):
         if len(self.off_time[t]) == 2 + len(SIDES):
             readings = self.off_time.pop(t)
             self.off_time = {s: r for s, r in self.off_time.items() if s > t}
-            if self.guard.complete_off_time(t):
+            if self.guard.complete_off_time(t, time.monotonic()):
                 self.get_logger().info(f"a new robot time from {t:.3f} s: the estimate starts over")
                 self.pending, self.off_time = {t: readings}, {}
                 self.estimator.reset()

@@ -22,7 +22,12 @@ ends the walk at the first double support the robot can stop in, CANCELED), or a
 A newer command supersedes the goal in progress (aborted, with that reason). On a robot that does
 not wait for its commands (no ``/clock``: real time), a change of the walk in progress is planned
 in a worker thread from a snapshot of the walk and taken over at a cycle (``_plan_beside``): planned
-in the cycle, it held the robot's last command for 0.1-0.3 s, and the robot fell. The ``stop`` service
+in the cycle, it held the robot's last command for 0.1-0.3 s, and the robot fell. A change taken
+over too near its first new step to be carried from where the walk is (its MPC has no solution:
+on a loaded machine the planning took 0.65 s) is given up at its first cycle, the walk going on as
+it was (``WalkSession.cycle``), and planned again from then, twice at most, before it is rejected:
+it faulted the walk mid-step before. ``gait_setpoint`` goes to its listeners (monitors, a bag):
+with none, it is not made. The ``stop`` service
 (std_srvs/Trigger) ends the walk as a cancel does. ``/diagnostics`` carries, once a second, the
 cycle's compute time and the state's period (p50/p99/max), missed deadlines, QP fallbacks, input
 timeouts and the estimator's health as the planner sees it.
@@ -166,6 +171,7 @@ class PlannerNode(Node):
         self.state: Measurement | None = None  # the estimator's (com_state); none yet: no feedback
         self.zmp_measured: np.ndarray | None = None
         self.last_state_wall = time.monotonic()
+        self.last_watchdog_wall = self.last_state_wall
         self.have_state = False
         self.last_stamp = -math.inf
         self.sim_time = 0.0
@@ -333,6 +339,20 @@ class PlannerNode(Node):
             self.get_logger().info(message)
         self.publish_status()
 
+    def _change_given_up(self) -> None:
+        """A change was given up at its first cycle (taken over too near its first new step; the
+        walk went on as it was): planned again from now, it changes from the step after, twice at
+        most; then it is rejected with the reason."""
+        reason, self.session.refused_change = self.session.refused_change, ""
+        if self.change_retries < 2 and self.session.walking and self.change_request is not None:
+            self.change_retries += 1
+            self._plan_beside(self.change_request, self.change_quiet)
+            return
+        self.change_retries = 0
+        self.get_logger().warn(f"rejected: {reason}")
+        self.publish_status(override=(PlannerStatus.REJECTED, f"rejected: {reason}"))
+        self.walk_goals.end("aborted", f"rejected: {reason}")
+
     def _busy_done(self) -> None:
         """Checking a plan blocks this node's executor; the COM state that waited is not missing."""
         self.last_state_wall = max(self.last_state_wall, time.monotonic())
@@ -432,6 +452,8 @@ class PlannerNode(Node):
             return
         stamp = stamp_of(t_command)
         self._publish_joints(cycle, stamp)
+        if self.session.refused_change:
+            self._change_given_up()
         self.cycles_to_preview -= 1
         if self.preview_on and (self.cycles_to_preview <= 0 or not self.walked_last_cycle):
             # After the command: the preview is not on the path from a state to its command.
@@ -440,7 +462,10 @@ class PlannerNode(Node):
             self.pub_trajectory.publish(trajectory_msg(self.controller.joint_names, preview, stamp))
         planned = cycle.planned
         if planned.walking and planned.output is not None:
-            self.pub_setpoint.publish(self._setpoint(planned, stamp))
+            # Only for a listener (a monitor, a bag): made and sent unheard, it cost 0.2-0.5 ms of
+            # each 4 ms cycle on the real-time path (its conversion and the DDS write).
+            if self.pub_setpoint.get_subscription_count():
+                self.pub_setpoint.publish(self._setpoint(planned, stamp))
             if self.zmp_measured is not None and planned.output.support != 0:
                 error = float(np.linalg.norm(self.zmp_measured - planned.output.zmp))
                 self.walk_goals.step_zmp_errors.append(error)
@@ -495,7 +520,14 @@ class PlannerNode(Node):
 
     # ----- status, faults, visualisation -------------------------------------------------------
     def watchdog(self) -> None:
-        silent = time.monotonic() - self.last_state_wall
+        now = time.monotonic()
+        gap, self.last_watchdog_wall = now - self.last_watchdog_wall, now
+        if gap > 0.5 * self.com_timeout_s:
+            # This node did not run either (its process held up: a machine stalled for a moment):
+            # the silence is its own, not its input's, and the states that waited come next.
+            self._busy_done()
+            return
+        silent = now - self.last_state_wall
         if self.have_state and silent > self.com_timeout_s:
             self.have_state = False
             self.timeouts += 1

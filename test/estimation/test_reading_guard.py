@@ -98,7 +98,7 @@ def test_the_robot_time_drops_stamps_out_of_order_or_far_and_follows_a_restart(s
             assert guard.time_of(1.8e9, k * dt) == FAR_IN_TIME
             # A few whole cycles off the robot's time, between two of its own: still dropped.
             assert not any(
-                guard.complete_off_time(1.8e9 + j * dt) for j in range(EST.restart_after_cycles - 1)
+                guard.complete_off_time(1.8e9 + j * dt, k * dt) for j in range(EST.restart_after_cycles - 1)
             )
     wall = 199 * dt
     assert guard.time_of(t + 5 * dt, wall) == ON_TIME  # a robot loop that caught up on missed periods
@@ -107,6 +107,25 @@ def test_the_robot_time_drops_stamps_out_of_order_or_far_and_follows_a_restart(s
     assert guard.time_of(t + 3.0 + EST.max_reading_gap_s + 0.1, wall + 3.0) == FAR_IN_TIME
     assert guard.dropped[OUT_OF_ORDER] == 9 and guard.dropped[FAR_IN_TIME] == 18 + 1
     # The robot restarts at 0: its whole cycles come in line with each other, none on the old time.
-    restarted = [guard.complete_off_time(j * dt) for j in range(EST.restart_after_cycles)]
+    restarted = [guard.complete_off_time(j * dt, wall + j * dt) for j in range(EST.restart_after_cycles)]
     assert restarted == [False] * (EST.restart_after_cycles - 1) + [True]
     assert guard.time_of(EST.restart_after_cycles * dt, wall) == ON_TIME
+
+
+@pytest.mark.parametrize("stamp_gap_s", [0.0, 0.1, 0.3])
+def test_two_bursts_of_whole_cycles_a_second_apart_are_no_restart(stamp_gap_s: float) -> None:
+    """Whole cycles stamped an hour off, sent in two bursts of half a restart each, 0.9 s of wall
+    time apart, with no estimate between them (the estimate was silent meanwhile). Their stamps are
+    in line (the sender stamped the second burst by a reading of the robot it took late, as a
+    starved process does), yet they are no stream: the robot's time stays; a real restart, whose
+    cycles come at the control rate, is still followed."""
+    guard, dt = _guard(), CONFIG.mpc.control_period_s
+    guard.estimated(100.0, 0.0)
+    half = EST.restart_after_cycles // 2 + 1
+    first = [guard.complete_off_time(3700.0 + j * dt, 0.01) for j in range(half)]
+    start = 3700.0 + (half - 1) * dt + stamp_gap_s
+    second = [guard.complete_off_time(start + j * dt, 0.91) for j in range(half)]
+    assert not any(first + second)
+    assert guard.time_of(100.0 + dt, 0.92) == ON_TIME  # the robot's own time, still
+    stream = [guard.complete_off_time(0.0 + j * dt, 1.0 + j * dt) for j in range(EST.restart_after_cycles)]
+    assert stream[-1] and not any(stream[:-1])

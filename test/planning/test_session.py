@@ -163,3 +163,45 @@ def test_a_change_planned_beside_the_walk_takes_over_where_it_has_got_to() -> No
     with pytest.raises(StalePlanError, match="too late"):
         late.adopt(planned)
     assert late.state == WALKING and late.request(change).startswith("changed")
+
+
+@pytest.mark.parametrize("cycles_in", [400, 475])
+def test_a_change_taken_over_too_near_its_first_new_step_gives_way_to_the_walk_in_progress(
+    cycles_in: int,
+) -> None:
+    """A change checked from the walk as it was when asked for, taken over only a few cycles
+    before its first new lift-off (planned beside a loaded control cycle), has no MPC solution
+    from where the walk is now (the COM is on its way to the old step). Its first cycle gives it
+    up with the reason, and the walk in progress goes on exactly as if it had never been asked
+    for, to DONE; with more lead the same change is taken."""
+    change = command_request(CONFIG, steps=4, step_length=0.3, step_duration=0.6, radius=1.0, direction=1)
+    asked, never = WalkSession(CONFIG), WalkSession(CONFIG)
+    for session in (asked, never):
+        session.request(command_request(CONFIG, 8, 0.33, 0.6, 0.67, -1))
+        for _ in range(cycles_in):
+            session.cycle()
+    planned = asked.plan(change)
+    while round((planned.changes_at_s - asked.planner.t) / asked.planner.dt) > 5:
+        asked.cycle()
+        never.cycle()
+    assert asked.adopt(planned).startswith("changed")
+    asked.cycle()
+    never.cycle()
+    assert "cannot be carried from where the walk is now" in asked.refused_change
+    assert asked.planner is not planned.planner and asked.state == WALKING
+    assert asked.message.startswith("walking")
+    while never.walking:
+        a, b = asked.cycle(), never.cycle()
+        assert np.allclose(a.com, b.com, atol=1e-12) and np.allclose(a.output.zmp, b.output.zmp, atol=1e-12)
+    assert asked.state == DONE and asked.steps_done == never.steps_done == 8
+
+    early = WalkSession(CONFIG)
+    early.request(command_request(CONFIG, 8, 0.33, 0.6, 0.67, -1))
+    for _ in range(cycles_in):
+        early.cycle()
+    planned = early.plan(change)
+    while round((planned.changes_at_s - early.planner.t) / early.planner.dt) > 25:
+        early.cycle()
+    early.adopt(planned)
+    early.cycle()
+    assert not early.refused_change and early.planner is planned.planner

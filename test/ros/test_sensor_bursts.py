@@ -19,6 +19,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from irf_gait_msgs.msg import PlannerStatus, TurnCommand
 from rclpy.node import Node
+from rclpy.qos import QoSProfile, QoSReliabilityPolicy
 from ros_fixtures import BridgeTruth, assert_clean_exits, interrupt, ros_context, spin_until
 from sensor_msgs.msg import Imu, JointState
 
@@ -27,10 +28,12 @@ from irf_gait_ros.ros.common import LATCHED, RELIABLE, seconds_of, stamp_of
 
 BIN = Path(sys.executable).parent
 DT = 0.004
+SAMPLE = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.BEST_EFFORT)
 
 
 class Injector:
-    """Records the robot's readings and sends bad ones beside them, one kind per burst."""
+    """Takes one reading of each sensor, follows the robot's time on its joint states, and sends
+    bad readings beside the robot's, one kind per burst."""
 
     def __init__(self, node: Node) -> None:
         self.node = node
@@ -41,14 +44,32 @@ class Injector:
             "foot_wrench/left": node.create_publisher(WrenchStamped, "foot_wrench/left", RELIABLE),
             "foot_wrench/right": node.create_publisher(WrenchStamped, "foot_wrench/right", RELIABLE),
         }
-        for topic, pub in self.pubs.items():
-            node.create_subscription(
-                pub.msg_type, topic, lambda m, t=topic: self.last.__setitem__(t, m), RELIABLE
-            )
+        # Best effort, the newest only: a reliable reader in this process would make the bridge
+        # keep and resend what it has not taken yet.
+        self.subs = {
+            topic: node.create_subscription(pub.msg_type, topic, lambda m, t=topic: self._keep(t, m), SAMPLE)
+            for topic, pub in self.pubs.items()
+        }
         self.sent: dict[str, int] = {}
+        self.stamps_sent: set[float] = set()
+
+    def _keep(self, topic: str, msg) -> None:
+        """The robot's reading, not one of ours: this node hears what it sends too, and a burst
+        stamped about its own packet an hour off (taken for the robot's time) was no longer about
+        the robot's."""
+        if seconds_of(msg.header.stamp) not in self.stamps_sent:
+            self.last[topic] = msg
+
+    def keep_to_the_robots_time(self) -> None:
+        """One reading of each sensor is in: from now on only the joint states are followed (the
+        robot's time, which every burst is stamped about). Four 250 Hz topics in this process
+        took the CPU that the processes under test need in real time."""
+        for topic in [t for t in self.subs if t != "joint_states"]:
+            self.node.destroy_subscription(self.subs.pop(topic))
 
     def _send(self, topic: str, msg, stamp_s: float, kind: str) -> None:
         msg.header.stamp = stamp_of(stamp_s)
+        self.stamps_sent.add(seconds_of(msg.header.stamp))
         self.pubs[topic].publish(msg)
         self.sent[kind] = self.sent.get(kind, 0) + 1
 
@@ -125,6 +146,7 @@ def test_bursts_of_bad_readings_mid_walk_never_stop_the_robot(tmp_path: Path, mo
             commands = node.create_publisher(TurnCommand, "turn_command", RELIABLE)
             executor.add_node(node)
             assert spin_until(executor, lambda: status and len(injector.last) == 4, 60.0), "no robot"
+            injector.keep_to_the_robots_time()
             mark = len(status)
             commands.publish(
                 TurnCommand(steps=8, step_length=0.33, step_duration=0.6, radius=0.67, direction=-1)
