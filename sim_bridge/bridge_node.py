@@ -211,7 +211,7 @@ class BridgeNode(Node):
             self.create_timer(self.resend_period_s, self.resend, clock=steady)
             self.create_timer(DIAGNOSTICS_PERIOD_S, self.publish_diagnostics, clock=steady)
             self.standby_timer = self.create_timer(
-                self.config.mpc.control_period_s, self.step_once, clock=steady
+                self.config.mpc.control_period_s, self.standby_step, clock=steady
             )
         self.publish(self.sample)
         # Real time: the loop publishes them right after a step, where the period has the most
@@ -330,6 +330,15 @@ class BridgeNode(Node):
         self.preview_run = 1 if self.commands_since_step else self.preview_run + 1
         self.preview_longest = max(self.preview_longest, self.preview_run)
         self.commands_since_step = 0
+
+    def standby_step(self) -> None:
+        """Lock-step, standing by: a step per control period of wall time until the first command.
+        Not one after it: the executor may run a timer it found ready in the same wait as that
+        command, after the command cancelled it, and the extra step skipped a state of the walk
+        (the robot stack advanced two cycles on one state, and the ROS walk parted from the one
+        in-process: test_one_loop, under load)."""
+        if self.standby:
+            self.step_once()
 
     def step_once(self) -> None:
         start = time.perf_counter()

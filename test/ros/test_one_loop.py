@@ -37,7 +37,12 @@ def test_ros_lockstep_and_in_process_loop_give_the_same_setpoints() -> None:
         commands = probe.create_publisher(TurnCommand, "turn_command", RELIABLE)
         for node in (bridge, estimator, planner, probe):
             executor.add_node(node)
-        assert spin_until(executor, lambda: planner.have_state, 20.0)
+        # The loop is up: the bridge left its standby for the first command, and the robot stack
+        # has cycled a few states in lock-step. (The states the bridge's standby published, in
+        # flight when the first command ended it, may skip one: harmless standing, it parted the
+        # two walks when the walk began among them.)
+        up = lambda: planner.have_state and not bridge.standby and planner.compute.count >= 5  # noqa: E731
+        assert spin_until(executor, up, 20.0)
         commands.publish(TurnCommand(**TURN, model="irf"))
         assert spin_until(executor, lambda: len(setpoints) >= CYCLES, 120.0), len(setpoints)
         for node in (bridge, estimator, planner, probe):
