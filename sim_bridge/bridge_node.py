@@ -332,11 +332,10 @@ class BridgeNode(Node):
         self.commands_since_step = 0
 
     def standby_step(self) -> None:
-        """Lock-step, standing by: a step per control period of wall time until the first command.
-        Not one after it: the executor may run a timer it found ready in the same wait as that
-        command, after the command cancelled it, and the extra step skipped a state of the walk
-        (the robot stack advanced two cycles on one state, and the ROS walk parted from the one
-        in-process: test_one_loop, under load)."""
+        """Lock-step, standing by: a step per control period of wall time until the first command,
+        and not one after it (an executor may still run a timer it found ready in the same wait as
+        that command, which cancelled it). The states the standby published and that are in flight
+        when the first command comes may skip one in the robot stack: harmless while it stands."""
         if self.standby:
             self.step_once()
 
