@@ -20,6 +20,7 @@ from __future__ import annotations
 import bisect
 import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -45,6 +46,9 @@ def stance_side(support: int) -> str | None:
 
 
 _SIDE_SIGN = {"left": -1.0, "right": 1.0}  # IRF x of a foot is sign * w_hip / 2 (x points right)
+# A plan made beside a control cycle lets it run first (``let_run``) once per this many samples of
+# the timeline (about a millisecond of work).
+LET_RUN_EVERY_SAMPLES = 64
 MAX_TURN_PER_STEP_RAD = 0.7  # hip-yaw travel per step (Fig. 15); beyond it the feet collide and slip
 
 
@@ -292,7 +296,11 @@ def _path_footsteps(
 
 
 def replan_footsteps(
-    plan: FootstepPlan, t_now: float, request: WalkRequest, first_lift_s: float | None = None
+    plan: FootstepPlan,
+    t_now: float,
+    request: WalkRequest,
+    first_lift_s: float | None = None,
+    let_run: Callable[[], object] | None = None,
 ) -> FootstepPlan:
     """The same walk until the next step, then the steps of ``request`` (Fig. 3's piecewise radii).
 
@@ -331,7 +339,7 @@ def replan_footsteps(
         starts.insert(0, 0.0)
         kappas.insert(0, plan.path.kappas[0])
     path = ReferencePath.build(starts, kappas, plan.path.origin, plan.path.heading0)
-    return _assemble(request, config, path, placements, kept, t_next, side, None)
+    return _assemble(request, config, path, placements, kept, t_next, side, None, let_run)
 
 
 def halt_footsteps(plan: FootstepPlan, t_now: float, more_steps: int = 0) -> FootstepPlan:
@@ -371,8 +379,10 @@ def _assemble(
     t_first_lift: float,
     first_side: str,
     pad_s: float | None,
+    let_run: Callable[[], object] | None = None,
 ) -> FootstepPlan:
-    """Add ``request.steps`` steps (the last one closing the feet) after the kept ones."""
+    """Add ``request.steps`` steps (the last one closing the feet) after the kept ones; ``let_run``
+    (planned beside a control cycle) is called now and then to let it run first."""
     robot, mpc = config.robot, config.mpc
     dt = mpc.control_period_s
     ds_t = request.step_duration_s * config.gait.double_support_ratio
@@ -430,11 +440,11 @@ def _assemble(
         vel_ref=np.zeros((n, 2)),
         kappa_ref=np.zeros(n),
     )
-    _fill_timeline(plan)
+    _fill_timeline(plan, let_run)
     return plan
 
 
-def _fill_timeline(plan: FootstepPlan) -> None:
+def _fill_timeline(plan: FootstepPlan, let_run: Callable[[], object] | None = None) -> None:
     """Per control cycle: support, the AZR box in the IRF (fitted to the world polygon), references."""
     config, path = plan.config, plan.path
     robot, margin = config.robot, config.mpc.zmp_margin_m
@@ -516,7 +526,7 @@ def _fill_timeline(plan: FootstepPlan) -> None:
         keys += halt_keys(last, t_landed)
     else:
         keys.append((t_landed, pair_box(last, partner), (last, partner)))
-    _fill_boxes(plan, keys, margin)
+    _fill_boxes(plan, keys, margin, let_run)
     # Reference forward speed: per command (group of swings), its advance over its duration.
     t_grid = np.arange(plan.support.size) * plan.dt
     for group in sorted({sw.group for sw in plan.swings}):
@@ -551,6 +561,7 @@ def _fill_boxes(
     plan: FootstepPlan,
     keys: list[tuple[float, tuple[FloatArray, FloatArray], tuple[int, ...]]],
     margin: float,
+    let_run: Callable[[], object] | None = None,
 ) -> None:
     """Support, AZR box and reference ZMP per control cycle from the key frames (time, box, feet)."""
     path, dt = plan.path, plan.dt
@@ -561,6 +572,8 @@ def _fill_boxes(
     refit: dict[tuple, list[int]] = {}
     contacts = _contacts_per_sample(plan, t_grid)
     for i, t in enumerate(t_grid):
+        if let_run is not None and i % LET_RUN_EVERY_SAMPLES == 0:
+            let_run()
         j = int(np.searchsorted(key_t, t + 1e-9, side="right")) - 1
         on = contacts[i] if t <= plan.duration_s else None
         if j >= len(keys) - 1:

@@ -15,6 +15,7 @@ ahead open loop, so a speed the support polygon cannot carry is refused up front
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -156,12 +157,23 @@ class WalkSession:
         """Accept (start or change a walk) or raise RequestError; returns the status message."""
         return self.adopt(self.plan(request))
 
-    def plan(self, request: WalkRequest, base: TurningWalkPlanner | None = None) -> PlannedWalk:
+    def plan(
+        self,
+        request: WalkRequest,
+        base: TurningWalkPlanner | None = None,
+        lead_s: float = 0.0,
+        let_run: Callable[[], object] | None = None,
+    ) -> PlannedWalk:
         """The walk ``request`` asks for, planned and checked from the session's present, without
         changing the session (``adopt`` takes it); RequestError when it is refused. It reads the
         walk in progress only through a snapshot (``base``: one the caller took from the control
         cycle's thread, or taken here), so it may run beside the control cycle: a change planned
-        while the robot walks on (``ros/planner_node.py``)."""
+        while the robot walks on (``ros/planner_node.py``). A change starts at the first lift-off
+        at least ``lead_s`` (s) after the snapshot: planned beside the cycle, it must be ready
+        before then (``adopt``), and a lift-off nearer than the planning takes is one it would
+        miss. ``let_run``, when given, is called now and then while planning: beside a control
+        cycle in another thread of the process (which shares one interpreter lock), it waits for
+        the cycle to be done, so that the cycle runs first."""
         if self.state == FAULT:
             raise RequestError(f"planner is in FAULT ({self.message}); waiting for the COM state")
         live = self.planner
@@ -172,13 +184,13 @@ class WalkSession:
         base = (base or live.snapshot()) if walking else None
         try:
             if base is not None:
-                footsteps = replan_footsteps(base.footsteps, base.t, request)
+                footsteps = replan_footsteps(base.footsteps, base.t + lead_s, request, let_run=let_run)
             elif resume is not None:
                 start = self.config.gait.start_duration_s
                 footsteps = replan_footsteps(resume.footsteps, resume.t, request, first_lift_s=start)
             else:
                 footsteps = plan_footsteps(request, self.config, tuple(self._origin), self._heading)
-            planner = self._checked_planner(request, footsteps, base if base is not None else resume)
+            planner = self._checked_planner(request, footsteps, base if base is not None else resume, let_run)
         except RequestError:
             raise
         except IrfGaitError as exc:
@@ -187,7 +199,8 @@ class WalkSession:
         # at any cycle before then.
         changes_at = math.inf
         if base is not None:
-            changes_at = next((sw.t_start for sw in footsteps.swings if sw.t_start > base.t + 1e-9), math.inf)
+            after = base.t + lead_s + 1e-9
+            changes_at = next((sw.t_start for sw in footsteps.swings if sw.t_start > after), math.inf)
         return PlannedWalk(request, footsteps, planner, live if walking else None, resume, changes_at)
 
     def adopt(self, planned: PlannedWalk) -> str:
@@ -231,7 +244,11 @@ class WalkSession:
         return self.message
 
     def _checked_planner(
-        self, request: WalkRequest, footsteps: FootstepPlan, previous: TurningWalkPlanner | None = None
+        self,
+        request: WalkRequest,
+        footsteps: FootstepPlan,
+        previous: TurningWalkPlanner | None = None,
+        let_run: Callable[[], object] | None = None,
     ) -> TurningWalkPlanner:
         """A planner on ``footsteps`` continuing from ``previous`` (a snapshot of the walk in
         progress, or the halted walk it resumes), checked a few steps ahead."""
@@ -251,6 +268,8 @@ class WalkSession:
         )
         horizon = probe.k + round(ahead / probe.dt)
         while not probe.done and probe.k < horizon:
+            if let_run is not None:
+                let_run()
             out = probe.cycle()
             if out.fallback:
                 raise RequestError(f"the support polygon cannot carry this walk: {out.fallback}")

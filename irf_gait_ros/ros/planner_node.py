@@ -101,6 +101,11 @@ LATE_PERIOD_S = 0.0005  # a state period this far off the control period is late
 # (0.5 s), past which it faults anyway. A robot that played its preview through a frozen planner
 # (tested to 0.3-0.5 s, README) is that much further on; the plan must follow it, not stay behind.
 MAX_CATCH_UP = 125
+# A change planned beside the cycle (real time) starts at the first lift-off at least this long
+# after it was asked for: planning it takes 0.08 s on a quiet machine and 0.3-0.65 s beside a
+# loaded one; from the very next lift-off, it was often ready too late (planned again, twice) or
+# taken over a few cycles before the step, where its MPC had no solution. Half a 0.6 s step.
+CHANGE_LEAD_S = 0.3
 
 
 def _param(
@@ -127,6 +132,15 @@ class PlannerNode(Node):
         self.status_period_s = _param(self, "status_period_s", 0.5, "periodic status [s]", 0.05, 60.0)
         self.cmd_vel_timeout_s = _param(
             self, "cmd_vel_timeout_s", 0.5, "cmd_vel is stale after [s]", 0.05, 10.0
+        )
+        self.change_lead_s = _param(
+            self,
+            "change_lead_s",
+            CHANGE_LEAD_S,
+            "a change of the walk planned beside the cycle (real time) starts at the first lift-off "
+            "at least this long after it was asked for [s]",
+            0.0,
+            2.0,
         )
         self.viz_period_s = _param(self, "viz_period_s", 0.2, "Path and MarkerArray period [s]", 0.02, 10.0)
         self.frame_id = _param(self, "frame_id", "world", "frame of all world-frame outputs")
@@ -191,6 +205,8 @@ class PlannerNode(Node):
         # A change of the walk planned beside the control cycle (a robot that does not wait):
         # the worker thread, the request, and what it gave (a PlannedWalk or the RequestError).
         self.change_worker: threading.Thread | None = None
+        self.cycle_idle = threading.Event()  # set between control cycles (``_after_cycle``)
+        self.cycle_idle.set()
         self.change_request = None
         self.change_outcome: object | None = None
         self.change_quiet = False
@@ -307,13 +323,19 @@ class PlannerNode(Node):
 
         def plan() -> None:
             try:
-                self.change_outcome = self.session.plan(request, base)
+                self.change_outcome = self.session.plan(request, base, self.change_lead_s, self._after_cycle)
             except RequestError as exc:
                 self.change_outcome = exc
 
         self.change_worker = threading.Thread(target=plan, name="walk change", daemon=True)
         self.change_worker.start()
         return True
+
+    def _after_cycle(self) -> None:
+        """The change's worker, now and then: wait (the interpreter lock free) while a control cycle
+        runs, one control period at most. Sharing the lock evenly with the worker, the cycle
+        took twice as long, and beside a busy process the robot fell while a change was planned."""
+        self.cycle_idle.wait(self.dt)
 
     def _take_change(self) -> None:
         """At a cycle: adopt the change planned beside it, once it is ready (or report why not)."""
@@ -438,6 +460,13 @@ class PlannerNode(Node):
 
     # ----- the control cycle ------------------------------------------------------------------
     def control_cycle(self, t_command: float, periods: int = 1) -> None:
+        self.cycle_idle.clear()
+        try:
+            self._control_cycle(t_command, periods)
+        finally:
+            self.cycle_idle.set()
+
+    def _control_cycle(self, t_command: float, periods: int) -> None:
         start = time.perf_counter()
         if self.change_outcome is not None:
             self._take_change()

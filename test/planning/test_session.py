@@ -205,3 +205,31 @@ def test_a_change_taken_over_too_near_its_first_new_step_gives_way_to_the_walk_i
     early.adopt(planned)
     early.cycle()
     assert not early.refused_change and early.planner is planned.planner
+
+
+@pytest.mark.parametrize("lead_s", [0.1, 0.3, 0.7])
+def test_a_change_with_a_lead_starts_at_the_first_lift_off_that_far_ahead(lead_s: float) -> None:
+    """Planned beside the cycle with a lead (``plan(..., lead_s)``), a change keeps every step that
+    lifts off within the lead as it was and changes from the first lift-off after it; taken over
+    meanwhile, it walks to DONE."""
+    change = command_request(CONFIG, steps=4, step_length=0.3, step_duration=0.6, radius=1.0, direction=1)
+    session = WalkSession(CONFIG)
+    session.request(command_request(CONFIG, 8, 0.33, 0.6, 0.67, -1))
+    for _ in range(390):
+        session.cycle()
+    old = session.planner.footsteps
+    t_asked = session.planner.t
+    planned = session.plan(change, session.planner.snapshot(), lead_s)
+    first_new = next(sw.t_start for sw in old.swings if sw.t_start > t_asked + lead_s + 1e-9)
+    assert planned.changes_at_s == pytest.approx(first_new)
+    kept = [sw for sw in old.swings if sw.t_start <= t_asked + lead_s + 1e-9]
+    for a, b in zip(kept, planned.footsteps.swings, strict=False):
+        assert (a.side, a.t_start, a.t_end) == pytest.approx((b.side, b.t_start, b.t_end))
+    n_kept = len(kept) + 2  # the two first footholds, then one per kept swing
+    for a, b in zip(old.footholds[:n_kept], planned.footsteps.footholds[:n_kept], strict=True):
+        assert (a.x, a.y, a.yaw) == pytest.approx((b.x, b.y, b.yaw), abs=1e-12)
+    session.cycle()
+    assert session.adopt(planned).startswith("changed")
+    while session.walking:
+        assert not session.cycle().message
+    assert session.state == DONE and not session.refused_change
