@@ -108,6 +108,7 @@ MODES = ("lockstep", "realtime")
 # Real-time loop: sleep (serving subscriptions) until this long before a deadline, then spin-wait.
 SPIN_WAIT_S = 0.0004
 MAX_CATCH_UP = 5  # missed periods the physics catches up on at most
+RESEND_PERIOD_S = 0.05  # lock-step: the waiting state is re-sent after this long (wall)
 PERIOD_TOLERANCE_S = 0.0005  # a period within this of the control period counts as on time
 # The lag histogram's last bin (control periods, 1 s): a planner that stops would otherwise add a
 # bin per period for as long as it is gone. The lag's maximum is kept apart, exactly.
@@ -127,7 +128,11 @@ class BridgeNode(Node):
         ).value
         if self.mode not in MODES:
             raise ConfigError(f"mode must be one of {', '.join(MODES)}, got {self.mode!r}")
-        self.resend_period_s = self.declare_parameter("resend_period_s", 0.2).value
+        # Lock-step: re-send the waiting state this often (wall time). A reading lost on the way
+        # (the estimator keeps the newest of each; a stray packet on a sensor topic pushes one
+        # out) stalls the handshake until then: at 0.2 s, twice in a row, the planner's 0.5 s
+        # com_state watchdog faulted the walk (CI, test_sensor_bursts in lock-step).
+        self.resend_period_s = self.declare_parameter("resend_period_s", RESEND_PERIOD_S).value
         declare_rt_priority(self)
         self.gui = bool(self.declare_parameter("gui", False).value)
         self.frame_id = self.declare_parameter("frame_id", "world").value
