@@ -129,9 +129,10 @@ class BridgeNode(Node):
         if self.mode not in MODES:
             raise ConfigError(f"mode must be one of {', '.join(MODES)}, got {self.mode!r}")
         # Lock-step: re-send the waiting state this often (wall time). A reading lost on the way
-        # (the estimator keeps the newest of each; a stray packet on a sensor topic pushes one
-        # out) stalls the handshake until then: at 0.2 s, twice in a row, the planner's 0.5 s
-        # com_state watchdog faulted the walk (CI, test_sensor_bursts in lock-step).
+        # (the estimator keeps the newest of each; a stray packet on a sensor topic can push one
+        # out) stalls the handshake until then. With 0.2 s, CI once saw the planner's 0.5 s
+        # com_state watchdog fault a lock-step walk under bursts of bad packets; this is the
+        # likely cause, not a proven one.
         self.resend_period_s = self.declare_parameter("resend_period_s", RESEND_PERIOD_S).value
         declare_rt_priority(self)
         self.gui = bool(self.declare_parameter("gui", False).value)
