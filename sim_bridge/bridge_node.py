@@ -323,18 +323,18 @@ class BridgeNode(Node):
 
     def _apply_at(self, step_stamp_s: float | None) -> None:
         """Command the step ending at ``step_stamp_s``: the held command, or, when it is stale, its
-        preview's (``_command_for``), counted."""
+        preview's (``_command_for``), counted; the commands since the last step are then zero."""
         played = self._command_for(step_stamp_s)
         if played is None:
             self._apply()
             self.preview_run = 0
-            return
-        self.robot.command_arrays(played.positions, played.velocities, played.efforts)
-        self.preview_periods += 1
-        # The run: periods played since the last command came (a late command, one period old,
-        # starts a run of one; a frozen controller, a long one).
-        self.preview_run = 1 if self.commands_since_step else self.preview_run + 1
-        self.preview_longest = max(self.preview_longest, self.preview_run)
+        else:
+            self.robot.command_arrays(played.positions, played.velocities, played.efforts)
+            self.preview_periods += 1
+            # The run: periods played since the last command came (a late command, one period
+            # old, starts a run of one; a frozen controller, a long one).
+            self.preview_run = 1 if self.commands_since_step else self.preview_run + 1
+            self.preview_longest = max(self.preview_longest, self.preview_run)
         self.commands_since_step = 0
 
     def standby_step(self) -> None:
@@ -351,7 +351,6 @@ class BridgeNode(Node):
             self.periods.add(start - self.last_step_wall)
         self.last_step_wall = start
         self._apply_at(self.tick_ros_s)
-        self.commands_since_step = 0
         self.sample = self.robot.advance()
         self.steps += 1
         step_stamp_s = self._stamp_s(self.sample)

@@ -346,27 +346,20 @@ class PlannerNode(Node):
             if isinstance(outcome, RequestError):
                 raise outcome
             message = self.session.adopt(outcome)
-        except RequestError as exc:
-            if self.change_retries < 2 and self.session.walking and isinstance(exc, StalePlanError):
-                self.change_retries += 1  # it came too late for its step: plan it again from now
-                self._plan_beside(self.change_request, self.change_quiet)
-                return
-            self.change_retries = 0
-            self.get_logger().warn(f"rejected: {exc}")
-            self.publish_status(override=(PlannerStatus.REJECTED, f"rejected: {exc}"))
-            self.walk_goals.end("aborted", f"rejected: {exc}")
+        except RequestError as exc:  # it came too late for its step (stale): plan it again
+            self._retry_or_reject(str(exc), retriable=isinstance(exc, StalePlanError))
             return
         self.change_retries = 0
         if not self.change_quiet:
             self.get_logger().info(message)
         self.publish_status()
 
-    def _change_given_up(self) -> None:
-        """A change was given up at its first cycle (taken over too near its first new step; the
-        walk went on as it was): planned again from now, it changes from the step after, twice at
-        most; then it is rejected with the reason."""
-        reason, self.session.refused_change = self.session.refused_change, ""
-        if self.change_retries < 2 and self.session.walking and self.change_request is not None:
+    def _retry_or_reject(self, reason: str, retriable: bool) -> None:
+        """A change planned beside the cycle that did not take: too late for its step, or given up
+        at its first cycle (``WalkSession.cycle``; the walk went on as it was). When ``retriable``,
+        it is planned again from now, and changes from a later step, twice at most; otherwise, or
+        then, it is rejected with the reason."""
+        if retriable and self.change_retries < 2 and self.session.walking and self.change_request is not None:
             self.change_retries += 1
             self._plan_beside(self.change_request, self.change_quiet)
             return
@@ -481,8 +474,9 @@ class PlannerNode(Node):
             return
         stamp = stamp_of(t_command)
         self._publish_joints(cycle, stamp)
-        if self.session.refused_change:
-            self._change_given_up()
+        if self.session.refused_change:  # the change was given up at its first cycle
+            reason, self.session.refused_change = self.session.refused_change, ""
+            self._retry_or_reject(reason, retriable=True)
         self.cycles_to_preview -= 1
         if self.preview_on and (self.cycles_to_preview <= 0 or not self.walked_last_cycle):
             # After the command: the preview is not on the path from a state to its command.

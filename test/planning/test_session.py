@@ -16,8 +16,29 @@ CONFIG = load_config()
 TURN = command_request(CONFIG, steps=4, step_length=0.33, step_duration=0.6, radius=0.67, direction=-1)
 
 
+# A turn the other way, of other steps: the change asked for mid-walk below.
+CHANGE = command_request(CONFIG, steps=4, step_length=0.3, step_duration=0.6, radius=1.0, direction=1)
+
+
 def _request(**gait) -> WalkRequest:
     return WalkRequest.from_defaults(CONFIG.gait, **gait)
+
+
+def _walking(cycles: int) -> WalkSession:
+    """A session ``cycles`` control cycles into an 8-step right turn (2 km/h, r 0.67 m)."""
+    session = WalkSession(CONFIG)
+    session.request(command_request(CONFIG, 8, 0.33, 0.6, 0.67, -1))
+    for _ in range(cycles):
+        session.cycle()
+    return session
+
+
+def _walk_until_cycles_before(sessions, changes_at_s: float, cycles: int) -> None:
+    """Cycle ``sessions`` (in step) until ``cycles`` control cycles are left before ``changes_at_s``."""
+    lead = sessions[0].planner
+    while round((changes_at_s - lead.t) / lead.dt) > cycles:
+        for session in sessions:
+            session.cycle()
 
 
 def test_replan_keeps_the_past_and_changes_from_the_next_step() -> None:
@@ -132,18 +153,13 @@ def test_a_change_planned_beside_the_walk_takes_over_where_it_has_got_to() -> No
     """``plan`` leaves the session as it is (the robot walks on meanwhile, 20 cycles here);
     ``adopt`` continues the change from the walk's present, with the footholds a change requested
     then would have, up to the change's first new lift-off; after it, the change is refused."""
-    change = command_request(CONFIG, steps=4, step_length=0.3, step_duration=0.6, radius=1.0, direction=1)
-    beside, at_once = WalkSession(CONFIG), WalkSession(CONFIG)
-    for session in (beside, at_once):
-        session.request(command_request(CONFIG, 8, 0.33, 0.6, 0.67, -1))
-        for _ in range(420):  # in the fourth swing's single support
-            session.cycle()
-    planned = beside.plan(change)
+    beside, at_once = _walking(420), _walking(420)  # in the fourth swing's single support
+    planned = beside.plan(CHANGE)
     for _ in range(20):
         beside.cycle()
         at_once.cycle()
     assert beside.planner is planned.changes  # nothing taken yet
-    assert beside.adopt(planned).startswith("changed") and at_once.request(change).startswith("changed")
+    assert beside.adopt(planned).startswith("changed") and at_once.request(CHANGE).startswith("changed")
     assert beside.planner.k == at_once.planner.k
     for a, b in zip(beside.planner.footsteps.footholds, at_once.planner.footsteps.footholds, strict=True):
         assert (a.side, a.x, a.y, a.yaw) == pytest.approx((b.side, b.x, b.y, b.yaw), abs=1e-12)
@@ -153,16 +169,13 @@ def test_a_change_planned_beside_the_walk_takes_over_where_it_has_got_to() -> No
         assert not beside.cycle().message
     assert beside.state == DONE
 
-    late = WalkSession(CONFIG)
-    late.request(command_request(CONFIG, 8, 0.33, 0.6, 0.67, -1))
-    for _ in range(420):
-        late.cycle()
-    planned = late.plan(change)
+    late = _walking(420)
+    planned = late.plan(CHANGE)
     while late.planner.t + late.planner.dt <= planned.changes_at_s:
         late.cycle()
     with pytest.raises(StalePlanError, match="too late"):
         late.adopt(planned)
-    assert late.state == WALKING and late.request(change).startswith("changed")
+    assert late.state == WALKING and late.request(CHANGE).startswith("changed")
 
 
 @pytest.mark.parametrize("cycles_in", [400, 475])
@@ -174,16 +187,9 @@ def test_a_change_taken_over_too_near_its_first_new_step_gives_way_to_the_walk_i
     from where the walk is now (the COM is on its way to the old step). Its first cycle gives it
     up with the reason, and the walk in progress goes on exactly as if it had never been asked
     for, to DONE; with more lead the same change is taken."""
-    change = command_request(CONFIG, steps=4, step_length=0.3, step_duration=0.6, radius=1.0, direction=1)
-    asked, never = WalkSession(CONFIG), WalkSession(CONFIG)
-    for session in (asked, never):
-        session.request(command_request(CONFIG, 8, 0.33, 0.6, 0.67, -1))
-        for _ in range(cycles_in):
-            session.cycle()
-    planned = asked.plan(change)
-    while round((planned.changes_at_s - asked.planner.t) / asked.planner.dt) > 5:
-        asked.cycle()
-        never.cycle()
+    asked, never = _walking(cycles_in), _walking(cycles_in)
+    planned = asked.plan(CHANGE)
+    _walk_until_cycles_before((asked, never), planned.changes_at_s, 5)
     assert asked.adopt(planned).startswith("changed")
     asked.cycle()
     never.cycle()
@@ -195,13 +201,9 @@ def test_a_change_taken_over_too_near_its_first_new_step_gives_way_to_the_walk_i
         assert np.allclose(a.com, b.com, atol=1e-12) and np.allclose(a.output.zmp, b.output.zmp, atol=1e-12)
     assert asked.state == DONE and asked.steps_done == never.steps_done == 8
 
-    early = WalkSession(CONFIG)
-    early.request(command_request(CONFIG, 8, 0.33, 0.6, 0.67, -1))
-    for _ in range(cycles_in):
-        early.cycle()
-    planned = early.plan(change)
-    while round((planned.changes_at_s - early.planner.t) / early.planner.dt) > 25:
-        early.cycle()
+    early = _walking(cycles_in)
+    planned = early.plan(CHANGE)
+    _walk_until_cycles_before((early,), planned.changes_at_s, 25)
     early.adopt(planned)
     early.cycle()
     assert not early.refused_change and early.planner is planned.planner
@@ -212,14 +214,10 @@ def test_a_change_with_a_lead_starts_at_the_first_lift_off_that_far_ahead(lead_s
     """Planned beside the cycle with a lead (``plan(..., lead_s)``), a change keeps every step that
     lifts off within the lead as it was and changes from the first lift-off after it; taken over
     meanwhile, it walks to DONE."""
-    change = command_request(CONFIG, steps=4, step_length=0.3, step_duration=0.6, radius=1.0, direction=1)
-    session = WalkSession(CONFIG)
-    session.request(command_request(CONFIG, 8, 0.33, 0.6, 0.67, -1))
-    for _ in range(390):
-        session.cycle()
+    session = _walking(390)
     old = session.planner.footsteps
     t_asked = session.planner.t
-    planned = session.plan(change, session.planner.snapshot(), lead_s)
+    planned = session.plan(CHANGE, session.planner.snapshot(), lead_s)
     first_new = next(sw.t_start for sw in old.swings if sw.t_start > t_asked + lead_s + 1e-9)
     assert planned.changes_at_s == pytest.approx(first_new)
     kept = [sw for sw in old.swings if sw.t_start <= t_asked + lead_s + 1e-9]
