@@ -4,8 +4,7 @@ The controller's work for the next control cycle (MPC, IK, inverse dynamics) doe
 robot's newest state, only its last touch (the pelvis attitude torque) does. So while this process
 steps the physics of cycle ``k``, the caller prepares cycle ``k + 1``, and then finishes it with
 the state that cycle ``k`` returns: the same computations in the same order as one process would
-do them, on two cores. The walk is the same to rounding (``test_sim_robot.py``: ~1e-11 m, as
-between two runs in one process, where proxsuite instances differ in their last bits).
+do them, on two cores. The walk is the same to the last bit (``test_sim_robot.py``).
 
 The interface is the one a simulated robot (``hardware.RobotSimulator``) offers the closed loop:
 ``place_and_settle``, ``read``, ``start`` (send a command; the physics starts) and ``wait`` (its

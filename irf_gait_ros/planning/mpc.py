@@ -36,10 +36,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from proxsuite import proxqp
 
 from irf_gait_ros.errors import InfeasibleError, InvalidRequestError
 from irf_gait_ros.planning.lip import LipTransition, discretize
+from irf_gait_ros.planning.qp_solver import proxqp
 
 FloatArray = NDArray[np.float64]
 

@@ -74,10 +74,10 @@ def test_straight_walk_irf_equals_lip_exactly() -> None:
     _, lip = _run("lip", radius_m=math.inf, steps=6)
     # Same QP data to the bit: the shift of Eq 7 vanishes identically for r = inf ...
     assert np.all(irf_planner.impl.shift_ref == 0.0) and np.all(irf.array("dzmp") == 0.0)
-    # ... so the plans agree up to proxsuite's run-to-run rounding (two solves of one QP in one
-    # process can differ by ~1e-13 m with the memory alignment of the solver's workspace).
+    # ... so the plans are the same to the bit (the solver's answer does not depend on where its
+    # workspace lands in memory: planning/qp_solver.py).
     for name in ("com", "com_vel", "zmp", "com_irf", "zmp_irf"):
-        assert np.max(np.abs(irf.array(name) - lip.array(name))) < 1e-9, name
+        assert np.array_equal(irf.array(name), lip.array(name)), name
 
 
 def test_shift_along_the_plan_is_v2h_over_gr(paper_plans) -> None:

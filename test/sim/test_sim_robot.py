@@ -182,21 +182,19 @@ def test_irf_walks_twelve_steps_upright(radius_m: float, direction: str, step_du
 
 def test_physics_in_its_own_process_gives_the_same_walk() -> None:
     """The pipelined loop (physics beside the controller) does the serial loop's work, in its order:
-    the walks agree to rounding (two serial runs differ by ~1e-11 m too: proxsuite's last bits)."""
+    the walks are the same to the last bit (proxsuite's baseline build answers a QP the same way
+    wherever its buffers land, ``planning/qp_solver.py``), and so are two serial runs."""
     import dataclasses
 
     from irf_gait_ros.tools.sim_run import run_sim
 
     request = _request(steps=2, step_duration_s=0.6, radius_m=0.67, model="irf")
-    sims = [dataclasses.replace(CONFIG.sim, parallel_physics=flag) for flag in (True, False)]
-    parallel, serial = (run_sim(dataclasses.replace(CONFIG, sim=sim), request).log for sim in sims)
+    sims = [dataclasses.replace(CONFIG.sim, parallel_physics=flag) for flag in (True, False, False)]
+    parallel, serial, again = (run_sim(dataclasses.replace(CONFIG, sim=sim), request).log for sim in sims)
     assert len(parallel.t) == len(serial.t) > 500
     for name in ("zmp_meas", "com", "wrench_left", "wrench_right", "joint_torque"):
-        a, b = np.array(getattr(parallel, name)), np.array(getattr(serial, name))
-        assert np.array_equal(np.isnan(a), np.isnan(b)), name
-        # Rounding scales with the value: 1e-6 of a metre, and of a wrench's 200-700 N (1.5e-6 N
-        # was seen on a 220 N force, a relative 7e-9).
-        assert np.nanmax(np.abs(a - b)) < 1e-6 * max(1.0, float(np.nanmax(np.abs(b)))), name
+        a, b, c = (np.array(getattr(log, name)) for log in (parallel, serial, again))
+        assert np.array_equal(a, b, equal_nan=True) and np.array_equal(b, c, equal_nan=True), name
 
 
 @pytest.mark.parametrize(("direction", "impulse_ns"), [("left", 15.0), ("forward", 20.0)])

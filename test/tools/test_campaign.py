@@ -2,11 +2,10 @@
 ``LocalCluster``, a campaign that survives a killed worker, and one-line errors for where it cannot
 run.
 
-"The same cells": every flag, count and label identical, every figure equal to within 1e-5 of its
-size. Not to the last digit: two runs of one cell in two local processes already differ there
-(relative 1e-9 to 1e-7), because proxsuite's dense solver answers an identical QP in one of two ways
-to its last bits depending on where its work buffers land in memory (20 fresh solves of one QP in
-one process: two distinct results), and the closed loop carries those bits on."""
+"The same cells": ``envelope.json`` identical, every figure to its last digit. That holds because
+the MPC's solver runs in proxsuite's baseline build, whose answer does not depend on where its
+buffers land in memory (``planning/qp_solver.py``); with the AVX-512 build two runs of one cell
+in two processes differed at 1e-9 to 1e-7 relative."""
 
 from __future__ import annotations
 
@@ -29,7 +28,6 @@ from irf_gait_ros.tools.envelope import run_envelope
 
 BIN = Path(sys.executable).parent / "irf-gait"
 GRID = ["--models", "irf,lip", "--radii", "1.0,inf", "--step-times", "0.6,0.8", "--steps", "3"]
-SOLVER_SPREAD = 1e-5  # relative: far above the solver's last-bit spread, far below any figure's meaning
 
 
 def _envelope(out: Path, *where: str) -> dict:
@@ -40,24 +38,12 @@ def _envelope(out: Path, *where: str) -> dict:
     return json.loads((out / "envelope.json").read_text())
 
 
-def _same_cells(a: list[dict], b: list[dict]) -> None:
-    assert len(a) == len(b)
-    for cell_a, cell_b in zip(a, b, strict=True):
-        assert cell_a.keys() == cell_b.keys()
-        for key, x in cell_a.items():
-            y = cell_b[key]
-            if isinstance(x, float) and not isinstance(x, bool):
-                assert math.isclose(x, y, rel_tol=SOLVER_SPREAD, abs_tol=1e-9), (cell_a["model"], key, x, y)
-            else:
-                assert x == y, (cell_a["model"], key, x, y)
-
-
 def test_the_envelope_is_the_same_from_local_processes_and_from_a_dask_cluster(tmp_path: Path) -> None:
     local = _envelope(tmp_path / "local")
     dask = _envelope(tmp_path / "dask", "--cluster", "local", "--jobs", "2")
     assert {k: v for k, v in local.items() if k != "cells"} == {k: v for k, v in dask.items() if k != "cells"}
     assert len(local["cells"]) == 8 and all(c["steps_completed"] == 3 for c in local["cells"])
-    _same_cells(local["cells"], dask["cells"])
+    assert local["cells"] == dask["cells"]  # to the last digit: where a cell ran leaves no trace
     for name in ("envelope.md", "envelope_irf.png", "envelope_lip.png"):
         assert (tmp_path / "dask" / name).stat().st_size > 0
 
@@ -87,12 +73,12 @@ def test_a_campaign_finishes_every_cell_when_a_worker_is_killed(tmp_path: Path) 
 
         killer = threading.Thread(target=kill_a_busy_worker)
         killer.start()
-        data = run_envelope(
-            config, ("irf",), (1.0, math.inf), (0.6, 0.8), 0.33, 3, tmp_path,
-            runner=CellRunner(scheduler=cluster.scheduler_address),
-        )  # fmt: skip
+        grid = (config, ("irf",), (1.0, math.inf), (0.6, 0.8), 0.33, 3)
+        data = run_envelope(*grid, tmp_path / "dask", runner=CellRunner(scheduler=cluster.scheduler_address))
         killer.join()
     assert killed, "no worker was busy to kill"
+    # The killed worker's cell was walked again from its start: the same cells as a campaign at home.
+    assert data["cells"] == run_envelope(*grid, tmp_path / "local", runner=CellRunner(jobs=2))["cells"]
     cells = data["cells"]
     assert [(c["radius_m"], c["step_time_s"]) for c in cells] == [
         (1.0, 0.6),
