@@ -298,11 +298,15 @@ def main() -> int:
             cycle = probe.diagnostics.get("irf_planner: control cycle", {})
             print(
                 f"planner: compute p50/p99/max {cycle.get('compute p50 [ms]')}/"
-                f"{cycle.get('compute p99 [ms]')}/{cycle.get('compute max [ms]')} ms; state periods "
+                f"{cycle.get('compute p99 [ms]')}/{cycle.get('compute max [ms]')} ms; state to command "
+                f"p50/p99/max {cycle.get('state to command p50 [ms]')}/"
+                f"{cycle.get('state to command p99 [ms]')}/"
+                f"{cycle.get('state to command max [ms]')} ms; state periods "
                 f"within 0.5 ms {cycle.get('state periods within 0.5 ms [%]')} % (last 10 s)"
             )
             ok &= on_time >= 99.0 or args.load > 0  # under load: reported, not required
             keys = ("compute p50 [ms]", "compute p99 [ms]", "compute max, all [ms]",
+                    "state to command p50 [ms]", "state to command p99 [ms]",
                     "missed deadlines (compute > period)", "state period within 0.5 ms, all [%]")  # fmt: skip
             result |= {f"planner {k}": cycle.get(k) for k in keys}
             keys = ("period within 0.5 ms, all [%]", "missed deadlines", "command lag p50, all [ms]",

@@ -12,8 +12,12 @@ Cycle trigger: one control cycle runs per ``com_state`` of a new stamp, so the r
 simulator or hardware) sets the rhythm: in lock-step that is the handshake (the bridge steps 4 ms per
 ``joint_commands``), so no cycle is ever dropped; in real time it is the hardware's 4 ms sensor cycle.
 The commands are stamped with the state's stamp plus one control period, with or without
-``use_sim_time``, so nodes started with no arguments agree. A steady-clock watchdog reports FAULT when
-``com_state`` stops for longer than ``com_timeout_s``, whatever the sim clock does.
+``use_sim_time``, so nodes started with no arguments agree. Each cycle is planned (MPC, IK,
+feedforward) right after the command before it is sent, while the robot carries that command out,
+and finished with the next state by the feedback alone (``_control_cycle``), as the in-process loop
+does (``tools/sim_run.py``): a state waits for the feedback and the sending, not a whole cycle.
+A steady-clock watchdog reports FAULT when ``com_state`` stops for longer than ``com_timeout_s``,
+whatever the sim clock does.
 
 A walk comes as a ``turn_command`` (fire and forget), a ``follow_path`` (nav_msgs/Path, world: walked
 along, from a standstill), a ``walk`` action goal (accepted or rejected
@@ -29,7 +33,8 @@ it was (``WalkSession.cycle``), and planned again from then, twice at most, befo
 it faulted the walk mid-step before. ``gait_setpoint`` goes to its listeners (monitors, a bag):
 with none, it is not made. The ``stop`` service
 (std_srvs/Trigger) ends the walk as a cancel does. ``/diagnostics`` carries, once a second, the
-cycle's compute time and the state's period (p50/p99/max), missed deadlines, QP fallbacks, input
+cycle's compute time (all of its work), the time from a state to its command and the state's period
+(p50/p99/max), missed deadlines, QP fallbacks, input
 timeouts and the estimator's health as the planner sees it.
 Until the first state arrives, the standing command is sent every ``STANDING_RESEND_S``, so that the
 robot (or the simulator, which places itself in the posture it is first commanded) can start.
@@ -60,7 +65,7 @@ from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from irf_gait_ros.config import default_config_dir
-from irf_gait_ros.control.gait_controller import ControlCycle, GaitController, Measurement
+from irf_gait_ros.control.gait_controller import ControlCycle, GaitController, Measurement, PreparedCycle
 from irf_gait_ros.errors import IrfGaitError, RequestError, StalePlanError
 from irf_gait_ros.planning.session import FAULT, STATE_NAMES, WALKING, command_request
 from irf_gait_ros.ros.common import (
@@ -192,6 +197,10 @@ class PlannerNode(Node):
         # Compute time per cycle (status, diagnostics, the demo's summary: the last 2000 cycles),
         # the state's period (stamps; off the control period by more than LATE_PERIOD_S: late).
         self.compute = TimingStats(window=2000)
+        # From a state to its command: the feedback of the cycle planned after the last command.
+        self.latency = TimingStats(window=2000)
+        self.prepared: PreparedCycle | None = None  # the next cycle, planned after the last command
+        self.reported_state = self.session.state  # the session's state as last reported by a cycle
         self.state_periods = TimingStats(target_s=self.dt, tolerance_s=LATE_PERIOD_S)
         self.missed_deadlines = 0  # cycles whose compute took longer than the control period
         self.fallbacks = 0  # cycles the MPC fell back on its previous solution
@@ -460,23 +469,17 @@ class PlannerNode(Node):
             self.cycle_idle.set()
 
     def _control_cycle(self, t_command: float, periods: int) -> None:
+        """Finish the cycle planned after the last command with this state, send its command, and
+        then plan the next one while the robot carries this one out (``_prepare_next``)."""
         start = time.perf_counter()
-        if self.change_outcome is not None:
-            self._take_change()
-        before = self.session.state
         try:
-            cycle = self.controller.cycle(self._measurement(), periods)
+            cycle = self.controller.finish(self._prepared_for(periods), self._measurement())
         except IrfGaitError as exc:  # nothing returns garbage: stop walking, keep standing
-            self.session.fault(f"planner failed mid-walk: {exc}")
-            self.get_logger().error(self.session.message)
-            self.publish_status()
-            self.walk_goals.end("aborted", self.session.message)
+            self._planner_failed(exc)
             return
         stamp = stamp_of(t_command)
         self._publish_joints(cycle, stamp)
-        if self.session.refused_change:  # the change was given up at its first cycle
-            reason, self.session.refused_change = self.session.refused_change, ""
-            self._retry_or_reject(reason, retriable=True)
+        self.latency.add(time.perf_counter() - start)
         self.cycles_to_preview -= 1
         if self.preview_on and (self.cycles_to_preview <= 0 or not self.walked_last_cycle):
             # After the command: the preview is not on the path from a state to its command.
@@ -498,13 +501,65 @@ class PlannerNode(Node):
             self.get_logger().warn(planned.message, throttle_duration_sec=1.0)
             self.session.message = planned.message
         self.walked_last_cycle = self.session.walking
+        self._report_state()  # what planning this cycle changed (the walk's end), now it is sent
+        self._prepare_next()
         elapsed = time.perf_counter() - start
         self.compute.add(elapsed)
         self.missed_deadlines += elapsed > self.dt
-        if self.session.state != before:
-            self.publish_status()
-            if self.session.state != WALKING:
-                self.walk_goals.end(*self.walk_goals.outcome())
+
+    def _prepared_for(self, periods: int) -> PreparedCycle:
+        """This state's cycle up to its feedback: the one planned after the last command when the
+        robot's time moved on one period since, as it does, and a new one otherwise. ``periods``
+        > 1 (states were missed): that cycle's period passed unsent, and the plan moves on from it
+        over the rest in one cycle, as the in-process loop does after a command hold."""
+        prepared, self.prepared = self.prepared, None
+        if prepared is not None and not prepared.planned.walking and self.session.walking:
+            prepared = None  # a walk started since: a standstill's plan carried no state
+        if prepared is None:
+            return self.controller.prepare(self._measurement(), periods)
+        if periods == 1:
+            return prepared
+        return self.controller.prepare(self._measurement(), periods - 1)
+
+    def _prepare_next(self) -> None:
+        """Plan the next cycle (MPC, IK, feedforward: all but the feedback, which needs the next
+        state) in the time the robot takes to carry the command out, after taking over a change
+        planned beside the cycle: a state comes to its command through the feedback alone.
+        With the MPC fed back on the measured COM it needs that state first, and waits for it."""
+        if self.change_outcome is not None:
+            self._take_change()
+        if self.controller.needs_state_before_planning:
+            return
+        try:
+            self.prepared = self.controller.prepare(self._measurement())
+        except IrfGaitError as exc:
+            self._planner_failed(exc)
+            return
+        if self.session.refused_change:  # the change was given up at its first cycle
+            reason, self.session.refused_change = self.session.refused_change, ""
+            self._retry_or_reject(reason, retriable=True)
+
+    def _planner_failed(self, exc: IrfGaitError) -> None:
+        self._fault(f"planner failed mid-walk: {exc}")
+
+    def _fault(self, reason: str) -> None:
+        """Stop walking and keep standing: the cycle planned ahead is dropped with the walk."""
+        self.prepared = None
+        self.session.fault(reason)
+        self.get_logger().error(self.session.message)
+        self.publish_status()
+        self.walk_goals.end("aborted", self.session.message)
+        self.reported_state = self.session.state
+
+    def _report_state(self) -> None:
+        """Publish the status, and end the goal, when the session's state changed since the last
+        cycle was planned."""
+        if self.session.state == self.reported_state:
+            return
+        self.reported_state = self.session.state
+        self.publish_status()
+        if self.session.state != WALKING:
+            self.walk_goals.end(*self.walk_goals.outcome())
 
     def _publish_joints(self, cycle: ControlCycle, stamp: Time) -> None:
         joints = cycle.command.joints
@@ -555,10 +610,7 @@ class PlannerNode(Node):
             self.have_state = False
             self.timeouts += 1
             if self.session.state != FAULT:
-                self.session.fault(f"com_state silent for {silent:.2f} s (timeout {self.com_timeout_s} s)")
-                self.get_logger().error(self.session.message)
-                self.publish_status()
-                self.walk_goals.end("aborted", self.session.message)
+                self._fault(f"com_state silent for {silent:.2f} s (timeout {self.com_timeout_s} s)")
 
     def publish_status(self, override: tuple[int, str] | None = None) -> None:
         msg = PlannerStatus()
@@ -575,7 +627,8 @@ class PlannerNode(Node):
         dt = self.dt
         on_time = self.state_periods.within()
         cycle_values: dict[str, object] = {"cycles": self.compute.count, "control period [ms]": dt * 1e3}
-        cycle_values |= self.compute.figures("compute") | self.state_periods.figures("state period")
+        cycle_values |= self.compute.figures("compute") | self.latency.figures("state to command")
+        cycle_values |= self.state_periods.figures("state period")
         cycle_values |= {
             f"state period {k}": v for k, v in self.state_periods.on_target_since_start().items()
         }

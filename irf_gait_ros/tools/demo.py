@@ -235,6 +235,11 @@ def _stop_nodes(procs: dict[str, subprocess.Popen]) -> None:
             proc.wait()
 
 
+# A turn_command not answered by a walk this long after it was sent was lost (planning a walk in
+# the planner's thread takes 0.1-1.5 s on this machine, and its status says WALKING right after).
+RESEND_S = 10.0
+
+
 def run_demo(out: Path, timeout_per_walk_s: float = 240.0, bag: Path | None = None) -> dict[str, Any]:
     """The scripted walks; with ``bag``, every topic is also recorded there (rosbag2, MCAP)."""
     out.mkdir(parents=True, exist_ok=True)
@@ -277,11 +282,21 @@ def run_demo(out: Path, timeout_per_walk_s: float = 240.0, bag: Path | None = No
             script.state = PlannerStatus.IDLE
             script.pub.publish(command)
             end = time.monotonic() + timeout_per_walk_s
-            next_line = time.monotonic() + 2.0
+            next_line, resend = time.monotonic() + 2.0, time.monotonic() + RESEND_S
             while time.monotonic() < end and script.state not in (PlannerStatus.DONE, PlannerStatus.REJECTED):
                 executor.spin_once(timeout_sec=0.01)
                 if script.state == PlannerStatus.FAULT:
                     break
+                if (
+                    not script.current.accepted
+                    and script.state == PlannerStatus.IDLE
+                    and time.monotonic() > resend
+                ):
+                    # Matched on the script's side only, the planner's reader may not have matched
+                    # the script's writer yet, and a turn_command sent then is lost (seen once in
+                    # two runs: the walk never started). Not walking well after: send it again.
+                    resend += RESEND_S
+                    script.pub.publish(command)
                 if time.monotonic() >= next_line:
                     next_line += 2.0
                     print(

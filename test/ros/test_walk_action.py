@@ -137,8 +137,13 @@ def test_diagnostics_carry_cycle_times_deadlines_fallbacks_and_input_health(syst
         "compute p99 [ms]",
         "compute max [ms]",
         "missed deadlines (compute > period)",
+        "state to command p50 [ms]",
+        "state to command p99 [ms]",
     ):
         assert float(cycle[key]) >= 0.0
+    # A state's command is sent before the next cycle is planned: a part of each cycle's work.
+    for figure in ("p50", "p99", "max"):
+        assert float(cycle[f"state to command {figure} [ms]"]) <= float(cycle[f"compute {figure} [ms]"])
     assert float(cycle["state periods within 0.5 ms [%]"]) >= 99.0  # one cycle per 4 ms of the bridge
     assert client.diagnostics["irf_planner: MPC"]["QP fallbacks"] == "0"
     inputs = client.diagnostics["irf_planner: inputs (estimator, IMU)"]
