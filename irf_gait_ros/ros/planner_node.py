@@ -12,10 +12,10 @@ Cycle trigger: one control cycle runs per ``com_state`` of a new stamp, so the r
 simulator or hardware) sets the rhythm: in lock-step that is the handshake (the bridge steps 4 ms per
 ``joint_commands``), so no cycle is ever dropped; in real time it is the hardware's 4 ms sensor cycle.
 The commands are stamped with the state's stamp plus one control period, with or without
-``use_sim_time``, so nodes started with no arguments agree. Each cycle is planned (MPC, IK,
-feedforward) right after the command before it is sent, while the robot carries that command out,
-and finished with the next state by the feedback alone (``_control_cycle``), as the in-process loop
-does (``tools/sim_run.py``): a state waits for the feedback and the sending, not a whole cycle.
+``use_sim_time``, so nodes started with no arguments agree. In lock-step each cycle is planned (MPC,
+IK, feedforward) right after the command before it is sent, while the robot carries that command
+out, and finished with the next state by the feedback alone (``_prepare_next``), as the in-process
+loop does (``tools/sim_run.py``); in real time, when its state comes.
 A steady-clock watchdog reports FAULT when ``com_state`` stops for longer than ``com_timeout_s``,
 whatever the sim clock does.
 
@@ -200,6 +200,8 @@ class PlannerNode(Node):
         # From a state to its command: the feedback of the cycle planned after the last command.
         self.latency = TimingStats(window=2000)
         self.prepared: PreparedCycle | None = None  # the next cycle, planned after the last command
+        self.plan_ahead = False  # a robot that waits for its commands (``_prepare_next``), looked at 1/s
+        self.planned_ahead_cycles = 0  # cycles whose command came from a cycle planned ahead
         self.reported_state = self.session.state  # the session's state as last reported by a cycle
         self.state_periods = TimingStats(target_s=self.dt, tolerance_s=LATE_PERIOD_S)
         self.missed_deadlines = 0  # cycles whose compute took longer than the control period
@@ -502,7 +504,7 @@ class PlannerNode(Node):
             self.session.message = planned.message
         self.walked_last_cycle = self.session.walking
         self._report_state()  # what planning this cycle changed (the walk's end), now it is sent
-        self._prepare_next()
+        self._prepare_next(on_time=periods == 1)
         elapsed = time.perf_counter() - start
         self.compute.add(elapsed)
         self.missed_deadlines += elapsed > self.dt
@@ -516,28 +518,44 @@ class PlannerNode(Node):
         if prepared is not None and not prepared.planned.walking and self.session.walking:
             prepared = None  # a walk started since: a standstill's plan carried no state
         if prepared is None:
-            return self.controller.prepare(self._measurement(), periods)
+            return self._prepare(periods)
         if periods == 1:
+            self.planned_ahead_cycles += 1
             return prepared
-        return self.controller.prepare(self._measurement(), periods - 1)
+        return self._prepare(periods - 1)
 
-    def _prepare_next(self) -> None:
-        """Plan the next cycle (MPC, IK, feedforward: all but the feedback, which needs the next
-        state) in the time the robot takes to carry the command out, after taking over a change
-        planned beside the cycle: a state comes to its command through the feedback alone.
-        With the MPC fed back on the measured COM it needs that state first, and waits for it."""
-        if self.change_outcome is not None:
-            self._take_change()
-        if self.controller.needs_state_before_planning:
+    def _prepare_next(self, on_time: bool) -> None:
+        """On a robot that waits for its commands (lock-step), plan the next cycle (MPC, IK,
+        feedforward: all but the feedback, which needs the next state) while the robot carries
+        this command out: a state then comes to its command through the feedback alone, and the
+        walk runs that much faster (the demo's realtime factor, seven pairs of runs one after the
+        other on a host whose speed wandered: higher in six, median 0.51 against 0.41).
+        Only ``on_time`` (this state came one period after the last): behind the robot, a cycle
+        planned ahead is stale when the next state comes, and is planned again.
+
+        Not in real time on this 2-core machine: planned ahead, the planner's work overlapped the
+        simulated robot's physics step instead of filling the time the robot waits, and walks
+        fell that did not before (three processes, 60 s walks, one after the other on one day:
+        9 of 12 fell, against 1 of 5 planning each cycle when its state comes; bridge +
+        ``irf_robot_stack``: 2 of 7 against 0 of 3). With the MPC fed back on the measured COM,
+        the plan needs the next state first and waits for it too."""
+        if not (on_time and self.plan_ahead) or self.controller.needs_state_before_planning:
             return
         try:
-            self.prepared = self.controller.prepare(self._measurement())
+            self.prepared = self._prepare(1)
         except IrfGaitError as exc:
             self._planner_failed(exc)
-            return
+
+    def _prepare(self, periods: int) -> PreparedCycle:
+        """``GaitController.prepare``, after taking over a change planned beside the cycle (once it
+        is ready); a change given up at its first cycle is planned again or rejected."""
+        if self.change_outcome is not None:
+            self._take_change()
+        prepared = self.controller.prepare(self._measurement(), periods)
         if self.session.refused_change:  # the change was given up at its first cycle
             reason, self.session.refused_change = self.session.refused_change, ""
             self._retry_or_reject(reason, retriable=True)
+        return prepared
 
     def _planner_failed(self, exc: IrfGaitError) -> None:
         self._fault(f"planner failed mid-walk: {exc}")
@@ -624,6 +642,7 @@ class PlannerNode(Node):
 
     def publish_diagnostics(self) -> None:
         """Once a second: the control cycle, the MPC, and the inputs (estimator and IMU)."""
+        self.plan_ahead = self._robot_waits()
         dt = self.dt
         on_time = self.state_periods.within()
         cycle_values: dict[str, object] = {"cycles": self.compute.count, "control period [ms]": dt * 1e3}
@@ -637,6 +656,7 @@ class PlannerNode(Node):
             "state periods within 0.5 ms [%]": 100 * on_time,
             "late state periods": self.state_periods.count - self.state_periods.on_target,
             "missed deadlines (compute > period)": self.missed_deadlines,
+            "cycles planned ahead": self.planned_ahead_cycles,
         }
         late = on_time == on_time and on_time < 0.99
         cycle_level = WARN if late or self.missed_deadlines else OK

@@ -154,6 +154,10 @@ def test_walk_to_done_with_one_setpoint_per_control_cycle(system) -> None:
     assert probe.paths and max(probe.paths) == 31
     assert probe.markers and max(probe.markers) == 1 + 4 + 2 + 1  # DELETEALL, footholds, AZR
     assert "done: 4 steps" in probe.status[-1][1] or any("done" in m for _, m in probe.status[mark:])
+    # In lock-step each cycle is planned while the robot carries out the command before it, and
+    # finished with its state by the feedback alone.
+    planner = system["planner"]
+    assert planner.plan_ahead and planner.planned_ahead_cycles > 1000
     # com_state is the estimator's alone (the bridge publishes the ground truth elsewhere), and it
     # follows the simulator's ground truth to millimetres over the walk.
     publishers = system["planner"].get_publishers_info_by_topic("com_state")
