@@ -533,12 +533,12 @@ class PlannerNode(Node):
         Only ``on_time`` (this state came one period after the last): behind the robot, a cycle
         planned ahead is stale when the next state comes, and is planned again.
 
-        Not in real time on this 2-core machine: planned ahead, the planner's work overlapped the
-        simulated robot's physics step instead of filling the time the robot waits, and walks
-        fell that did not before (three processes, 60 s walks, one after the other on one day:
-        9 of 12 fell, against 1 of 5 planning each cycle when its state comes; bridge +
-        ``irf_robot_stack``: 2 of 7 against 0 of 3). With the MPC fed back on the measured COM,
-        the plan needs the next state first and waits for it too."""
+        Not in real time on this 2-core machine: planned ahead, walks fell that did not before.
+        In three processes, 60 s walks one after the other on one day, 9 of 12 fell, against 1 of
+        5 planning each cycle when its state comes; bridge + ``irf_robot_stack``: 2 of 7 against
+        0 of 3 (``docs/results.md``). Likely, not proven: the planning overlapped the simulated
+        robot's physics step instead of filling the time the robot waits. With the MPC fed back
+        on the measured COM, the plan needs the next state first and waits for it too."""
         if not (on_time and self.plan_ahead) or self.controller.needs_state_before_planning:
             return
         try:
