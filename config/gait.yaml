@@ -13,3 +13,13 @@ gait:
   swing_height_m: 0.05         # not in the paper: apex of the swing foot above the ground
   start_duration_s: 1.0        # standstill in double support before the first step
   end_duration_s: 1.2          # double support after the last step, to come to rest
+  # Velocity commands (cmd_vel, --twist; planning/twist.py), body frame. A command beyond these is
+  # saturated and the status says so. Measured with `irf-gait sim --twist` (docs/results.md,
+  # "Omnidirectional walking"): forward is the paper's fast case (0.33 m in 0.6 s); backward,
+  # sideways and the yaw rate are the largest walked without a fall with room to spare. The yaw rate
+  # in place is also the hip yaw's: the turning foot opens 2 wz T <= 0.7 rad per step.
+  max_forward_mps: 0.55
+  max_backward_mps: 0.25
+  max_lateral_mps: 0.15
+  max_yaw_rate_radps: 0.55
+  cmd_vel_timeout_s: 0.5       # nav2's controllers publish at 20 Hz: ten commands lost

@@ -92,6 +92,12 @@ class GaitConfig:
     swing_height_m: float = field(metadata=_num(0.0, 0.3, "m", "swing-foot apex height"))
     start_duration_s: float = field(metadata=_num(0.2, 10.0, "s", "initial double support"))
     end_duration_s: float = field(metadata=_num(0.2, 10.0, "s", "final double support"))
+    # The velocity commands it walks (cmd_vel, --twist): planning/twist.py saturates to these.
+    max_forward_mps: float = field(metadata=_num(0.0, 2.0, "m/s", "fastest forward command", lo_open=True))
+    max_backward_mps: float = field(metadata=_num(0.0, 2.0, "m/s", "fastest backward command", lo_open=True))
+    max_lateral_mps: float = field(metadata=_num(0.0, 2.0, "m/s", "fastest sideways command", lo_open=True))
+    max_yaw_rate_radps: float = field(metadata=_num(0.0, 5.0, "rad/s", "fastest yaw command", lo_open=True))
+    cmd_vel_timeout_s: float = field(metadata=_num(0.05, 10.0, "s", "cmd_vel age that stops the walk"))
 
 
 @dataclass(frozen=True)

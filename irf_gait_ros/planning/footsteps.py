@@ -35,6 +35,7 @@ from irf_gait_ros.planning.paths import smooth_path
 from irf_gait_ros.planning.request import WalkRequest
 
 FloatArray = NDArray[np.float64]
+Scalars = FloatArray | float
 
 SUPPORT_DOUBLE, SUPPORT_LEFT, SUPPORT_RIGHT = 0, 1, 2
 SUPPORT_NAMES = {SUPPORT_DOUBLE: "double", SUPPORT_LEFT: "left", SUPPORT_RIGHT: "right"}
@@ -50,6 +51,10 @@ _SIDE_SIGN = {"left": -1.0, "right": 1.0}  # IRF x of a foot is sign * w_hip / 2
 # the timeline (about a millisecond of work).
 LET_RUN_EVERY_SAMPLES = 64
 MAX_TURN_PER_STEP_RAD = 0.7  # hip-yaw travel per step (Fig. 15); beyond it the feet collide and slip
+# Not in the paper: how near two soles may come, m. Standing side by side they are 1 cm apart (hip
+# width 0.15 m, soles 0.14 m wide); turned against each other (on arcs, in place) their corners come
+# nearer, and the stance widens where they would come nearer than half that.
+SOLE_CLEARANCE_M = 0.005
 
 
 @dataclass(frozen=True)
@@ -64,6 +69,27 @@ class Foothold:
     yaw: float
     t_start: float
     t_end: float
+    # Where the foot is in the walk's own terms: the COM path's arc length ``progress`` (m) of the
+    # body it belongs to, the body's heading offset ``phi`` (rad: the path heading minus the body
+    # heading, the walk angle), and the sole's place in that body frame (``fwd_m`` ahead, ``left_m``
+    # to the left, m). ``x_irf, y_irf`` follow (``irf_of``) and ``yaw`` is ``heading(progress) - phi``.
+    progress: float = 0.0
+    phi: float = 0.0
+    fwd_m: float = 0.0
+    left_m: float = 0.0
+
+    def beside(self, other: Foothold) -> bool:
+        """The two feet of one body pose (side by side in its frame), not one ahead of the other."""
+        return abs(self.progress - other.progress) <= 1e-9 and abs(self.phi - other.phi) <= 1e-9
+
+
+def irf_of(progress: Scalars, phi: Scalars, fwd: Scalars, left: Scalars) -> tuple[Scalars, Scalars]:
+    """IRF ``(x, y)`` (m) of a sole ``fwd`` ahead and ``left`` to the left (m) of the body at arc length
+    ``progress`` (m) whose heading is the path's minus ``phi`` (rad). The body's forward axis is
+    ``(sin phi, cos phi)`` in the IRF (x right, y along the path) and its left axis ``(-cos phi,
+    sin phi)``; at ``phi = 0`` this is ``(-left, progress)`` exactly, the paper's layout."""
+    sin, cos = np.sin(phi), np.cos(phi)
+    return fwd * sin - left * cos, progress + fwd * cos + left * sin
 
 
 @dataclass(frozen=True)
@@ -96,9 +122,11 @@ class FootstepPlan:
     zmp_ref: FloatArray  # (n, 2) IRF reference ZMP (box centre), m
     vel_ref: FloatArray  # (n, 2) IRF reference COM velocity (x: 0, y: average forward speed), m/s
     kappa_ref: FloatArray  # (n,) path curvature at the reference ZMP's arc length, 1/m
-    _splines: dict[tuple[int, int], tuple[CubicSpline, CubicSpline]] = field(default_factory=dict, repr=False)
-    # Both feet over the whole timeline (foot_trajectory), made at the first foot_at.
-    _feet: dict[str, tuple[FloatArray, FloatArray]] | None = field(default=None, repr=False)
+    _splines: dict[tuple[int, int], tuple[CubicSpline, CubicSpline, CubicSpline | None]] = field(
+        default_factory=dict, repr=False
+    )
+    # Both feet over the whole timeline (position, yaw, phi), made at the first foot_at.
+    _feet: dict[str, tuple[FloatArray, FloatArray, FloatArray]] | None = field(default=None, repr=False)
     _swing_ends: list[float] | None = field(default=None, repr=False)
 
     @property
@@ -123,40 +151,70 @@ class FootstepPlan:
         ]
         return convex_polygon(np.concatenate(corners))
 
-    def _swing_splines(self, swing: Swing) -> tuple[CubicSpline, CubicSpline]:
-        """Clamped cubics of the swing's arc length and height over its duration (built once)."""
+    def _swing_splines(self, swing: Swing) -> tuple[CubicSpline, CubicSpline, CubicSpline | None]:
+        """Clamped cubics of the swing's arc length and height over its duration and, when the
+        foot turns or moves in the body frame (sideways and in-place walks), of its ``(phi, fwd,
+        left)`` (None when they stay: the paper's walk). Built once."""
         key = (swing.from_index, swing.to_index)
         if key not in self._splines:
             a, b = self.footholds[swing.from_index], self.footholds[swing.to_index]
             length = swing.t_end - swing.t_start
             apex = self.config.gait.swing_height_m
+            start, stop = (a.phi, a.fwd_m, a.left_m), (b.phi, b.fwd_m, b.left_m)
             self._splines[key] = (
-                CubicSpline([0.0, length], [a.y_irf, b.y_irf], bc_type="clamped"),
+                CubicSpline([0.0, length], [a.progress, b.progress], bc_type="clamped"),
                 CubicSpline([0.0, length / 2, length], [0.0, apex, 0.0], bc_type="clamped"),
+                None if start == stop else CubicSpline([0.0, length], [start, stop], bc_type="clamped"),
             )
         return self._splines[key]
+
+    def _swing_pose(self, swing: Swing, tau: FloatArray | float):
+        """World sole centre (x, y), height and yaw of ``swing`` at ``tau`` s after its lift-off."""
+        a = self.footholds[swing.from_index]
+        along, height, turn = self._swing_splines(swing)
+        progress = along(tau)
+        if turn is None:
+            phi, fwd, left = a.phi, a.fwd_m, a.left_m
+        else:
+            pose = turn(tau)
+            phi, fwd, left = pose[..., 0], pose[..., 1], pose[..., 2]
+        x, y = irf_of(progress, phi, fwd, left)
+        return self.path.to_world(x, y), height(tau), self.path.heading(progress) - phi, phi
 
     def foot_state(self, side: str, t: float) -> tuple[FloatArray, float]:
         """World sole-centre position (x, y, z) and yaw of foot ``side`` at time ``t``."""
         for swing in self.swings:
             if swing.side == side and swing.t_start < t < swing.t_end:
-                a = self.footholds[swing.from_index]
-                along, height = self._swing_splines(swing)
-                y, z = float(along(t - swing.t_start)), float(height(t - swing.t_start))
-                xy = self.path.to_world(a.x_irf, y)
-                return np.array([xy[0], xy[1], z]), float(self.path.heading(y))
+                xy, z, yaw, _ = self._swing_pose(swing, t - swing.t_start)
+                return np.array([xy[0], xy[1], float(z)]), float(yaw)
         latest = [f for f in self.footholds if f.side == side and f.t_start <= t + 1e-9]
         f = latest[-1]
         return np.array([f.x, f.y, 0.0]), f.yaw
 
+    def _trajectories(self) -> dict[str, tuple[FloatArray, FloatArray, FloatArray]]:
+        if self._feet is None:
+            self._feet = {s: self._foot_trajectory(s) for s in ("left", "right")}
+        return self._feet
+
     def foot_at(self, side: str, k: int) -> tuple[FloatArray, float]:
         """:meth:`foot_state` at timeline sample ``k`` (time ``k dt``), from the whole walk's
         :meth:`foot_trajectory`, made once: what the control cycle asks each period."""
-        if self._feet is None:
-            self._feet = {s: self.foot_trajectory(s) for s in ("left", "right")}
-        position, yaw = self._feet[side]
+        position, yaw, _ = self._trajectories()[side]
         k = min(k, yaw.size - 1)
         return position[k].copy(), float(yaw[k])
+
+    def body_offsets(self) -> FloatArray:
+        """:meth:`body_offset_at` at every timeline sample (rad)."""
+        feet = self._trajectories()
+        return 0.5 * (feet["left"][2] + feet["right"][2])
+
+    def body_offset_at(self, k: int) -> float:
+        """The body's heading offset (rad, path heading minus body heading) at sample ``k``: the
+        mean of the two feet's. 0 on the paper's walks; the walk angle sideways and backward; in
+        place it turns the torso with the feet."""
+        feet = self._trajectories()
+        k = min(k, feet["left"][2].size - 1)
+        return 0.5 * (float(feet["left"][2][k]) + float(feet["right"][2][k]))
 
     def swings_ended(self, t: float) -> int:
         """How many swings have ended by time ``t`` (s)."""
@@ -167,8 +225,13 @@ class FootstepPlan:
     def foot_trajectory(self, side: str) -> tuple[FloatArray, FloatArray]:
         """:meth:`foot_state` at every timeline sample ``i dt`` (the padding included): positions
         (n, 3) and yaws (n,)."""
+        position, yaw, _ = self._trajectories()[side]
+        return position, yaw
+
+    def _foot_trajectory(self, side: str) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Positions (n, 3), yaws (n,) and heading offsets ``phi`` (n,) of foot ``side``."""
         t = np.arange(self.support.size) * self.dt
-        position, yaw = np.zeros((t.size, 3)), np.zeros(t.size)
+        position, yaw, phi = np.zeros((t.size, 3)), np.zeros(t.size), np.zeros(t.size)
         # Each foothold from its start (``t + 1e-9 >= t_start``) until the next one's: slices of the
         # sorted timeline, so a walk of any length costs one pass.
         held = sorted((f for f in self.footholds if f.side == side), key=lambda f: f.t_start)
@@ -176,6 +239,7 @@ class FootstepPlan:
         for f, first, until in zip(held, firsts[:-1], firsts[1:], strict=True):
             position[first:until, :2] = (f.x, f.y)
             yaw[first:until] = f.yaw
+            phi[first:until] = f.phi
         for swing in self.swings:
             # The samples strictly inside the swing (t_start < t < t_end).
             inside = slice(
@@ -184,17 +248,21 @@ class FootstepPlan:
             )
             if swing.side != side or inside.stop <= inside.start:
                 continue
-            a = self.footholds[swing.from_index]
-            along, height = self._swing_splines(swing)
-            y = along(t[inside] - swing.t_start)
-            position[inside, :2] = self.path.to_world(np.full(y.size, a.x_irf), y)
-            position[inside, 2] = height(t[inside] - swing.t_start)
-            yaw[inside] = self.path.heading(y)
-        return position, yaw
+            xy, z, yaws, phis = self._swing_pose(swing, t[inside] - swing.t_start)
+            position[inside, :2] = xy
+            position[inside, 2] = z
+            yaw[inside] = yaws
+            phi[inside] = phis
+        return position, yaw, phi
 
 
 def _check_request(request: WalkRequest, config: Config) -> None:
     robot = config.robot
+    if request.in_place and 2.0 * abs(request.turn_in_place_rad) > MAX_TURN_PER_STEP_RAD + 1e-9:
+        raise InvalidRequestError(
+            f"turning in place by {abs(request.turn_in_place_rad):.2f} rad per step opens the feet by "
+            f"{2 * abs(request.turn_in_place_rad):.2f} rad; the hip yaw allows {MAX_TURN_PER_STEP_RAD} rad"
+        )
     if math.isinf(request.radius_m):
         return
     if request.radius_m <= min_radius_m(config):
@@ -242,23 +310,157 @@ def plan_footsteps(
     origin: tuple[float, float] = (0.0, 0.0),
     heading0: float = 0.0,
     pad_s: float | None = None,
+    stand: dict[str, tuple[FloatArray, float]] | None = None,
+    first_lift_s: float | None = None,
+    first: str | None = None,
 ) -> FootstepPlan:
     """Footholds, swings and the AZR timeline of a walk from a standstill, as ``request`` asks.
 
-    The walk starts with the feet side by side about ``origin`` (world, m), heading ``heading0``
-    (rad). ``pad_s`` extends the timeline past the end of the walk (standing still) so that the
-    MPC's horizon and anticipative tail can look ahead; by default horizon + tail.
+    The walk starts with the feet side by side about ``origin`` (world, m), the body heading
+    ``heading0`` (rad), or from the soles ``stand`` (side -> world centre and yaw) where the robot
+    stands otherwise (after a turn in place, or halted with one foot ahead). The first foot lifts
+    after ``first_lift_s`` (s; by default ``gait.start_duration_s``): one double support when the
+    walk takes over from another still moving (``WalkSession``), which may also choose the foot that
+    swings ``first`` (by default ``leading_side``). ``pad_s`` extends the
+    timeline past the end of the walk (standing still) so that the MPC's horizon and anticipative
+    tail can look ahead; by default horizon + tail. The COM path heads along the travel: the body
+    heading plus the walk angle (``walk_angle_rad``: pi walks backward, +-pi/2 sideways).
     """
     if request.path is not None:
         return _path_footsteps(request, config, origin, heading0, pad_s)
     request = fit_step_length(request, config)
     _check_request(request, config)
-    path = ReferencePath.constant(request.curvature, origin, heading0)
-    first = request.direction  # the turning-side foot swings first: left and right turns mirror
+    phi = request.walk_angle_rad
+    path = ReferencePath.constant(request.curvature, origin, heading0 + phi)
+    first = first or leading_side(request)
     other = "left" if first == "right" else "right"
-    placements = [(first, 0.0), (other, 0.0)]
-    t_first_lift = _snap(config.gait.start_duration_s, config.mpc.control_period_s)
+    if stand is None:
+        half = config.robot.hip_width_m / 2
+        placements = [(side, 0.0, phi, 0.0, -_SIDE_SIGN[side] * half) for side in (first, other)]
+    else:
+        placements = [_placement_of(side, *stand[side], path) for side in (first, other)]
+    lift = config.gait.start_duration_s if first_lift_s is None else first_lift_s
+    t_first_lift = _snap(lift, config.mpc.control_period_s)
     return _assemble(request, config, path, placements, [], t_first_lift, first, pad_s)
+
+
+Placement = tuple[str, float, float, float, float]  # side, progress, phi, fwd_m, left_m (Foothold's)
+
+
+def _placement_of(side: str, centre: FloatArray, yaw: float, path: ReferencePath) -> Placement:
+    """A sole standing at world ``centre`` with ``yaw`` as a placement at the start of ``path``
+    (progress 0): its heading offset and its place in that body frame, inverting ``irf_of``."""
+    x, y = (float(v) for v in path.to_irf(np.asarray(centre, float)[:2], 0.0))
+    phi = float(np.angle(np.exp(1j * (float(path.heading(0.0)) - yaw))))
+    return side, 0.0, phi, x * math.sin(phi) + y * math.cos(phi), -x * math.cos(phi) + y * math.sin(phi)
+
+
+def leading_side(request: WalkRequest) -> str:
+    """The foot that swings first: the one on the side the walk goes to. Sideways, the foot on the
+    side of travel (it steps out, the other closes); in place, the one on the side of the turn (it
+    turns out, the other closes); otherwise the foot on the path's turning side, as in the paper
+    (so a left turn mirrors a right one), which is the body's other foot when walking backward."""
+    if request.in_place:
+        return "left" if request.turn_in_place_rad > 0.0 else "right"
+    if request.sideways:
+        return "left" if math.sin(request.walk_angle_rad) > 0.0 else "right"
+    if math.cos(request.walk_angle_rad) < 0.0:
+        return "left" if request.direction == "right" else "right"
+    return request.direction
+
+
+def same_kind(a: WalkRequest, b: WalkRequest) -> bool:
+    """Whether ``b`` can take over ``a``'s walk from its next step (``replan_footsteps``): the same
+    walk angle (the COM path keeps its heading; only its curvature and the step change), or the
+    same turn in place (its path is a point; only its end and its steps change). Anything else
+    starts from a standstill."""
+    if a.in_place or b.in_place:
+        return a.turn_in_place_rad == b.turn_in_place_rad
+    return abs(a.walk_angle_rad - b.walk_angle_rad) <= 1e-9
+
+
+def _soles_apart_m(config: Config, a: tuple[FloatArray, float], b: tuple[FloatArray, float]) -> float:
+    """A lower bound (m) of the distance between two soles at world centres and yaws ``a``, ``b``.
+
+    Convex soles: their distance is reached at a vertex of one of them, and a vertex's distance to
+    a convex polygon is at least its worst violation of that polygon's edges."""
+    robot = config.robot
+    pa = foot_rectangle(a[0], a[1], robot.foot_length_m, robot.foot_width_m)
+    pb = foot_rectangle(b[0], b[1], robot.foot_length_m, robot.foot_width_m)
+    (A, ca), (B, cb) = halfplanes(pa), halfplanes(pb)
+    return min(float(np.min(np.max(pb @ A.T - ca, axis=1))), float(np.min(np.max(pa @ B.T - cb, axis=1))))
+
+
+def arc_half_width_m(config: Config, kappa: float, step_m: float, phi: float = 0.0) -> float:
+    """Half the distance between the soles (m) on an arc of curvature ``kappa`` (1/m) at steps of
+    ``step_m`` (m): the hip width's (Eq 20), or wider where that would bring them nearer than standing.
+
+    On concentric arcs the soles turn ``kappa D`` from one to the next; with steps shorter than a
+    sole they stand beside each other so turned, and at 1 cm apart (0.15 m between centres, 0.14 m
+    wide soles) their corners meet (the inner sole's toe or heel into the outer one). The stance
+    widens in 5 mm steps until every pair of soles the walk puts side by side on the ground (the
+    swing foot where it lifts and lands, beside the stance foot) keeps ``SOLE_CLEARANCE_M``. The
+    paper's own walks (0.33 m steps, r >= 0.4 m: staggered by more than a sole) keep ``w_hip``."""
+    robot = config.robot
+    gap = SOLE_CLEARANCE_M
+    path = ReferencePath.constant(kappa)
+    half = robot.hip_width_m / 2
+    # The soles the swing foot stands beside near the ground: where it lifts and lands, one step
+    # behind and ahead of the stance foot (the first and last tenth of the swing, below ~1 cm of
+    # the apex's 5, move it some 3 % of the step; in between it passes above).
+    stance_progress = np.array([-1.0, -0.97, 0.97, 1.0]) * step_m
+    for _ in range(100):
+        clear = True
+        for sign in (1.0, -1.0):  # the stance foot on the left, then on the right
+            x, y = irf_of(0.0, phi, 0.0, sign * half)
+            stance = (path.to_world(float(x), float(y)), float(path.heading(0.0)) - phi)
+            for p in stance_progress:
+                x, y = irf_of(float(p), phi, 0.0, -sign * half)
+                other = (path.to_world(float(x), float(y)), float(path.heading(float(p))) - phi)
+                if _soles_apart_m(config, stance, other) < gap - 1e-9:
+                    clear = False
+                    break
+            if not clear:
+                break
+        if clear:
+            return half
+        half += 0.005
+    raise InvalidRequestError(f"no stance keeps the soles apart on an arc of curvature {kappa:g} 1/m")
+
+
+def in_place_half_width_m(config: Config, turn_rad: float) -> float:
+    """Half the distance between the soles (m) while turning in place by ``turn_rad`` per step.
+
+    The foot on the turning side opens by twice that (it turns out ahead of the other, then the
+    other closes to it), by once that at the first step; at the robot's hip width its heel would
+    swing into the other sole (0.15 m between centres, 0.14 m wide soles). The stance widens in 5 mm
+    steps until the two soles keep ``SOLE_CLEARANCE_M`` through the whole opening: the first step's,
+    from the standing stance, and every later one's."""
+    robot = config.robot
+    gap = SOLE_CLEARANCE_M
+    standing = robot.hip_width_m / 2
+    half = standing
+    for _ in range(200):
+        if _opening_clear(config, turn_rad / 2, standing, half, gap) and _opening_clear(
+            config, turn_rad, half, half, gap
+        ):
+            return half
+        half += 0.005
+    raise InvalidRequestError(f"no stance keeps the soles apart turning {turn_rad:.2f} rad per step")
+
+
+def _opening_clear(config: Config, turn_rad: float, stance_half: float, to_half: float, gap: float) -> bool:
+    """The turning-side sole opening by ``2 turn_rad`` about the body centre while moving from
+    ``stance_half`` to ``to_half`` off it keeps ``gap`` (m) to the other sole (at ``stance_half``)."""
+    sign = 1.0 if turn_rad > 0 else -1.0  # the turning side: left (+y) for counter-clockwise
+    stance = (np.array([0.0, -sign * stance_half]), 0.0)
+    for lam in np.linspace(0.0, 1.0, 11):
+        angle = lam * 2.0 * turn_rad
+        radius = stance_half + lam * (to_half - stance_half)
+        centre = np.array([-sign * radius * math.sin(angle), sign * radius * math.cos(angle)])
+        if _soles_apart_m(config, stance, (centre, angle)) < gap - 1e-9:
+            return False
+    return True
 
 
 def _path_footsteps(
@@ -291,7 +493,8 @@ def _path_footsteps(
         raise InvalidRequestError(f"the path's tightest turn: {exc}") from None
     other = "left" if side == "right" else "right"
     t_first_lift = _snap(config.gait.start_duration_s, config.mpc.control_period_s)
-    placements = [(side, 0.0), (other, 0.0)]
+    half = config.robot.hip_width_m / 2
+    placements = [(s, 0.0, 0.0, 0.0, -_SIDE_SIGN[s] * half) for s in (side, other)]
     return _assemble(walk, config, smooth.reference, placements, [], t_first_lift, side, pad_s)
 
 
@@ -312,13 +515,18 @@ def replan_footsteps(
     at rest between them, has that long to shift onto the stance foot before the first lift-off.
     """
     config = plan.config
+    if not same_kind(plan.request, request):
+        raise InvalidRequestError(
+            "a walk changes its speed, step and turn from its next step, not its walk angle or a turn "
+            "in place: it comes to a stop first"
+        )
     request = fit_step_length(request, config)
     _check_request(request, config)
     dt = config.mpc.control_period_s
     kept = [sw for sw in plan.swings if sw.t_start <= t_now + 1e-9]
     upcoming = [sw for sw in plan.swings if sw.t_start > t_now + 1e-9]
     count = 2 + len(kept)
-    placements = [(f.side, f.y_irf) for f in plan.footholds[:count]]
+    placements = [_placement(f) for f in plan.footholds[:count]]
     ds_new = request.step_duration_s * config.gait.double_support_ratio
     if first_lift_s is not None:
         t_next = _snap(t_now + first_lift_s, dt)
@@ -328,8 +536,8 @@ def replan_footsteps(
         t_next = max(_snap((kept[-1].t_end if kept else 0.0) + ds_new, dt), _snap(t_now + dt, dt))
     side = "left" if (kept[-1].side if kept else plan.swings[0].side) == "right" else "right"
     if not kept:
-        side = request.direction
-    y_base = max(y for _, y in placements)
+        side = leading_side(request)
+    y_base = max(p[1] for p in placements)
     starts = [s for s in plan.path.starts if s < y_base - 1e-12]
     kappas = list(plan.path.kappas[: len(starts)])
     if request.curvature != (kappas[-1] if kappas else None):
@@ -355,7 +563,7 @@ def halt_footsteps(plan: FootstepPlan, t_now: float, more_steps: int = 0) -> Foo
     started = sum(1 for sw in plan.swings if sw.t_start <= t_now + 1e-9)
     kept = plan.swings[: min(started + more_steps, len(plan.swings))]
     count = 2 + len(kept)
-    placements = [(f.side, f.y_irf) for f in plan.footholds[:count]]
+    placements = [_placement(f) for f in plan.footholds[:count]]
     request = dataclasses.replace(plan.request, steps=0)  # no step added (not a request to validate)
     ds_t = request.step_duration_s * config.gait.double_support_ratio
     # With no step added the walk's end is its last landing (or now), plus end_duration_s.
@@ -363,6 +571,10 @@ def halt_footsteps(plan: FootstepPlan, t_now: float, more_steps: int = 0) -> Foo
     # No step is added, so the side of a first new swing does not matter.
     side = plan.swings[0].side
     return _assemble(request, config, plan.path, placements, kept, _snap(last_landing + ds_t, dt), side, None)
+
+
+def _placement(f: Foothold) -> Placement:
+    return f.side, f.progress, f.phi, f.fwd_m, f.left_m
 
 
 def _snap(t: float, dt: float) -> float:
@@ -383,20 +595,14 @@ def _assemble(
 ) -> FootstepPlan:
     """Add ``request.steps`` steps (the last one closing the feet) after the kept ones; ``let_run``
     (planned beside a control cycle) is called now and then to let it run first."""
-    robot, mpc = config.robot, config.mpc
+    mpc = config.mpc
     dt = mpc.control_period_s
     ds_t = request.step_duration_s * config.gait.double_support_ratio
     ss_t = request.step_duration_s - ds_t
-    other = "left" if first_side == "right" else "right"
-    y_base = max(y for _, y in placements)
     placements = list(placements)
-    for k in range(1, request.steps + 1):
-        side = first_side if k % 2 == 1 else other
-        placements.append(
-            (side, y_base + (min(k, request.steps - 1) if request.steps > 1 else 0) * request.step_length_m)
-        )
+    placements += _new_placements(request, config, placements, first_side)
     last_index: dict[str, int] = {}
-    for i, (side, _) in enumerate(placements[: len(placements) - request.steps]):
+    for i, (side, *_) in enumerate(placements[: len(placements) - request.steps]):
         last_index[side] = i
     swings = list(kept)
     starts = [0.0, 0.0] + [sw.t_end for sw in kept]
@@ -417,11 +623,14 @@ def _assemble(
     duration = _snap(t - ds_t + config.gait.end_duration_s, dt)
     ends = [min(e, duration) for e in ends]
     footholds = []
-    for (side, y), t_start, t_end in zip(placements, starts, ends, strict=True):
-        x_irf = _SIDE_SIGN[side] * robot.hip_width_m / 2
-        xy = path.to_world(x_irf, y)
+    for (side, progress, phi, fwd, left), t_start, t_end in zip(placements, starts, ends, strict=True):
+        x_irf, y_irf = (float(v) for v in irf_of(progress, phi, fwd, left))
+        xy = path.to_world(x_irf, y_irf)
+        yaw = float(path.heading(progress)) - phi
         footholds.append(
-            Foothold(side, x_irf, y, float(xy[0]), float(xy[1]), float(path.heading(y)), t_start, t_end)
+            Foothold(
+                side, x_irf, y_irf, float(xy[0]), float(xy[1]), yaw, t_start, t_end, progress, phi, fwd, left
+            )
         )
     pad = pad_s if pad_s is not None else mpc.horizon_s + mpc.tail_duration_s + mpc.horizon_sample_s
     n = round((duration + pad) / dt) + 1
@@ -444,6 +653,74 @@ def _assemble(
     return plan
 
 
+def _new_placements(
+    request: WalkRequest, config: Config, placements: list[Placement], first: str
+) -> list[Placement]:
+    """The ``request.steps`` placements after ``placements``, the last one closing the feet.
+
+    Forward, backward and on arcs the feet pass each other: foot ``k`` lands at arc length ``k D``
+    beyond the last (Eq 19 in the IRF). Sideways the foot on the side of travel steps out a step
+    ahead of the body's lateral progress and the other closes to the hip width beside it, so the
+    soles never come nearer than standing; forward and sideways mix (the along-path part passes,
+    the sideways part steps out). In place the path is a point: the foot on the turning side turns
+    out ``2 psi`` ahead of the other (``psi`` at the first step) and the other closes to it, at the
+    widened stance of ``in_place_half_width_m``."""
+    steps = request.steps
+    other = "left" if first == "right" else "right"
+    y_base = max(p[1] for p in placements)
+    phi = request.walk_angle_rad
+    half = config.robot.hip_width_m / 2
+    if request.in_place:
+        half = in_place_half_width_m(config, request.turn_in_place_rad)
+    elif request.curvature != 0.0:
+        half = arc_half_width_m(config, request.curvature, request.step_length_m, phi)
+    lateral_side = "left" if math.sin(phi) > 0.0 else "right"
+    if request.in_place:
+        turns = _in_place_turns(request, placements, first)
+    new = []
+    for k in range(1, steps + 1):
+        side = first if k % 2 == 1 else other
+        n = min(k, steps - 1) if steps > 1 else 0
+        left = -_SIDE_SIGN[side] * half
+        if request.in_place:
+            new.append((side, y_base, turns[k - 1], 0.0, left))
+            continue
+        if request.sideways and side == lateral_side and steps > 1:
+            left += (min(k + 1, steps - 1) - n) * request.step_length_m * math.sin(phi)
+        new.append((side, y_base + n * request.step_length_m, phi, 0.0, left))
+    return new
+
+
+def _in_place_turns(request: WalkRequest, placements: list[Placement], first: str) -> list[float]:
+    """The heading offsets ``phi`` (rad) of a turn in place's new steps after ``placements``.
+
+    The foot on the turning side opens two turns beyond the other (one at a walk's first step,
+    from the feet side by side), the other closes to it, and the last step closes the feet. A turn
+    given its end (``in_place_end_rad``) takes its last two steps there: the first opens toward it
+    by at most two turns (the stance is widened for no more), the last closes."""
+    psi = request.turn_in_place_rad
+    turning = "left" if psi > 0.0 else "right"
+    phis = {side: phi for side, _, phi, _, _ in placements}
+    fresh = len(placements) == 2
+    end = request.in_place_end_rad
+    out = []
+    side = first
+    for k in range(1, request.steps + 1):
+        other = "left" if side == "right" else "right"
+        if k == request.steps:
+            phi = phis[other]  # the feet close
+        elif end is not None and k == request.steps - 1:
+            phi = phis[other] + min(max(-end - phis[other], -2 * abs(psi)), 2 * abs(psi))
+        elif side == turning:
+            phi = phis[other] - (psi if fresh and k == 1 else 2 * psi)
+        else:
+            phi = phis[other]
+        phis[side] = phi
+        out.append(phi)
+        side = other
+    return out
+
+
 def _fill_timeline(plan: FootstepPlan, let_run: Callable[[], object] | None = None) -> None:
     """Per control cycle: support, the AZR box in the IRF (fitted to the world polygon), references."""
     config, path = plan.config, plan.path
@@ -454,20 +731,44 @@ def _fill_timeline(plan: FootstepPlan, let_run: Callable[[], object] | None = No
     forward_extra = config.mpc.zmp_margin_forward_m - margin
     rect = {}
 
+    def turned(i: int) -> float:
+        """The sole's yaw from the IRF's axes at its centre (rad): 0 on the paper's walks, +-pi/2
+        sideways, anything in place."""
+        f = plan.footholds[i]
+        return f.yaw - float(path.heading(f.y_irf))
+
+    def across(i: int) -> bool:
+        """The sole's length lies nearer the IRF's x than its y (sideways, in place)."""
+        return abs(math.sin(turned(i))) > abs(math.cos(turned(i)))
+
+    def half_of(i: int) -> FloatArray:
+        """Half sizes of the nominal box: the sole's less the margin, along the IRF's axes; for a
+        sole turned from them, the largest box inside it (then fitted like any other)."""
+        angle = turned(i)
+        c, s = abs(math.cos(angle)), abs(math.sin(angle))
+        if min(c, s) < 1e-9:
+            return half[::-1] if s > c else half
+        return _inscribed_half(robot.foot_length_m / 2, robot.foot_width_m / 2, c, s) - margin
+
     def foot_box(i: int) -> tuple[FloatArray, FloatArray]:
         f = plan.footholds[i]
         corners = foot_rectangle((f.x, f.y), f.yaw, robot.foot_length_m, robot.foot_width_m)
         rect[i] = corners
         c = np.array([f.x_irf, f.y_irf])
-        lo, hi = fit_irf_box(path, c - half, c + half, halfplanes(corners), margin)
-        extra = np.array([0.0, forward_extra])  # toe and heel keep a larger margin than the sides
+        lo, hi = fit_irf_box(path, c - half_of(i), c + half_of(i), halfplanes(corners), margin)
+        # Toe and heel keep a larger margin than the sides (on a sole along the axes: a turned
+        # one's box touches only its sides).
+        angle = turned(i)
+        if min(abs(math.cos(angle)), abs(math.sin(angle))) >= 1e-9:
+            return lo, hi
+        extra = np.array([forward_extra, 0.0]) if across(i) else np.array([0.0, forward_extra])
         return lo + extra, hi - extra
 
     def pair_box(i: int, j: int) -> tuple[FloatArray, FloatArray]:
         """Box spanning two side-by-side footholds (start and end of the walk), fitted to their hull."""
         a, b = plan.footholds[i], plan.footholds[j]
-        lo = np.minimum([a.x_irf, a.y_irf], [b.x_irf, b.y_irf]) - half
-        hi = np.maximum([a.x_irf, a.y_irf], [b.x_irf, b.y_irf]) + half
+        lo = np.minimum(np.array([a.x_irf, a.y_irf]) - half_of(i), np.array([b.x_irf, b.y_irf]) - half_of(j))
+        hi = np.maximum(np.array([a.x_irf, a.y_irf]) + half_of(i), np.array([b.x_irf, b.y_irf]) + half_of(j))
         foot_box(i), foot_box(j)
         return fit_irf_box(
             path, lo, hi, halfplanes(convex_polygon(np.concatenate([rect[i], rect[j]]))), margin
@@ -480,13 +781,15 @@ def _fill_timeline(plan: FootstepPlan, let_run: Callable[[], object] | None = No
         centre = 0.5 * np.array([a.x_irf + b.x_irf, a.y_irf + b.y_irf])
         foot_box(i), foot_box(j)
         hull = halfplanes(convex_polygon(np.concatenate([rect[i], rect[j]])))
-        return fit_irf_box(path, centre - half, centre + half, hull, margin)
+        return fit_irf_box(path, centre - half_of(i), centre + half_of(i), hull, margin)
 
     boxes = {i: foot_box(i) for i in range(len(plan.footholds))}
     # Key frames (time, box, support): the box moves linearly between them (Minkowski interpolation,
     # which stays inside the hull of the two feet), then each interpolated box is checked again.
     ds_t = plan.request.step_duration_s * config.gait.double_support_ratio
-    start_box = pair_box(0, 1)
+    # The standstill's box: over both soles side by side, or about their middle when the robot stands
+    # with one ahead of the other (a walk after a halt that starts afresh).
+    start_box = pair_box(0, 1) if plan.footholds[0].beside(plan.footholds[1]) else middle_box(0, 1)
     if not plan.swings:  # halted before the first lift-off: the standstill's double support
         _fill_boxes(plan, [(0.0, start_box, (0, 1))], margin)
         return
@@ -522,7 +825,7 @@ def _fill_timeline(plan: FootstepPlan, let_run: Callable[[], object] | None = No
         i for i in range(len(plan.footholds)) if plan.footholds[i].side != plan.footholds[last].side
     )
     t_landed = plan.swings[-1].t_end + ds_t
-    if abs(plan.footholds[last].y_irf - plan.footholds[partner].y_irf) > 1e-9:
+    if not plan.footholds[last].beside(plan.footholds[partner]):
         keys += halt_keys(last, t_landed)
     else:
         keys.append((t_landed, pair_box(last, partner), (last, partner)))
@@ -536,10 +839,22 @@ def _fill_timeline(plan: FootstepPlan, let_run: Callable[[], object] | None = No
         # Until the next command's first lift-off, or the end of this one's double support when
         # the walk stood still in between (halted, then resumed).
         t1 = min(later[0].t_start, members[-1].t_end + ds_t) if later else members[-1].t_end
-        y0 = max(plan.footholds[i].y_irf for i in range(members[0].to_index))
-        y1 = plan.footholds[members[-1].to_index].y_irf
+        y0 = max(plan.footholds[i].progress for i in range(members[0].to_index))
+        y1 = plan.footholds[members[-1].to_index].progress
         span = (t_grid >= t0 - 1e-9) & (t_grid <= t1 + 1e-9)
         plan.vel_ref[span, 1] = (y1 - y0) / (t1 - t0)
+
+
+def _inscribed_half(length_half: float, width_half: float, c: float, s: float) -> FloatArray:
+    """Half sizes ``(hx, hy)`` (IRF x, y) of the largest box of the sole's own proportions centred
+    in a sole of half length and width ``(length_half, width_half)`` turned by an angle of
+    ``|cos| = c`` and ``|sin| = s`` from the IRF's y. Its corners satisfy ``hx s + hy c <=
+    length_half`` and ``hx c + hy s <= width_half``; keeping the proportions keeps the lateral room
+    the lateral MPC needs (the largest-area box is a sliver along the sole)."""
+    along = length_half / (width_half * s + length_half * c)
+    across = width_half / (width_half * c + length_half * s)
+    scale = min(along, across)
+    return np.array([scale * width_half, scale * length_half])
 
 
 def _contacts_per_sample(plan: FootstepPlan, t_grid: FloatArray) -> list[list[Foothold]]:

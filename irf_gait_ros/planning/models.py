@@ -149,6 +149,14 @@ class PlanModel(ABC):
         """Copies of the (IRF, world) states with the COM position and velocity (world) replaced."""
 
     @abstractmethod
+    def zmp_world(self) -> FloatArray:
+        """The current ZMP of the state, world (x, y), m."""
+
+    @abstractmethod
+    def set_zmp_world(self, zmp_world: FloatArray) -> None:
+        """Put the state's ZMP at ``zmp_world`` (world, m)."""
+
+    @abstractmethod
     def predicted_com_world(self, solutions: list[MpcSolution]) -> FloatArray:
         """The COM the solution predicts at the horizon samples, world (N, 2), m."""
 
@@ -279,6 +287,12 @@ class _IrfAxesModel(PlanModel):
         xy = self.path.to_irf(com_world, state_irf[1, 0])
         state_irf[:, 0], state_irf[:, 1] = xy, self.path.velocity_to_irf(xy[0], xy[1], com_vel_world)
         return state_irf, self.state_world.copy()
+
+    def zmp_world(self) -> FloatArray:
+        return self.path.to_world(float(self.state_irf[0, 2]), float(self.state_irf[1, 2]))
+
+    def set_zmp_world(self, zmp_world: FloatArray) -> None:
+        self.state_irf[:, 2] = self.path.to_irf(np.asarray(zmp_world, float), self.state_irf[1, 0])
 
     def predicted_com_world(self, solutions: list[MpcSolution]) -> FloatArray:
         lateral, forward = solutions
@@ -567,6 +581,12 @@ class WorldModel(PlanModel):
         state_world = self.state_world.copy()
         state_world[:, 0], state_world[:, 1] = com_world, com_vel_world
         return self.state_irf.copy(), state_world
+
+    def zmp_world(self) -> FloatArray:
+        return self.state_world[:, 2].copy()
+
+    def set_zmp_world(self, zmp_world: FloatArray) -> None:
+        self.state_world[:, 2] = zmp_world
 
     def predicted_com_world(self, solutions: list[MpcSolution]) -> FloatArray:
         return solutions[0].com

@@ -68,7 +68,10 @@ def leg_momentum_shift(footsteps: FootstepPlan, config: Config) -> MomentumShift
     # staircase) smoothed over the LIP's own time constant 1/omega, as the COM rounds it. It is tied
     # to the footholds, so a plan changed mid-walk gets the same as a plan made whole.
     arc = gaussian_filter1d(footsteps.zmp_ref[:, 1], 1.0 / (robot.omega * dt), mode="nearest")
-    heading = path.heading(arc)
+    path_heading = path.heading(arc)
+    # The legs hang about the body, which faces the path heading less the walk angle (0 on the
+    # paper's walks; sideways, backward and in place it is not the path's).
+    heading = path_heading - footsteps.body_offsets()
     com = np.zeros((n, 3))
     com[:, :2] = path.to_world(np.zeros(n), arc)
     com[:, 2] = robot.com_height_m
@@ -94,7 +97,9 @@ def leg_momentum_shift(footsteps: FootstepPlan, config: Config) -> MomentumShift
     momentum = np.einsum("l,lnk->nk", m, np.cross(rho, rho_dot))
     rate = np.gradient(momentum, dt, axis=0)
     shift_world = np.stack([rate[:, 1], -rate[:, 0]], axis=1) / (robot.mass_kg * robot.gravity_mps2)
-    forward = np.stack([np.cos(heading), np.sin(heading)], axis=1)
-    lateral = np.sum(shift_world * right[:, :2], axis=1)
+    # In the IRF: across and along the path.
+    forward = np.stack([np.cos(path_heading), np.sin(path_heading)], axis=1)
+    path_right = np.stack([np.sin(path_heading), -np.cos(path_heading)], axis=1)
+    lateral = np.sum(shift_world * path_right, axis=1)
     along = np.sum(shift_world * forward, axis=1)
     return MomentumShift(shift_world, np.stack([lateral, along], axis=1))

@@ -133,12 +133,20 @@ def tail_weights(omega: float, horizon_s: float, dt: float, count: int) -> Float
     return w
 
 
+PRIMAL_INFEASIBILITY_EPS = 1e-9
+
+
 def _make_qp(n: int, n_eq: int, n_in: int, eps_abs: float, max_iter: int) -> proxqp.dense.QP:
     qp = proxqp.dense.QP(n, n_eq, n_in)
     qp.settings.eps_abs = eps_abs
     qp.settings.eps_rel = 0.0
     qp.settings.max_iter = max_iter
     qp.settings.verbose = False
+    # proxsuite's default (1e-4) takes a feasible QP of these units for an infeasible one when its
+    # ZMP boxes leave millimetres: the narrow, turned soles of a turn in place gave 34 such false
+    # PRIMAL_INFEASIBLE in one walk, every one feasible by an LP (scipy) and solved with this. A
+    # truly infeasible QP still ends unsolved (at max_iter) and is reported as such.
+    qp.settings.eps_primal_inf = PRIMAL_INFEASIBILITY_EPS
     return qp
 
 

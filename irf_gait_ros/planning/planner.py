@@ -130,6 +130,14 @@ class TurningWalkPlanner:
             self.impl.state_irf, self.impl.state_world = self.impl.with_com(*_finite_com(com, vel))
         self.k = previous.k
 
+    def continue_across(self, previous: TurningWalkPlanner) -> None:
+        """Take over, at the start of this walk's own timeline, the COM and ZMP of a walk on another
+        path (a walk of another kind that starts as the previous one closes its feet): its state
+        goes through the world into this walk's frame."""
+        com, vel = previous.com_world()
+        self.impl.state_irf, self.impl.state_world = self.impl.with_com(*_finite_com(com, vel))
+        self.impl.set_zmp_world(previous.impl.zmp_world())
+
     def measure_com(self, com_world: FloatArray, com_vel_world: FloatArray, gain: float) -> None:
         """Start the next cycle's MPC from the measured COM state (world, m and m/s), blended as
         ``model + gain (measured - model)``; the planner's own state is not overwritten.

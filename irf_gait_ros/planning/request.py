@@ -33,6 +33,15 @@ class WalkRequest:
     # A path to walk (world waypoints, m; planning/paths.py) instead of one radius: the radius is
     # then the path's tightest, the direction its first turn's, for the checks and the reports.
     path: tuple[tuple[float, float], ...] | None = None
+    # Omnidirectional walks (``from_twist``): the direction of travel in the body frame (rad, + to
+    # the left: 0 forward, pi/2 sideways to the left, pi backward), so that the body heading is the
+    # path heading minus it; and, for a turn in place (``step_length_m`` unused: the path is a
+    # point), the body yaw per step (rad, + counter-clockwise).
+    walk_angle_rad: float = 0.0
+    turn_in_place_rad: float = 0.0
+    # A turn in place that ends: the body's final yaw from the path heading (rad, + counter-clockwise),
+    # which its last two steps reach (the velocity command integrated up to its stop), or None.
+    in_place_end_rad: float | None = None
 
     @classmethod
     def from_defaults(cls, gait: GaitConfig, **changes: Any) -> WalkRequest:
@@ -51,7 +60,18 @@ class WalkRequest:
 
     def replace(self, **changes: Any) -> WalkRequest:
         new = WalkRequest.from_defaults(self, **changes)  # type: ignore[arg-type]
-        return dataclasses.replace(new, path=self.path)
+        kept = ("path", "walk_angle_rad", "turn_in_place_rad", "in_place_end_rad")
+        return dataclasses.replace(new, **{name: getattr(self, name) for name in kept})
+
+    @property
+    def in_place(self) -> bool:
+        """A turn in place: the COM path is a point (the r -> 0 limit of a turn)."""
+        return self.turn_in_place_rad != 0.0
+
+    @property
+    def sideways(self) -> bool:
+        """The travel has a sideways part (the walk angle is not 0 or pi)."""
+        return abs(math.sin(self.walk_angle_rad)) > 1e-9
 
     def along(self, waypoints: Any) -> WalkRequest:
         """This walk along the path through ``waypoints`` ((n, 2) world, m)."""
@@ -66,8 +86,13 @@ class WalkRequest:
 
     @property
     def speed_mps(self) -> float:
-        """Average COM speed along the path, m/s."""
-        return self.step_length_m / self.step_duration_s
+        """Average COM speed along the path, m/s (0 in place)."""
+        return 0.0 if self.in_place else self.step_length_m / self.step_duration_s
+
+    @property
+    def advance_m(self) -> float:
+        """COM path length per step, m (0 in place)."""
+        return 0.0 if self.in_place else self.step_length_m
 
     def as_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -14,6 +14,7 @@ ahead open loop, so a speed the support polygon cannot carry is refused up front
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -27,8 +28,10 @@ from irf_gait_ros.planning.footsteps import (
     MAX_TURN_PER_STEP_RAD,
     FootstepPlan,
     halt_footsteps,
+    leading_side,
     plan_footsteps,
     replan_footsteps,
+    same_kind,
 )
 from irf_gait_ros.planning.planner import CycleOutput, TurningWalkPlanner
 from irf_gait_ros.planning.request import WalkRequest
@@ -57,6 +60,7 @@ class PlannedWalk:
     changes: TurningWalkPlanner | None  # the walk in progress it changes (None: a new walk)
     resume: TurningWalkPlanner | None  # the halted walk it resumes
     changes_at_s: float  # its first new lift-off: it must be adopted before (a change)
+    then: WalkRequest | None = None  # a walk of another kind, started where this one stops
 
 
 @dataclass
@@ -129,6 +133,14 @@ class WalkSession:
         # walk's message, to go back to (``cycle``).
         self._before_change: tuple[TurningWalkPlanner, str] | None = None
         self.refused_change = ""  # why the last change was given up at its first cycle ("": none)
+        # Standing on soles that are not the standing pose's (a turn in place ends wider): the next
+        # walk starts from them. None: side by side at the hip width about the origin.
+        self._stand_feet: SoleTargets | None = None
+        # A walk of another kind asked for during a walk (another walk angle, a turn in place): the
+        # walk in progress closes its feet and stops, and this one starts from there.
+        self.queued: WalkRequest | None = None
+        self._steps_earlier = 0  # steps of the walks this one continues without a stop (a chain)
+        self._handing_over = False  # the queued walk may still take over without a stop
 
     @property
     def walking(self) -> bool:
@@ -138,7 +150,7 @@ class WalkSession:
     def feet_apart(self) -> bool:
         """Standing after a halt with one foot ahead of the other (no re-anchoring then: the next
         walk continues from the footholds)."""
-        return self._resume is not None and not self.walking
+        return (self._resume is not None or self._stand_feet is not None) and not self.walking
 
     # ----- requests ---------------------------------------------------------------------------
     def anchor(self, origin: FloatArray, heading: float) -> None:
@@ -154,8 +166,10 @@ class WalkSession:
         self._stand_soles = self._side_by_side(self._origin, self._heading)
 
     def request(self, request: WalkRequest) -> str:
-        """Accept (start or change a walk) or raise RequestError; returns the status message."""
-        return self.adopt(self.plan(request))
+        """Accept (start or change a walk) or raise RequestError; returns the status message. A
+        change starts at a lift-off after the next cycle (one that lifts now is under way)."""
+        lead = self.planner.dt if self.walking else 0.0
+        return self.adopt(self.plan(request, lead_s=lead))
 
     def plan(
         self,
@@ -180,7 +194,12 @@ class WalkSession:
         walking = live is not None and self.state == WALKING and not live.done
         if request.path is not None and (walking or self._resume is not None):
             raise RequestError("a path is walked from a standstill with the feet side by side: stop first")
+        if walking and not same_kind(live.footsteps.request, request):
+            return self._plan_after_stop(live, request)
         resume = None if walking else self._resume
+        stand = self._stand_feet
+        if resume is not None and not same_kind(resume.footsteps.request, request):
+            resume, stand = None, self._stand_soles  # afresh, from the feet where they are
         base = (base or live.snapshot()) if walking else None
         try:
             if base is not None:
@@ -189,7 +208,8 @@ class WalkSession:
                 start = self.config.gait.start_duration_s
                 footsteps = replan_footsteps(resume.footsteps, resume.t, request, first_lift_s=start)
             else:
-                footsteps = plan_footsteps(request, self.config, tuple(self._origin), self._heading)
+                origin = tuple(self._origin)
+                footsteps = plan_footsteps(request, self.config, origin, self._heading, stand=stand)
             planner = self._checked_planner(request, footsteps, base if base is not None else resume, let_run)
         except RequestError:
             raise
@@ -202,6 +222,27 @@ class WalkSession:
             after = base.t + lead_s + 1e-9
             changes_at = next((sw.t_start for sw in footsteps.swings if sw.t_start > after), math.inf)
         return PlannedWalk(request, footsteps, planner, live if walking else None, resume, changes_at)
+
+    def _plan_after_stop(self, live: TurningWalkPlanner, request: WalkRequest) -> PlannedWalk:
+        """A walk of another kind than the one in progress: that walk closes its feet with its next
+        step and stops (a walk angle or a turn in place changes at a standstill: the COM path
+        changes its heading there), then ``request`` starts from those feet (``queued``)."""
+        closing = live.footsteps.request
+        planned = self._closing(lambda steps: self.plan(dataclasses.replace(closing, steps=steps)))
+        return dataclasses.replace(planned, then=request)
+
+    @staticmethod
+    def _closing(plan: Callable[[int], object]) -> object:
+        """``plan(steps)`` for the fewest steps, one or more, that bring the feet together: one when
+        the robot can stop there, another when the COM moves too fast for that foot (a sideways
+        walk whose next foot was to step out, say)."""
+        for steps in range(1, HALT_MAX_MORE_STEPS + 2):
+            try:
+                return plan(steps)
+            except RequestError:
+                if steps == HALT_MAX_MORE_STEPS + 1:
+                    raise
+        raise AssertionError("unreachable")
 
     def adopt(self, planned: PlannedWalk) -> str:
         """Take a walk from ``plan``: it continues from the walk in progress as it is now (or
@@ -221,13 +262,28 @@ class WalkSession:
             raise StalePlanError("the walk changed while this walk was planned")
         request, footsteps = planned.request, planned.footsteps
         resume = planned.resume
+        self.queued = planned.then
+        self._handing_over = planned.then is not None
+        self._stand_feet = None
         self.planner = planned.planner
         self.state = WALKING
         self._halted = False
         self._resume = None
         if not walking:
             self._steps_before = len(resume.footsteps.swings) if resume is not None else 0
-        g = footsteps.request  # as walked: the steps may have been shortened for the turn
+        self.message = (
+            f"{'changed' if walking else 'walking'}: {self._walk_message(footsteps.request, request)}"
+        )
+        if not walking:
+            self._steps_earlier = 0
+        if planned.then is not None:
+            self.message = f"stopping to change the kind of walk: {self.message}"
+        return self.message
+
+    @staticmethod
+    def _walk_message(g: WalkRequest, request: WalkRequest) -> str:
+        """The walk ``g`` (as walked: the steps may have been shortened for the turn) that
+        ``request`` asked for, in words."""
         radius = "straight" if math.isinf(g.radius_m) else f"r={g.radius_m:g} m {g.direction}"
         if g.path is not None:
             radius = f"along a path of {len(g.path)} waypoints (tightest r={g.radius_m:g} m)"
@@ -237,11 +293,14 @@ class WalkSession:
             if g.step_length_m < request.step_length_m
             else ""
         )
-        self.message = (
-            f"{'changed' if walking else 'walking'}: {g.steps} steps of {g.step_length_m:g} m{shortened} in "
-            f"{g.step_duration_s:g} s, {radius}, model {g.model}"
+        if g.in_place:
+            radius = f"turning in place by {g.turn_in_place_rad:g} rad per step"
+        elif g.walk_angle_rad != 0.0:
+            radius += f", walk angle {g.walk_angle_rad:.3g} rad"
+        return (
+            f"{g.steps} steps of {g.advance_m:g} m{shortened} in {g.step_duration_s:g} s, {radius}, "
+            f"model {g.model}"
         )
-        return self.message
 
     def _checked_planner(
         self,
@@ -274,6 +333,35 @@ class WalkSession:
             if out.fallback:
                 raise RequestError(f"the support polygon cannot carry this walk: {out.fallback}")
         return fresh()
+
+    def close_feet(
+        self, reason: str, then: WalkRequest | None = None, turned_rad: float | None = None
+    ) -> bool:
+        """End the walk with the feet together (a still velocity command; ``then``: a walk of
+        another kind starts from there). One more step closes them; a turn in place given
+        ``turned_rad`` (the body yaw its command asked for since the walk started, rad) takes two,
+        to end at that yaw. A walk already closing (its last step lifted or next) just finishes;
+        False when there is no walk."""
+        self.queued = None
+        if not self.walking or self.planner.done:
+            return False
+        live = self.planner
+        upcoming = [sw for sw in live.footsteps.swings if sw.t_start > live.t + 1e-9]
+        walk = live.footsteps.request
+        turn_end = turned_rad if walk.in_place else None
+        least = 2 if turn_end is not None else 1
+        if len(upcoming) > least:
+
+            def close(steps: int) -> str:
+                return self.request(
+                    dataclasses.replace(walk, steps=steps + least - 1, in_place_end_rad=turn_end)
+                )
+
+            self._closing(close)
+            self.message = f"closing the feet ({reason}): {self.message}"
+        self.queued = then
+        self._handing_over = then is not None
+        return True
 
     def halt(self, reason: str) -> bool:
         """End the walk at the first double support the robot can stop in: the swing in progress
@@ -332,11 +420,96 @@ class WalkSession:
             out = planner.cycle(periods)
         fs = planner.footsteps
         soles = {side: fs.foot_at(side, planner.k) for side in ("left", "right")}
-        self.steps_done = fs.swings_ended(out.t) - self._steps_before
+        self.steps_done = self._steps_earlier + fs.swings_ended(out.t) - self._steps_before
         message = out.fallback and f"MPC fallback to the previous solution: {out.fallback}"
+        landed = out.t >= fs.swings[-1].t_end - 1e-9 if fs.swings else False
+        if self.queued is not None and self._handing_over and not planner.done and landed:
+            message = self._hand_over(planner) or message
         if planner.done:
             self._finish(fs)
-        return SessionCycle(True, out, soles, np.array([out.com[0], out.com[1], height]), out.alpha, message)
+            if self.queued is not None:
+                message = self._start_queued() or message
+        # The torso faces the body's heading: the COM path's minus the walk angle (0 on the
+        # paper's walks, where it is the path heading).
+        yaw = out.alpha - fs.body_offset_at(planner.k)
+        return SessionCycle(True, out, soles, np.array([out.com[0], out.com[1], height]), yaw, message)
+
+    def _hand_over(self, live: TurningWalkPlanner) -> str:
+        """The walk closing its feet for a walk of another kind has landed its last step: that walk
+        starts now from those feet, one double support before its first lift-off, with the COM and
+        ZMP where they are (``continue_across``): no stop in between. When the new walk cannot be
+        carried from this state (its first step, planned ahead, has no MPC solution), the walk in
+        progress comes to rest and the new one starts from the standstill (``_start_queued``)."""
+        fs = live.footsteps
+        last = fs.footholds[-1]
+        partner = next(f for f in reversed(fs.footholds) if f.side != last.side)
+        stand = {f.side: (np.array([f.x, f.y, 0.0]), f.yaw) for f in (last, partner)}
+        origin = 0.5 * (np.array([last.x, last.y]) + np.array([partner.x, partner.y]))
+        heading = last.yaw + 0.5 * float(np.angle(np.exp(1j * (partner.yaw - last.yaw))))
+        request = self.queued
+        self._handing_over = False  # tried once per walk: after that it comes to rest first
+        ds_t = request.step_duration_s * self.config.gait.double_support_ratio
+        natural = leading_side(request)
+        # Forward, backward and on arcs either foot may go first: the one the COM's motion allows.
+        # Sideways and in place the leading foot must (the other would step into it).
+        fixed = request.sideways or request.in_place
+        sides = [natural] if fixed else [natural, "left" if natural == "right" else "right"]
+        for first in sides:
+            planner = self._carried(live, request, origin, heading, stand, ds_t, first)
+            if planner is not None:
+                break
+        else:
+            return ""  # not from here: the walk comes to rest, and the next one starts from there
+        footsteps = planner.footsteps
+        self.queued = None
+        self._steps_earlier = self.steps_done
+        self._steps_before = 0
+        self.planner = planner
+        self.message = f"changed without stopping: {self._walk_message(footsteps.request, request)}"
+        return ""
+
+    def _carried(
+        self,
+        live: TurningWalkPlanner,
+        request: WalkRequest,
+        origin: FloatArray,
+        heading: float,
+        stand: SoleTargets,
+        ds_t: float,
+        first: str,
+    ) -> TurningWalkPlanner | None:
+        """The walk ``request`` from ``stand`` with ``first`` swinging first, taking over ``live``'s
+        COM and ZMP, when its first step (planned ahead) has an MPC solution; else None."""
+        try:
+            footsteps = plan_footsteps(
+                request, self.config, tuple(origin), heading, stand=stand, first_lift_s=ds_t, first=first
+            )
+
+            def fresh() -> TurningWalkPlanner:
+                planner = TurningWalkPlanner(self.config, footsteps.request, footsteps)
+                planner.continue_across(live)
+                return planner
+
+            probe = fresh()
+            while not probe.done and probe.t < ds_t + request.step_duration_s:
+                if probe.cycle().fallback:
+                    return None
+            return fresh()
+        except IrfGaitError:
+            return None
+
+    def _start_queued(self) -> str:
+        """Start the walk queued behind the one just ended; the reason when it is refused."""
+        queued, self.queued = self.queued, None
+        earlier = self.steps_done
+        try:
+            self.request(queued)
+            self._steps_earlier = earlier
+        except RequestError as exc:
+            self.state = REJECTED
+            self.message = f"the next walk was refused: {exc}"
+            return self.message
+        return ""
 
     def _finish(self, fs: FootstepPlan) -> None:
         """The walk is over: stand on its last two footholds (side by side after a closing step,
@@ -344,14 +517,19 @@ class WalkSession:
         last = fs.footholds[-1]
         partner = next(f for f in reversed(fs.footholds) if f.side != last.side)
         self._origin = 0.5 * (np.array([last.x, last.y]) + np.array([partner.x, partner.y]))
-        apart = abs(last.y_irf - partner.y_irf) > 1e-9
+        apart = not last.beside(partner)
+        actual = {f.side: (np.array([f.x, f.y, 0.0]), f.yaw) for f in (last, partner)}
         if apart:
             self._heading = last.yaw + 0.5 * float(np.angle(np.exp(1j * (partner.yaw - last.yaw))))
-            self._stand_soles = {f.side: (np.array([f.x, f.y, 0.0]), f.yaw) for f in (last, partner)}
+            self._stand_soles = actual
             self._resume = self.planner
         else:
             self._heading = last.yaw
-            self._stand_soles = self._side_by_side(self._origin, self._heading)
+            # Side by side at the hip width (any walk's closing step but a turn in place's).
+            width = abs(last.left_m - partner.left_m)
+            nominal = last.fwd_m == partner.fwd_m == 0.0 and abs(width - self.config.robot.hip_width_m) < 1e-9
+            self._stand_soles = self._side_by_side(self._origin, self._heading) if nominal else actual
+            self._stand_feet = None if nominal else actual
         self.state = DONE
         halted = "stopped" if self._halted else "done"
         self.message = f"{halted}: {self.steps_done} steps" + (" (feet apart)" if apart else "")

@@ -67,7 +67,10 @@ from visualization_msgs.msg import MarkerArray
 from irf_gait_ros.config import default_config_dir
 from irf_gait_ros.control.gait_controller import ControlCycle, GaitController, Measurement, PreparedCycle
 from irf_gait_ros.errors import IrfGaitError, RequestError, StalePlanError
+from irf_gait_ros.planning.request import WalkRequest
 from irf_gait_ros.planning.session import FAULT, STATE_NAMES, WALKING, command_request
+from irf_gait_ros.planning.twist import Twist as Twist_
+from irf_gait_ros.planning.twist import saturate, twist_request
 from irf_gait_ros.ros.common import (
     LATCHED,
     NEWEST,
@@ -100,6 +103,7 @@ from irf_gait_ros.ros.walk_action import WalkGoals
 SECTIONS = ("robot", "gait", "mpc", "control", "sim")  # sim: the body the controller's model is built of
 PATH_MAX_STEPS = 10000  # a follow_path walk: as many steps as the path is long
 CMD_VEL_STEPS = 4  # steps planned ahead per cmd_vel; the walk stops with a closing step when they stop
+CMD_VEL_RETRIES = 3  # steps a cmd_vel change may be refused in a row before it is REJECTED
 STANDING_RESEND_S = 0.2  # until the robot answers, its standing command is sent this often (steady)
 LATE_PERIOD_S = 0.0005  # a state period this far off the control period is late (diagnostics)
 # Control periods the plan advances over at most on one state: the planner's default com_timeout_s
@@ -136,7 +140,12 @@ class PlannerNode(Node):
         )
         self.status_period_s = _param(self, "status_period_s", 0.5, "periodic status [s]", 0.05, 60.0)
         self.cmd_vel_timeout_s = _param(
-            self, "cmd_vel_timeout_s", 0.5, "cmd_vel is stale after [s]", 0.05, 10.0
+            self,
+            "cmd_vel_timeout_s",
+            self.config.gait.cmd_vel_timeout_s,
+            "no cmd_vel this long closes the feet and ends the walk [s]",
+            0.05,
+            10.0,
         )
         self.change_lead_s = _param(
             self,
@@ -213,6 +222,10 @@ class PlannerNode(Node):
         self.walk_goals = WalkGoals(self.session)  # the walk action's goal in progress
         self.cmd_vel_last = -math.inf
         self.cmd_vel_replanned = -math.inf
+        self.cmd_vel_walking = False  # the walk in progress is cmd_vel's (it ends when they stop)
+        self.cmd_vel_refusals = 0  # changes refused in a row (retried each step)
+        self.cmd_vel_command = Twist_(0.0, 0.0, 0.0)  # the last one taken (saturated)
+        self.cmd_vel_turn_since = 0.0  # the robot's time the turn in place under way was asked for
         # A change of the walk planned beside the control cycle (a robot that does not wait):
         # the worker thread, the request, and what it gave (a PlannedWalk or the RequestError).
         self.change_worker: threading.Thread | None = None
@@ -296,17 +309,32 @@ class PlannerNode(Node):
 
     def _apply(self, *command, quiet: bool = False, path: list | None = None) -> bool:
         """A TurnCommand's fields (SI) as a walk (along ``path``, world waypoints, when given):
-        accepted, or REJECTED with the reason. A change of a walk in progress on a robot that does
-        not wait for its commands is planned beside the control cycle (``_plan_beside``)."""
+        accepted, or REJECTED with the reason (``_walk``)."""
         try:
             request = command_request(self.config, *command)
             if path is not None:
                 request = request.along(path)
+        except RequestError as exc:
+            self.get_logger().warn(f"rejected: {exc}")
+            self.publish_status(override=(PlannerStatus.REJECTED, f"rejected: {exc}"))
+            return False
+        self.cmd_vel_walking = False
+        return self._walk(request, quiet)
+
+    def _walk(self, request: WalkRequest, quiet: bool = False, report: bool = True) -> bool:
+        """Start or change the walk ``request`` asks for: accepted, or REJECTED with the reason
+        (``report`` False: a refusal is only logged, as a stream of commands retries it). A change
+        of a walk in progress on a robot that does not wait for its commands is planned beside the
+        control cycle (``_plan_beside``)."""
+        try:
             if self.session.walking and not self._robot_waits():
                 return self._plan_beside(request, quiet)
             message = self.controller.request(request, self._measurement())
         except RequestError as exc:
             self._busy_done()
+            if not report:
+                self.get_logger().info(f"not taken at this step, retried at the next: {exc}")
+                return False
             self.get_logger().warn(f"rejected: {exc}")
             self.publish_status(override=(PlannerStatus.REJECTED, f"rejected: {exc}"))
             return False
@@ -384,24 +412,67 @@ class PlannerNode(Node):
         self.last_state_wall = max(self.last_state_wall, time.monotonic())
 
     def on_cmd_vel(self, msg: Twist) -> None:
-        """Forward speed and yaw rate: radius v / w; walking continues while commands keep coming."""
-        v, w = float(msg.linear.x), float(msg.angular.z)
+        """A body-frame velocity, as nav2 and teleop send it (``planning/twist.py``): forward or
+        backward, sideways, turning, in place, any mix. Saturated to ``gait.yaml``'s limits (the
+        status says so); not finite: REJECTED. A change is taken from the next step, at most once
+        per step (a walk of another kind closes the feet and goes on from them without a stop);
+        zero, or no command for ``cmd_vel_timeout_s``, closes the feet and ends the walk."""
         now = time.monotonic()
-        self.cmd_vel_last = now
-        if not (math.isfinite(v) and math.isfinite(w)):
-            self.publish_status(override=(PlannerStatus.REJECTED, "rejected: cmd_vel is not finite"))
+        try:
+            velocity = Twist_(float(msg.linear.x), float(msg.linear.y), float(msg.angular.z))
+            command, note = saturate(velocity, self.config)
+        except RequestError as exc:
+            self.publish_status(override=(PlannerStatus.REJECTED, f"rejected: {exc}"))
             return
-        if v <= 1e-3:
-            return  # standing still (or backwards, which this gait does not do): let the walk end
+        self.cmd_vel_last = now
         walking = self.session.state == WALKING
+        if command.still:
+            if walking and self.cmd_vel_walking:
+                self._close_cmd_vel_walk("cmd_vel is zero")
+            self.cmd_vel_command = command
+            return
         step_time = self.config.gait.step_duration_s
-        if walking and now - self.cmd_vel_replanned < step_time:
-            return  # at most one change per step
-        radius = math.inf if abs(w) < 1e-3 else v / abs(w)
-        direction = 1 if w > 0 else -1
-        if self._apply(CMD_VEL_STEPS, v * step_time, step_time, radius, direction, "", quiet=walking):
-            self.cmd_vel_replanned = now
+        same = command == self.cmd_vel_command
+        if walking and self.cmd_vel_walking and now - self.cmd_vel_replanned < step_time:
+            return  # at most one change per step: the messages after it bring the command again
+        model = self.session.planner.footsteps.request.model if walking else self.config.gait.model
+        request = twist_request(command, self.config, CMD_VEL_STEPS, model)
+        if walking and self.session.queued is not None:
+            self.session.queued = request  # the walk of another kind waits for the feet to close
+            return
+        if self.change_worker is not None and self.change_worker.is_alive():
+            return  # the last command is being planned; the next message brings this one again
+        live = self.session.planner.footsteps.request if walking else None
+        # A change the walk cannot take at this step (its MPC has no solution from here, or the
+        # step lifts off now) is retried a step later, the next message bringing the command
+        # again; REJECTED when it is refused CMD_VEL_RETRIES steps in a row.
+        report = not walking or self.cmd_vel_refusals + 1 >= CMD_VEL_RETRIES
+        accepted = self._walk(request, quiet=walking and same, report=report)
+        self.cmd_vel_replanned = now  # refused too: the next try is a step later, not every message
+        self.cmd_vel_refusals = 0 if accepted or report else self.cmd_vel_refusals + 1
+        if accepted:
+            if request.in_place and (live is None or not live.in_place or not self.cmd_vel_walking):
+                self.cmd_vel_turn_since = self.sim_time
+            self.cmd_vel_walking, self.cmd_vel_command = True, command
             self.walk_goals.end("aborted", "superseded by cmd_vel")
+            if note:
+                self.get_logger().info(f"cmd_vel {note}", throttle_duration_sec=1.0)
+                self.session.message += f" (cmd_vel {note})"
+
+    def _close_cmd_vel_walk(self, reason: str) -> None:
+        """End a walk that ``cmd_vel`` drives: the feet close at its next step (a turn in place at
+        the yaw its commands asked for)."""
+        self.cmd_vel_walking = False
+        live = self.session.planner.footsteps.request if self.session.walking else None
+        turned = None
+        if live is not None and live.in_place:
+            turned = self.cmd_vel_command.wz * (self.sim_time - self.cmd_vel_turn_since)
+        try:
+            self.session.close_feet(reason, turned_rad=turned)
+        except RequestError as exc:
+            self.get_logger().warn(f"could not close the feet ({exc}); stopping at the next double support")
+            self.session.halt(reason)
+        self.publish_status()
 
     def on_com_state(self, msg: ComState) -> None:
         self.last_state_wall = time.monotonic()
@@ -623,6 +694,8 @@ class PlannerNode(Node):
             # the silence is its own, not its input's, and the states that waited come next.
             self._busy_done()
             return
+        if self.cmd_vel_walking and self.session.walking and now - self.cmd_vel_last > self.cmd_vel_timeout_s:
+            self._close_cmd_vel_walk(f"no cmd_vel for {now - self.cmd_vel_last:.2f} s")
         silent = now - self.last_state_wall
         if self.have_state and silent > self.com_timeout_s:
             self.have_state = False

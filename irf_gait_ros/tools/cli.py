@@ -20,8 +20,10 @@ from typing import Any, NoReturn
 from irf_gait_ros.config import ENGINES, MODEL_NAMES, Config, load_config, load_terrain, read_text_file
 from irf_gait_ros.errors import ConfigError, IrfGaitError
 from irf_gait_ros.planning.request import WalkRequest
+from irf_gait_ros.planning.twist import Twist
 from irf_gait_ros.tools.campaign import CellRunner
 from irf_gait_ros.tools.disturbances import PUSH_DIRECTIONS
+from irf_gait_ros.tools.twist_walk import TwistCommands, read_schedule
 
 
 class _Parser(argparse.ArgumentParser):
@@ -40,6 +42,14 @@ def _add_gait_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--steps", type=float, default=None, help="number of steps")
     p.add_argument(
         "--path", type=Path, default=None, help="CSV of x,y waypoints (world, m): walk along it; --steps caps"
+    )
+    p.add_argument(
+        "--twist",
+        default=None,
+        help="VX,VY,WZ: walk at this body-frame velocity (m/s, m/s, rad/s); --twist=-0.15,0,0 backward",
+    )
+    p.add_argument(
+        "--twist-schedule", type=Path, default=None, help="CSV of t_s,vx,vy,wz: each holds until the next"
     )
     p.add_argument("--out", type=Path, required=True, help="output folder (created if missing)")
 
@@ -250,8 +260,30 @@ def cmd_envelope(args: argparse.Namespace) -> int:
     return 0
 
 
+def twist_commands(args: argparse.Namespace, config: Config) -> TwistCommands | None:
+    """The velocity commands of ``--twist`` or ``--twist-schedule`` (None without them)."""
+    twist, schedule = getattr(args, "twist", None), getattr(args, "twist_schedule", None)
+    if twist is None and schedule is None:
+        return None
+    if twist is not None and schedule is not None:
+        raise ConfigError("give --twist or --twist-schedule, not both")
+    for flag in ("radius", "direction", "step_length", "path"):
+        if getattr(args, flag, None) is not None:
+            raise ConfigError(f"--{flag.replace('_', '-')} does not go with a velocity command")
+    rows = [(0.0, Twist.parse(twist).checked())] if twist is not None else read_schedule(schedule)
+    if args.step_time is not None:  # the steps of every command last this long
+        checked = WalkRequest.from_defaults(config.gait, step_duration_s=args.step_time).step_duration_s
+        config = dataclasses.replace(config, gait=dataclasses.replace(config.gait, step_duration_s=checked))
+    steps = int(args.steps) if args.steps is not None else config.gait.steps
+    model = args.model or config.gait.model
+    return TwistCommands(config, rows, steps, model)
+
+
 def walk_request(args: argparse.Namespace, config: Config) -> WalkRequest:
     """The walk the gait flags ask for, over gait.yaml's defaults (each validated like the YAML)."""
+    commands = twist_commands(args, config)
+    if commands is not None:
+        return commands.first_request()
     changes: dict[str, Any] = {}
     for flag, name in (
         ("model", "model"),
@@ -414,10 +446,20 @@ def cmd_sim(args: argparse.Namespace) -> int:
     hold = None
     if args.command_hold_at is not None:
         hold = CommandHold(args.command_hold_at, args.command_hold_s, args.preview == "on")
-    result = run_sim(config, request, gui=args.gui, push=push, estimator=estimator, hold=hold)
+    commands = twist_commands(args, config)
+    if commands is not None:
+        request = commands.first_request()
+    result = run_sim(
+        config, request, gui=args.gui, push=push, estimator=estimator, hold=hold, commands=commands
+    )
     results = [result]
     if result.model != "lip":  # Figs 18/19 side by side: the same walk planned by the plain LIP
-        results.append(run_sim(config, request.replace(model="lip"), push=push, estimator=estimator))
+        lip_commands = twist_commands(args, config)
+        lip = request.replace(model="lip")
+        if lip_commands is not None:
+            lip_commands.model = "lip"
+            lip = lip_commands.first_request()
+        results.append(run_sim(config, lip, push=push, estimator=estimator, commands=lip_commands))
     data = sim_json(result)
     if len(results) > 1:  # the paper's claim, measured: how much further the plain LIP's ZMP strays
         data["summary"]["comparison_with_lip"] = compare_lateral(result, results[1])
@@ -532,8 +574,20 @@ COMMANDS = {
 }
 
 
+def _joined_values(argv: Sequence[str]) -> list[str]:
+    """``--twist -0.15,0,0`` as ``--twist=-0.15,0,0``: argparse takes a value that starts with a
+    minus sign (and is not one plain number) for an option."""
+    out: list[str] = []
+    for arg in argv:
+        if out and out[-1] == "--twist" and arg.startswith("-") and (arg[1:2].isdigit() or arg[1:2] == "."):
+            out[-1] = f"--twist={arg}"
+        else:
+            out.append(arg)
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    args = build_parser().parse_args(_joined_values(sys.argv[1:] if argv is None else argv))
     try:
         return COMMANDS[args.command](args)
     except (IrfGaitError, OSError) as exc:

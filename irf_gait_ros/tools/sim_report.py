@@ -18,6 +18,7 @@ from irf_gait_ros.tools.metrics import to_irf_batch
 from irf_gait_ros.tools.plots import draw_footprints
 from irf_gait_ros.tools.report import PlannedWalk, gait_summary
 from irf_gait_ros.tools.sim_run import SimResult, closed_loop_errors, walk_zmp_errors
+from irf_gait_ros.tools.twist_walk import twist_tracking
 
 FloatArray = NDArray[np.float64]
 
@@ -91,12 +92,26 @@ def sim_summary(result: SimResult) -> dict[str, Any]:
         **({"push": result.push} if result.push is not None else {}),
         **({"command_hold": result.command_hold.as_dict()} if result.command_hold is not None else {}),
         **(path_following(result) if result.footsteps.request.path is not None else {}),
+        **(velocity_tracking(result) if result.commands is not None else {}),
         "realtime_factor": result.realtime_factor,
         "sim_time_s": result.sim_s,
         "ik_position_error_max_m": float(np.max(result.log.ik_position_error_m)) if result.log.t else 0.0,
         "ik_orientation_error_max_rad": float(np.max(result.log.ik_orientation_error_rad))
         if result.log.t
         else 0.0,
+    }
+
+
+def velocity_tracking(result: SimResult) -> dict[str, Any]:
+    """The velocity commands walked (``twist_walk.twist_tracking``) and their saturations and refusals."""
+    log = result.log
+    tracking = twist_tracking(
+        np.array(log.t), np.array(log.base_pos), np.array(log.base_yaw), log.support, result.commands
+    )
+    return {
+        "twist_tracking": tracking,
+        "twist_notes": list(result.commands.notes),
+        "walks": len(result.plans),
     }
 
 
@@ -110,6 +125,9 @@ def sim_json(result: SimResult) -> dict[str, Any]:
     ):  # fmt: skip
         data[name] = _rows(getattr(log, name))
     data["support"] = list(log.support)
+    data["base_yaw"] = list(log.base_yaw)
+    if result.commands is not None:
+        data["twist_cmd"] = list(log.twist_cmd)
     # JSON has no NaN: samples without a measurement (no foot loaded, no estimator) are null.
     for name in ("zmp_meas", "cop_contact", "zmp_meas_irf", "zmp_cmd", "com_est", "com_vel_est", "dcm_error"):
         data[name] = [None if any(map(math.isnan, v)) else v for v in data[name]]

@@ -26,6 +26,7 @@ from irf_gait_ros.planning.request import WalkRequest
 from irf_gait_ros.robot.interface import CONTACT_FZ_N, CommandPreview
 from irf_gait_ros.tools.disturbances import CommandHold, Push
 from irf_gait_ros.tools.metrics import fall_reason, to_irf_batch, zmp_errors
+from irf_gait_ros.tools.twist_walk import TwistCommands
 from sim_bridge.engines import make_simulator
 from sim_bridge.hardware import RobotSimulator, SimSample
 from sim_bridge.physics_process import PhysicsProcess
@@ -67,6 +68,9 @@ class SimLog:
     com_vel_ref: list[FloatArray] = field(default_factory=list)
     sole_yaw_left: list[float] = field(default_factory=list)  # ground truth, rad (slip, envelope)
     sole_yaw_right: list[float] = field(default_factory=list)
+    base_yaw: list[float] = field(default_factory=list)  # ground truth pelvis yaw, rad
+    twist_cmd: list[list[float]] = field(default_factory=list)  # the velocity command in force
+    plan_index: list[int] = field(default_factory=list)  # which of SimResult.plans the sample walked
 
 
 @dataclass
@@ -84,6 +88,8 @@ class SimResult:
     push: dict[str, float | int | str] | None = None  # the push given (Push.as_dict), if any
     estimator: bool = True  # the controller saw the estimator's state (False: the ground truth)
     command_hold: CommandHold | None = None
+    commands: TwistCommands | None = None  # the velocity commands it walked (--twist, --twist-schedule)
+    plans: list[FootstepPlan] = field(default_factory=list)  # every plan walked (changes, restarts)
 
     @property
     def model(self) -> str:
@@ -130,8 +136,14 @@ class ClosedLoop:
         push: Push | None = None,
         estimator: bool = True,
         hold: CommandHold | None = None,
+        commands: TwistCommands | None = None,
     ) -> None:
         self.config, self.request, self.push, self.hold = config, request, push, hold
+        self.commands = commands
+        self.landings = 0  # steps landed so far, over every walk of the commands
+        # The loop's clock is the walk's (the planner's time), run on over the walks a schedule of
+        # commands starts one after the other (each planner counts from its own start).
+        self._clock_offset_s, self._last_t = 0.0, 0.0
         self.push_start_s = math.nan
         self.estimator = KinematicInertialEstimator(config) if estimator else None
         self.estimate: Estimate | None = None
@@ -189,6 +201,7 @@ class ClosedLoop:
             sim.push(force, self.push_start_s, self.push.duration_s)
         fall, planner_error = "", ""
         sim_s = 0.0
+        plans: list[FootstepPlan] = [footsteps]
         feedback = controller.needs_state_before_planning
         upcoming = self._next(sample)
         hold, cycle = self.hold, None
@@ -213,27 +226,51 @@ class ClosedLoop:
             sim.start(cycle.command.joints)
             if feedback:
                 sample = sim.wait()
+                self._command(self._clock(cycle.setpoint.t))
                 upcoming = self._next(sample)
             else:
+                self._command(self._clock(cycle.setpoint.t))
                 upcoming = self._next(None)
                 sample = sim.wait()
             sim_s += sim.dt
             self._record(log, cycle, sample)
+            if log.support_code[-1] == 0 and len(log.support_code) > 1 and log.support_code[-2] != 0:
+                self.landings += 1
+            log.plan_index.append(self._plan_index(plans, cycle))
             fall = fall_reason(float(sample.base_pos[2]), sample.pelvis.tilt_rad, config)
             if fall:
                 break
         if isinstance(upcoming, str) and not fall:
             planner_error = upcoming
         wall = time.perf_counter() - start  # the control loop only: the IRF log is made after it
-        log.zmp_meas_irf = list(
-            to_irf_batch(footsteps.path, np.array(log.zmp_meas_on_plan), np.array(log.zmp_ref_irf)[:, 1])
-        ) if log.t else []  # fmt: skip
+        log.zmp_meas_irf = measured_zmp_irf(log, plans)
         return SimResult(
             config, self.request, footsteps, log, bool(fall), fall, controller.session.steps_done, wall,
             sim_s + config.sim.settle_s, planner_error,
             self.push.as_dict(self.push_start_s) if self.push is not None else None,
-            self.estimator is not None, self.hold,
+            self.estimator is not None, self.hold, self.commands, plans,
         )  # fmt: skip
+
+    def _clock(self, planner_t: float) -> float:
+        """The loop's time (s) of a setpoint at the planner's ``planner_t``: the planner's own while
+        one walk goes on, carried on when a new walk starts counting from 0."""
+        if planner_t + self._clock_offset_s < self._last_t - 1e-9:
+            self._clock_offset_s = self._last_t + self.sim.dt - planner_t
+        self._last_t = planner_t + self._clock_offset_s
+        return self._last_t
+
+    def _command(self, t: float) -> None:
+        """Hand the velocity command due at ``t`` (s of the walk), if any, to the controller."""
+        if self.commands is not None and self.commands.due(t):
+            self.commands.apply(t, self.controller.session, self.landings)
+
+    def _plan_index(self, plans: list[FootstepPlan], cycle: ControlCycle) -> int:
+        """The index in ``plans`` of the plan ``cycle`` was planned on (a new one is added)."""
+        planner = self.controller.session.planner
+        plan = planner.footsteps if planner is not None else plans[-1]
+        if plan is not plans[-1]:
+            plans.append(plan)
+        return len(plans) - 1
 
     def _held(self, last: ControlCycle, hold: CommandHold) -> tuple[SimSample, str]:
         """The periods of ``hold``: the robot plays the preview of the ``last`` command sent (or
@@ -255,7 +292,8 @@ class ClosedLoop:
         out, ik = cycle.setpoint, cycle.command.ik
         nan2 = np.full(2, np.nan)
         zmp = zmp_on_plan(sample.sensors.foot_wrenches, cycle.planned.soles)  # the robot's F/T sensors
-        log.t.append(out.t)
+        t = self._clock(out.t)
+        log.t.append(t)
         log.zmp_ref.append(out.zmp)
         log.zmp_ref_irf.append(out.zmp_irf)
         log.zmp_meas.append(sample.zmp if sample.zmp is not None else nan2)
@@ -285,9 +323,25 @@ class ClosedLoop:
         log.dzmp.append(float(out.dzmp))
         log.support_code.append(int(out.support))
         log.com_vel_ref.append(out.com_vel)
+        log.base_yaw.append(float(sample.base_yaw))
+        log.twist_cmd.append(self.commands.command_at(t) if self.commands is not None else [])
         for side, yaws in (("left", log.sole_yaw_left), ("right", log.sole_yaw_right)):
             rotation = sample.sole_rotation[side]
             yaws.append(float(np.arctan2(rotation[1, 0], rotation[0, 0])))
+
+
+def measured_zmp_irf(log: SimLog, plans: list[FootstepPlan]) -> list[FloatArray]:
+    """The measured ZMP (placed on the plan) in the IRF of the plan each sample walked: a change
+    extends its walk's path (the past keeps its coordinates), a walk started afresh has its own."""
+    if not log.t:
+        return []
+    measured, along = np.array(log.zmp_meas_on_plan), np.array(log.zmp_ref_irf)[:, 1]
+    index = np.array(log.plan_index) if log.plan_index else np.zeros(len(log.t), int)
+    out = np.full_like(measured, np.nan)
+    for i in np.unique(index):
+        rows = index == i
+        out[rows] = to_irf_batch(plans[i].path, measured[rows], along[rows])
+    return list(out)
 
 
 def run_sim(
@@ -297,8 +351,9 @@ def run_sim(
     push: Push | None = None,
     estimator: bool = True,
     hold: CommandHold | None = None,
+    commands: TwistCommands | None = None,
 ) -> SimResult:
-    loop = ClosedLoop(config, request, gui, push, estimator, hold)
+    loop = ClosedLoop(config, request, gui, push, estimator, hold, commands)
     try:
         return loop.run()
     finally:

@@ -260,6 +260,74 @@ def test_cmd_vel_walks_while_it_keeps_coming(system) -> None:
     assert _wait_state(system, PlannerStatus.DONE, mark, 120.0)  # stops at a standstill after
 
 
+def _yaw(q: tuple) -> float:
+    x, y, z, w = q[:4]
+    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
+def test_cmd_vel_drives_every_kind_of_walk_and_changes_it_without_a_stop(system) -> None:
+    """nav2's cmd_vel at 20 Hz through six commands (forward, sideways, backward, in place, an arc,
+    sideways the other way), each held 4 s of the robot's time: nothing falls, the walk never
+    stands still between them, and over the second half of each the robot's body-frame velocity
+    (ground truth COM, the IMU's yaw) is the command's. The window is not a whole number of steps
+    (the sway does not cancel), hence the 30 % or 5 cm/s (0.12 rad/s) tolerance; `irf-gait sim
+    --twist` measures the tracking over whole steps (README)."""
+    probe, executor = system["probe"], system["executor"]
+    phases = [
+        (0.2, 0.0, 0.0),
+        (0.0, 0.1, 0.0),
+        (-0.15, 0.0, 0.0),
+        (0.0, 0.0, 0.4),
+        (0.2, 0.0, -0.3),
+        (0.0, -0.1, 0.0),
+    ]
+    hold_s = 4.0
+
+    def robot_time() -> float:
+        return max(probe.truths) if probe.truths else 0.0
+
+    def send(v: tuple[float, float, float]) -> None:
+        twist = Twist()
+        twist.linear.x, twist.linear.y, twist.angular.z = v
+        probe.cmd_vel.publish(twist)
+        spin_until(executor, lambda: False, 0.05)
+
+    mark, heights_before = len(probe.status), len(probe.com_heights)
+    windows = []
+    for command in phases:
+        start = robot_time()
+        while robot_time() < start + hold_s:
+            send(command)
+        windows.append((start + hold_s / 2, robot_time(), command))
+    for _ in range(5):
+        send((0.0, 0.0, 0.0))
+    assert _wait_state(system, PlannerStatus.DONE, mark, 120.0), probe.status[-3:]
+    assert min(probe.com_heights[heights_before:]) > 0.75
+    states = probe.states_since(mark)
+    assert PlannerStatus.REJECTED not in states, [
+        m for s, m in probe.status[mark:] if s == PlannerStatus.REJECTED
+    ]
+    assert states.count(PlannerStatus.DONE) == 1  # one walk, changed five times, then stopped
+    stamps = np.array(sorted(set(probe.truths) & set(probe.imus)))
+    xy = np.array([probe.truths[t][:2] for t in stamps])
+    yaw = np.unwrap([_yaw(probe.imus[t]) for t in stamps])
+    for t0, t1, command in windows:
+        inside = (stamps >= t0) & (stamps <= t1)
+        velocity = np.diff(xy[inside], axis=0) / np.diff(stamps[inside])[:, None]
+        c, s = np.cos(yaw[inside][:-1]), np.sin(yaw[inside][:-1])
+        body = [
+            np.mean(c * velocity[:, 0] + s * velocity[:, 1]),
+            np.mean(-s * velocity[:, 0] + c * velocity[:, 1]),
+        ]
+        wz = (yaw[inside][-1] - yaw[inside][0]) / (stamps[inside][-1] - stamps[inside][0])
+        for measured, asked, floor in (
+            (body[0], command[0], 0.05),
+            (body[1], command[1], 0.05),
+            (wz, command[2], 0.12),
+        ):
+            assert abs(measured - asked) <= max(0.3 * abs(asked), floor), (command, body, wz)
+
+
 MUJOCO = [Parameter("engine", Parameter.Type.STRING, "mujoco")]
 
 

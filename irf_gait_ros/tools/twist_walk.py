@@ -1,0 +1,168 @@
+"""Walks driven by velocity commands offline: ``--twist`` and ``--twist-schedule`` (issue 20).
+
+A schedule is a list of ``(t_s, Twist)``: each command holds from its time until the next, the last
+until ``--steps`` have been walked. The closed loop (``sim_run.ClosedLoop``) hands each command to the
+robot's controller at its time, as the planner node does with ``cmd_vel``: a change of speed or turn
+takes over from the next step; a change of walk angle, or to or from a turn in place, closes the
+feet and starts from there (``WalkSession``); a still command closes the feet and ends the walk.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from irf_gait_ros.config import Config, read_text_file
+from irf_gait_ros.errors import ConfigError, RequestError
+from irf_gait_ros.planning.footsteps import same_kind
+from irf_gait_ros.planning.request import WalkRequest
+from irf_gait_ros.planning.twist import Twist, saturate, twist_request
+
+# The first steps of a command are its transient; the tracking is measured after them.
+TRANSIENT_STEPS = 2
+
+
+def read_schedule(path: Path) -> list[tuple[float, Twist]]:
+    """Rows ``t_s,vx,vy,wz`` (s, m/s, m/s, rad/s); a header line, blank lines and ``#`` comments are
+    skipped. Times start at 0 and increase; every value is finite."""
+    rows: list[tuple[float, Twist]] = []
+    header_allowed = True
+    for number, line in enumerate(read_text_file(path, "--twist-schedule").splitlines(), 1):
+        text = line.split("#", 1)[0].strip()
+        if not text:
+            continue
+        fields = [f.strip() for f in text.split(",")]
+        try:
+            if len(fields) != 4:
+                raise ValueError
+            t, vx, vy, wz = (float(f) for f in fields)
+        except ValueError:
+            if header_allowed:
+                header_allowed = False
+                continue
+            raise ConfigError(
+                f"--twist-schedule {path}: line {number} is not 't_s,vx,vy,wz': {line.strip()!r}"
+            ) from None
+        header_allowed = False
+        if not all(math.isfinite(v) for v in (t, vx, vy, wz)):
+            raise ConfigError(f"--twist-schedule {path}: line {number} has a value that is not finite")
+        if rows and t <= rows[-1][0]:
+            raise ConfigError(f"--twist-schedule {path}: line {number}: times must increase")
+        rows.append((t, Twist(vx, vy, wz)))
+    if not rows:
+        raise ConfigError(f"--twist-schedule {path}: no t_s,vx,vy,wz row")
+    if rows[0][0] != 0.0:
+        raise ConfigError(f"--twist-schedule {path}: the first row must be at t = 0 s")
+    return rows
+
+
+@dataclass
+class TwistCommands:
+    """A schedule of commands for one closed-loop walk of at most ``steps`` steps."""
+
+    config: Config
+    rows: list[tuple[float, Twist]]
+    steps: int
+    model: str
+    notes: list[str] = field(default_factory=list)  # saturations and refusals, with their times
+    applied: list[tuple[float, Twist]] = field(default_factory=list)  # (t, saturated command) in force
+    _next: int = 0
+    _in_place_since: float = 0.0  # when the turn in place under way was commanded, s
+
+    def first_request(self) -> WalkRequest:
+        """The walk of the first command (a still first command is refused: nothing to walk)."""
+        request = self._request(0, 0)
+        if request is None:
+            raise RequestError("the first velocity command is zero: there is nothing to walk")
+        return request
+
+    def _request(self, index: int, steps_taken: int) -> WalkRequest | None:
+        t, twist = self.rows[index]
+        command, note = saturate(twist, self.config)
+        if note:
+            self.notes.append(f"t={t:g} s: {note}")
+        self._next = index + 1
+        self.applied.append((t, command))
+        remaining = max(1, self.steps - steps_taken)
+        return twist_request(command, self.config, remaining, self.model)
+
+    def due(self, t: float) -> bool:
+        return self._next < len(self.rows) and t >= self.rows[self._next][0] - 1e-9
+
+    def apply(self, t: float, session: Any, steps_taken: int) -> None:
+        """Hand the command due at ``t`` to ``session`` (a ``WalkSession``): a change from the next
+        step; a still command, or one of another kind after a turn in place, closes the feet (a
+        turn in place at the yaw its command asked for) and the next walk starts from there."""
+        before = self.applied[-1] if self.applied else None
+        request = self._request(self._next, steps_taken)
+        live = session.planner.footsteps.request if session.walking else None
+        try:
+            if live is not None and live.in_place and (request is None or not same_kind(live, request)):
+                wz = before[1].wz if before is not None else 0.0
+                turned = wz * (t - self._in_place_since)
+                session.close_feet("the turn in place ends", then=request, turned_rad=turned)
+            elif request is None:
+                session.close_feet("the velocity command is zero")
+            else:
+                session.request(request)
+        except RequestError as exc:
+            self.notes.append(f"t={t:g} s: refused: {exc}")
+        if request is not None and request.in_place and (live is None or not live.in_place):
+            self._in_place_since = t
+
+    def command_at(self, t: float) -> list[float]:
+        """The (saturated) command in force at ``t``: ``[vx, vy, wz]``."""
+        current = [0.0, 0.0, 0.0]
+        for start, twist in self.applied:
+            if start <= t + 1e-9:
+                current = twist.as_list()
+        return current
+
+
+def twist_tracking(
+    t: np.ndarray, base_pos: np.ndarray, base_yaw: np.ndarray, support: list[str], commands: TwistCommands
+) -> list[dict[str, Any]]:
+    """Per command, the body-frame velocity the robot walked over its steady steps (ground truth).
+
+    A command's steady steps start ``TRANSIENT_STEPS`` landings after its time and end at the last
+    landing before the next command (or the walk's closing step); an even number of whole steps, so
+    that the sway of the pelvis cancels. ``vx, vy`` are the pelvis velocity turned into the body
+    frame (its yaw), averaged; ``wz`` is the yaw travelled over the time."""
+    landings = [i for i in range(1, len(support)) if support[i] == "double" and support[i - 1] != "double"]
+    out = []
+    for j, (start, twist) in enumerate(commands.applied):
+        end = commands.applied[j + 1][0] if j + 1 < len(commands.applied) else math.inf
+        inside = [i for i in landings if start - 1e-9 <= t[i] < end]
+        if end == math.inf:
+            inside = inside[:-1]  # the closing step (the feet come together) is not steady walking
+        inside = inside[TRANSIENT_STEPS:]
+        if len(inside) % 2 == 0 and inside:
+            inside = inside[:-1]
+        entry: dict[str, Any] = {"t_start_s": float(start), "t_end_s": None, "cmd": twist.as_list()}
+        entry["measured"] = None
+        if len(inside) >= 3:
+            a, b = inside[0], inside[-1]
+            velocity = np.diff(base_pos[a : b + 1, :2], axis=0) / np.diff(t[a : b + 1])[:, None]
+            yaw = base_yaw[a:b]
+            c, s = np.cos(yaw), np.sin(yaw)
+            vx, vy = velocity[:, 0], velocity[:, 1]
+            body = np.stack([c * vx + s * vy, -s * vx + c * vy], axis=1)
+            turned = float(np.unwrap(base_yaw[a : b + 1])[-1] - np.unwrap(base_yaw[a : b + 1])[0])
+            entry.update(
+                t_start_s=float(t[a]),
+                t_end_s=float(t[b]),
+                measured=[float(body[:, 0].mean()), float(body[:, 1].mean()), turned / float(t[b] - t[a])],
+            )
+        out.append(entry)
+    return out
+
+
+def tracking_error(entry: dict[str, Any]) -> list[float] | None:
+    """``measured - cmd`` of one ``twist_tracking`` entry (None when it was not measured)."""
+    if entry["measured"] is None:
+        return None
+    return [m - c for m, c in zip(entry["measured"], entry["cmd"], strict=True)]

@@ -1,0 +1,84 @@
+"""Velocity commands offline: the schedule file, the closed loop walking them (tracking, a change of
+walk angle without a stop), and the CLI's --twist flags (a leading minus sign, one-line errors)."""
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from irf_gait_ros.config import load_config
+from irf_gait_ros.errors import ConfigError
+from irf_gait_ros.planning.twist import Twist
+from irf_gait_ros.tools.cli import _joined_values, main
+from irf_gait_ros.tools.sim_run import run_sim
+from irf_gait_ros.tools.twist_walk import TwistCommands, read_schedule, tracking_error
+
+CONFIG = load_config()
+
+
+def test_a_schedule_reads_rows_and_refuses_garbage_in_one_line(tmp_path: Path) -> None:
+    good = tmp_path / "good.csv"
+    good.write_text("# a comment\nt_s,vx,vy,wz\n0,0.1,0,0\n\n2.5,0,0,-0.3  # turn\n")
+    assert read_schedule(good) == [(0.0, Twist(0.1, 0.0, 0.0)), (2.5, Twist(0.0, 0.0, -0.3))]
+    for text, reason in (
+        ("0,0.1,0,0\n1,0.1,0\n", "not 't_s,vx,vy,wz'"),
+        ("0,0.1,0,0\n1,a,0,0\n", "line 2"),
+        ("0,0.1,0,0\n0,0.2,0,0\n", "times must increase"),
+        ("1,0.1,0,0\n", "first row must be at t = 0"),
+        ("0,nan,0,0\n", "not finite"),
+        ("t_s,vx,vy,wz\n", "no t_s,vx,vy,wz row"),
+    ):
+        bad = tmp_path / "bad.csv"
+        bad.write_text(text)
+        with pytest.raises(ConfigError, match=reason) as err:
+            read_schedule(bad)
+        assert "\n" not in str(err.value)
+
+
+def test_the_closed_loop_walks_a_sideways_command_and_changes_walk_angle_without_stopping() -> None:
+    rows = [(0.0, Twist(0.0, -0.12, 0.0)), (4.5, Twist(0.2, 0.0, 0.25))]
+    commands = TwistCommands(CONFIG, rows, steps=14, model="irf")
+    result = run_sim(CONFIG, commands.first_request(), commands=commands)
+    assert not result.fell and not result.planner_error, result.fall_reason
+    assert result.steps_completed >= 12
+    t = np.array(result.log.t)
+    assert np.all(np.diff(t) > 0)  # one clock over the two walks
+    support = result.log.support
+    # Never standing still between the two commands: some foot is in the air every step time.
+    changed = t >= rows[1][0]
+    single = np.array([s != "double" for s in support])
+    first_new_lift = np.flatnonzero(changed & single)[0]
+    assert t[first_new_lift] - rows[1][0] < 2 * CONFIG.gait.step_duration_s + 0.2
+    from irf_gait_ros.tools.twist_walk import twist_tracking
+
+    tracking = twist_tracking(
+        t, np.array(result.log.base_pos), np.array(result.log.base_yaw), support, commands
+    )
+    for entry in tracking:
+        error = tracking_error(entry)
+        assert error is not None, entry
+        for axis, (e, cmd) in enumerate(zip(error, entry["cmd"], strict=True)):
+            floor = 0.05 if axis == 2 else 0.03
+            assert abs(e) <= max(0.15 * abs(cmd), floor), (entry, axis)
+
+
+def test_twist_flags_take_a_leading_minus_and_refuse_garbage_in_one_line(tmp_path: Path, capsys) -> None:
+    assert _joined_values(["sim", "--twist", "-0.15,0,0"]) == ["sim", "--twist=-0.15,0,0"]
+    assert _joined_values(["sim", "--twist", "0.1,0,0"]) == ["sim", "--twist", "0.1,0,0"]
+    out = tmp_path / "plan"
+    assert main(["plan", "--twist", "-0.15,0,0.2", "--steps", "4", "--out", str(out)]) == 0
+    data = json.loads((out / "plan.json").read_text())
+    assert data["summary"]["radius_m"] == pytest.approx(0.75)
+    capsys.readouterr()
+    for args, reason in (
+        (["--twist=1,2"], "VX,VY,WZ"),
+        (["--twist=nan,0,0"], "not finite"),
+        (["--twist=0.1,0,0", "--radius", "1"], "does not go with"),
+        (["--twist=0,0,0"], "zero"),
+    ):
+        assert main(["plan", *args, "--out", str(tmp_path / "x")]) == 2
+        err = capsys.readouterr().err
+        assert reason in err and err.count("\n") == 1, err
+    assert math.isfinite(CONFIG.gait.cmd_vel_timeout_s)
