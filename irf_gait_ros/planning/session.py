@@ -61,6 +61,7 @@ class PlannedWalk:
     resume: TurningWalkPlanner | None  # the halted walk it resumes
     changes_at_s: float  # its first new lift-off: it must be adopted before (a change)
     then: WalkRequest | None = None  # a walk of another kind, started where this one stops
+    then_footsteps: tuple[FootstepPlan, ...] = ()  # its footsteps from there (handover_footsteps)
 
 
 @dataclass
@@ -113,6 +114,27 @@ def command_request(
         raise RequestError(str(exc).replace("gait.", "")) from None
 
 
+def handover_footsteps(config: Config, closing: FootstepPlan, request: WalkRequest) -> list[FootstepPlan]:
+    """The footsteps of ``request`` from the feet ``closing`` brings together, its first lift-off
+    one double support after: the walk that takes over without a stop (``WalkSession._hand_over``),
+    one per foot that may go first. Forward, backward and on arcs either may (the one the COM's
+    motion allows is found when the walk takes over); sideways and in place the leading foot must
+    (the other would step into it)."""
+    last = closing.footholds[-1]
+    partner = next(f for f in reversed(closing.footholds) if f.side != last.side)
+    stand = {f.side: (np.array([f.x, f.y, 0.0]), f.yaw) for f in (last, partner)}
+    origin = 0.5 * (np.array([last.x, last.y]) + np.array([partner.x, partner.y]))
+    heading = last.yaw + 0.5 * float(np.angle(np.exp(1j * (partner.yaw - last.yaw))))
+    ds_t = request.step_duration_s * config.gait.double_support_ratio
+    natural = leading_side(request)
+    fixed = request.sideways or request.in_place
+    sides = [natural] if fixed else [natural, "left" if natural == "right" else "right"]
+    return [
+        plan_footsteps(request, config, tuple(origin), heading, stand=stand, first_lift_s=ds_t, first=first)
+        for first in sides
+    ]
+
+
 class WalkSession:
     """One robot's walking: the current plan, the standstill pose, faults."""
 
@@ -141,6 +163,11 @@ class WalkSession:
         self.queued: WalkRequest | None = None
         self._steps_earlier = 0  # steps of the walks this one continues without a stop (a chain)
         self._handing_over = False  # the queued walk may still take over without a stop
+        self._queued_for: WalkRequest | None = None  # the queued walk whose footsteps are planned
+        self._last_yaw = 0.0  # the torso yaw of the last cycle, rad
+        # Where a walk took over without a stop: (its planner, the torso yaw offset, samples to fade).
+        self._yaw_carry: tuple[TurningWalkPlanner, float | None, int] | None = None
+        self._queued_footsteps: list[FootstepPlan] | None = None
 
     @property
     def walking(self) -> bool:
@@ -195,7 +222,7 @@ class WalkSession:
         if request.path is not None and (walking or self._resume is not None):
             raise RequestError("a path is walked from a standstill with the feet side by side: stop first")
         if walking and not same_kind(live.footsteps.request, request):
-            return self._plan_after_stop(live, request)
+            return self._plan_after_stop(live, request, base, lead_s, let_run)
         resume = None if walking else self._resume
         stand = self._stand_feet
         if resume is not None and not same_kind(resume.footsteps.request, request):
@@ -223,13 +250,30 @@ class WalkSession:
             changes_at = next((sw.t_start for sw in footsteps.swings if sw.t_start > after), math.inf)
         return PlannedWalk(request, footsteps, planner, live if walking else None, resume, changes_at)
 
-    def _plan_after_stop(self, live: TurningWalkPlanner, request: WalkRequest) -> PlannedWalk:
+    def _plan_after_stop(
+        self,
+        live: TurningWalkPlanner,
+        request: WalkRequest,
+        base: TurningWalkPlanner | None,
+        lead_s: float,
+        let_run: Callable[[], object] | None,
+    ) -> PlannedWalk:
         """A walk of another kind than the one in progress: that walk closes its feet with its next
-        step and stops (a walk angle or a turn in place changes at a standstill: the COM path
-        changes its heading there), then ``request`` starts from those feet (``queued``)."""
+        step (a walk angle, or a turn in place, changes the COM path's heading, which one path
+        cannot), and ``request`` starts from those feet (``queued``, ``_hand_over``). Planned from
+        ``base`` (a snapshot of the walk, or taken here), as any change."""
         closing = live.footsteps.request
-        planned = self._closing(lambda steps: self.plan(dataclasses.replace(closing, steps=steps)))
-        return dataclasses.replace(planned, then=request)
+        base = base or live.snapshot()
+
+        def plan(steps: int) -> PlannedWalk:
+            return self.plan(dataclasses.replace(closing, steps=steps), base, lead_s, let_run)
+
+        planned = self._closing(plan)
+        try:
+            ahead = tuple(handover_footsteps(self.config, planned.footsteps, request))
+        except IrfGaitError as exc:
+            raise RequestError(f"the walk after the feet close cannot be planned: {exc}") from None
+        return dataclasses.replace(planned, then=request, then_footsteps=ahead)
 
     @staticmethod
     def _closing(plan: Callable[[int], object]) -> object:
@@ -263,6 +307,7 @@ class WalkSession:
         request, footsteps = planned.request, planned.footsteps
         resume = planned.resume
         self.queued = planned.then
+        self._queued_for, self._queued_footsteps = planned.then, list(planned.then_footsteps) or None
         self._handing_over = planned.then is not None
         self._stand_feet = None
         self.planner = planned.planner
@@ -358,7 +403,7 @@ class WalkSession:
                 )
 
             self._closing(close)
-            self.message = f"closing the feet ({reason}): {self.message}"
+        self.message = f"closing the feet ({reason}): {self.message}"
         self.queued = then
         self._handing_over = then is not None
         return True
@@ -432,58 +477,61 @@ class WalkSession:
         # The torso faces the body's heading: the COM path's minus the walk angle (0 on the
         # paper's walks, where it is the path heading).
         yaw = out.alpha - fs.body_offset_at(planner.k)
+        yaw = self._carried_yaw(planner, yaw)
         return SessionCycle(True, out, soles, np.array([out.com[0], out.com[1], height]), yaw, message)
+
+    def _carried_yaw(self, planner: TurningWalkPlanner, yaw: float) -> float:
+        """The torso's yaw without a jump where a walk takes over without a stop: on an arc the
+        torso faces the path's heading at the COM, which is behind the feet the new walk starts
+        from; the difference (up to a few hundredths of a radian) fades out over the new walk's
+        first double support."""
+        if self._yaw_carry is not None and self._yaw_carry[0] is planner:
+            _, carry, fade = self._yaw_carry
+            if carry is None:  # the new walk's first cycle
+                carry = float(np.angle(np.exp(1j * (self._last_yaw - yaw))))
+                self._yaw_carry = (planner, carry, fade)
+            yaw += carry * max(0.0, 1.0 - planner.k / fade)
+            if planner.k >= fade:
+                self._yaw_carry = None
+        self._last_yaw = yaw
+        return yaw
 
     def _hand_over(self, live: TurningWalkPlanner) -> str:
         """The walk closing its feet for a walk of another kind has landed its last step: that walk
         starts now from those feet, one double support before its first lift-off, with the COM and
-        ZMP where they are (``continue_across``): no stop in between. When the new walk cannot be
-        carried from this state (its first step, planned ahead, has no MPC solution), the walk in
-        progress comes to rest and the new one starts from the standstill (``_start_queued``)."""
-        fs = live.footsteps
-        last = fs.footholds[-1]
-        partner = next(f for f in reversed(fs.footholds) if f.side != last.side)
-        stand = {f.side: (np.array([f.x, f.y, 0.0]), f.yaw) for f in (last, partner)}
-        origin = 0.5 * (np.array([last.x, last.y]) + np.array([partner.x, partner.y]))
-        heading = last.yaw + 0.5 * float(np.angle(np.exp(1j * (partner.yaw - last.yaw))))
+        ZMP where they are (``continue_across``): no stop in between. Its footsteps were planned
+        with the closing step (``handover_footsteps``, beside the control cycle in real time); here
+        only its planner is built and its first moments checked. When it cannot be carried from
+        this state (no MPC solution), the walk in progress comes to rest and the new one starts
+        from the standstill (``_start_queued``)."""
         request = self.queued
         self._handing_over = False  # tried once per walk: after that it comes to rest first
-        ds_t = request.step_duration_s * self.config.gait.double_support_ratio
-        natural = leading_side(request)
-        # Forward, backward and on arcs either foot may go first: the one the COM's motion allows.
-        # Sideways and in place the leading foot must (the other would step into it).
-        fixed = request.sideways or request.in_place
-        sides = [natural] if fixed else [natural, "left" if natural == "right" else "right"]
-        for first in sides:
-            planner = self._carried(live, request, origin, heading, stand, ds_t, first)
+        plans = self._queued_footsteps if self._queued_for is request else None
+        if plans is None:
+            try:
+                plans = handover_footsteps(self.config, live.footsteps, request)
+            except IrfGaitError:
+                return ""
+        for footsteps in plans:
+            planner = self._carried(live, footsteps)
             if planner is not None:
                 break
         else:
             return ""  # not from here: the walk comes to rest, and the next one starts from there
-        footsteps = planner.footsteps
         self.queued = None
         self._steps_earlier = self.steps_done
         self._steps_before = 0
         self.planner = planner
-        self.message = f"changed without stopping: {self._walk_message(footsteps.request, request)}"
+        first_lift = planner.footsteps.swings[0].t_start if planner.footsteps.swings else planner.dt
+        self._yaw_carry = (planner, None, max(1, round(first_lift / planner.dt)))
+        self.message = f"changed without stopping: {self._walk_message(planner.footsteps.request, request)}"
         return ""
 
-    def _carried(
-        self,
-        live: TurningWalkPlanner,
-        request: WalkRequest,
-        origin: FloatArray,
-        heading: float,
-        stand: SoleTargets,
-        ds_t: float,
-        first: str,
-    ) -> TurningWalkPlanner | None:
-        """The walk ``request`` from ``stand`` with ``first`` swinging first, taking over ``live``'s
-        COM and ZMP, when its first step (planned ahead) has an MPC solution; else None."""
+    def _carried(self, live: TurningWalkPlanner, footsteps: FootstepPlan) -> TurningWalkPlanner | None:
+        """A planner on ``footsteps`` taking over ``live``'s COM and ZMP, when its first moments
+        (its double support and a quarter second, planned ahead) have an MPC solution; else None."""
+        first_lift = footsteps.swings[0].t_start if footsteps.swings else 0.0
         try:
-            footsteps = plan_footsteps(
-                request, self.config, tuple(origin), heading, stand=stand, first_lift_s=ds_t, first=first
-            )
 
             def fresh() -> TurningWalkPlanner:
                 planner = TurningWalkPlanner(self.config, footsteps.request, footsteps)
@@ -491,7 +539,7 @@ class WalkSession:
                 return planner
 
             probe = fresh()
-            while not probe.done and probe.t < ds_t + request.step_duration_s:
+            while not probe.done and probe.t < first_lift + LOOKAHEAD_MIDWALK_S:
                 if probe.cycle().fallback:
                     return None
             return fresh()

@@ -345,6 +345,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
     config = dataclasses.replace(
         config, mpc=dataclasses.replace(config.mpc, leg_momentum=args.leg_momentum == "on")
     )
+    commands = twist_commands(args, config)
+    if commands is not None and len(commands.rows) > 1:
+        return _plan_schedule(args, commands)
     walk = plan_walk(walk_request(args, config), config)
     data = plan_json(walk)
     path = _write_json(args.out, "plan.json", data)
@@ -355,6 +358,20 @@ def cmd_plan(args: argparse.Namespace) -> int:
         f"COM shift mean {s['com_shift_mean_m'] * 100:.2f} cm / max {s['com_shift_max_m'] * 100:.2f} cm, "
         f"dzmp max {s['dzmp_max_m'] * 100:.2f} cm"
     )
+    print(f"wrote {path} and figures in {args.out}")
+    return 0
+
+
+def _plan_schedule(args: argparse.Namespace, commands: TwistCommands) -> int:
+    """``plan --twist-schedule``: the commands planned open loop, one walk after the other."""
+    from irf_gait_ros.tools.plots import schedule_top_view
+    from irf_gait_ros.tools.twist_walk import plan_schedule
+
+    data = plan_schedule(commands)
+    path = _write_json(args.out, "plan.json", data)
+    schedule_top_view(data, args.out / "plan_top_view.png")
+    s = data["summary"]
+    print(f"plan ({s['model']}): {len(commands.rows)} commands, {s['steps']} steps in {s['walks']} plans")
     print(f"wrote {path} and figures in {args.out}")
     return 0
 

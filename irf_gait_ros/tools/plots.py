@@ -154,3 +154,23 @@ def plan_figures(walk: PlannedWalk, out: Path) -> list[Path]:
     fig14_dzmp([walk], files[3])
     fig15_16_angles(walk, files[4], files[5])
     return files
+
+
+def schedule_top_view(data: dict, path: Path) -> None:
+    """Top view of a planned schedule of velocity commands: footprints, COM and ZMP (world)."""
+    fig, ax = plt.subplots(figsize=(7, 6))
+    length, width = data["foot_size"]
+    for f in data["footsteps"]:
+        corners = foot_rectangle((f["x"], f["y"]), f["yaw"], length, width)
+        ax.add_patch(Polygon(corners, closed=True, fill=False, ec=_SIDE_COLOR[f["side"]], lw=1.0))
+    com, zmp = np.array(data["com"]), np.array(data["zmp"])
+    ax.plot(zmp[:, 0], zmp[:, 1], "k-", lw=0.8, label="ZMP")
+    ax.plot(com[:, 0], com[:, 1], "-", color="tab:green", lw=1.5, label="COM")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title("velocity commands, planned")
+    ax.legend(loc="best")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

@@ -166,3 +166,68 @@ def tracking_error(entry: dict[str, Any]) -> list[float] | None:
     if entry["measured"] is None:
         return None
     return [m - c for m, c in zip(entry["measured"], entry["cmd"], strict=True)]
+
+
+def plan_schedule(commands: TwistCommands) -> dict[str, Any]:
+    """``irf-gait plan --twist-schedule``: the commands planned open loop (the walk session, as
+    the closed loop and the planner node run it, without a robot), as ``plan.json``: per sample the
+    loop's time, the COM, its velocity and the ZMP (world), the torso yaw, the support and the
+    command in force; every foothold of every walk; per command the body-frame velocity planned
+    over its steady steps (``twist_tracking`` of the planned COM and torso yaw)."""
+    from irf_gait_ros.planning.footsteps import SUPPORT_NAMES
+    from irf_gait_ros.planning.session import WalkSession
+
+    config = commands.config
+    session = WalkSession(config)
+    session.request(commands.first_request())
+    plans = [session.planner.footsteps]
+    rows: dict[str, list] = {k: [] for k in ("t", "com", "com_vel", "zmp", "yaw", "support", "twist_cmd")}
+    offset, last_t, landings = 0.0, 0.0, 0
+    walked_until = [0.0]  # each plan's last time walked (its own clock)
+    while session.walking:
+        cycle = session.cycle()
+        out = cycle.output
+        walked_until[-1] = max(walked_until[-1], out.t)
+        if out.t + offset < last_t - 1e-9:  # a new walk counts from 0: the loop's clock runs on
+            offset = last_t + config.mpc.control_period_s - out.t
+        last_t = out.t + offset
+        support = SUPPORT_NAMES[out.support]
+        if rows["support"] and support == "double" and rows["support"][-1] != "double":
+            landings += 1
+        for name, value in (
+            ("t", last_t), ("com", list(out.com)), ("com_vel", list(out.com_vel)), ("zmp", list(out.zmp)),
+            ("yaw", cycle.yaw), ("support", support), ("twist_cmd", commands.command_at(last_t)),
+        ):  # fmt: skip
+            rows[name].append(value)
+        if commands.due(last_t):
+            commands.apply(last_t, session, landings)
+        if session.planner is not None and session.planner.footsteps is not plans[-1]:
+            plans.append(session.planner.footsteps)
+            walked_until.append(0.0)
+    t, com, yaw = np.array(rows["t"]), np.array(rows["com"]), np.array(rows["yaw"])
+    tracking = twist_tracking(t, com, yaw, rows["support"], commands)
+    robot = config.robot
+    # The footholds stood on: each plan's up to its last cycle (a change keeps those before it).
+    footholds = {
+        (f.side, f.x, f.y, f.yaw)
+        for fs, until in zip(plans, walked_until, strict=True)
+        for f in fs.footholds
+        if f.t_start <= until + 1e-9
+    }
+    return {
+        "summary": {
+            "model": commands.model,
+            "steps": session.steps_done,
+            "walks": len(plans),
+            "twist_tracking": tracking,
+            "twist_notes": list(commands.notes),
+            "message": session.message,
+        },
+        "dt": config.mpc.control_period_s,
+        **{k: np.round(np.asarray(v, float), 6).tolist() for k, v in rows.items() if k != "support"},
+        "support": rows["support"],
+        "footsteps": [
+            {"side": side, "x": x, "y": y, "yaw": f_yaw} for side, x, y, f_yaw in sorted(footholds)
+        ],
+        "foot_size": [robot.foot_length_m, robot.foot_width_m],
+    }

@@ -231,3 +231,37 @@ def test_a_change_with_a_lead_starts_at_the_first_lift_off_that_far_ahead(lead_s
     while session.walking:
         assert not session.cycle().message
     assert session.state == DONE and not session.refused_change
+
+
+@pytest.mark.parametrize(
+    ("first", "then"),
+    [
+        ((0.2, 0.0, 0.0), (0.0, 0.12, 0.0)),
+        ((0.0, -0.1, 0.0), (-0.15, 0.0, 0.1)),
+        ((0.25, 0.0, 0.3), (0.0, 0.0, -0.4)),
+    ],
+)
+def test_a_walk_of_another_kind_takes_over_as_the_feet_close_without_a_stop(first, then) -> None:
+    from irf_gait_ros.planning.twist import Twist, twist_request
+
+    session = WalkSession(CONFIG)
+    session.request(twist_request(Twist(*first), CONFIG, 10))
+    for _ in range(700):
+        session.cycle()
+    before = session.planner
+    message = session.request(twist_request(Twist(*then), CONFIG, 6))
+    assert message.startswith("stopping to change the kind of walk")
+    assert session.queued is not None and session.planner is not before  # the closing step, planned
+    yaws, coms, states = [], [], []
+    while session.walking:
+        cycle = session.cycle()
+        yaws.append(cycle.yaw)
+        coms.append(cycle.com[:2])
+        states.append(session.state)
+    assert "changed without stopping" in session.message or session.state == DONE
+    assert session.queued is None and session.steps_done >= 6
+    # The setpoints go on without a jump where the new walk takes over (its own frame, its own clock).
+    coms, yaws = np.array(coms), np.unwrap(yaws)
+    assert np.max(np.linalg.norm(np.diff(coms, axis=0), axis=1)) < 0.01
+    assert np.max(np.abs(np.diff(yaws))) < 0.01
+    assert states.count(DONE) <= 1 and DONE not in states[:-1]  # no stop in between

@@ -267,8 +267,8 @@ def _yaw(q: tuple) -> float:
 
 def test_cmd_vel_drives_every_kind_of_walk_and_changes_it_without_a_stop(system) -> None:
     """nav2's cmd_vel at 20 Hz through six commands (forward, sideways, backward, in place, an arc,
-    sideways the other way), each held 4 s of the robot's time: nothing falls, the walk never
-    stands still between them, and over the second half of each the robot's body-frame velocity
+    sideways the other way), each held 4 s of the robot's time, then silence: nothing falls, the
+    walk never stands still between them, and over the second half of each the robot's body-frame velocity
     (ground truth COM, the IMU's yaw) is the command's. The window is not a whole number of steps
     (the sway does not cancel), hence the 30 % or 5 cm/s (0.12 rad/s) tolerance; `irf-gait sim
     --twist` measures the tracking over whole steps (README)."""
@@ -299,9 +299,10 @@ def test_cmd_vel_drives_every_kind_of_walk_and_changes_it_without_a_stop(system)
         while robot_time() < start + hold_s:
             send(command)
         windows.append((start + hold_s / 2, robot_time(), command))
-    for _ in range(5):
-        send((0.0, 0.0, 0.0))
+    # Then no command at all: past cmd_vel_timeout_s the feet close and the walk ends (a zero
+    # command does the same: the CLI's schedules end so).
     assert _wait_state(system, PlannerStatus.DONE, mark, 120.0), probe.status[-3:]
+    assert any("no cmd_vel for" in m for _, m in probe.status[mark:])
     assert min(probe.com_heights[heights_before:]) > 0.75
     states = probe.states_since(mark)
     assert PlannerStatus.REJECTED not in states, [

@@ -38,11 +38,14 @@ def test_a_schedule_reads_rows_and_refuses_garbage_in_one_line(tmp_path: Path) -
 
 
 def test_the_closed_loop_walks_a_sideways_command_and_changes_walk_angle_without_stopping() -> None:
-    rows = [(0.0, Twist(0.0, -0.12, 0.0)), (4.5, Twist(0.2, 0.0, 0.25))]
-    commands = TwistCommands(CONFIG, rows, steps=14, model="irf")
+    rows = [(0.0, Twist(0.0, -0.12, 0.0)), (4.5, Twist(0.2, 0.0, 0.25)), (8.6, Twist(0.0, 0.0, 0.0))]
+    commands = TwistCommands(CONFIG, rows, steps=40, model="irf")
     result = run_sim(CONFIG, commands.first_request(), commands=commands)
     assert not result.fell and not result.planner_error, result.fall_reason
-    assert result.steps_completed >= 12
+    # The zero command closed the feet with the next step: the walk ended long before 40 steps.
+    assert 10 <= result.steps_completed <= 16
+    last, partner = result.plans[-1].footholds[-1], result.plans[-1].footholds[-2]
+    assert last.beside(partner)
     t = np.array(result.log.t)
     assert np.all(np.diff(t) > 0)  # one clock over the two walks
     support = result.log.support
@@ -56,7 +59,8 @@ def test_the_closed_loop_walks_a_sideways_command_and_changes_walk_angle_without
     tracking = twist_tracking(
         t, np.array(result.log.base_pos), np.array(result.log.base_yaw), support, commands
     )
-    for entry in tracking:
+    assert len(tracking) == 3 and tracking[2]["measured"] is None  # the zero command walks no steady step
+    for entry in tracking[:2]:
         error = tracking_error(entry)
         assert error is not None, entry
         for axis, (e, cmd) in enumerate(zip(error, entry["cmd"], strict=True)):
@@ -71,6 +75,15 @@ def test_twist_flags_take_a_leading_minus_and_refuse_garbage_in_one_line(tmp_pat
     assert main(["plan", "--twist", "-0.15,0,0.2", "--steps", "4", "--out", str(out)]) == 0
     data = json.loads((out / "plan.json").read_text())
     assert data["summary"]["radius_m"] == pytest.approx(0.75)
+    schedule = tmp_path / "turns.csv"
+    schedule.write_text("t_s,vx,vy,wz\n0,0.2,0,0\n3,0,0,0.4\n6,0,0,0\n")
+    out = tmp_path / "schedule"
+    assert main(["plan", "--twist-schedule", str(schedule), "--steps", "30", "--out", str(out)]) == 0
+    planned = json.loads((out / "plan.json").read_text())
+    assert planned["summary"]["walks"] >= 2 and len(planned["twist_cmd"]) == len(planned["t"])
+    assert planned["twist_cmd"][-1] == [0.0, 0.0, 0.0] and (out / "plan_top_view.png").exists()
+    # Planned open loop the turn in place ends at the yaw its 3 s of 0.4 rad/s asked for.
+    assert planned["yaw"][-1] == pytest.approx(1.2, abs=0.02)
     capsys.readouterr()
     for args, reason in (
         (["--twist=1,2"], "VX,VY,WZ"),
