@@ -14,10 +14,11 @@ gait:
   start_duration_s: 1.0        # standstill in double support before the first step
   end_duration_s: 1.2          # double support after the last step, to come to rest
   # Velocity commands (cmd_vel, --twist; planning/twist.py), body frame. A command beyond these is
-  # saturated and the status says so. Measured with `irf-gait sim --twist` (docs/results.md,
-  # "Omnidirectional walking"): forward is the paper's fast case (0.33 m in 0.6 s); backward,
-  # sideways and the yaw rate are the largest walked without a fall with room to spare. The yaw rate
-  # in place is also the hip yaw's: the turning foot opens 2 wz T <= 0.7 rad per step.
+  # saturated (a mix of axes onto the ellipsoid through them) and the status says so. Measured
+  # (docs/results.md, "Omnidirectional walking"): forward is the paper's fast case (0.33 m in
+  # 0.6 s); backward walked to 0.7 m/s and sideways to 0.4 m/s alone, but their corners with a turn
+  # did not, so these keep room for the mix (and a sideways walk's forward ZMP error under 2.5 cm).
+  # The yaw rate is the hip yaw's in place: the turning foot opens 2 wz T <= 0.7 rad per step.
   max_forward_mps: 0.55
   max_backward_mps: 0.25
   max_lateral_mps: 0.15

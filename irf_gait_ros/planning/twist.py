@@ -69,14 +69,27 @@ class Twist:
 
 
 def saturate(twist: Twist, config: Config) -> tuple[Twist, str]:
-    """``twist`` within ``gait.yaml``'s limits (each axis clipped), and what was clipped ("": none)."""
+    """``twist`` within ``gait.yaml``'s limits, and what was changed ("": nothing).
+
+    Each axis is clipped to its limit; then a mix of axes is scaled down, direction kept, onto the
+    ellipsoid through the limits (``(vx/vx_max)^2 + (vy/vy_max)^2 + (wz/wz_max)^2 <= 1``): each
+    limit alone walks with room to spare, their corners do not (0.4 m/s backward with 0.2 m/s
+    sideways and 0.3 rad/s had no MPC solution after five steps), and the ellipsoid's surface walks
+    (docs/results.md, "Omnidirectional walking")."""
     gait = config.gait
     twist.checked()
     vx = min(max(twist.vx, -gait.max_backward_mps), gait.max_forward_mps)
     vy = min(max(twist.vy, -gait.max_lateral_mps), gait.max_lateral_mps)
     wz = min(max(twist.wz, -gait.max_yaw_rate_radps), gait.max_yaw_rate_radps)
+    reach = math.sqrt(
+        (vx / (gait.max_forward_mps if vx >= 0.0 else gait.max_backward_mps)) ** 2
+        + (vy / gait.max_lateral_mps) ** 2
+        + (wz / gait.max_yaw_rate_radps) ** 2
+    )
+    if reach > 1.0:
+        vx, vy, wz = vx / reach, vy / reach, wz / reach
     notes = [
-        f"{name} {asked:g} -> {got:g}"
+        f"{name} {asked:g} -> {got:.3g}"
         for name, asked, got in (("vx", twist.vx, vx), ("vy", twist.vy, vy), ("wz", twist.wz, wz))
         if got != asked
     ]

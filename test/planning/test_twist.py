@@ -51,10 +51,19 @@ def test_a_twist_is_a_path_speed_curvature_and_walk_angle() -> None:
 def test_limits_saturate_and_say_so_and_garbage_is_refused() -> None:
     g = CONFIG.gait
     got, note = saturate(Twist(3.0, -1.0, 9.0), CONFIG)
-    assert (got.vx, got.vy, got.wz) == (g.max_forward_mps, -g.max_lateral_mps, g.max_yaw_rate_radps)
-    assert "vx 3 -> " in note and "vy" in note and "wz" in note
+    # Clipped per axis, then onto the ellipsoid through the limits (all three at theirs: 1/sqrt(3)).
+    corner = np.array([g.max_forward_mps, -g.max_lateral_mps, g.max_yaw_rate_radps]) / math.sqrt(3)
+    assert np.allclose([got.vx, got.vy, got.wz], corner)
+    assert "vx 3 -> " in note and "vy" in note and "wz" in note and got.speed_mps > 0
     assert saturate(Twist(-9.0, 0.0, 0.0), CONFIG)[0].vx == -g.max_backward_mps
     assert saturate(Twist(0.1, 0.0, 0.0), CONFIG)[1] == ""
+    # A mix is scaled onto the ellipsoid through the limits, its direction kept.
+    mixed, note = saturate(Twist(-g.max_backward_mps, g.max_lateral_mps, g.max_yaw_rate_radps), CONFIG)
+    reach = (mixed.vx / g.max_backward_mps) ** 2 + (mixed.vy / g.max_lateral_mps) ** 2
+    assert reach + (mixed.wz / g.max_yaw_rate_radps) ** 2 == pytest.approx(1.0)
+    assert mixed.vy / mixed.vx == pytest.approx(-g.max_lateral_mps / g.max_backward_mps) and note
+    inside = Twist(0.5 * g.max_forward_mps, 0.5 * g.max_lateral_mps, 0.0)
+    assert saturate(inside, CONFIG) == (inside, "")
     for bad in (Twist(math.nan, 0, 0), Twist(0, math.inf, 0)):
         with pytest.raises(RequestError, match="not finite"):
             saturate(bad, CONFIG)
