@@ -524,6 +524,37 @@ def default_config_dir() -> Path:
         return checkout
 
 
+def read_number_rows(
+    path: Path, what: str, columns: int, form: str, more_allowed: bool = False, separators: str = ","
+) -> list[tuple[int, tuple[float, ...]]]:
+    """The rows of numbers of a CSV input (``--path``, ``--twist-schedule``): per line ``columns``
+    numbers separated by any of ``separators``, with their line numbers. Blank lines and ``#``
+    comments are skipped and a first line that is not numbers is the header; any other such line
+    is a ConfigError naming it (``line N is not <form>: '...'``). ``more_allowed``: further columns
+    are ignored."""
+    rows: list[tuple[int, tuple[float, ...]]] = []
+    header_allowed = True
+    for number, line in enumerate(read_text_file(path, what).splitlines(), 1):
+        text = line.split("#", 1)[0].strip()
+        if not text:
+            continue
+        for separator in separators[1:]:
+            text = text.replace(separator, separators[0])
+        fields = [f.strip() for f in text.split(separators[0])]
+        try:
+            if len(fields) < columns or (len(fields) > columns and not more_allowed):
+                raise ValueError
+            values = tuple(float(f) for f in fields[:columns])
+        except ValueError:
+            if header_allowed:
+                header_allowed = False
+                continue  # the header
+            raise ConfigError(f"{what} {path}: line {number} is not {form}: {line.strip()!r}") from None
+        header_allowed = False
+        rows.append((number, values))
+    return rows
+
+
 def read_text_file(path: Path, what: str) -> str:
     """The text of an input file (UTF-8), or ConfigError with a one-line reason: missing, a folder,
     not readable, or not text. ``what`` names the input for the message (``--path``, ``config``)."""

@@ -393,39 +393,34 @@ def _soles_apart_m(config: Config, a: tuple[FloatArray, float], b: tuple[FloatAr
 
 def arc_half_width_m(config: Config, kappa: float, step_m: float, phi: float = 0.0) -> float:
     """Half the distance between the soles (m) on an arc of curvature ``kappa`` (1/m) at steps of
-    ``step_m`` (m): the hip width's (Eq 20), or wider where that would bring them nearer than standing.
+    ``step_m`` (m): the hip width's (Eq 20), or wider where that would bring them nearer than
+    ``SOLE_CLEARANCE_M``.
 
     On concentric arcs the soles turn ``kappa D`` from one to the next; with steps shorter than a
     sole they stand beside each other so turned, and at 1 cm apart (0.15 m between centres, 0.14 m
     wide soles) their corners meet (the inner sole's toe or heel into the outer one). The stance
-    widens in 5 mm steps until every pair of soles the walk puts side by side on the ground (the
-    swing foot where it lifts and lands, beside the stance foot) keeps ``SOLE_CLEARANCE_M``. The
-    paper's own walks (0.33 m steps, r >= 0.4 m: staggered by more than a sole) keep ``w_hip``."""
-    robot = config.robot
-    gap = SOLE_CLEARANCE_M
+    widens until every pair of soles the walk puts side by side on the ground (the swing foot where
+    it lifts and lands, beside the stance foot) keeps ``SOLE_CLEARANCE_M``. The paper's own walks
+    (0.33 m steps, r >= 0.4 m: staggered by more than a sole) keep ``w_hip``."""
     path = ReferencePath.constant(kappa)
-    half = robot.hip_width_m / 2
     # The soles the swing foot stands beside near the ground: where it lifts and lands, one step
     # behind and ahead of the stance foot (the first and last tenth of the swing, below ~1 cm of
     # the apex's 5, move it some 3 % of the step; in between it passes above).
     stance_progress = np.array([-1.0, -0.97, 0.97, 1.0]) * step_m
-    for _ in range(100):
-        clear = True
-        for sign in (1.0, -1.0):  # the stance foot on the left, then on the right
-            x, y = irf_of(0.0, phi, 0.0, sign * half)
-            stance = (path.to_world(float(x), float(y)), float(path.heading(0.0)) - phi)
-            for p in stance_progress:
-                x, y = irf_of(float(p), phi, 0.0, -sign * half)
-                other = (path.to_world(float(x), float(y)), float(path.heading(float(p))) - phi)
-                if _soles_apart_m(config, stance, other) < gap - 1e-9:
-                    clear = False
-                    break
-            if not clear:
-                break
-        if clear:
-            return half
-        half += 0.005
-    raise InvalidRequestError(f"no stance keeps the soles apart on an arc of curvature {kappa:g} 1/m")
+
+    def sole(progress: float, left: float) -> tuple[FloatArray, float]:
+        x, y = irf_of(progress, phi, 0.0, left)
+        return path.to_world(float(x), float(y)), float(path.heading(progress)) - phi
+
+    def clear(half: float) -> bool:
+        return all(
+            _soles_apart_m(config, sole(0.0, sign * half), sole(float(p), -sign * half))
+            >= SOLE_CLEARANCE_M - 1e-9
+            for sign in (1.0, -1.0)  # the stance foot on the left, then on the right
+            for p in stance_progress
+        )
+
+    return _widened_half_m(config, clear, f"on an arc of curvature {kappa:g} 1/m", 100)
 
 
 def in_place_half_width_m(config: Config, turn_rad: float) -> float:
@@ -433,32 +428,40 @@ def in_place_half_width_m(config: Config, turn_rad: float) -> float:
 
     The foot on the turning side opens by twice that (it turns out ahead of the other, then the
     other closes to it), by once that at the first step; at the robot's hip width its heel would
-    swing into the other sole (0.15 m between centres, 0.14 m wide soles). The stance widens in 5 mm
-    steps until the two soles keep ``SOLE_CLEARANCE_M`` through the whole opening: the first step's,
-    from the standing stance, and every later one's."""
-    robot = config.robot
-    gap = SOLE_CLEARANCE_M
-    standing = robot.hip_width_m / 2
-    half = standing
-    for _ in range(200):
-        if _opening_clear(config, turn_rad / 2, standing, half, gap) and _opening_clear(
-            config, turn_rad, half, half, gap
-        ):
+    swing into the other sole (0.15 m between centres, 0.14 m wide soles). The stance widens until
+    the two soles keep ``SOLE_CLEARANCE_M`` through the whole opening: the first step's, from the
+    standing stance, and every later one's."""
+    standing = config.robot.hip_width_m / 2
+
+    def clear(half: float) -> bool:
+        return _opening_clear(config, turn_rad / 2, standing, half) and _opening_clear(
+            config, turn_rad, half, half
+        )
+
+    return _widened_half_m(config, clear, f"turning {turn_rad:.2f} rad per step", 200)
+
+
+def _widened_half_m(config: Config, clear: Callable[[float], bool], what: str, tries: int) -> float:
+    """The least half stance (m), from the hip width's up in ``tries`` 5 mm steps, that is ``clear``."""
+    half = config.robot.hip_width_m / 2
+    for _ in range(tries):
+        if clear(half):
             return half
         half += 0.005
-    raise InvalidRequestError(f"no stance keeps the soles apart turning {turn_rad:.2f} rad per step")
+    raise InvalidRequestError(f"no stance keeps the soles apart {what}")
 
 
-def _opening_clear(config: Config, turn_rad: float, stance_half: float, to_half: float, gap: float) -> bool:
+def _opening_clear(config: Config, turn_rad: float, stance_half: float, to_half: float) -> bool:
     """The turning-side sole opening by ``2 turn_rad`` about the body centre while moving from
-    ``stance_half`` to ``to_half`` off it keeps ``gap`` (m) to the other sole (at ``stance_half``)."""
+    ``stance_half`` to ``to_half`` off it keeps ``SOLE_CLEARANCE_M`` to the other sole (at
+    ``stance_half``)."""
     sign = 1.0 if turn_rad > 0 else -1.0  # the turning side: left (+y) for counter-clockwise
     stance = (np.array([0.0, -sign * stance_half]), 0.0)
     for lam in np.linspace(0.0, 1.0, 11):
         angle = lam * 2.0 * turn_rad
         radius = stance_half + lam * (to_half - stance_half)
         centre = np.array([-sign * radius * math.sin(angle), sign * radius * math.cos(angle)])
-        if _soles_apart_m(config, stance, (centre, angle)) < gap - 1e-9:
+        if _soles_apart_m(config, stance, (centre, angle)) < SOLE_CLEARANCE_M - 1e-9:
             return False
     return True
 
@@ -741,13 +744,16 @@ def _fill_timeline(plan: FootstepPlan, let_run: Callable[[], object] | None = No
         """The sole's length lies nearer the IRF's x than its y (sideways, in place)."""
         return abs(math.sin(turned(i))) > abs(math.cos(turned(i)))
 
+    def aligned(i: int) -> bool:
+        """The sole lies along the IRF's axes (along or across the path)."""
+        return min(abs(math.cos(turned(i))), abs(math.sin(turned(i)))) < 1e-9
+
     def half_of(i: int) -> FloatArray:
         """Half sizes of the nominal box: the sole's less the margin, along the IRF's axes; for a
         sole turned from them, the largest box inside it (then fitted like any other)."""
-        angle = turned(i)
-        c, s = abs(math.cos(angle)), abs(math.sin(angle))
-        if min(c, s) < 1e-9:
-            return half[::-1] if s > c else half
+        if aligned(i):
+            return half[::-1] if across(i) else half
+        c, s = abs(math.cos(turned(i))), abs(math.sin(turned(i)))
         return _inscribed_half(robot.foot_length_m / 2, robot.foot_width_m / 2, c, s) - margin
 
     def foot_box(i: int) -> tuple[FloatArray, FloatArray]:
@@ -758,8 +764,7 @@ def _fill_timeline(plan: FootstepPlan, let_run: Callable[[], object] | None = No
         lo, hi = fit_irf_box(path, c - half_of(i), c + half_of(i), halfplanes(corners), margin)
         # Toe and heel keep a larger margin than the sides (on a sole along the axes: a turned
         # one's box touches only its sides).
-        angle = turned(i)
-        if min(abs(math.cos(angle)), abs(math.sin(angle))) >= 1e-9:
+        if not aligned(i):
             return lo, hi
         extra = np.array([forward_extra, 0.0]) if across(i) else np.array([0.0, forward_extra])
         return lo + extra, hi - extra

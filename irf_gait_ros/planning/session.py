@@ -26,6 +26,7 @@ from irf_gait_ros.config import MODEL_NAMES, Config
 from irf_gait_ros.errors import IrfGaitError, RequestError, StalePlanError
 from irf_gait_ros.planning.footsteps import (
     MAX_TURN_PER_STEP_RAD,
+    Foothold,
     FootstepPlan,
     halt_footsteps,
     leading_side,
@@ -114,17 +115,28 @@ def command_request(
         raise RequestError(str(exc).replace("gait.", "")) from None
 
 
+def last_stance(fs: FootstepPlan) -> tuple[Foothold, Foothold, SoleTargets, FloatArray]:
+    """Where ``fs`` leaves the robot standing: its last foothold and the other foot's last, their
+    soles (world centre and yaw) and their midpoint (world, m)."""
+    last = fs.footholds[-1]
+    partner = next(f for f in reversed(fs.footholds) if f.side != last.side)
+    soles = {f.side: (np.array([f.x, f.y, 0.0]), f.yaw) for f in (last, partner)}
+    return last, partner, soles, 0.5 * (np.array([last.x, last.y]) + np.array([partner.x, partner.y]))
+
+
+def middle_yaw(a: Foothold, b: Foothold) -> float:
+    """The yaw halfway between two soles' (rad)."""
+    return a.yaw + 0.5 * float(np.angle(np.exp(1j * (b.yaw - a.yaw))))
+
+
 def handover_footsteps(config: Config, closing: FootstepPlan, request: WalkRequest) -> list[FootstepPlan]:
     """The footsteps of ``request`` from the feet ``closing`` brings together, its first lift-off
     one double support after: the walk that takes over without a stop (``WalkSession._hand_over``),
     one per foot that may go first. Forward, backward and on arcs either may (the one the COM's
     motion allows is found when the walk takes over); sideways and in place the leading foot must
     (the other would step into it)."""
-    last = closing.footholds[-1]
-    partner = next(f for f in reversed(closing.footholds) if f.side != last.side)
-    stand = {f.side: (np.array([f.x, f.y, 0.0]), f.yaw) for f in (last, partner)}
-    origin = 0.5 * (np.array([last.x, last.y]) + np.array([partner.x, partner.y]))
-    heading = last.yaw + 0.5 * float(np.angle(np.exp(1j * (partner.yaw - last.yaw))))
+    last, partner, stand, origin = last_stance(closing)
+    heading = middle_yaw(last, partner)
     ds_t = request.step_duration_s * config.gait.double_support_ratio
     natural = leading_side(request)
     fixed = request.sideways or request.in_place
@@ -133,6 +145,23 @@ def handover_footsteps(config: Config, closing: FootstepPlan, request: WalkReque
         plan_footsteps(request, config, tuple(origin), heading, stand=stand, first_lift_s=ds_t, first=first)
         for first in sides
     ]
+
+
+def _checked_ahead(
+    fresh: Callable[[], TurningWalkPlanner], ahead_s: float, let_run: Callable[[], object] | None = None
+) -> TurningWalkPlanner:
+    """A planner from ``fresh``, once one from it has planned ``ahead_s`` (s) ahead open loop
+    without an MPC fallback; else RequestError with the QP's reason. ``let_run`` is called before
+    each cycle ahead (``WalkSession.plan``)."""
+    probe = fresh()
+    horizon = probe.k + round(ahead_s / probe.dt)
+    while not probe.done and probe.k < horizon:
+        if let_run is not None:
+            let_run()
+        out = probe.cycle()
+        if out.fallback:
+            raise RequestError(f"the support polygon cannot carry this walk: {out.fallback}")
+    return fresh()
 
 
 class WalkSession:
@@ -280,13 +309,12 @@ class WalkSession:
         """``plan(steps)`` for the fewest steps, one or more, that bring the feet together: one when
         the robot can stop there, another when the COM moves too fast for that foot (a sideways
         walk whose next foot was to step out, say)."""
-        for steps in range(1, HALT_MAX_MORE_STEPS + 2):
+        for steps in range(1, HALT_MAX_MORE_STEPS + 1):
             try:
                 return plan(steps)
             except RequestError:
-                if steps == HALT_MAX_MORE_STEPS + 1:
-                    raise
-        raise AssertionError("unreachable")
+                continue
+        return plan(HALT_MAX_MORE_STEPS + 1)
 
     def adopt(self, planned: PlannedWalk) -> str:
         """Take a walk from ``plan``: it continues from the walk in progress as it is now (or
@@ -363,21 +391,13 @@ class WalkSession:
                 planner.continue_from(previous)
             return planner
 
-        probe = fresh()
         midwalk = previous is not None and previous is not self._resume
         ahead = (
             LOOKAHEAD_MIDWALK_S
             if midwalk
             else self.config.gait.start_duration_s + LOOKAHEAD_STEPS * request.step_duration_s
         )
-        horizon = probe.k + round(ahead / probe.dt)
-        while not probe.done and probe.k < horizon:
-            if let_run is not None:
-                let_run()
-            out = probe.cycle()
-            if out.fallback:
-                raise RequestError(f"the support polygon cannot carry this walk: {out.fallback}")
-        return fresh()
+        return _checked_ahead(fresh, ahead, let_run)
 
     def close_feet(
         self, reason: str, then: WalkRequest | None = None, turned_rad: float | None = None
@@ -531,18 +551,14 @@ class WalkSession:
         """A planner on ``footsteps`` taking over ``live``'s COM and ZMP, when its first moments
         (its double support and a quarter second, planned ahead) have an MPC solution; else None."""
         first_lift = footsteps.swings[0].t_start if footsteps.swings else 0.0
+
+        def fresh() -> TurningWalkPlanner:
+            planner = TurningWalkPlanner(self.config, footsteps.request, footsteps)
+            planner.continue_across(live)
+            return planner
+
         try:
-
-            def fresh() -> TurningWalkPlanner:
-                planner = TurningWalkPlanner(self.config, footsteps.request, footsteps)
-                planner.continue_across(live)
-                return planner
-
-            probe = fresh()
-            while not probe.done and probe.t < first_lift + LOOKAHEAD_MIDWALK_S:
-                if probe.cycle().fallback:
-                    return None
-            return fresh()
+            return _checked_ahead(fresh, first_lift + LOOKAHEAD_MIDWALK_S)
         except IrfGaitError:
             return None
 
@@ -562,13 +578,10 @@ class WalkSession:
     def _finish(self, fs: FootstepPlan) -> None:
         """The walk is over: stand on its last two footholds (side by side after a closing step,
         one ahead of the other after a halt, when the next walk continues from them)."""
-        last = fs.footholds[-1]
-        partner = next(f for f in reversed(fs.footholds) if f.side != last.side)
-        self._origin = 0.5 * (np.array([last.x, last.y]) + np.array([partner.x, partner.y]))
+        last, partner, actual, self._origin = last_stance(fs)
         apart = not last.beside(partner)
-        actual = {f.side: (np.array([f.x, f.y, 0.0]), f.yaw) for f in (last, partner)}
         if apart:
-            self._heading = last.yaw + 0.5 * float(np.angle(np.exp(1j * (partner.yaw - last.yaw))))
+            self._heading = middle_yaw(last, partner)
             self._stand_soles = actual
             self._resume = self.planner
         else:

@@ -108,7 +108,7 @@ def twist_request(twist: Twist, config: Config, steps: int, model: str = "irf") 
     if speed < STILL_MPS:
         # The r -> 0 limit: the path is a point, the body turns wz T per step about it.
         request = WalkRequest.from_defaults(gait, steps=steps, radius_m=math.inf, model=model)
-        return _with(request, turn_in_place_rad=twist.wz * period)
+        return dataclasses.replace(request, turn_in_place_rad=twist.wz * period)
     radius = math.inf if abs(twist.wz) < STILL_RADPS else speed / abs(twist.wz)
     request = WalkRequest.from_defaults(
         gait,
@@ -118,8 +118,4 @@ def twist_request(twist: Twist, config: Config, steps: int, model: str = "irf") 
         direction="left" if twist.wz > 0 else "right",
         model=model,
     )
-    return _with(request, walk_angle_rad=math.atan2(twist.vy, twist.vx))
-
-
-def _with(request: WalkRequest, **fields: float) -> WalkRequest:
-    return dataclasses.replace(request, **fields)
+    return dataclasses.replace(request, walk_angle_rad=math.atan2(twist.vy, twist.vx))

@@ -17,7 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-from irf_gait_ros.config import ENGINES, MODEL_NAMES, Config, load_config, load_terrain, read_text_file
+from irf_gait_ros.config import ENGINES, MODEL_NAMES, Config, load_config, load_terrain, read_number_rows
 from irf_gait_ros.errors import ConfigError, IrfGaitError
 from irf_gait_ros.planning.request import WalkRequest
 from irf_gait_ros.planning.twist import Twist
@@ -308,23 +308,8 @@ PATH_MAX_STEPS = 10000  # --path without --steps: the path's length decides
 
 def read_waypoints(path: Path) -> list[tuple[float, float]]:
     """``x,y`` per line (m, world); a header line, blank lines and ``#`` comments are skipped."""
-    points: list[tuple[float, float]] = []
-    header_allowed = True
-    for number, line in enumerate(read_text_file(path, "--path").splitlines(), 1):
-        text = line.split("#", 1)[0].strip()
-        if not text:
-            continue
-        fields = [f.strip() for f in text.replace(";", ",").split(",")]
-        try:
-            x, y = (float(f) for f in fields[:2])
-        except ValueError:
-            if header_allowed:
-                header_allowed = False
-                continue  # the header
-            reason = f"line {number} is not 'x,y' in metres: {line.strip()!r}"
-            raise ConfigError(f"--path {path}: {reason}") from None
-        header_allowed = False
-        points.append((x, y))
+    rows = read_number_rows(path, "--path", 2, "'x,y' in metres", more_allowed=True, separators=",;")
+    points = [(x, y) for _, (x, y) in rows]
     if len(points) < 2:
         raise ConfigError(f"--path {path}: needs at least two x,y waypoints, found {len(points)}")
     return points

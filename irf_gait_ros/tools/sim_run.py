@@ -26,7 +26,7 @@ from irf_gait_ros.planning.request import WalkRequest
 from irf_gait_ros.robot.interface import CONTACT_FZ_N, CommandPreview
 from irf_gait_ros.tools.disturbances import CommandHold, Push
 from irf_gait_ros.tools.metrics import fall_reason, to_irf_batch, zmp_errors
-from irf_gait_ros.tools.twist_walk import TwistCommands
+from irf_gait_ros.tools.twist_walk import TwistCommands, WalkRun
 from sim_bridge.engines import make_simulator
 from sim_bridge.hardware import RobotSimulator, SimSample
 from sim_bridge.physics_process import PhysicsProcess
@@ -140,10 +140,6 @@ class ClosedLoop:
     ) -> None:
         self.config, self.request, self.push, self.hold = config, request, push, hold
         self.commands = commands
-        self.landings = 0  # steps landed so far, over every walk of the commands
-        # The loop's clock is the walk's (the planner's time), run on over the walks a schedule of
-        # commands starts one after the other (each planner counts from its own start).
-        self._clock_offset_s, self._last_t = 0.0, 0.0
         self.push_start_s = math.nan
         self.estimator = KinematicInertialEstimator(config) if estimator else None
         self.estimate: Estimate | None = None
@@ -201,7 +197,8 @@ class ClosedLoop:
             sim.push(force, self.push_start_s, self.push.duration_s)
         fall, planner_error = "", ""
         sim_s = 0.0
-        plans: list[FootstepPlan] = [footsteps]
+        # One clock, the landings and the plans over the walks a schedule of commands runs.
+        run = WalkRun(sim.dt, [footsteps])
         feedback = controller.needs_state_before_planning
         upcoming = self._next(sample)
         hold, cycle = self.hold, None
@@ -224,53 +221,38 @@ class ClosedLoop:
                 # from its previous solve (from cold, a 0.52 s hold at 3.64 s was a fall).
                 self._preview = controller.preview(cycle)
             sim.start(cycle.command.joints)
+            t = run.clock(cycle.setpoint.t)
             if feedback:
                 sample = sim.wait()
-                self._command(self._clock(cycle.setpoint.t))
+                self._command(t, run.landings)
                 upcoming = self._next(sample)
             else:
-                self._command(self._clock(cycle.setpoint.t))
+                self._command(t, run.landings)
                 upcoming = self._next(None)
                 sample = sim.wait()
             sim_s += sim.dt
-            self._record(log, cycle, sample)
-            if log.support_code[-1] == 0 and len(log.support_code) > 1 and log.support_code[-2] != 0:
-                self.landings += 1
-            log.plan_index.append(self._plan_index(plans, cycle))
+            self._record(log, cycle, sample, t)
+            run.count(cycle.setpoint.support)
+            planner = controller.session.planner
+            log.plan_index.append(run.walking(planner.footsteps if planner is not None else run.plans[-1]))
             fall = fall_reason(float(sample.base_pos[2]), sample.pelvis.tilt_rad, config)
             if fall:
                 break
         if isinstance(upcoming, str) and not fall:
             planner_error = upcoming
         wall = time.perf_counter() - start  # the control loop only: the IRF log is made after it
-        log.zmp_meas_irf = measured_zmp_irf(log, plans)
+        log.zmp_meas_irf = measured_zmp_irf(log, run.plans)
         return SimResult(
             config, self.request, footsteps, log, bool(fall), fall, controller.session.steps_done, wall,
             sim_s + config.sim.settle_s, planner_error,
             self.push.as_dict(self.push_start_s) if self.push is not None else None,
-            self.estimator is not None, self.hold, self.commands, plans,
+            self.estimator is not None, self.hold, self.commands, run.plans,
         )  # fmt: skip
 
-    def _clock(self, planner_t: float) -> float:
-        """The loop's time (s) of a setpoint at the planner's ``planner_t``: the planner's own while
-        one walk goes on, carried on when a new walk starts counting from 0."""
-        if planner_t + self._clock_offset_s < self._last_t - 1e-9:
-            self._clock_offset_s = self._last_t + self.sim.dt - planner_t
-        self._last_t = planner_t + self._clock_offset_s
-        return self._last_t
-
-    def _command(self, t: float) -> None:
+    def _command(self, t: float, landings: int) -> None:
         """Hand the velocity command due at ``t`` (s of the walk), if any, to the controller."""
         if self.commands is not None and self.commands.due(t):
-            self.commands.apply(t, self.controller.session, self.landings)
-
-    def _plan_index(self, plans: list[FootstepPlan], cycle: ControlCycle) -> int:
-        """The index in ``plans`` of the plan ``cycle`` was planned on (a new one is added)."""
-        planner = self.controller.session.planner
-        plan = planner.footsteps if planner is not None else plans[-1]
-        if plan is not plans[-1]:
-            plans.append(plan)
-        return len(plans) - 1
+            self.commands.apply(t, self.controller.session, landings)
 
     def _held(self, last: ControlCycle, hold: CommandHold) -> tuple[SimSample, str]:
         """The periods of ``hold``: the robot plays the preview of the ``last`` command sent (or
@@ -288,11 +270,10 @@ class ClosedLoop:
                 return sample, fall
         return sample, ""
 
-    def _record(self, log: SimLog, cycle: ControlCycle, sample: SimSample) -> None:
+    def _record(self, log: SimLog, cycle: ControlCycle, sample: SimSample, t: float) -> None:
         out, ik = cycle.setpoint, cycle.command.ik
         nan2 = np.full(2, np.nan)
         zmp = zmp_on_plan(sample.sensors.foot_wrenches, cycle.planned.soles)  # the robot's F/T sensors
-        t = self._clock(out.t)
         log.t.append(t)
         log.zmp_ref.append(out.zmp)
         log.zmp_ref_irf.append(out.zmp_irf)

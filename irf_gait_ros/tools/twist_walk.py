@@ -16,9 +16,9 @@ from typing import Any
 
 import numpy as np
 
-from irf_gait_ros.config import Config, read_text_file
+from irf_gait_ros.config import Config, read_number_rows
 from irf_gait_ros.errors import ConfigError, RequestError
-from irf_gait_ros.planning.footsteps import same_kind
+from irf_gait_ros.planning.footsteps import SUPPORT_DOUBLE, SUPPORT_NAMES, FootstepPlan, same_kind
 from irf_gait_ros.planning.request import WalkRequest
 from irf_gait_ros.planning.twist import Twist, saturate, twist_request
 
@@ -30,24 +30,7 @@ def read_schedule(path: Path) -> list[tuple[float, Twist]]:
     """Rows ``t_s,vx,vy,wz`` (s, m/s, m/s, rad/s); a header line, blank lines and ``#`` comments are
     skipped. Times start at 0 and increase; every value is finite."""
     rows: list[tuple[float, Twist]] = []
-    header_allowed = True
-    for number, line in enumerate(read_text_file(path, "--twist-schedule").splitlines(), 1):
-        text = line.split("#", 1)[0].strip()
-        if not text:
-            continue
-        fields = [f.strip() for f in text.split(",")]
-        try:
-            if len(fields) != 4:
-                raise ValueError
-            t, vx, vy, wz = (float(f) for f in fields)
-        except ValueError:
-            if header_allowed:
-                header_allowed = False
-                continue
-            raise ConfigError(
-                f"--twist-schedule {path}: line {number} is not 't_s,vx,vy,wz': {line.strip()!r}"
-            ) from None
-        header_allowed = False
+    for number, (t, vx, vy, wz) in read_number_rows(path, "--twist-schedule", 4, "'t_s,vx,vy,wz'"):
         if not all(math.isfinite(v) for v in (t, vx, vy, wz)):
             raise ConfigError(f"--twist-schedule {path}: line {number} has a value that is not finite")
         if rows and t <= rows[-1][0]:
@@ -58,6 +41,40 @@ def read_schedule(path: Path) -> list[tuple[float, Twist]]:
     if rows[0][0] != 0.0:
         raise ConfigError(f"--twist-schedule {path}: the first row must be at t = 0 s")
     return rows
+
+
+@dataclass
+class WalkRun:
+    """The walks a schedule of commands runs one after the other, as one: one clock (each walk's
+    planner counts its time from its own start), the steps landed over them all, and the plans
+    walked (a change extends its walk's plan, a walk of another kind has its own)."""
+
+    dt: float  # the control period, s
+    plans: list[FootstepPlan]
+    landings: int = 0
+    _offset_s: float = 0.0
+    _last_t: float = 0.0
+    _double: bool | None = None  # the last cycle's support was double (None: no cycle yet)
+
+    def clock(self, planner_t: float) -> float:
+        """The run's time (s) of a setpoint at its planner's ``planner_t``."""
+        if planner_t + self._offset_s < self._last_t - 1e-9:
+            self._offset_s = self._last_t + self.dt - planner_t
+        self._last_t = planner_t + self._offset_s
+        return self._last_t
+
+    def count(self, support: int) -> None:
+        """One cycle's support (``footsteps.SUPPORT_*``): a landing where double follows single."""
+        double = support == SUPPORT_DOUBLE
+        if double and self._double is False:
+            self.landings += 1
+        self._double = double
+
+    def walking(self, plan: FootstepPlan) -> int:
+        """The index in ``plans`` of the plan a cycle walks (added when new)."""
+        if plan is not self.plans[-1]:
+            self.plans.append(plan)
+        return len(self.plans) - 1
 
 
 @dataclass
@@ -174,36 +191,32 @@ def plan_schedule(commands: TwistCommands) -> dict[str, Any]:
     loop's time, the COM, its velocity and the ZMP (world), the torso yaw, the support and the
     command in force; every foothold of every walk; per command the body-frame velocity planned
     over its steady steps (``twist_tracking`` of the planned COM and torso yaw)."""
-    from irf_gait_ros.planning.footsteps import SUPPORT_NAMES
     from irf_gait_ros.planning.session import WalkSession
 
     config = commands.config
     session = WalkSession(config)
     session.request(commands.first_request())
-    plans = [session.planner.footsteps]
+    run = WalkRun(config.mpc.control_period_s, [session.planner.footsteps])
+    plans = run.plans
     rows: dict[str, list] = {k: [] for k in ("t", "com", "com_vel", "zmp", "yaw", "support", "twist_cmd")}
-    offset, last_t, landings = 0.0, 0.0, 0
     walked_until = [0.0]  # each plan's last time walked (its own clock)
     while session.walking:
         cycle = session.cycle()
         out = cycle.output
         walked_until[-1] = max(walked_until[-1], out.t)
-        if out.t + offset < last_t - 1e-9:  # a new walk counts from 0: the loop's clock runs on
-            offset = last_t + config.mpc.control_period_s - out.t
-        last_t = out.t + offset
+        t = run.clock(out.t)
+        run.count(out.support)
         support = SUPPORT_NAMES[out.support]
-        if rows["support"] and support == "double" and rows["support"][-1] != "double":
-            landings += 1
         for name, value in (
-            ("t", last_t), ("com", list(out.com)), ("com_vel", list(out.com_vel)), ("zmp", list(out.zmp)),
-            ("yaw", cycle.yaw), ("support", support), ("twist_cmd", commands.command_at(last_t)),
+            ("t", t), ("com", list(out.com)), ("com_vel", list(out.com_vel)), ("zmp", list(out.zmp)),
+            ("yaw", cycle.yaw), ("support", support), ("twist_cmd", commands.command_at(t)),
         ):  # fmt: skip
             rows[name].append(value)
-        if commands.due(last_t):
-            commands.apply(last_t, session, landings)
-        if session.planner is not None and session.planner.footsteps is not plans[-1]:
-            plans.append(session.planner.footsteps)
-            walked_until.append(0.0)
+        if commands.due(t):
+            commands.apply(t, session, run.landings)
+        if session.planner is not None:
+            run.walking(session.planner.footsteps)
+            walked_until += [0.0] * (len(plans) - len(walked_until))
     t, com, yaw = np.array(rows["t"]), np.array(rows["com"]), np.array(rows["yaw"])
     tracking = twist_tracking(t, com, yaw, rows["support"], commands)
     robot = config.robot
