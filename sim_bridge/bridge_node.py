@@ -79,6 +79,7 @@ from irf_gait_ros.robot.interface import CommandPreview, JointCommand
 from irf_gait_ros.robot.kinematics import standing_command
 from irf_gait_ros.robot.limits import JointLimits
 from irf_gait_ros.ros.common import (
+    NEWEST,
     RELIABLE,
     imu_of,
     imu_reading_msg,
@@ -107,6 +108,9 @@ SECTIONS = ("robot", "mpc", "sim")  # mpc: its control period is the bridge's st
 MODES = ("lockstep", "realtime")
 # Real-time loop: sleep (serving subscriptions) until this long before a deadline, then spin-wait.
 SPIN_WAIT_S = 0.0004
+# Callbacks run, without waiting, before each real-time step: a command, its preview, and room for
+# what else came (a service call, the diagnostics).
+DRAIN_SPINS = 4
 MAX_CATCH_UP = 5  # missed periods the physics catches up on at most
 RESEND_PERIOD_S = 0.05  # lock-step: the waiting state is re-sent after this long (wall)
 PERIOD_TOLERANCE_S = 0.0005  # a period within this of the control period counts as on time
@@ -176,8 +180,13 @@ class BridgeNode(Node):
         }
         self.pub_true_com = self.create_publisher(ComState, "ground_truth/com_state", RELIABLE)
         self.pub_true_pelvis = self.create_publisher(Odometry, "ground_truth/pelvis", RELIABLE)
-        self.create_subscription(JointState, "joint_commands", self.on_command, RELIABLE)
-        self.create_subscription(JointTrajectory, "joint_trajectory", self.on_trajectory, RELIABLE)
+        # The newest command only, as a hardware interface applies it: with a queue (depth 10), a
+        # bridge whose physics step had filled the period took one queued command per spin, and in
+        # real time it applied commands 50-100 ms old for seconds on end while fresh ones waited
+        # behind them (the planner on time, the robot falling). In lock-step one command comes per
+        # state, so nothing is dropped.
+        self.create_subscription(JointState, "joint_commands", self.on_command, NEWEST)
+        self.create_subscription(JointTrajectory, "joint_trajectory", self.on_trajectory, NEWEST)
         # The newest command's preview (real time): its start stamp (that of its command) and its
         # points, each within the joints' limits; periods played from one, and the longest run.
         self.preview: tuple[float, CommandPreview] | None = None
@@ -378,6 +387,11 @@ class BridgeNode(Node):
                 executor.spin_once(timeout_sec=left - SPIN_WAIT_S)
             while time.perf_counter() < deadline:
                 pass
+            # Whatever came meanwhile is taken before the step, however late the loop is: a step
+            # that fills the period leaves no time to serve commands above, and then the robot
+            # went on old commands for 70-200 ms while the planner's fresh ones waited.
+            for _ in range(DRAIN_SPINS):
+                executor.spin_once(timeout_sec=0.0)
             late = math.floor((time.perf_counter() - deadline) / period)
             if late > 0:  # whole periods passed since this deadline (a step or a callback ran long)
                 # The world does not wait: the physics catches up on them with the command each
