@@ -385,13 +385,13 @@ class BridgeNode(Node):
             # Serve commands until shortly before the deadline, then wait out the rest exactly.
             while (left := deadline - time.perf_counter()) > SPIN_WAIT_S:
                 executor.spin_once(timeout_sec=left - SPIN_WAIT_S)
-            while time.perf_counter() < deadline:
-                pass
-            # Whatever came meanwhile is taken before the step, however late the loop is: a step
-            # that fills the period leaves no time to serve commands above, and then the robot
-            # went on old commands for 70-200 ms while the planner's fresh ones waited.
+            # Whatever came is taken before the step, however late the loop is: a step that fills
+            # the period leaves no time to serve commands above, and then the robot went on old
+            # commands for 70-200 ms while the planner's fresh ones waited.
             for _ in range(DRAIN_SPINS):
                 executor.spin_once(timeout_sec=0.0)
+            while time.perf_counter() < deadline:
+                pass
             late = math.floor((time.perf_counter() - deadline) / period)
             if late > 0:  # whole periods passed since this deadline (a step or a callback ran long)
                 # The world does not wait: the physics catches up on them with the command each

@@ -200,29 +200,33 @@ class EstimatorNode(Node):
 
     def messages(
         self, estimate: Estimate, stamp, gyro_pelvis: np.ndarray, wrenches: dict[str, np.ndarray]
-    ) -> tuple[Odometry, ComState]:
-        """``odom`` and ``com_state`` of one estimate; ``com_state`` also carries the cycle's IMU
-        attitude and rate (pelvis frame) and the F/T wrenches (sole frames), so that it is the
-        controller's whole measurement of the cycle."""
-        odom = Odometry()
-        odom.header.stamp, odom.header.frame_id, odom.child_frame_id = stamp, self.frame_id, "pelvis"
-        odom.pose.pose = pose_of(estimate.base_position, estimate.base_rotation)
-        odom.twist.twist.linear = vector(estimate.base_rotation.T @ estimate.base_velocity)
-        odom.twist.twist.angular = vector(estimate.base_rotation.T @ estimate.base_angular_velocity)
+    ) -> tuple[Odometry | None, ComState]:
+        """``odom`` (None while nobody reads it: building it cost 0.09 ms of each real-time cycle)
+        and ``com_state`` of one estimate; ``com_state`` also carries the cycle's IMU attitude and
+        rate (pelvis frame) and the F/T wrenches (sole frames), so that it is the controller's
+        whole measurement of the cycle."""
+        pelvis = pose_of(estimate.base_position, estimate.base_rotation)
+        odom = None
+        if self.pub_odom.get_subscription_count():
+            odom = Odometry()
+            odom.header.stamp, odom.header.frame_id, odom.child_frame_id = stamp, self.frame_id, "pelvis"
+            odom.pose.pose = pelvis
+            odom.twist.twist.linear = vector(estimate.base_rotation.T @ estimate.base_velocity)
+            odom.twist.twist.angular = vector(estimate.base_rotation.T @ estimate.base_angular_velocity)
         com = ComState(position=point(estimate.com), velocity=vector(estimate.com_velocity))
         com.header.stamp, com.header.frame_id = stamp, self.frame_id
         com.left_sole = pose_of(*estimate.soles["left"])
         com.right_sole = pose_of(*estimate.soles["right"])
         com.left_contact = float(estimate.contact_weights["left"])
         com.right_contact = float(estimate.contact_weights["right"])
-        com.pelvis_orientation = odom.pose.pose.orientation
+        com.pelvis_orientation = pelvis.orientation
         com.pelvis_angular_velocity = vector(gyro_pelvis)
         com.left_wrench, com.right_wrench = wrench(wrenches["left"]), wrench(wrenches["right"])
         return odom, com
 
-    def publish(self, odom: Odometry, com: ComState) -> None:
+    def publish(self, odom: Odometry | None, com: ComState) -> None:
         # A topic nobody reads costs no serialization (in the robot stack, com_state often).
-        if self.pub_odom.get_subscription_count():
+        if odom is not None and self.pub_odom.get_subscription_count():
             self.pub_odom.publish(odom)
         if self.pub_com.get_subscription_count():
             self.pub_com.publish(com)
