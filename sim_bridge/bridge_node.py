@@ -107,7 +107,9 @@ from sim_bridge.hardware import SimSample
 SECTIONS = ("robot", "mpc", "sim")  # mpc: its control period is the bridge's step
 MODES = ("lockstep", "realtime")
 # Real-time loop: sleep (serving subscriptions) until this long before a deadline, then spin-wait.
-SPIN_WAIT_S = 0.0004
+# Short: the wait is a core's time lost to the robot's other processes (0.4 ms was a tenth of one on
+# this 2-core machine), and a wake-up later than this still steps within 0.5 ms of the deadline.
+SPIN_WAIT_S = 0.00015
 # Callbacks run, without waiting, before each real-time step: a command, its preview, and room for
 # what else came (a service call, the diagnostics).
 DRAIN_SPINS = 4

@@ -88,6 +88,7 @@ class SimulatedRobot(RobotSimulator):
         }
         self.joints = [index[n] for n in self.joint_names]
         self.sensor = {s: index[sensor_joint(s)] for s in SIDES}
+        self.sensor_joints = [self.sensor[s] for s in SIDES]
         self.foot = {s: self.link_index[foot_link(s)] for s in SIDES}
         # Torque control: PyBullet's default velocity motors would otherwise hold every joint.
         c.setJointMotorControlArray(
@@ -160,9 +161,7 @@ class SimulatedRobot(RobotSimulator):
 
     def _servo(self) -> None:
         """One physics step's joint torques from the held command."""
-        states = self.client.getJointStates(self.robot, self.joints)
-        q = np.fromiter((st[0] for st in states), float, len(states))
-        qdot = np.fromiter((st[1] for st in states), float, len(states))
+        q, qdot = np.array([st[:2] for st in self.client.getJointStates(self.robot, self.joints)]).T
         applied = self.servo_torques(q, qdot)
         self.client.setJointMotorControlArray(
             self.robot, self.joints, pybullet.TORQUE_CONTROL, forces=applied.tolist()
@@ -175,8 +174,10 @@ class SimulatedRobot(RobotSimulator):
         The force/torque sensors and the contact points are sampled after every physics step and
         averaged over the control period, as a 1 kHz sensor filtered to the 4 ms cycle would be.
         """
+        # Python floats and one call per sensor pair: the bridge's step is the real-time loop's
+        # longest part (the sums are the same, in the same order, as with numpy per point).
         raw = {s: np.zeros(6) for s in SIDES}
-        cop_sum, fn_sum = np.zeros(2), 0.0
+        cop_x, cop_y, fn_sum = 0.0, 0.0, 0.0
         applied = np.zeros(len(self.joints))
         h = self.dt / self.substeps
         for i in range(self.substeps):
@@ -189,12 +190,13 @@ class SimulatedRobot(RobotSimulator):
                     self.robot, -1, force.tolist(), list(position), pybullet.WORLD_FRAME
                 )
             self.client.stepSimulation()
-            for s in SIDES:
-                raw[s] += np.array(self.client.getJointState(self.robot, self.sensor[s])[2])
+            sensors = self.client.getJointStates(self.robot, self.sensor_joints)
+            for s, state in zip(SIDES, sensors, strict=True):
+                raw[s] += state[2]
             for point in self._floor_contacts():
-                cop_sum += point[9] * np.array(point[6][:2])
-                fn_sum += point[9]
-        return self._end_period(raw, cop_sum, fn_sum, applied)
+                force, (x, y, _) = point[9], point[6]
+                cop_x, cop_y, fn_sum = cop_x + force * x, cop_y + force * y, fn_sum + force
+        return self._end_period(raw, np.array([cop_x, cop_y]), fn_sum, applied)
 
     def read(self) -> SimSample:
         c = self.client
