@@ -110,8 +110,8 @@ MODES = ("lockstep", "realtime")
 # Short: the wait is a core's time lost to the robot's other processes (0.4 ms was a tenth of one on
 # this 2-core machine), and a wake-up later than this still steps within 0.5 ms of the deadline.
 SPIN_WAIT_S = 0.00015
-# Callbacks run, without waiting, before each real-time step: a command, its preview, and room for
-# what else came (a service call, the diagnostics).
+# Callbacks run at most, without waiting, before a real-time step that had no time to serve them:
+# a command, its preview, and room for what else came.
 DRAIN_SPINS = 4
 MAX_CATCH_UP = 5  # missed periods the physics catches up on at most
 RESEND_PERIOD_S = 0.05  # lock-step: the waiting state is re-sent after this long (wall)
@@ -197,6 +197,7 @@ class BridgeNode(Node):
         self.preview_run = 0
         self.preview_longest = 0
         self.commands_since_step = 0  # commands come since the last step (a run of stale ones ends)
+        self.commands_taken = 0  # joint_commands and joint_trajectory messages taken, valid or not
         # The simulator's truth, for evaluation in /diagnostics: the lowest COM height so far and
         # the stamp of the first state below the fall height (sim.fall_height_m).
         self.lowest_com_m: float | None = None
@@ -252,6 +253,7 @@ class BridgeNode(Node):
         Joints not named keep their command; velocity and effort are optional (empty: zero), as in
         sensor_msgs/JointState. A refused command changes nothing (``_refusal``).
         """
+        self.commands_taken += 1
         refused = self._refusal(msg)
         if refused:
             # The hardware keeps its last valid command (and, in lock-step, time goes on with it).
@@ -277,6 +279,7 @@ class BridgeNode(Node):
         """The preview of a command (``joint_trajectory``, stamped as the command it begins with):
         kept, in real time, to play while no newer command comes. Refused whole (and the older one
         kept) when malformed or a point is past a limit by more than the tolerance, as a command."""
+        self.commands_taken += 1
         parsed = preview_of(msg, self.names)
         if not isinstance(parsed, str):
             start_s, preview = parsed
@@ -385,13 +388,19 @@ class BridgeNode(Node):
         ros_minus_counter = self.get_clock().now().nanoseconds * 1e-9 - time.perf_counter()
         while not stop.is_set():
             # Serve commands until shortly before the deadline, then wait out the rest exactly.
+            served = False
             while (left := deadline - time.perf_counter()) > SPIN_WAIT_S:
                 executor.spin_once(timeout_sec=left - SPIN_WAIT_S)
-            # Whatever came is taken before the step, however late the loop is: a step that fills
-            # the period leaves no time to serve commands above, and then the robot went on old
-            # commands for 70-200 ms while the planner's fresh ones waited.
-            for _ in range(DRAIN_SPINS):
-                executor.spin_once(timeout_sec=0.0)
+                served = True
+            if not served:
+                # The step before filled the period: what came is taken now, late as it is (with no
+                # time to serve, the robot went on old commands for 70-200 ms while the planner's
+                # fresh ones waited), until nothing more came (an empty spin costs 0.09 ms).
+                for _ in range(DRAIN_SPINS):
+                    taken = self.commands_taken
+                    executor.spin_once(timeout_sec=0.0)
+                    if self.commands_taken == taken:
+                        break
             while time.perf_counter() < deadline:
                 pass
             late = math.floor((time.perf_counter() - deadline) / period)

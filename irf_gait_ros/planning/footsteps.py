@@ -128,6 +128,9 @@ class FootstepPlan:
     # Both feet over the whole timeline (position, yaw, phi), made at the first foot_at.
     _feet: dict[str, tuple[FloatArray, FloatArray, FloatArray]] | None = field(default=None, repr=False)
     _swing_ends: list[float] | None = field(default=None, repr=False)
+    # The legs' ZMP shift along the plan and the configuration it was made with (momentum.py): each
+    # planner of these footsteps (a walk is checked ahead by one, then walked by another) reads it.
+    _leg_momentum: tuple[object, object] | None = field(default=None, repr=False)
 
     @property
     def samples(self) -> int:
@@ -883,33 +886,42 @@ def _fill_boxes(
     margin: float,
     let_run: Callable[[], object] | None = None,
 ) -> None:
-    """Support, AZR box and reference ZMP per control cycle from the key frames (time, box, feet)."""
+    """Support, AZR box and reference ZMP per control cycle from the key frames (time, box, feet):
+    between two key frames the box moves linearly, and past the last it stays. Over the whole grid
+    at once (a loop per sample took 0.5 s of a 104-step walk's 1.2 s of planning, the robot standing
+    meanwhile); the same values as sample by sample."""
     path, dt = plan.path, plan.dt
     n = plan.support.size
     t_grid = np.arange(n) * dt
     key_t = np.array([k[0] for k in keys])
+    key_lo = np.array([k[1][0] for k in keys], float).reshape(len(keys), -1)
+    key_hi = np.array([k[1][1] for k in keys], float).reshape(len(keys), -1)
+    contacts = _contacts_per_sample(plan, t_grid)
+    if let_run is not None:
+        let_run()
+    j = np.searchsorted(key_t, t_grid + 1e-9, side="right") - 1
+    past = j >= len(keys) - 1
+    j0 = np.where(past, len(keys) - 1, j)
+    j1 = np.where(past, len(keys) - 1, j + 1) % len(keys)
+    t0, t1 = key_t[j0], key_t[j1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lam = np.where(t1 <= t0, 0.0, np.minimum(np.maximum((t_grid - t0) / (t1 - t0), 0.0), 1.0))
+    lam = lam[:, None]
+    plan.zmp_lo[:] = (1 - lam) * key_lo[j0] + lam * key_lo[j1]
+    plan.zmp_hi[:] = (1 - lam) * key_hi[j0] + lam * key_hi[j1]
+    plan.zmp_lo[past], plan.zmp_hi[past] = key_lo[-1], key_hi[-1]
+    moving = ~past & (np.any(key_lo[j0] != key_lo[j1], axis=1) | np.any(key_hi[j0] != key_hi[j1], axis=1))
+    walking = t_grid <= plan.duration_s
+    count = np.fromiter((len(c) for c in contacts), int, n)
+    plan.support[:] = SUPPORT_DOUBLE
+    for i in np.flatnonzero(walking & (count == 1)):
+        plan.support[i] = SUPPORT_LEFT if contacts[i][0].side == "left" else SUPPORT_RIGHT
     # Moving boxes in double support are fitted again, in one batch per support polygon.
     refit: dict[tuple, list[int]] = {}
-    contacts = _contacts_per_sample(plan, t_grid)
-    for i, t in enumerate(t_grid):
-        if let_run is not None and i % LET_RUN_EVERY_SAMPLES == 0:
-            let_run()
-        j = int(np.searchsorted(key_t, t + 1e-9, side="right")) - 1
-        on = contacts[i] if t <= plan.duration_s else None
-        if j >= len(keys) - 1:
-            lo, hi = keys[-1][1]
-        else:
-            (t0, (lo0, hi0), _), (t1, (lo1, hi1), _) = keys[j], keys[j + 1]
-            lam = 0.0 if t1 <= t0 else min(max((t - t0) / (t1 - t0), 0.0), 1.0)
-            lo, hi = (1 - lam) * lo0 + lam * lo1, (1 - lam) * hi0 + lam * hi1
-            moving = np.any(lo0 != lo1) or np.any(hi0 != hi1)
-            if moving and on is not None and len(on) > 1:
-                refit.setdefault(tuple((f.x, f.y, f.yaw) for f in on), []).append(i)
-        plan.zmp_lo[i], plan.zmp_hi[i] = lo, hi
-        if on is None or len(on) != 1:
-            plan.support[i] = SUPPORT_DOUBLE
-        else:
-            plan.support[i] = SUPPORT_LEFT if on[0].side == "left" else SUPPORT_RIGHT
+    for i in np.flatnonzero(moving & walking & (count > 1)):
+        refit.setdefault(tuple((f.x, f.y, f.yaw) for f in contacts[i]), []).append(int(i))
+    if let_run is not None:
+        let_run()
     for samples in refit.values():
         polygon = halfplanes(plan.support_polygon(float(t_grid[samples[0]])))
         plan.zmp_lo[samples], plan.zmp_hi[samples] = fit_irf_boxes(

@@ -60,7 +60,17 @@ class MomentumShift:
 
 
 def leg_momentum_shift(footsteps: FootstepPlan, config: Config) -> MomentumShift:
-    """The legs' ZMP shift ``d`` along the plan (see the module docstring)."""
+    """The legs' ZMP shift ``d`` along the plan (see the module docstring), made once per plan and
+    configuration (0.15 s for a 104-step walk) and read-only after."""
+    cached = footsteps._leg_momentum
+    if cached is not None and cached[0] is config:
+        return cached[1]
+    shift = _leg_momentum_shift(footsteps, config)
+    footsteps._leg_momentum = (config, shift)
+    return shift
+
+
+def _leg_momentum_shift(footsteps: FootstepPlan, config: Config) -> MomentumShift:
     n, dt = footsteps.support.size, footsteps.dt
     robot, sim = config.robot, config.sim
     path = footsteps.path
