@@ -913,16 +913,18 @@ def _fill_boxes(
     moving = ~past & (np.any(key_lo[j0] != key_lo[j1], axis=1) | np.any(key_hi[j0] != key_hi[j1], axis=1))
     walking = t_grid <= plan.duration_s
     count = np.fromiter((len(c) for c in contacts), int, n)
+    left = np.fromiter((len(c) == 1 and c[0].side == "left" for c in contacts), bool, n)
+    single = walking & (count == 1)
     plan.support[:] = SUPPORT_DOUBLE
-    for i in np.flatnonzero(walking & (count == 1)):
-        plan.support[i] = SUPPORT_LEFT if contacts[i][0].side == "left" else SUPPORT_RIGHT
+    plan.support[single & left] = SUPPORT_LEFT
+    plan.support[single & ~left] = SUPPORT_RIGHT
     # Moving boxes in double support are fitted again, in one batch per support polygon.
     refit: dict[tuple, list[int]] = {}
     for i in np.flatnonzero(moving & walking & (count > 1)):
         refit.setdefault(tuple((f.x, f.y, f.yaw) for f in contacts[i]), []).append(int(i))
-    if let_run is not None:
-        let_run()
     for samples in refit.values():
+        if let_run is not None:  # planned beside the control cycle: it goes first
+            let_run()
         polygon = halfplanes(plan.support_polygon(float(t_grid[samples[0]])))
         plan.zmp_lo[samples], plan.zmp_hi[samples] = fit_irf_boxes(
             path, plan.zmp_lo[samples], plan.zmp_hi[samples], polygon, margin
