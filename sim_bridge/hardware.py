@@ -161,7 +161,8 @@ class RobotSimulator:
     def servo_torques(self, q: FloatArray, qdot: FloatArray) -> FloatArray:
         """One physics step's joint torques from the held command, clipped to the torque limits."""
         tau = self._effort + self.stiffness * (self._targets - q) + self.damping * (self._target_vel - qdot)
-        self._applied = np.minimum(np.maximum(tau, -self.torque_limits), self.torque_limits)  # np.clip's cost
+        # np.clip's own overhead, four times per control period, is most of this line's cost.
+        self._applied = np.minimum(np.maximum(tau, -self.torque_limits), self.torque_limits)
         return self._applied
 
     def push(self, force_world: FloatArray, t_start: float, duration_s: float) -> None:

@@ -47,9 +47,6 @@ def stance_side(support: int) -> str | None:
 
 
 _SIDE_SIGN = {"left": -1.0, "right": 1.0}  # IRF x of a foot is sign * w_hip / 2 (x points right)
-# A plan made beside a control cycle lets it run first (``let_run``) once per this many samples of
-# the timeline (about a millisecond of work).
-LET_RUN_EVERY_SAMPLES = 64
 MAX_TURN_PER_STEP_RAD = 0.7  # hip-yaw travel per step (Fig. 15); beyond it the feet collide and slip
 # Not in the paper: how near two soles may come, m. Standing side by side they are 1 cm apart (hip
 # width 0.15 m, soles 0.14 m wide); turned against each other (on arcs, in place) their corners come
