@@ -150,6 +150,15 @@ def _make_qp(n: int, n_eq: int, n_in: int, eps_abs: float, max_iter: int) -> pro
     return qp
 
 
+def _without_qp(mpc: object) -> dict:
+    """An MPC's state for pickling (a walk planned in another process: ``planning/worker.py``):
+    all but its solver, which proxsuite does not carry whole (a copy crashed at its first solve);
+    the copy builds its own, cold (the first solve is not warm-started)."""
+    state = dict(vars(mpc))
+    del state["qp"]
+    return state
+
+
 def _enable_warm_start(qp: proxqp.dense.QP) -> None:
     """Solve once cold, then warm-start every later solve from the previous result.
 
@@ -244,13 +253,23 @@ class AxisMpc:
         self, omega: float, horizon: Horizon, weights: Weights, eps_abs: float, max_iter: int, name: str
     ) -> None:
         self.omega, self.horizon, self.name = omega, horizon, name
-        n = horizon.h.size
         self.terms = _AxisTerms(omega, horizon, weights)
-        t = self.terms
-        self.qp = _make_qp(n, 1, n, eps_abs, max_iter)
+        self._settings = (eps_abs, max_iter)
+        self._build_qp()
+        self._b = np.zeros(1)  # the stability row's right-hand side, rewritten each solve
+
+    def _build_qp(self) -> None:
+        t, n = self.terms, self.horizon.h.size
+        self.qp = _make_qp(n, 1, n, *self._settings)
         self.qp.init(t.H, np.zeros(n), t.coef[None, :], np.zeros(1), t.Gp, -np.ones(n), np.ones(n))
         _enable_warm_start(self.qp)
-        self._b = np.zeros(1)  # the stability row's right-hand side, rewritten each solve
+
+    def __getstate__(self) -> dict:
+        return _without_qp(self)
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._build_qp()
 
     def solve(
         self,
@@ -312,17 +331,29 @@ class WorldMpc:
         A[1, n:] = self.terms.coef
         self.A = A
         self.n = n
-        self.qp = _make_qp(2 * n, 2, n * rows_per_sample, eps_abs, max_iter)
+        self._settings = (eps_abs, max_iter)
+        self._build_qp()
+
+    def _build_qp(self) -> None:
+        n, rows = self.n, self.n * self.K
+        self.qp = _make_qp(2 * n, 2, rows, *self._settings)
         self.qp.init(
             self.H,
             np.zeros(2 * n),
-            A,
+            self.A,
             np.zeros(2),
-            np.zeros((n * rows_per_sample, 2 * n)),
-            -np.ones(n * rows_per_sample),
-            np.ones(n * rows_per_sample),
+            np.zeros((rows, 2 * n)),
+            -np.ones(rows),
+            np.ones(rows),
         )
         _enable_warm_start(self.qp)
+
+    def __getstate__(self) -> dict:
+        return _without_qp(self)
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._build_qp()
 
     def solve(
         self,

@@ -25,8 +25,9 @@ with the reason on ``planner_status``; feedback at every landing; the result at 
 ends the walk at the first double support the robot can stop in, CANCELED), or a ``cmd_vel``.
 A newer command supersedes the goal in progress (aborted, with that reason). On a robot that does
 not wait for its commands (no ``/clock``: real time), a change of the walk in progress is planned
-in a worker thread from a snapshot of the walk and taken over at a cycle (``_plan_beside``): planned
-in the cycle, it held the robot's last command for 0.1-0.3 s, and the robot fell. A change taken
+in a worker process at the lowest CPU priority from a snapshot of the walk and taken over at a cycle
+(``_plan_beside``, ``planning/worker.py``): planned in the cycle, it held the robot's last command
+for 0.1-0.3 s, and the robot fell; planned in a thread, it slowed the cycle down. A change taken
 over too near its first new step to be carried from where the walk is (its MPC has no solution:
 on a loaded machine the planning took 0.65 s) is given up at its first cycle, the walk going on as
 it was (``WalkSession.cycle``), and planned again from then, twice at most, before it is rejected:
@@ -44,8 +45,8 @@ from __future__ import annotations
 
 import math
 import sys
-import threading
 import time
+from concurrent.futures import Future
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -71,6 +72,7 @@ from irf_gait_ros.planning.request import WalkRequest
 from irf_gait_ros.planning.session import FAULT, STATE_NAMES, WALKING, command_request
 from irf_gait_ros.planning.twist import Twist as Twist_
 from irf_gait_ros.planning.twist import saturate, twist_request
+from irf_gait_ros.planning.worker import PlanningWorker
 from irf_gait_ros.ros.common import (
     LATCHED,
     NEWEST,
@@ -115,6 +117,10 @@ MAX_CATCH_UP = 125
 # loaded one; from the very next lift-off, it was often ready too late (planned again, twice) or
 # taken over a few cycles before the step, where its MPC had no solution. Half a 0.6 s step.
 CHANGE_LEAD_S = 0.3
+# A change planned beside the cycle that has no answer this long after it was asked for (wall) is
+# given up, REJECTED with the reason: the worker runs on the time the robot's processes leave, and
+# on a machine with none to spare it may not run at all (a full core's load beside them, measured).
+CHANGE_PLAN_TIMEOUT_S = 2.0
 
 
 def _param(
@@ -226,11 +232,14 @@ class PlannerNode(Node):
         self.cmd_vel_refusals = 0  # changes refused in a row (retried each step)
         self.cmd_vel_command = Twist_(0.0, 0.0, 0.0)  # the last one taken (saturated)
         self.cmd_vel_turn_since = 0.0  # the robot's time the turn in place under way was asked for
-        # A change of the walk planned beside the control cycle (a robot that does not wait):
-        # the worker thread, the request, and what it gave (a PlannedWalk or the RequestError).
-        self.change_worker: threading.Thread | None = None
-        self.cycle_idle = threading.Event()  # set between control cycles (``_after_cycle``)
-        self.cycle_idle.set()
+        # A change of the walk planned beside the control cycle (a robot that does not wait): the
+        # worker's process, its answer to come, the request, and what it gave (a PlannedWalk or
+        # the RequestError). The worker starts now, its imports done before any walk: started with
+        # the first walk in real time, it slowed that walk's first cycles down (9 ms for 3 s).
+        self.worker = PlanningWorker()
+        self.worker.start()
+        self.change_future: Future | None = None
+        self.change_asked_wall = -math.inf
         self.change_request = None
         self.change_outcome: object | None = None
         self.change_quiet = False
@@ -350,31 +359,47 @@ class PlannerNode(Node):
         return self.count_publishers("/clock") > 0
 
     def _plan_beside(self, request, quiet: bool) -> bool:
-        """Plan a change of the walk in progress in a worker thread while the control cycle goes on
-        (planning takes 0.1-0.3 s; a robot in real time holding its last command that long
-        falls); ``_take_change`` hands it over at a cycle. One change at a time."""
-        if self.change_worker is not None and self.change_worker.is_alive():
+        """Plan a change of the walk in progress in the planning worker's process while the control
+        cycle goes on (planning takes 0.1-0.6 s; a robot in real time holding its last command
+        that long falls, and a thread of this process slowed the cycle down: ``planning/worker.py``);
+        ``_take_change`` hands it over at a cycle. One change at a time."""
+        if self._change_pending():
             reason = "a change of the walk is being planned; send it again in a moment"
             self.publish_status(override=(PlannerStatus.REJECTED, f"rejected: {reason}"))
             return False
         base = self.session.planner.snapshot()  # the walk's present, taken in the cycle's thread
         self.change_request, self.change_quiet, self.change_outcome = request, quiet, None
+        future = self.worker.plan(self.session, base, request, self.change_lead_s)
+        self.change_future, self.change_asked_wall = future, time.monotonic()
 
-        def plan() -> None:
-            try:
-                self.change_outcome = self.session.plan(request, base, self.change_lead_s, self._after_cycle)
-            except RequestError as exc:
-                self.change_outcome = exc
+        def planned(done: Future) -> None:
+            if done is not self.change_future:
+                return  # given up (``_give_up_change``)
+            exc = done.exception()
+            if exc is not None and not isinstance(exc, RequestError):
+                exc = RequestError(f"the change could not be planned: {exc}")
+            self.change_outcome = exc if exc is not None else done.result()
 
-        self.change_worker = threading.Thread(target=plan, name="walk change", daemon=True)
-        self.change_worker.start()
+        future.add_done_callback(planned)
         return True
 
-    def _after_cycle(self) -> None:
-        """The change's worker, now and then: wait (the interpreter lock free) while a control cycle
-        runs, one control period at most. Sharing the lock evenly with the worker, the cycle
-        took twice as long, and beside a busy process the robot fell while a change was planned."""
-        self.cycle_idle.wait(self.dt)
+    def _change_pending(self) -> bool:
+        return self.change_future is not None and not self.change_future.done()
+
+    def _give_up_change(self, now: float) -> None:
+        """A change still being planned when its walk ended, or for ``CHANGE_PLAN_TIMEOUT_S``: REJECTED
+        with the reason (its answer, when it comes, is dropped)."""
+        if not self._change_pending():
+            return
+        if self.session.walking and now - self.change_asked_wall <= CHANGE_PLAN_TIMEOUT_S:
+            return
+        self.change_future = None
+        reason = (
+            f"the change could not be planned within {CHANGE_PLAN_TIMEOUT_S:.1f} s (no CPU to spare)"
+            if self.session.walking
+            else "the walk ended before the change was planned"
+        )
+        self._retry_or_reject(reason, retriable=False)
 
     def _take_change(self) -> None:
         """At a cycle: adopt the change planned beside it, once it is ready (or report why not)."""
@@ -440,7 +465,7 @@ class PlannerNode(Node):
         if walking and self.session.queued is not None:
             self.session.queued = request  # the walk of another kind waits for the feet to close
             return
-        if self.change_worker is not None and self.change_worker.is_alive():
+        if self._change_pending():
             return  # the last command is being planned; the next message brings this one again
         live = self.session.planner.footsteps.request if walking else None
         # A change the walk cannot take at this step (its MPC has no solution from here, or the
@@ -535,13 +560,6 @@ class PlannerNode(Node):
 
     # ----- the control cycle ------------------------------------------------------------------
     def control_cycle(self, t_command: float, periods: int = 1) -> None:
-        self.cycle_idle.clear()
-        try:
-            self._control_cycle(t_command, periods)
-        finally:
-            self.cycle_idle.set()
-
-    def _control_cycle(self, t_command: float, periods: int) -> None:
         """Finish the cycle planned after the last command with this state, send its command, and
         then plan the next one while the robot carries this one out (``_prepare_next``)."""
         start = time.perf_counter()
@@ -694,6 +712,7 @@ class PlannerNode(Node):
             # the silence is its own, not its input's, and the states that waited come next.
             self._busy_done()
             return
+        self._give_up_change(now)
         if self.cmd_vel_walking and self.session.walking and now - self.cmd_vel_last > self.cmd_vel_timeout_s:
             self._close_cmd_vel_walk(f"no cmd_vel for {now - self.cmd_vel_last:.2f} s")
         silent = now - self.last_state_wall
@@ -769,6 +788,10 @@ class PlannerNode(Node):
         header = Header(stamp=stamp_of(self.sim_time), frame_id=self.frame_id)  # the robot's time
         self.pub_path.publish(com_path(planner, header, self.config.robot.com_height_m))
         self.pub_markers.publish(footprints(planner, header, self.config.robot))
+
+    def destroy_node(self) -> None:
+        self.worker.close()
+        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> None:

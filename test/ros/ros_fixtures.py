@@ -87,6 +87,20 @@ class BridgeTruth:
     def lowest_com_m(self) -> float:
         return float(self.values.get("lowest COM height (truth) [m]", "nan"))
 
+    def timing(self) -> str:
+        """The loop's real-time figures, for a failure's message: what the robot went through."""
+        keys = (
+            "periods within 0.5 ms [%]",
+            "missed deadlines",
+            "world paused [s]",
+            "command lag p99, all [ms]",
+            "command lag max, all [ms]",
+            "periods played from a preview",
+            "longest preview run [periods]",
+            "fell at (stamp) [s]",
+        )
+        return "; ".join(f"{k} {self.values.get(k, '?')}" for k in keys)
+
     @property
     def refused_commands(self) -> int:
         return int(self.values.get("refused joint_commands", "0"))

@@ -105,6 +105,7 @@ def test_the_bridge_alone_publishes_its_sensors_from_its_start(mode: str) -> Non
     publishes ``joint_states`` (and the other sensors) at the control rate within 5 s, stamps one
     period apart, the robot standing; a hardware interface does not wait for its controller."""
     from rclpy.node import Node
+    from rclpy.qos import QoSProfile, QoSReliabilityPolicy
     from ros_fixtures import BridgeTruth, ros_context, spin_until
     from sensor_msgs.msg import Imu, JointState
 
@@ -120,7 +121,10 @@ def test_the_bridge_alone_publishes_its_sensors_from_its_start(mode: str) -> Non
             stamps.append(seconds_of(msg.header.stamp))
             arrivals.append(time.monotonic())
 
-        probe.create_subscription(JointState, "joint_states", on_joints, RELIABLE)
+        # A queue of 4 s of states: a probe behind by more than the default 10 (40 ms) dropped states
+        # the bridge had sent, and the rate it measured was its own (163-178 Hz in 2 of 6 CI runs).
+        deep = QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE)
+        probe.create_subscription(JointState, "joint_states", on_joints, deep)
         probe.create_subscription(Imu, "imu", lambda m: imu.append(seconds_of(m.header.stamp)), RELIABLE)
         truth = BridgeTruth(probe)
         executor.add_node(probe)
@@ -144,7 +148,7 @@ def test_the_bridge_alone_publishes_its_sensors_from_its_start(mode: str) -> Non
     assert first_s < 5.0, first_s
     window = np.array(stamps[mark:])
     rate = (len(arrivals) - mark) / (arrivals[-1] - arrivals[mark])
-    assert rate > 200.0, rate  # 250 Hz, less the machine's hiccups
+    assert rate > 200.0, (rate, truth.timing())  # 250 Hz, less the machine's hiccups
     gaps = np.diff(window)
     assert np.median(gaps) == pytest.approx(0.004, abs=1e-6) and gaps.min() > 0.0
     assert imu and truth.lowest_com_m > 0.75, truth.values  # the robot stands

@@ -94,7 +94,7 @@ def test_the_processes_walk_a_turn_and_stop_cleanly_on_sigint(
                 if mode == "lockstep":
                     assert min(contacts) > 0.99
                 assert truth.refresh(executor), "no /diagnostics from the bridge"
-                assert truth.lowest_com_m > 0.75  # walking height (0.8 m) all along: no fall
+                assert truth.lowest_com_m > 0.75, truth.timing()  # walking height (0.8 m) all along: no fall
             publishers = [p.node_name for p in probe.get_publishers_info_by_topic("com_state")]
             assert publishers == ["irf_state_estimator"]
             executor.remove_node(probe)

@@ -1,0 +1,178 @@
+"""A change of the walk planned in a process of its own, beside a real-time control cycle.
+
+A robot that does not wait for its commands (real time) walks on while a change of its walk is
+planned (``WalkSession.plan``: 0.1-0.6 s of CPU). Planned in a thread of the controller's process,
+it shared the interpreter lock with the control cycle: each time the cycle let the lock go the
+planner kept it for the switch interval or for one of its longer numpy calls (up to 14 ms,
+measured), the cycle took 8-17 ms instead of 1-2 on a loaded 2-core machine, the commands came
+50-200 ms late for seconds and the robot fell (3 of 7 CI runs). Here it is planned in a process at
+the lowest CPU priority (nice 19, from its first instruction): the cycle never waits for it, and it
+runs on the time the robot's own processes leave. On a machine too busy to plan it in time, it
+comes too late for its step and the caller plans it again or rejects it (``ros/planner_node.py``).
+
+The worker gets a copy of the session as it is (the walk in progress replaced by the caller's
+snapshot of it, taken in the cycle's thread) and plans from it; the walk it changes and the halted
+walk it resumes are sent back as marks, not copies, and mapped back to the caller's own objects,
+so that ``WalkSession.adopt`` still finds out whether the walk changed meanwhile. Requests and
+answers are pickles on the worker's stdin and stdout, written and read by threads of the caller's
+(a pipe holds 64 kB: the caller's thread must not wait for a worker that runs last). The worker
+exits when its stdin closes: when the caller closes it, or dies.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import copy
+import dataclasses
+import itertools
+import pickle
+import queue
+import subprocess
+import sys
+import threading
+from concurrent.futures import Future
+from typing import BinaryIO
+
+from irf_gait_ros.planning.planner import TurningWalkPlanner
+from irf_gait_ros.planning.request import WalkRequest
+from irf_gait_ros.planning.session import PlannedWalk, WalkSession
+
+# Its start: no Ctrl-C (the terminal's goes to the caller too, which ends it) and the lowest
+# priority (nice 19: a sixtieth of a core beside a busy process, and never none, as SCHED_IDLE would
+# give it) before anything else, the imports (1-2 s of CPU) included. It stays in the caller's
+# session: with the kernel's autogroup (on here) a session of its own would have its own fair share
+# of the CPU, whatever its niceness, and it slowed the control cycle down (cycles of 9 ms for 3 s).
+WORKER_COMMAND = (
+    "import os, signal; signal.signal(signal.SIGINT, signal.SIG_IGN); os.nice(19); "
+    "from irf_gait_ros.planning.worker import serve; serve()"
+)
+
+
+@dataclasses.dataclass(frozen=True)
+class _Planned:
+    """A worker's answer: the planned walk without the walks it refers to, and which they were."""
+
+    planned: PlannedWalk
+    changes_walk_in_progress: bool
+    resumes_halted_walk: bool
+
+
+def _plan(session: WalkSession, request: WalkRequest, lead_s: float) -> _Planned:
+    """In the worker: ``session.plan`` from the session's walk in progress (the caller's snapshot)."""
+    planned = session.plan(request, session.planner if session.walking else None, lead_s)
+    changes = planned.changes is not None and planned.changes is session.planner
+    resumes = planned.resume is not None and planned.resume is session._resume
+    return _Planned(dataclasses.replace(planned, changes=None, resume=None), changes, resumes)
+
+
+def serve(requests: BinaryIO | None = None, answers: BinaryIO | None = None) -> None:
+    """The worker's loop: ``(id, session, request, lead_s)`` in, ``(id, answer, error)`` out (the
+    answer a ``_Planned``, or None with the exception that refused it); ``(0, None, None)`` first,
+    once it is ready. Ends at the end of its input."""
+    requests = requests or sys.stdin.buffer
+    answers = answers or sys.stdout.buffer
+    sys.stdout = sys.stderr  # the answers' stream is the protocol's alone
+    pickle.dump((0, None, None), answers)
+    answers.flush()
+    while True:
+        try:
+            ident, session, request, lead_s = pickle.load(requests)
+        except EOFError:
+            return
+        try:
+            answer, error = _plan(session, request, lead_s), None
+        except Exception as exc:  # the caller's to handle: a refusal, or a failure
+            answer, error = None, exc
+        pickle.dump((ident, answer, error), answers)
+        answers.flush()
+
+
+class PlanningWorker:
+    """One worker process, started at the first ``start`` and kept for the node's life (a new one
+    when it died)."""
+
+    def __init__(self) -> None:
+        self._proc: subprocess.Popen | None = None
+        self._outbox: queue.Queue = queue.Queue()
+        self._pending: dict[int, tuple[Future, TurningWalkPlanner | None, TurningWalkPlanner | None]] = {}
+        self._ids = itertools.count(1)
+        self._lock = threading.Lock()
+        self.ready = threading.Event()
+
+    def start(self) -> None:
+        """Start the process now (an interpreter and the planner's imports: 1-2 s at the lowest
+        priority), so that the first change does not wait for it."""
+        if self._proc is not None and self._proc.poll() is None:
+            return
+        self.ready.clear()
+        self._outbox = queue.Queue()
+        proc = subprocess.Popen(
+            [sys.executable, "-c", WORKER_COMMAND], stdin=subprocess.PIPE, stdout=subprocess.PIPE
+        )
+        self._proc = proc
+        threading.Thread(target=self._write, args=(proc, self._outbox), daemon=True).start()
+        threading.Thread(target=self._read, args=(proc,), daemon=True).start()
+
+    def plan(
+        self, session: WalkSession, base: TurningWalkPlanner | None, request: WalkRequest, lead_s: float
+    ) -> Future:
+        """Plan ``request`` from ``session`` as it is now, its walk in progress given as ``base`` (a
+        snapshot taken in the control cycle's thread): a Future of the PlannedWalk (or of the
+        exception that refused it), whose walks are the caller's own."""
+        self.start()
+        # A shallow copy, the walk in progress as its snapshot: what plan reads, without the walks
+        # the session keeps for its own cycles (each would be sent whole).
+        sent = copy.copy(session)
+        sent._before_change, sent._yaw_carry, sent._queued_footsteps = None, None, None
+        if base is not None:
+            sent.planner = base
+        future: Future = Future()
+        ident = next(self._ids)
+        with self._lock:
+            self._pending[ident] = (future, session.planner, session._resume)
+        self._outbox.put((ident, sent, request, lead_s))
+        return future
+
+    def _write(self, proc: subprocess.Popen, outbox: queue.Queue) -> None:
+        while (item := outbox.get()) is not None:
+            try:
+                pickle.dump(item, proc.stdin)
+                proc.stdin.flush()
+            except (BrokenPipeError, OSError, ValueError):
+                return  # the worker is gone: _read fails what waits
+        with contextlib.suppress(BrokenPipeError, OSError):
+            proc.stdin.close()
+
+    def _read(self, proc: subprocess.Popen) -> None:
+        while True:
+            try:
+                ident, answer, error = pickle.load(proc.stdout)
+            except (EOFError, OSError, pickle.UnpicklingError):
+                break
+            if ident == 0:
+                self.ready.set()
+                continue
+            with self._lock:
+                future, live, resume = self._pending.pop(ident)
+            if error is not None:
+                future.set_exception(error)
+            else:
+                future.set_result(
+                    dataclasses.replace(
+                        answer.planned,
+                        changes=live if answer.changes_walk_in_progress else None,
+                        resume=resume if answer.resumes_halted_walk else None,
+                    )
+                )
+        with self._lock:  # the worker ended (closed, or killed): what waited for it is not coming
+            pending, self._pending = self._pending, {}
+        for future, _, _ in pending.values():
+            future.set_exception(RuntimeError(f"the planning worker ended (exit code {proc.wait()})"))
+
+    def close(self) -> None:
+        """End the worker now (it holds nothing but the plan in progress, which nobody waits for)."""
+        if self._proc is not None:
+            self._outbox.put(None)
+            self._proc.kill()
+            self._proc.wait()
+            self._proc = None

@@ -1,0 +1,112 @@
+"""A change of the walk planned in the worker process (``planning/worker.py``): the same walk as
+planned in the caller's process, mapped back to the caller's own walk (so that a walk that changed
+meanwhile still refuses it), refusals carried whole, and a worker that died replaced."""
+
+import pickle
+
+import numpy as np
+import pytest
+
+from irf_gait_ros.config import load_config
+from irf_gait_ros.errors import RequestError, StalePlanError
+from irf_gait_ros.planning.planner import TurningWalkPlanner
+from irf_gait_ros.planning.session import DONE, WalkSession, command_request
+from irf_gait_ros.planning.worker import PlanningWorker
+
+CONFIG = load_config()
+# Walks of other radii, directions and models than the nodes' tests use, changed mid-step.
+WALK = command_request(CONFIG, 8, 0.3, 0.6, 1.2, 1, "irf_full")
+CHANGE = command_request(CONFIG, 5, 0.25, 0.7, 0.8, -1, "irf_full")
+OTHER_KIND = command_request(CONFIG, 4, 0.3, 0.6, 1.0, 1, "lip")  # another model: closes the feet first
+
+
+def _walking(cycles: int) -> WalkSession:
+    session = WalkSession(CONFIG)
+    session.request(WALK)
+    for _ in range(cycles):
+        session.cycle()
+    return session
+
+
+@pytest.fixture(scope="module")
+def worker():
+    planning = PlanningWorker()
+    planning.start()
+    yield planning
+    planning.close()
+
+
+@pytest.mark.parametrize("change", [CHANGE, OTHER_KIND])
+def test_a_change_planned_in_the_worker_walks_as_one_planned_here(worker: PlanningWorker, change) -> None:
+    """Planned in the worker from a snapshot, the change is adopted by the caller's session (its walk
+    in progress is the caller's own object again) and walks, cycle by cycle, as the same change
+    planned in the caller's process; both end DONE."""
+    here, there = _walking(333), _walking(333)
+    planned_here = here.plan(change, here.planner.snapshot(), 0.3)
+    planned_there = worker.plan(there, there.planner.snapshot(), change, 0.3).result(timeout=60)
+    assert planned_there.changes is there.planner
+    assert planned_there.changes_at_s == planned_here.changes_at_s
+    assert there.adopt(planned_there) == here.adopt(planned_here)
+    cycles = 0
+    while here.walking or there.walking:
+        a, b = here.cycle(), there.cycle()
+        assert np.allclose(a.com, b.com, rtol=0.0, atol=1e-9) and a.walking == b.walking
+        if a.output is not None:
+            assert np.allclose(a.output.zmp, b.output.zmp, rtol=0.0, atol=1e-9)
+        cycles += 1
+    assert here.state == there.state == DONE and here.steps_done == there.steps_done and cycles > 500
+
+
+def test_a_walk_that_went_on_meanwhile_refuses_a_change_planned_from_its_past(worker: PlanningWorker) -> None:
+    """The answer names the walk it was planned from: a walk replaced since refuses it as stale."""
+    session = _walking(200)
+    planned = worker.plan(session, session.planner.snapshot(), CHANGE, 0.3).result(timeout=60)
+    session.request(command_request(CONFIG, 6, 0.3, 0.6, 0.9, -1))  # another walk replaced it
+    with pytest.raises(StalePlanError):
+        session.adopt(planned)
+
+
+def test_a_refusal_comes_back_whole_and_the_worker_plans_on(worker: PlanningWorker) -> None:
+    """A path mid-walk is refused in the worker as it is here (RequestError, the same reason); the
+    worker then plans the next change."""
+    session = _walking(200)
+    path = command_request(CONFIG, 10, 0.3, 0.6, 0.0, 1).along([(0.0, 0.0), (1.0, 0.0), (2.0, 0.5)])
+    with pytest.raises(RequestError) as here:
+        session.plan(path, session.planner.snapshot(), 0.3)
+    with pytest.raises(RequestError) as there:
+        worker.plan(session, session.planner.snapshot(), path, 0.3).result(timeout=60)
+    assert str(there.value) == str(here.value)
+    assert (
+        worker.plan(session, session.planner.snapshot(), CHANGE, 0.3).result(timeout=60).changes
+        is session.planner
+    )
+
+
+def test_a_killed_worker_fails_what_waited_and_a_new_one_plans_the_next() -> None:
+    planning = PlanningWorker()
+    try:
+        planning.start()
+        assert planning.ready.wait(60)
+        session = _walking(200)
+        waiting = planning.plan(session, session.planner.snapshot(), CHANGE, 0.3)
+        planning._proc.kill()
+        with pytest.raises(RuntimeError, match="the planning worker ended"):
+            waiting.result(timeout=60)
+        again = planning.plan(session, session.planner.snapshot(), CHANGE, 0.3).result(timeout=60)
+        assert again.changes is session.planner
+    finally:
+        planning.close()
+
+
+def test_a_planner_carried_to_another_process_walks_on_as_the_original() -> None:
+    """Pickled (its MPC's solvers rebuilt, not copied: a copied proxsuite QP crashed at its first
+    solve), a walk in progress cycles on as the original does, to 1e-6 m (its first solve is not
+    warm-started)."""
+    session = _walking(250)
+    original: TurningWalkPlanner = session.planner
+    twin = pickle.loads(pickle.dumps(original.snapshot()))
+    worst = 0.0
+    for _ in range(300):
+        a, b = original.cycle(), twin.cycle()
+        worst = max(worst, np.abs(a.zmp - b.zmp).max(), np.abs(a.com - b.com).max())
+    assert worst < 1e-6  # the QP's tolerance is 1e-7: a cold start lands elsewhere within it
