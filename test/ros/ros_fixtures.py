@@ -12,7 +12,7 @@ from pathlib import Path
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.context import Context
-from rclpy.executors import Executor, SingleThreadedExecutor
+from rclpy.executors import Executor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 
@@ -20,15 +20,14 @@ from irf_gait_ros.ros.common import RELIABLE
 
 
 @contextmanager
-def ros_context(events: bool = False) -> Iterator[tuple[Context, Executor]]:
-    """A private rclpy Context with an executor bound to it; torn down on exit.
-
-    ``events``: rclpy's EventsExecutor (the nodes' own) instead of the SingleThreadedExecutor. A
-    probe beside real-time processes uses it: the SingleThreadedExecutor took 12-33 % of a core
-    for two 250 Hz topics, on a 2-core machine the bridge and the robot stack already fill."""
+def ros_context() -> Iterator[tuple[Context, Executor]]:
+    """A private rclpy Context with rclpy's EventsExecutor bound to it (the nodes' own, ``node_main``);
+    torn down on exit. The SingleThreadedExecutor rebuilds its wait set at every spin: a probe beside
+    real-time processes took 12-33 % of a core with it for two 250 Hz topics, and the nodes in one
+    process with it walked at a third of the speed (the cmd_vel test: 116 s, 43 s with this one)."""
     context = Context()
     rclpy.init(context=context)
-    executor = EventsExecutor(context=context) if events else SingleThreadedExecutor(context=context)
+    executor = EventsExecutor(context=context)
     try:
         yield context, executor
     finally:

@@ -111,7 +111,7 @@ def test_the_bridge_alone_publishes_its_sensors_from_its_start(mode: str) -> Non
 
     from irf_gait_ros.ros.common import RELIABLE, seconds_of
 
-    with ros_context(events=True) as (context, executor):
+    with ros_context() as (context, executor):
         probe = Node("probe", context=context)
         stamps: list[float] = []
         arrivals: list[float] = []

@@ -124,7 +124,7 @@ def test_bursts_of_bad_readings_mid_walk_never_stop_the_robot(tmp_path: Path, mo
         for n in names
     ]
     try:
-        with ros_context(events=mode == "realtime") as (context, executor):
+        with ros_context() as (context, executor):
             node = Node("probe", context=context)
             injector = Injector(node)
             status: list[tuple[int, str]] = []

@@ -48,7 +48,7 @@ def test_the_processes_walk_a_turn_and_stop_cleanly_on_sigint(
         for n in names
     ]
     try:
-        with ros_context(events=mode == "realtime") as (context, executor):
+        with ros_context() as (context, executor):
             probe = Node("probe", context=context)
             status: list[int] = []
             messages: list[str] = []
