@@ -30,7 +30,7 @@ control:
   # A new preview every 20 ms (every fifth command), not with each: it costs 1 ms of the planner's
   # cycle and as much again in the bridge's parsing, which on this 2-core machine the real-time loop
   # cannot spare. The hardware plays the newest from its own start: 0.12 s reaches at least 0.10 s
-  # past the newest command.
+  # past the newest command. Made only while something listens on joint_trajectory.
   preview_period_s: 0.02
   # Gauss-Newton iterations per 4 ms cycle, warm-started from the last cycle's solution: the targets
   # move a few millimetres per cycle, so two leave residuals far below 1 mm and 0.01 rad (measured).

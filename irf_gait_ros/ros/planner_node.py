@@ -572,7 +572,8 @@ class PlannerNode(Node):
         self._publish_joints(cycle, stamp)
         self.latency.add(time.perf_counter() - start)
         self.cycles_to_preview -= 1
-        if self.preview_on and (self.cycles_to_preview <= 0 or not self.walked_last_cycle):
+        due = self.preview_on and (self.cycles_to_preview <= 0 or not self.walked_last_cycle)
+        if due and self.pub_trajectory.get_subscription_count():  # made only for a hardware that plays it
             # After the command: the preview is not on the path from a state to its command.
             self.cycles_to_preview = self.preview_every
             preview = self.controller.preview(cycle)
