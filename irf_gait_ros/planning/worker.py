@@ -105,13 +105,15 @@ class PlanningWorker:
         if self._proc is not None and self._proc.poll() is None:
             return
         self.ready.clear()
-        self._outbox = queue.Queue()
+        # Each process its own queue and its own plans awaited: the reader of one that died fails
+        # only what was sent to it.
+        self._outbox, self._pending = queue.Queue(), {}
         proc = subprocess.Popen(
             [sys.executable, "-c", WORKER_COMMAND], stdin=subprocess.PIPE, stdout=subprocess.PIPE
         )
         self._proc = proc
         threading.Thread(target=self._write, args=(proc, self._outbox), daemon=True).start()
-        threading.Thread(target=self._read, args=(proc,), daemon=True).start()
+        threading.Thread(target=self._read, args=(proc, self._pending), daemon=True).start()
 
     def plan(
         self, session: WalkSession, base: TurningWalkPlanner | None, request: WalkRequest, lead_s: float
@@ -143,7 +145,7 @@ class PlanningWorker:
         with contextlib.suppress(BrokenPipeError, OSError):
             proc.stdin.close()
 
-    def _read(self, proc: subprocess.Popen) -> None:
+    def _read(self, proc: subprocess.Popen, pending: dict) -> None:
         while True:
             try:
                 ident, answer, error = pickle.load(proc.stdout)
@@ -153,7 +155,7 @@ class PlanningWorker:
                 self.ready.set()
                 continue
             with self._lock:
-                future, live, resume = self._pending.pop(ident)
+                future, live, resume = pending.pop(ident)
             if error is not None:
                 future.set_exception(error)
             else:
@@ -165,8 +167,9 @@ class PlanningWorker:
                     )
                 )
         with self._lock:  # the worker ended (closed, or killed): what waited for it is not coming
-            pending, self._pending = self._pending, {}
-        for future, _, _ in pending.values():
+            left = list(pending.values())
+            pending.clear()
+        for future, _, _ in left:
             future.set_exception(RuntimeError(f"the planning worker ended (exit code {proc.wait()})"))
 
     def close(self) -> None:
