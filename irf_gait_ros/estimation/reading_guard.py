@@ -24,7 +24,10 @@ time is theirs from then on. A burst of bad packets is no such run: its readings
 complete cycles of every sensor at one stamp; nor are two bursts of whole cycles a second apart
 (stamped by a clock an hour off, say), whose stamps may be in line: on a loaded machine the sender
 stamped the second by a reading of the robot it had taken late, and with the estimate silent
-meanwhile nothing ended the run (CI took such a pair for a restart, and the walk was lost).
+meanwhile nothing ended the run (CI took such a pair for a restart, and the walk was lost). Nor is
+a run with readings of the robot's own time among it: a restarted robot's old time does not go on,
+and any reading on it ends the run (a robot stack held up took two such bursts together, the
+estimate silent between them, and its walk was lost: CI, 2026-12-22).
 
 Pure numpy, no ROS: the estimator node (``ros/estimator_node.py``) calls it on every reading.
 """
@@ -137,8 +140,10 @@ class ReadingGuard:
         ``complete_off_time`` may yet make its cycle a new timeline)."""
         now = self.robot_time_s
         if now is None or now < t_s <= now + self.max_gap_s + max(wall_s - self.estimated_wall_s, 0.0):
+            self._run = []  # the robot's own stream goes on: cycles off its time are another sender's
             return ON_TIME
         if t_s == now:
+            self._run = []
             return RESENT
         return self._drop(OUT_OF_ORDER if t_s < now else FAR_IN_TIME)
 

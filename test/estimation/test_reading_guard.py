@@ -129,3 +129,21 @@ def test_two_bursts_of_whole_cycles_a_second_apart_are_no_restart(stamp_gap_s: f
     assert guard.time_of(100.0 + dt, 0.92) == ON_TIME  # the robot's own time, still
     stream = [guard.complete_off_time(0.0 + j * dt, 1.0 + j * dt) for j in range(EST.restart_after_cycles)]
     assert stream[-1] and not any(stream[:-1])
+
+
+@pytest.mark.parametrize("robot_goes_on", [False, True])
+def test_cycles_off_the_robots_time_restart_it_only_when_its_own_time_stops(robot_goes_on: bool) -> None:
+    """Whole cycles in line with each other but an hour off: a restarted robot when nothing comes on
+    the robot's own time meanwhile (its time is theirs after ``restart_after_cycles``), another
+    sender's when the robot's readings go on among them (never a restart, however many)."""
+    guard = _guard()
+    guard.estimated(10.0, 100.0)
+    restarted = []
+    for i in range(3 * guard.restart_after):
+        if robot_goes_on:
+            assert guard.time_of(10.0 + 0.004 * (i + 1), 100.0 + 0.004 * i) == ON_TIME
+        restarted.append(guard.complete_off_time(3610.0 + 0.004 * i, 100.0 + 0.004 * i))
+    if robot_goes_on:
+        assert not any(restarted) and guard.robot_time_s == 10.0
+    else:
+        assert restarted.index(True) == guard.restart_after - 1
