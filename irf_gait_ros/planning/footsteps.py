@@ -506,7 +506,6 @@ def replan_footsteps(
     t_now: float,
     request: WalkRequest,
     first_lift_s: float | None = None,
-    let_run: Callable[[], object] | None = None,
 ) -> FootstepPlan:
     """The same walk until the next step, then the steps of ``request`` (Fig. 3's piecewise radii).
 
@@ -550,7 +549,7 @@ def replan_footsteps(
         starts.insert(0, 0.0)
         kappas.insert(0, plan.path.kappas[0])
     path = ReferencePath.build(starts, kappas, plan.path.origin, plan.path.heading0)
-    return _assemble(request, config, path, placements, kept, t_next, side, None, let_run)
+    return _assemble(request, config, path, placements, kept, t_next, side, None)
 
 
 def halt_footsteps(plan: FootstepPlan, t_now: float, more_steps: int = 0) -> FootstepPlan:
@@ -594,10 +593,8 @@ def _assemble(
     t_first_lift: float,
     first_side: str,
     pad_s: float | None,
-    let_run: Callable[[], object] | None = None,
 ) -> FootstepPlan:
-    """Add ``request.steps`` steps (the last one closing the feet) after the kept ones; ``let_run``
-    (planned beside a control cycle) is called now and then to let it run first."""
+    """Add ``request.steps`` steps (the last one closing the feet) after the kept ones."""
     mpc = config.mpc
     dt = mpc.control_period_s
     ds_t = request.step_duration_s * config.gait.double_support_ratio
@@ -652,7 +649,7 @@ def _assemble(
         vel_ref=np.zeros((n, 2)),
         kappa_ref=np.zeros(n),
     )
-    _fill_timeline(plan, let_run)
+    _fill_timeline(plan)
     return plan
 
 
@@ -724,7 +721,7 @@ def _in_place_turns(request: WalkRequest, placements: list[Placement], first: st
     return out
 
 
-def _fill_timeline(plan: FootstepPlan, let_run: Callable[[], object] | None = None) -> None:
+def _fill_timeline(plan: FootstepPlan) -> None:
     """Per control cycle: support, the AZR box in the IRF (fitted to the world polygon), references."""
     config, path = plan.config, plan.path
     robot, margin = config.robot, config.mpc.zmp_margin_m
@@ -834,7 +831,7 @@ def _fill_timeline(plan: FootstepPlan, let_run: Callable[[], object] | None = No
         keys += halt_keys(last, t_landed)
     else:
         keys.append((t_landed, pair_box(last, partner), (last, partner)))
-    _fill_boxes(plan, keys, margin, let_run)
+    _fill_boxes(plan, keys, margin)
     # Reference forward speed: per command (group of swings), its advance over its duration.
     t_grid = np.arange(plan.support.size) * plan.dt
     for group in sorted({sw.group for sw in plan.swings}):
@@ -881,7 +878,6 @@ def _fill_boxes(
     plan: FootstepPlan,
     keys: list[tuple[float, tuple[FloatArray, FloatArray], tuple[int, ...]]],
     margin: float,
-    let_run: Callable[[], object] | None = None,
 ) -> None:
     """Support, AZR box and reference ZMP per control cycle from the key frames (time, box, feet):
     between two key frames the box moves linearly, and past the last it stays. Over the whole grid
@@ -894,8 +890,6 @@ def _fill_boxes(
     key_lo = np.array([k[1][0] for k in keys], float).reshape(len(keys), -1)
     key_hi = np.array([k[1][1] for k in keys], float).reshape(len(keys), -1)
     contacts = _contacts_per_sample(plan, t_grid)
-    if let_run is not None:
-        let_run()
     j = np.searchsorted(key_t, t_grid + 1e-9, side="right") - 1
     past = j >= len(keys) - 1
     j0 = np.where(past, len(keys) - 1, j)
@@ -920,8 +914,6 @@ def _fill_boxes(
     for i in np.flatnonzero(moving & walking & (count > 1)):
         refit.setdefault(tuple((f.x, f.y, f.yaw) for f in contacts[i]), []).append(int(i))
     for samples in refit.values():
-        if let_run is not None:  # planned beside the control cycle: it goes first
-            let_run()
         polygon = halfplanes(plan.support_polygon(float(t_grid[samples[0]])))
         plan.zmp_lo[samples], plan.zmp_hi[samples] = fit_irf_boxes(
             path, plan.zmp_lo[samples], plan.zmp_hi[samples], polygon, margin

@@ -147,17 +147,12 @@ def handover_footsteps(config: Config, closing: FootstepPlan, request: WalkReque
     ]
 
 
-def _checked_ahead(
-    fresh: Callable[[], TurningWalkPlanner], ahead_s: float, let_run: Callable[[], object] | None = None
-) -> TurningWalkPlanner:
+def _checked_ahead(fresh: Callable[[], TurningWalkPlanner], ahead_s: float) -> TurningWalkPlanner:
     """A planner from ``fresh``, once one from it has planned ``ahead_s`` (s) ahead open loop
-    without an MPC fallback; else RequestError with the QP's reason. ``let_run`` is called before
-    each cycle ahead (``WalkSession.plan``)."""
+    without an MPC fallback; else RequestError with the QP's reason."""
     probe = fresh()
     horizon = probe.k + round(ahead_s / probe.dt)
     while not probe.done and probe.k < horizon:
-        if let_run is not None:
-            let_run()
         out = probe.cycle()
         if out.fallback:
             raise RequestError(f"the support polygon cannot carry this walk: {out.fallback}")
@@ -232,7 +227,6 @@ class WalkSession:
         request: WalkRequest,
         base: TurningWalkPlanner | None = None,
         lead_s: float = 0.0,
-        let_run: Callable[[], object] | None = None,
     ) -> PlannedWalk:
         """The walk ``request`` asks for, planned and checked from the session's present, without
         changing the session (``adopt`` takes it); RequestError when it is refused. It reads the
@@ -241,9 +235,7 @@ class WalkSession:
         while the robot walks on (``ros/planner_node.py``). A change starts at the first lift-off
         at least ``lead_s`` (s) after the snapshot: planned beside the cycle, it must be ready
         before then (``adopt``), and a lift-off nearer than the planning takes is one it would
-        miss. ``let_run``, when given, is called now and then while planning: beside a control
-        cycle in another thread of the process (which shares one interpreter lock), it waits for
-        the cycle to be done, so that the cycle runs first."""
+        miss."""
         if self.state == FAULT:
             raise RequestError(f"planner is in FAULT ({self.message}); waiting for the COM state")
         live = self.planner
@@ -251,7 +243,7 @@ class WalkSession:
         if request.path is not None and (walking or self._resume is not None):
             raise RequestError("a path is walked from a standstill with the feet side by side: stop first")
         if walking and not same_kind(live.footsteps.request, request):
-            return self._plan_after_stop(live, request, base, lead_s, let_run)
+            return self._plan_after_stop(live, request, base, lead_s)
         resume = None if walking else self._resume
         stand = self._stand_feet
         if resume is not None and not same_kind(resume.footsteps.request, request):
@@ -259,14 +251,14 @@ class WalkSession:
         base = (base or live.snapshot()) if walking else None
         try:
             if base is not None:
-                footsteps = replan_footsteps(base.footsteps, base.t + lead_s, request, let_run=let_run)
+                footsteps = replan_footsteps(base.footsteps, base.t + lead_s, request)
             elif resume is not None:
                 start = self.config.gait.start_duration_s
                 footsteps = replan_footsteps(resume.footsteps, resume.t, request, first_lift_s=start)
             else:
                 origin = tuple(self._origin)
                 footsteps = plan_footsteps(request, self.config, origin, self._heading, stand=stand)
-            planner = self._checked_planner(request, footsteps, base if base is not None else resume, let_run)
+            planner = self._checked_planner(request, footsteps, base if base is not None else resume)
         except RequestError:
             raise
         except IrfGaitError as exc:
@@ -285,7 +277,6 @@ class WalkSession:
         request: WalkRequest,
         base: TurningWalkPlanner | None,
         lead_s: float,
-        let_run: Callable[[], object] | None,
     ) -> PlannedWalk:
         """A walk of another kind than the one in progress: that walk closes its feet with its next
         step (a walk angle, or a turn in place, changes the COM path's heading, which one path
@@ -295,7 +286,7 @@ class WalkSession:
         base = base or live.snapshot()
 
         def plan(steps: int) -> PlannedWalk:
-            return self.plan(dataclasses.replace(closing, steps=steps), base, lead_s, let_run)
+            return self.plan(dataclasses.replace(closing, steps=steps), base, lead_s)
 
         planned = self._closing(plan)
         try:
@@ -380,7 +371,6 @@ class WalkSession:
         request: WalkRequest,
         footsteps: FootstepPlan,
         previous: TurningWalkPlanner | None = None,
-        let_run: Callable[[], object] | None = None,
     ) -> TurningWalkPlanner:
         """A planner on ``footsteps`` continuing from ``previous`` (a snapshot of the walk in
         progress, or the halted walk it resumes), checked a few steps ahead."""
@@ -397,7 +387,7 @@ class WalkSession:
             if midwalk
             else self.config.gait.start_duration_s + LOOKAHEAD_STEPS * request.step_duration_s
         )
-        return _checked_ahead(fresh, ahead, let_run)
+        return _checked_ahead(fresh, ahead)
 
     def close_feet(
         self, reason: str, then: WalkRequest | None = None, turned_rad: float | None = None
