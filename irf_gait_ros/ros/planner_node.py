@@ -112,6 +112,9 @@ LATE_PERIOD_S = 0.0005  # a state period this far off the control period is late
 # (0.5 s), past which it faults anyway. A robot that played its preview through a frozen planner
 # (tested to 0.3-0.5 s, README) is that much further on; the plan must follow it, not stay behind.
 MAX_CATCH_UP = 125
+# States (the first second at 4 ms) on each of which the planner looks for a robot that waits for
+# its commands, until it finds one; then once a second (``publish_diagnostics``).
+EARLY_LOOKS = 250
 # A change planned beside the cycle (real time) starts at the first lift-off at least this long
 # after it was asked for: planning it takes 0.08 s on a quiet machine and 0.3-0.65 s beside a
 # loaded one; from the very next lift-off, it was often ready too late (planned again, twice) or
@@ -215,7 +218,10 @@ class PlannerNode(Node):
         # From a state to its command: the feedback of the cycle planned after the last command.
         self.latency = TimingStats(window=2000)
         self.prepared: PreparedCycle | None = None  # the next cycle, planned after the last command
-        self.plan_ahead = False  # a robot that waits for its commands (``_prepare_next``), looked at 1/s
+        self.plan_ahead = False  # a robot that waits for its commands (``_prepare_next``)
+        # Looked at on the first states too: with the once-a-second look alone, how many cycles
+        # of a walk were planned ahead depended on when it started (a race seen in CI).
+        self.states_to_look_at = EARLY_LOOKS
         self.planned_ahead_cycles = 0  # cycles whose command came from a cycle planned ahead
         self.reported_state = self.session.state  # the session's state as last reported by a cycle
         self.state_periods = TimingStats(target_s=self.dt, tolerance_s=LATE_PERIOD_S)
@@ -506,6 +512,9 @@ class PlannerNode(Node):
             if self.session.state == FAULT:
                 self.session.recover()
                 self.publish_status()
+        if self.states_to_look_at > 0 and not self.plan_ahead:
+            self.states_to_look_at -= 1
+            self.plan_ahead = self._robot_waits()
         stamp = seconds_of(msg.header.stamp)
         state = self._state_of(msg)
         if state is not None:

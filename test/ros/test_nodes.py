@@ -135,9 +135,13 @@ def _wait_state(system, state: int, mark: int, timeout_s: float) -> bool:
 def test_walk_to_done_with_one_setpoint_per_control_cycle(system) -> None:
     probe = system["probe"]
     mark, zmp_before, heights_before = len(probe.status), probe.zmp, len(probe.com_heights)
+    planner = system["planner"]
     probe.send()
     assert _wait_state(system, PlannerStatus.WALKING, mark, 10.0)
+    cycles_at_start, ahead_at_start = planner.compute.count, planner.planned_ahead_cycles
     assert _wait_state(system, PlannerStatus.DONE, mark, 120.0), probe.status[-3:]
+    walk_cycles = planner.compute.count - cycles_at_start
+    walk_ahead = planner.planned_ahead_cycles - ahead_at_start
     stamps = np.array(probe.setpoints)
     gaps = np.diff(stamps)
     assert len(stamps) > 1000  # ~4.7 s of walk at 4 ms
@@ -154,10 +158,12 @@ def test_walk_to_done_with_one_setpoint_per_control_cycle(system) -> None:
     assert probe.paths and max(probe.paths) == 31
     assert probe.markers and max(probe.markers) == 1 + 4 + 2 + 1  # DELETEALL, footholds, AZR
     assert "done: 4 steps" in probe.status[-1][1] or any("done" in m for _, m in probe.status[mark:])
-    # In lock-step each cycle is planned while the robot carries out the command before it, and
-    # finished with its state by the feedback alone.
-    planner = system["planner"]
-    assert planner.plan_ahead and planner.planned_ahead_cycles > 1000
+    # In lock-step each cycle of the walk is planned while the robot carries out the command before
+    # it, and finished with its state by the feedback alone. Not the first few: a walk that starts
+    # at the robot's first command meets a bridge still standing by on its own clock (states
+    # missed, each planned at its state: the walk's first cycle and one after it, in every run).
+    assert planner.plan_ahead and walk_cycles > 1000
+    assert walk_ahead >= walk_cycles - 4, f"{walk_ahead} of {walk_cycles} cycles planned ahead"
     # com_state is the estimator's alone (the bridge publishes the ground truth elsewhere), and it
     # follows the simulator's ground truth to millimetres over the walk.
     publishers = system["planner"].get_publishers_info_by_topic("com_state")
