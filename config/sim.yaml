@@ -54,7 +54,15 @@ sim:
   physics_substeps: 4            # per 4 ms control period: 1 ms physics steps
   solver_iterations: 60
   friction: 1.0                  # sole-ground Coulomb friction
-  spinning_friction: 0.03        # m; resists yaw slip of a foot on the ground
+  # No torsional (spinning) friction on top of the sole's contact points, on either engine. A flat
+  # sole resists spinning by the sliding friction spread over its area, which both engines already
+  # give at its contact points (four corners: up to mu * 245 N * 0.14 m ~ 34 N m a foot): a
+  # torsional term counts it twice. And on PyBullet it corrupts the F/T sensors: Bullet's joint
+  # force feedback leaves the torsional rows out (btMultiBodyConstraintSolver::
+  # solveGroupCacheFriendlyFinish writes back the normal and the two sliding rows only), so at rest
+  # each ankle read a yaw moment of 1.6 N m and a side force of 1.7 N that no floor exerts
+  # (docs/results.md). At 0.03 m the walks of the README's table were the same within 0.06 cm.
+  spinning_friction: 0.0         # m
   contact_stiffness: 3.0e5       # N/m, soft contact so the sole pressure spreads over the contact points
   contact_damping: 3.0e3         # N s/m
   settle_s: 1.0                  # standing still before the walk starts

@@ -14,6 +14,7 @@ ahead open loop, so a speed the support polygon cannot carry is refused up front
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 from collections.abc import Callable
@@ -196,6 +197,21 @@ class WalkSession:
     @property
     def walking(self) -> bool:
         return self.state == WALKING and self.planner is not None
+
+    @property
+    def halted_walk(self) -> TurningWalkPlanner | None:
+        """The walk halted with the feet apart that the next request continues (None: none)."""
+        return self._resume
+
+    def for_planning(self, walk_in_progress: TurningWalkPlanner | None) -> WalkSession:
+        """A shallow copy of this session that ``plan`` reads, to plan in another process: the walk
+        in progress replaced by ``walk_in_progress`` (a snapshot taken in the cycle's thread) when
+        given, and without the walks kept for this session's own cycles (each would be sent whole)."""
+        sent = copy.copy(self)
+        sent._before_change, sent._yaw_carry, sent._queued_footsteps = None, None, None
+        if walk_in_progress is not None:
+            sent.planner = walk_in_progress
+        return sent
 
     @property
     def feet_apart(self) -> bool:

@@ -22,7 +22,6 @@ exits when its stdin closes: when the caller closes it, or dies.
 from __future__ import annotations
 
 import contextlib
-import copy
 import dataclasses
 import itertools
 import pickle
@@ -61,7 +60,7 @@ def _plan(session: WalkSession, request: WalkRequest, lead_s: float) -> _Planned
     """In the worker: ``session.plan`` from the session's walk in progress (the caller's snapshot)."""
     planned = session.plan(request, session.planner if session.walking else None, lead_s)
     changes = planned.changes is not None and planned.changes is session.planner
-    resumes = planned.resume is not None and planned.resume is session._resume
+    resumes = planned.resume is not None and planned.resume is session.halted_walk
     return _Planned(dataclasses.replace(planned, changes=None, resume=None), changes, resumes)
 
 
@@ -122,16 +121,11 @@ class PlanningWorker:
         snapshot taken in the control cycle's thread): a Future of the PlannedWalk (or of the
         exception that refused it), whose walks are the caller's own."""
         self.start()
-        # A shallow copy, the walk in progress as its snapshot: what plan reads, without the walks
-        # the session keeps for its own cycles (each would be sent whole).
-        sent = copy.copy(session)
-        sent._before_change, sent._yaw_carry, sent._queued_footsteps = None, None, None
-        if base is not None:
-            sent.planner = base
+        sent = session.for_planning(base)
         future: Future = Future()
         ident = next(self._ids)
         with self._lock:
-            self._pending[ident] = (future, session.planner, session._resume)
+            self._pending[ident] = (future, session.planner, session.halted_walk)
         self._outbox.put((ident, sent, request, lead_s))
         return future
 

@@ -272,16 +272,19 @@ def _yaw(q: tuple) -> float:
 
 
 def test_cmd_vel_drives_every_kind_of_walk_and_changes_it_without_a_stop(system) -> None:
-    """nav2's cmd_vel at 20 Hz through four commands (sideways, backward, in place, an arc forward:
-    each axis, changes of walk angle, into and out of a turn in place), each held 4 s of the robot's
-    time, then silence: nothing falls, the walk never stands still between them, and over the
+    """nav2's cmd_vel at 20 Hz through six commands (forward, left, right, backward, in place, an
+    arc forward: each axis both ways, changes of walk angle, a reversal, into and out of a turn in
+    place), each held 4 s of the robot's time, then silence: nothing falls, the walk never stands
+    still between them, and over the
     second half of each the robot's body-frame velocity (ground truth COM, the IMU's yaw) is the
     command's. The window is not a whole number of steps
     (the sway does not cancel), hence the 30 % or 5 cm/s (0.12 rad/s) tolerance; `irf-gait sim
     --twist` measures the tracking over whole steps (README)."""
     probe, executor = system["probe"], system["executor"]
     phases = [
+        (0.3, 0.0, 0.0),
         (0.0, 0.1, 0.0),
+        (0.0, -0.1, 0.0),
         (-0.15, 0.0, 0.0),
         (0.0, 0.0, 0.4),
         (0.2, 0.0, -0.3),
@@ -313,7 +316,7 @@ def test_cmd_vel_drives_every_kind_of_walk_and_changes_it_without_a_stop(system)
     assert PlannerStatus.REJECTED not in states, [
         m for s, m in probe.status[mark:] if s == PlannerStatus.REJECTED
     ]
-    assert states.count(PlannerStatus.DONE) == 1  # one walk, changed three times, then stopped
+    assert states.count(PlannerStatus.DONE) == 1  # one walk, changed five times, then stopped
     stamps = np.array(sorted(set(probe.truths) & set(probe.imus)))
     xy = np.array([probe.truths[t][:2] for t in stamps])
     yaw = np.unwrap([_yaw(probe.imus[t]) for t in stamps])

@@ -45,8 +45,8 @@ def test_the_engine_is_chosen_by_the_configuration() -> None:
 
 def test_both_engines_stand_the_same_robot() -> None:
     """Total mass, the COM, the F/T readings and the ZMP at rest, within 1 mm or 1 %: the force
-    components within 1 % of the foot's load, the roll and pitch moments as the centre-of-pressure
-    offset they make (moment over load) within 1 mm."""
+    components within 1 % of the foot's load, the three moments (yaw included) as the
+    centre-of-pressure offset they make (moment over load) within 1 mm."""
     (mass_pb, pb), (mass_mj, mj) = _standing("pybullet"), _standing("mujoco")
     assert mass_mj == pytest.approx(mass_pb, rel=1e-9)
     assert mass_mj == pytest.approx(CONFIG.robot.mass_kg, rel=1e-9)
@@ -58,7 +58,7 @@ def test_both_engines_stand_the_same_robot() -> None:
         load = b[2]
         assert load == pytest.approx(weight / 2, rel=0.02)
         assert np.all(np.abs(a[:3] - b[:3]) <= 0.01 * load), (side, a, b)
-        assert np.all(np.abs(a[3:5] - b[3:5]) / load <= 1e-3), (side, a, b)
+        assert np.all(np.abs(a[3:] - b[3:]) / load <= 1e-3), (side, a, b)  # the yaw moment too
         assert np.linalg.norm(mj.sole[side] - pb.sole[side]) < 1e-3
 
 
@@ -81,21 +81,23 @@ def test_irf_walks_the_fast_turn_on_mujoco_and_the_plain_lip_falls() -> None:
     assert lip.fell and lip.steps_completed < 12
 
 
-def test_the_yaw_reading_at_rest_that_parts_the_engines_is_pybullets_spinning_friction() -> None:
-    """At rest PyBullet's ankle F/T sensors read a yaw moment of ~1.6 N m and a lateral force of
-    ~1.7 N on both feet, of one sign: a net yaw torque and side force on a robot that does not move,
-    which no floor exerts (its contact points carry < 0.03 N sideways). It is the torsional-friction
-    constraint of PyBullet's contacts (``sim.spinning_friction``): without it the whole six-axis
-    wrench of each foot agrees with MuJoCo's within 1 % of the load and 1 mm of centre-of-pressure
-    offset, the yaw moment included, while MuJoCo's own torsional friction (``condim`` 4) reads 0."""
-    no_spin = dataclasses.replace(QUIET, sim=dataclasses.replace(QUIET.sim, spinning_friction=0.0))
-    _, pb_default = _standing("pybullet")
-    _, pb = _standing("pybullet", no_spin)
-    _, mj = _standing("mujoco")
-    for side in SIDES:
-        a, b, default = mj.wrench_sole[side], pb.wrench_sole[side], pb_default.wrench_sole[side]
-        load = b[2]
-        assert np.all(np.abs(a[:3] - b[:3]) <= 0.01 * load), (side, a, b)
-        assert np.all(np.abs(a[3:] - b[3:]) / load <= 1e-3), (side, a, b)  # yaw moment included
-        assert abs(a[5]) / load < 1e-4
-        assert abs(default[5]) / load > 2e-3 and abs(default[1]) > 0.005 * load, default  # the artefact
+def test_pybullets_spinning_friction_would_make_its_ft_sensors_read_a_load_no_floor_exerts() -> None:
+    """Why ``sim.spinning_friction`` is 0 (config/sim.yaml): with a torsional friction of 0.03 m,
+    PyBullet's ankle F/T sensors read at rest a yaw moment of ~1.6 N m and a side force of ~1.7 N on
+    both feet, of one sign: a net yaw torque and side force on a robot that does not move, while its
+    contact points carry no net sideways force. Bullet's joint force feedback leaves the torsional
+    rows out. Should a PyBullet release mend it, this test says so."""
+    spin = dataclasses.replace(QUIET, sim=dataclasses.replace(QUIET.sim, spinning_friction=0.03))
+    robot = make_simulator(_engine(spin, "pybullet"))
+    try:
+        sample = robot.place_and_settle(GaitController(spin).standing_command().joints)
+        for _ in range(50):
+            sample = robot.advance()
+        for side in SIDES:
+            wrench, load = sample.wrench_sole[side], sample.wrench_sole[side][2]
+            assert abs(wrench[5]) / load > 2e-3 and abs(wrench[1]) > 0.005 * load, wrench  # the artefact
+            points = robot.client.getContactPoints(robot.robot, linkIndexA=robot.foot[side])
+            sideways = sum(p[10] * np.array(p[11]) + p[12] * np.array(p[13]) for p in points)
+            assert np.linalg.norm(sideways[:2]) < 1e-3 * load, sideways  # what the floor exerts
+    finally:
+        robot.close()
