@@ -26,7 +26,7 @@ ends the walk at the first double support the robot can stop in, CANCELED), or a
 A newer command supersedes the goal in progress (aborted, with that reason). On a robot that does
 not wait for its commands (no ``/clock``: real time), a change of the walk in progress is planned
 in a worker process at the lowest CPU priority from a snapshot of the walk and taken over at a cycle
-(``_plan_beside``, ``planning/worker.py``): planned in the cycle, it held the robot's last command
+(``planning/change_beside.py``): planned in the cycle, it held the robot's last command
 for 0.1-0.3 s, and the robot fell; planned in a thread, it slowed the cycle down. A change taken
 over too near its first new step to be carried from where the walk is (its MPC has no solution:
 on a loaded machine the planning took 0.65 s) is given up at its first cycle, the walk going on as
@@ -46,7 +46,6 @@ from __future__ import annotations
 import math
 import sys
 import time
-from concurrent.futures import Future
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -67,12 +66,12 @@ from visualization_msgs.msg import MarkerArray
 
 from irf_gait_ros.config import default_config_dir
 from irf_gait_ros.control.gait_controller import ControlCycle, GaitController, Measurement, PreparedCycle
-from irf_gait_ros.errors import IrfGaitError, RequestError, StalePlanError
+from irf_gait_ros.errors import IrfGaitError, RequestError
+from irf_gait_ros.planning.change_beside import ChangeBeside
 from irf_gait_ros.planning.request import WalkRequest
 from irf_gait_ros.planning.session import FAULT, STATE_NAMES, WALKING, command_request
 from irf_gait_ros.planning.twist import Twist as Twist_
 from irf_gait_ros.planning.twist import saturate, twist_request
-from irf_gait_ros.planning.worker import PlanningWorker
 from irf_gait_ros.ros.common import (
     LATCHED,
     NEWEST,
@@ -120,10 +119,6 @@ EARLY_LOOKS = 250
 # loaded one; from the very next lift-off, it was often ready too late (planned again, twice) or
 # taken over a few cycles before the step, where its MPC had no solution. Half a 0.6 s step.
 CHANGE_LEAD_S = 0.3
-# A change planned beside the cycle that has no answer this long after it was asked for (wall) is
-# given up, REJECTED with the reason: the worker runs on the time the robot's processes leave, and
-# on a machine with none to spare it may not run at all (a full core's load beside them, measured).
-CHANGE_PLAN_TIMEOUT_S = 2.0
 
 
 def _param(
@@ -238,18 +233,8 @@ class PlannerNode(Node):
         self.cmd_vel_refusals = 0  # changes refused in a row (retried each step)
         self.cmd_vel_command = Twist_(0.0, 0.0, 0.0)  # the last one taken (saturated)
         self.cmd_vel_turn_since = 0.0  # the robot's time the turn in place under way was asked for
-        # A change of the walk planned beside the control cycle (a robot that does not wait): the
-        # worker's process, its answer to come, the request, and what it gave (a PlannedWalk or
-        # the RequestError). The worker starts now, its imports done before any walk: started with
-        # the first walk in real time, it slowed that walk's first cycles down (9 ms for 3 s).
-        self.worker = PlanningWorker()
-        self.worker.start()
-        self.change_future: Future | None = None
-        self.change_asked_wall = -math.inf
-        self.change_request = None
-        self.change_outcome: object | None = None
-        self.change_quiet = False
-        self.change_retries = 0
+        # A change of the walk planned beside the control cycle (a robot that does not wait).
+        self.change = ChangeBeside(self.session, self.change_lead_s)
         self.publish_status()
         self.get_logger().info(
             f"loaded configuration from {default_config_dir()}:\n" + describe(self.config, SECTIONS)
@@ -364,76 +349,34 @@ class PlannerNode(Node):
         so it waits for each command and a change may be planned in the control cycle's thread."""
         return self.count_publishers("/clock") > 0
 
-    def _plan_beside(self, request, quiet: bool) -> bool:
-        """Plan a change of the walk in progress in the planning worker's process while the control
-        cycle goes on (planning takes 0.1-0.6 s; a robot in real time holding its last command
-        that long falls, and a thread of this process slowed the cycle down: ``planning/worker.py``);
-        ``_take_change`` hands it over at a cycle. One change at a time."""
-        if self._change_pending():
-            reason = "a change of the walk is being planned; send it again in a moment"
-            self.publish_status(override=(PlannerStatus.REJECTED, f"rejected: {reason}"))
-            return False
-        base = self.session.planner.snapshot()  # the walk's present, taken in the cycle's thread
-        self.change_request, self.change_quiet, self.change_outcome = request, quiet, None
-        future = self.worker.plan(self.session, base, request, self.change_lead_s)
-        self.change_future, self.change_asked_wall = future, time.monotonic()
-
-        def planned(done: Future) -> None:
-            if done is not self.change_future:
-                return  # given up (``_give_up_change``)
-            exc = done.exception()
-            if exc is not None and not isinstance(exc, RequestError):
-                exc = RequestError(f"the change could not be planned: {exc}")
-            self.change_outcome = exc if exc is not None else done.result()
-
-        future.add_done_callback(planned)
-        return True
-
-    def _change_pending(self) -> bool:
-        return self.change_future is not None and not self.change_future.done()
-
-    def _give_up_change(self, now: float) -> None:
-        """A change still being planned when its walk ended, or for ``CHANGE_PLAN_TIMEOUT_S``: REJECTED
-        with the reason (its answer, when it comes, is dropped)."""
-        if not self._change_pending():
-            return
-        if self.session.walking and now - self.change_asked_wall <= CHANGE_PLAN_TIMEOUT_S:
-            return
-        self.change_future = None
-        reason = (
-            f"the change could not be planned within {CHANGE_PLAN_TIMEOUT_S:.1f} s (no CPU to spare)"
-            if self.session.walking
-            else "the walk ended before the change was planned"
-        )
-        self._retry_or_reject(reason, retriable=False)
+    def _plan_beside(self, request: WalkRequest, quiet: bool) -> bool:
+        """Plan a change of the walk in progress beside the control cycle (``ChangeBeside``);
+        ``_take_change`` hands it over at a cycle. One change at a time: REJECTED meanwhile."""
+        if self.change.ask(request, quiet, time.monotonic()):
+            return True
+        reason = "a change of the walk is being planned; send it again in a moment"
+        self.publish_status(override=(PlannerStatus.REJECTED, f"rejected: {reason}"))
+        return False
 
     def _take_change(self) -> None:
         """At a cycle: adopt the change planned beside it, once it is ready (or report why not)."""
-        outcome, self.change_outcome = self.change_outcome, None
-        if outcome is None:
+        taken = self.change.take()
+        if taken is None:
             return
-        try:
-            if isinstance(outcome, RequestError):
-                raise outcome
-            message = self.session.adopt(outcome)
-        except RequestError as exc:  # it came too late for its step (stale): plan it again
-            self._retry_or_reject(str(exc), retriable=isinstance(exc, StalePlanError))
+        if taken.refusal:
+            self._retry_or_reject(taken.refusal, taken.retriable)
             return
-        self.change_retries = 0
-        if not self.change_quiet:
-            self.get_logger().info(message)
+        if not self.change.quiet:
+            self.get_logger().info(taken.message)
         self.publish_status()
 
     def _retry_or_reject(self, reason: str, retriable: bool) -> None:
         """A change planned beside the cycle that did not take: too late for its step, or given up
         at its first cycle (``WalkSession.cycle``; the walk went on as it was). When ``retriable``,
-        it is planned again from now, and changes from a later step, twice at most; otherwise, or
-        then, it is rejected with the reason."""
-        if retriable and self.change_retries < 2 and self.session.walking and self.change_request is not None:
-            self.change_retries += 1
-            self._plan_beside(self.change_request, self.change_quiet)
+        it is planned again from now, twice at most (``ChangeBeside.retry``); otherwise, or then,
+        it is rejected with the reason."""
+        if retriable and self.change.retry(time.monotonic()):
             return
-        self.change_retries = 0
         self.get_logger().warn(f"rejected: {reason}")
         self.publish_status(override=(PlannerStatus.REJECTED, f"rejected: {reason}"))
         self.walk_goals.end("aborted", f"rejected: {reason}")
@@ -471,7 +414,7 @@ class PlannerNode(Node):
         if walking and self.session.queued is not None:
             self.session.queued = request  # the walk of another kind waits for the feet to close
             return
-        if self._change_pending():
+        if self.change.pending:
             return  # the last command is being planned; the next message brings this one again
         live = self.session.planner.footsteps.request if walking else None
         # A change the walk cannot take at this step (its MPC has no solution from here, or the
@@ -648,7 +591,7 @@ class PlannerNode(Node):
     def _prepare(self, periods: int) -> PreparedCycle:
         """``GaitController.prepare``, after taking over a change planned beside the cycle (once it
         is ready); a change given up at its first cycle is planned again or rejected."""
-        if self.change_outcome is not None:
+        if self.change.ready:
             self._take_change()
         prepared = self.controller.prepare(self._measurement(), periods)
         if self.session.refused_change:  # the change was given up at its first cycle
@@ -722,7 +665,8 @@ class PlannerNode(Node):
             # the silence is its own, not its input's, and the states that waited come next.
             self._busy_done()
             return
-        self._give_up_change(now)
+        if reason := self.change.overdue(now):
+            self._retry_or_reject(reason, retriable=False)
         if self.cmd_vel_walking and self.session.walking and now - self.cmd_vel_last > self.cmd_vel_timeout_s:
             self._close_cmd_vel_walk(f"no cmd_vel for {now - self.cmd_vel_last:.2f} s")
         silent = now - self.last_state_wall
@@ -800,7 +744,7 @@ class PlannerNode(Node):
         self.pub_markers.publish(footprints(planner, header, self.config.robot))
 
     def destroy_node(self) -> None:
-        self.worker.close()
+        self.change.close()
         super().destroy_node()
 
 

@@ -20,9 +20,10 @@ CHANGE = command_request(CONFIG, 5, 0.25, 0.7, 0.8, -1, "irf_full")
 OTHER_KIND = command_request(CONFIG, 4, 0.3, 0.6, 1.0, 1, "lip")  # another model: closes the feet first
 
 
-def _walking(cycles: int) -> WalkSession:
+def _walking(cycles: int, walk=WALK) -> WalkSession:
+    """A session ``cycles`` control cycles into ``walk``."""
     session = WalkSession(CONFIG)
-    session.request(WALK)
+    session.request(walk)
     for _ in range(cycles):
         session.cycle()
     return session

@@ -36,9 +36,13 @@ def test_a_bag_of_the_running_nodes_reads_back_with_its_topics_types_and_counts(
     with AnyReader([bag], default_typestore=typestore_with_our_messages()) as reader:
         types = {c.topic: c.msgtype for c in reader.connections}
         counts = {c.topic: c.msgcount for c in reader.connections}
-        com_states = [
-            reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages() if c.topic == "/com_state"
-        ]
+        com_states, stamps = [], {"/joint_states": set(), "/joint_commands": set()}
+        for c, _, raw in reader.messages():
+            if c.topic == "/com_state":
+                com_states.append(reader.deserialize(raw, c.msgtype))
+            elif c.topic in stamps:
+                stamp = reader.deserialize(raw, c.msgtype).header.stamp
+                stamps[c.topic].add((stamp.sec, stamp.nanosec))
     assert types["/com_state"] == "irf_gait_msgs/msg/ComState"
     assert types["/joint_states"] == "sensor_msgs/msg/JointState"
     assert types["/joint_commands"] == "sensor_msgs/msg/JointState"
@@ -47,10 +51,17 @@ def test_a_bag_of_the_running_nodes_reads_back_with_its_topics_types_and_counts(
     assert types["/diagnostics"] == "diagnostic_msgs/msg/DiagnosticArray"
     assert types["/planner_status"] == "irf_gait_msgs/msg/PlannerStatus"
     assert counts["/com_state"] >= 300
-    # One estimate per bridge state, and one command per estimate (lock-step), give or take the
-    # few in flight when the recording stopped.
-    assert abs(counts["/joint_states"] - counts["/com_state"]) <= 5
-    assert abs(counts["/joint_commands"] - counts["/com_state"]) <= 5
+    # Once running, one estimate per bridge state and one command per estimate (lock-step): over
+    # the recording's second half every state is estimated. Counted by stamp: while it waits for a
+    # command the bridge re-sends its state every resend_period_s of wall time. At the start the
+    # bridge steps on the planner's standing command, sent until its first state comes, while the
+    # estimator is still taking its first readings: a few states are not estimated (0 to 4 of 300
+    # in twenty runs, a startup race).
+    estimated = sorted((m.header.stamp.sec, m.header.stamp.nanosec) for m in com_states)
+    second_half = {s for s in stamps["/joint_states"] if s >= estimated[len(estimated) // 2]}
+    assert second_half <= set(estimated) <= stamps["/joint_states"]
+    assert len(stamps["/joint_states"]) - len(estimated) <= 10
+    assert abs(len(stamps["/joint_commands"]) - counts["/com_state"]) <= 5
     assert len(com_states) == counts["/com_state"]
     assert all(0.7 < m.position.z < 0.9 for m in com_states)  # the standing robot's COM height
     # The file alone is enough for Foxglove or PlotJuggler: every channel's schema (ros2msg) is in it,

@@ -1,0 +1,104 @@
+"""A change of the walk planned beside the control cycle (``planning/change_beside.py``): asked while
+the walk goes on, taken over at a cycle, one at a time, given up when it cannot come in time or its
+walk ended, and planned again (twice at most) when it came too late for its step."""
+
+import os
+import signal
+import time
+from contextlib import contextmanager
+
+import pytest
+from test_worker import _walking
+
+from irf_gait_ros.config import load_config
+from irf_gait_ros.planning.change_beside import ChangeBeside
+from irf_gait_ros.planning.session import DONE, command_request
+
+CONFIG = load_config()
+# Other radii, directions and models than the nodes' tests walk.
+WALK = command_request(CONFIG, 8, 0.3, 0.6, 0.9, -1, "irf")
+CHANGE = command_request(CONFIG, 5, 0.28, 0.65, 1.4, 1, "irf")
+
+
+def _until_ready(change: ChangeBeside, timeout_s: float = 60.0) -> None:
+    end = time.monotonic() + timeout_s
+    while not change.ready and time.monotonic() < end:
+        time.sleep(0.01)
+    assert change.ready
+
+
+@contextmanager
+def _worker_stopped(change: ChangeBeside):
+    """The worker process held (SIGSTOP), as on a machine with no CPU to spare for it."""
+    change.worker.ready.wait(60.0)
+    pid = change.worker._proc.pid
+    os.kill(pid, signal.SIGSTOP)
+    try:
+        yield
+    finally:
+        os.kill(pid, signal.SIGCONT)
+
+
+@pytest.fixture
+def session_and_change():
+    session = _walking(260, WALK)
+    change = ChangeBeside(session, lead_s=0.3)
+    yield session, change
+    change.close()
+
+
+def test_a_change_is_taken_over_at_a_cycle_and_the_walk_ends_done(session_and_change) -> None:
+    session, change = session_and_change
+    assert change.ask(CHANGE, quiet=False, now_s=0.0)
+    assert change.pending and not change.ask(CHANGE, quiet=False, now_s=0.0)  # one at a time
+    _until_ready(change)
+    assert not change.pending
+    taken = change.take()
+    assert taken is not None and taken.message and not taken.refusal, taken
+    assert change.take() is None  # taken once
+    while session.walking:
+        session.cycle()
+    assert session.state == DONE
+
+
+def test_a_change_too_late_for_its_step_is_refused_as_retriable_and_planned_again(session_and_change) -> None:
+    """The walk went on past the step the change was planned for: refused as stale, which may be
+    planned again from now, twice; the third time it is not."""
+    session, change = session_and_change
+    assert change.ask(CHANGE, quiet=True, now_s=0.0)
+    _until_ready(change)
+    for _ in range(int(0.8 / session.planner.dt)):  # past the lift-off it was planned for
+        session.cycle()
+    taken = change.take()
+    assert taken is not None and taken.refusal and taken.retriable, taken
+    assert change.retry(now_s=1.0) and change.pending and change.quiet
+    _until_ready(change)
+    assert change.take().message  # planned from now, it takes
+
+
+def test_a_change_pending_too_long_or_past_its_walk_is_given_up(session_and_change) -> None:
+    session, change = session_and_change
+    with _worker_stopped(change):
+        assert change.ask(CHANGE, quiet=False, now_s=10.0)
+        assert change.overdue(now_s=10.0 + change.timeout_s) == ""  # not yet
+        reason = change.overdue(now_s=10.0 + change.timeout_s + 0.01)
+        assert "could not be planned within" in reason and not change.pending
+    time.sleep(2.0)  # the worker answers the change given up: its answer is dropped
+    assert not change.ready
+    with _worker_stopped(change):
+        assert change.ask(CHANGE, quiet=False, now_s=20.0)
+        session.halt("test")
+        while session.walking:
+            session.cycle()
+        assert change.overdue(now_s=20.0) == "the walk ended before the change was planned"
+
+
+def test_retries_stop_when_the_walk_ended(session_and_change) -> None:
+    session, change = session_and_change
+    assert change.ask(CHANGE, quiet=False, now_s=0.0)
+    _until_ready(change)
+    change.take()
+    session.halt("test")
+    while session.walking:
+        session.cycle()
+    assert change.retry(now_s=1.0) is False
