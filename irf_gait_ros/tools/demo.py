@@ -283,13 +283,19 @@ def run_demo(out: Path, timeout_per_walk_s: float = 240.0, bag: Path | None = No
             script.pub.publish(command)
             end = time.monotonic() + timeout_per_walk_s
             next_line, resend = time.monotonic() + 2.0, time.monotonic() + RESEND_S
-            while time.monotonic() < end and script.state not in (PlannerStatus.DONE, PlannerStatus.REJECTED):
+            # The walk before's DONE, republished by the planner's periodic status until this walk is
+            # taken, is not this walk's end (seen once in five runs: the demo moved on at once, and
+            # sent the next walk while this one went on): only a DONE after this walk's WALKING is.
+            while time.monotonic() < end and not (
+                script.state == PlannerStatus.REJECTED
+                or (script.state == PlannerStatus.DONE and script.current.accepted)
+            ):
                 executor.spin_once(timeout_sec=0.01)
                 if script.state == PlannerStatus.FAULT:
                     break
                 if (
                     not script.current.accepted
-                    and script.state == PlannerStatus.IDLE
+                    and script.state in (PlannerStatus.IDLE, PlannerStatus.DONE)
                     and time.monotonic() > resend
                 ):
                     # Matched on the script's side only, the planner's reader may not have matched
