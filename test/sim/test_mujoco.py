@@ -1,6 +1,7 @@
 """The second physics engine: the same robot on MuJoCo as on PyBullet, standing and walking."""
 
 import dataclasses
+from contextlib import contextmanager
 
 import numpy as np
 import pytest
@@ -21,16 +22,23 @@ def _engine(config, engine: str):
     return dataclasses.replace(config, sim=dataclasses.replace(config.sim, engine=engine))
 
 
-def _standing(engine: str, config=QUIET):
+@contextmanager
+def _at_rest(engine: str, config=QUIET):
+    """The robot on ``engine``, set down and standing 0.2 s more: (the robot, its readings at rest)."""
     config = _engine(config, engine)
     robot = make_simulator(config)
     try:
         sample = robot.place_and_settle(GaitController(config).standing_command().joints)
         for _ in range(50):  # 0.2 s more of standing: the readings at rest
             sample = robot.advance()
-        return robot.masses.sum(), sample
+        yield robot, sample
     finally:
         robot.close()
+
+
+def _standing(engine: str, config=QUIET):
+    with _at_rest(engine, config) as (robot, sample):
+        return robot.masses.sum(), sample
 
 
 def test_the_engine_is_chosen_by_the_configuration() -> None:
@@ -88,16 +96,10 @@ def test_pybullets_spinning_friction_would_make_its_ft_sensors_read_a_load_no_fl
     contact points carry no net sideways force. Bullet's joint force feedback leaves the torsional
     rows out. Should a PyBullet release mend it, this test says so."""
     spin = dataclasses.replace(QUIET, sim=dataclasses.replace(QUIET.sim, spinning_friction=0.03))
-    robot = make_simulator(_engine(spin, "pybullet"))
-    try:
-        sample = robot.place_and_settle(GaitController(spin).standing_command().joints)
-        for _ in range(50):
-            sample = robot.advance()
+    with _at_rest("pybullet", spin) as (robot, sample):
         for side in SIDES:
             wrench, load = sample.wrench_sole[side], sample.wrench_sole[side][2]
             assert abs(wrench[5]) / load > 2e-3 and abs(wrench[1]) > 0.005 * load, wrench  # the artefact
             points = robot.client.getContactPoints(robot.robot, linkIndexA=robot.foot[side])
             sideways = sum(p[10] * np.array(p[11]) + p[12] * np.array(p[13]) for p in points)
             assert np.linalg.norm(sideways[:2]) < 1e-3 * load, sideways  # what the floor exerts
-    finally:
-        robot.close()
