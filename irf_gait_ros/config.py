@@ -269,6 +269,27 @@ class ControlConfig:
     stabilizer_sole_margin_m: float = field(
         metadata=_num(0.0, 0.05, "m", "the commanded CoP stays this far inside each sole", read_only=True)
     )
+    step_adjustment: bool = field(
+        metadata=_flag("move the swing foot's foothold from the measured DCM (control/step_adjuster.py)")
+    )
+    step_adjust_deadband_m: float = field(
+        metadata=_num(0.0, 0.2, "m", "foothold change the ZMP in the foot takes instead", read_only=True)
+    )
+    step_adjust_max_outward_m: float = field(
+        metadata=_num(0.0, 0.5, "m", "largest foothold move away from the stance foot", read_only=True)
+    )
+    step_adjust_max_forward_m: float = field(
+        metadata=_num(0.0, 0.5, "m", "largest foothold move ahead along the walk", read_only=True)
+    )
+    step_adjust_max_backward_m: float = field(
+        metadata=_num(0.0, 0.5, "m", "largest foothold move back along the walk", read_only=True)
+    )
+    step_adjust_freeze_s: float = field(
+        metadata=_num(0.0, 1.0, "s", "the foothold holds in the swing's last", read_only=True)
+    )
+    step_adjust_max_rate_mps: float = field(
+        metadata=_num(0.0, 20.0, "m/s", "fastest change of the foothold", lo_open=True, read_only=True)
+    )
 
 
 @dataclass(frozen=True)

@@ -28,13 +28,13 @@ from irf_gait_ros.config import Config
 from irf_gait_ros.control.on_plan import point_on_plan
 from irf_gait_ros.control.preview import PreviewMaker
 from irf_gait_ros.control.stabilizer import DcmStabilizer, StabilizerOutput, dcm
+from irf_gait_ros.control.step_adjuster import StepAdjuster, StepDecision
 from irf_gait_ros.control.whole_body import PendingCommand, WholeBodyCommand, WholeBodyController
 from irf_gait_ros.errors import ConfigError
 from irf_gait_ros.planning.footsteps import stance_side
 from irf_gait_ros.planning.planner import CycleOutput
 from irf_gait_ros.planning.request import WalkRequest
 from irf_gait_ros.planning.session import WALKING, SessionCycle, WalkSession
-from irf_gait_ros.robot.description import SIDES
 from irf_gait_ros.robot.interface import CommandPreview, PelvisState
 
 FloatArray = NDArray[np.float64]
@@ -91,6 +91,7 @@ class ControlCycle:
     planned: SessionCycle
     stabilizer: StabilizerOutput | None = None  # None while standing
     split: CycleSplit = CycleSplit()  # what the cycle cost, by part
+    step: StepDecision | None = None  # the swing foot's foothold moved (step adjustment), if any
 
     @property
     def walking(self) -> bool:
@@ -119,6 +120,7 @@ class GaitController:
         self.joint_names = self.whole_body.joint_names
         self.com_feedback_gain = config.control.com_feedback_gain
         self.stabilizer = DcmStabilizer(config)
+        self.step_adjuster = StepAdjuster(config)
         self._standing: tuple[tuple, WholeBodyCommand] | None = None
         self.previews = PreviewMaker(config, self.whole_body)
 
@@ -206,8 +208,12 @@ class GaitController:
         damping = self.stabilizer.enabled and self.config.control.foot_damping_rad_per_nms > 0.0
         cop_errors = self._cop_errors(m, planned, stabilized) if damping else None
         command = self.whole_body.finish(prepared.pending, m.pelvis, m.com_velocity, force, cop_errors)
+        step = None
+        if placed is not None and self.session.planner is not None:
+            # The next cycle's MPC and swing plan on the foothold chosen here.
+            step = self.step_adjuster.update(self.session.planner, placed, (out.com, out.com_vel), out.alpha)
         split = dataclasses.replace(prepared.split, feedback_s=time.perf_counter() - start)
-        return ControlCycle(command, planned, stabilized, split)
+        return ControlCycle(command, planned, stabilized, split, step)
 
     @staticmethod
     def _cop_errors(
@@ -256,8 +262,7 @@ class GaitController:
             return
         if measurement.soles is None or measurement.sole_forces is None or measurement.com is None:
             raise ConfigError("control.com_feedback_gain > 0 needs the sole poses and forces measured")
-        t = planner.t
-        planned = {s: planner.footsteps.foot_state(s, t) for s in SIDES}
+        planned = planner.soles_at(planner.k)
         placed = point_on_plan(
             measurement.com, measurement.com_velocity, measurement.soles, measurement.sole_forces, planned
         )

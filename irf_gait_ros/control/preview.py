@@ -64,7 +64,7 @@ class PreviewMaker:
         limits, v_index = self.whole_body.limits, self.dynamics.v_index
         for j in range(index.size):
             i = int(index[j])
-            soles = {side: fs.foot_at(side, i) for side in ("left", "right")}
+            soles = planner.soles_at(i)
             target = np.array([com[j, 0], com[j, 1], robot.com_height_m])
             result = self.solvers[min(j, len(self.solvers) - 1)].solve(target, float(heading[j]), soles)
             t = (i - k) * self.dt

@@ -128,6 +128,9 @@ class FootstepPlan:
     # The legs' ZMP shift along the plan and the configuration it was made with (momentum.py): each
     # planner of these footsteps (a walk is checked ahead by one, then walked by another) reads it.
     _leg_momentum: tuple[object, object] | None = field(default=None, repr=False)
+    # The AZR's key frames (time, footholds whose box it is): ``step_shift`` moves a foothold's
+    # share of the box along them.
+    box_keys: list[tuple[float, tuple[int, ...]]] = field(default_factory=list, repr=False)
 
     @property
     def samples(self) -> int:
@@ -886,6 +889,7 @@ def _fill_boxes(
     path, dt = plan.path, plan.dt
     n = plan.support.size
     t_grid = np.arange(n) * dt
+    plan.box_keys = [(float(k[0]), tuple(k[2])) for k in keys]
     key_t = np.array([k[0] for k in keys])
     key_lo = np.array([k[1][0] for k in keys], float).reshape(len(keys), -1)
     key_hi = np.array([k[1][1] for k in keys], float).reshape(len(keys), -1)

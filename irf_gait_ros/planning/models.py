@@ -31,6 +31,7 @@ from irf_gait_ros.planning.footsteps import FootstepPlan
 from irf_gait_ros.planning.lip import LipTransition, centrifugal_shift
 from irf_gait_ros.planning.momentum import MomentumShift, leg_momentum_shift
 from irf_gait_ros.planning.mpc import AxisMpc, Horizon, MpcSolution, Weights, WorldMpc
+from irf_gait_ros.planning.step_shift import FootholdShifts
 
 FloatArray = NDArray[np.float64]
 _BOX_ROWS = 2  # two-sided rows per sample: along and across the heading
@@ -86,6 +87,8 @@ class PlanModel(ABC):
             self.momentum = leg_momentum_shift(setup.footsteps, setup.config)
         else:
             self.momentum = MomentumShift.none(setup.footsteps.support.size)
+        # Footholds moved while walking (step adjustment): the AZR moves with them.
+        self.shifts = FootholdShifts(setup.footsteps, setup.tail_weights, setup.tail_start)
 
         steps = setup.horizon.control_steps
         self._interval_periods = np.diff(np.concatenate([[0], steps]))  # control periods per interval
@@ -235,6 +238,9 @@ class _IrfAxesModel(PlanModel):
         over = self.momentum_over(idx, "irf")
         over_world = self.momentum_over(idx, "world") if self.uses_world_legs else over
         ref, lo, hi = fs.zmp_ref[idx], fs.zmp_lo[idx], fs.zmp_hi[idx]
+        if self.shifts:
+            move, tail_move = self.shifts.box_offsets(idx, k)
+            ref, lo, hi, tail = ref + move, lo + move, hi + move, tail + tail_move
         sol_y = forward.solve(
             sy,
             over[:, 1] + self.forward_drift(state_irf, over, over_world),
@@ -546,14 +552,20 @@ class WorldModel(PlanModel):
         if self._tail_values is None:
             self._tail_values = self.tail_integrals(self.zmp_ref_world + self.momentum.world)
         tail_value = self._tail_values[k]
+        ref, normals = self.zmp_ref_world[idx], self.normals[idx]
+        lower, upper = self.lower[idx], self.upper[idx]
+        if self.shifts:
+            move, tail_move = self.shifts.box_offsets(idx, k, "world")
+            along = np.einsum("nkd,nd->nk", normals, move)
+            ref, lower, upper, tail_value = ref + move, lower + along, upper + along, tail_value + tail_move
         sol = self.qp.solve(
             state_world,
             self.momentum_over(idx, "world"),
             self.vel_ref_world[idx],
-            self.zmp_ref_world[idx],
-            self.normals[idx],
-            self.lower[idx],
-            self.upper[idx],
+            ref,
+            normals,
+            lower,
+            upper,
             tail_value,
         )
         return [sol]

@@ -111,6 +111,15 @@ class TurningWalkPlanner:
         """COM heading alpha (rad) of the current state."""
         return float(self.footsteps.path.heading(self.impl.state_irf[1, 0]))
 
+    def soles_at(self, k: int) -> dict[str, tuple[FloatArray, float]]:
+        """Both soles (world centre (x, y, z) and yaw) at timeline sample ``k``: the planned ones,
+        with the footholds moved while walking (``step_shift``)."""
+        fs, shifts = self.footsteps, self.impl.shifts
+        soles = {side: fs.foot_at(side, k) for side in ("left", "right")}
+        if shifts:
+            soles = {side: shifts.sole(side, k, sole) for side, sole in soles.items()}
+        return soles
+
     def snapshot(self) -> TurningWalkPlanner:
         """This walk as it is now (cycle count, state, plan), apart from the planner that walks on:
         what a change planned beside the control cycle continues from (``WalkSession.plan``)."""
@@ -129,6 +138,12 @@ class TurningWalkPlanner:
             com, vel = previous.com_world()
             self.impl.state_irf, self.impl.state_world = self.impl.with_com(*_finite_com(com, vel))
         self.k = previous.k
+        # The footholds it moved that this walk keeps (a change keeps the walk's footholds up to its
+        # next step, in the same IRF: ``replan_footsteps``) stay moved.
+        kept = self.footsteps.footholds
+        for index, moved in previous.impl.shifts.moved.items():
+            if index < len(kept) and kept[index] == previous.footsteps.footholds[index]:
+                self.impl.shifts.carry(moved)
 
     def continue_across(self, previous: TurningWalkPlanner) -> None:
         """Take over, at the start of this walk's own timeline, the COM and ZMP of a walk on another
@@ -151,6 +166,13 @@ class TurningWalkPlanner:
         com = model_com + gain * (np.asarray(com_world, float)[:2] - model_com)
         vel = model_vel + gain * (np.asarray(com_vel_world, float)[:2] - model_vel)
         self._measured = _finite_com(com, vel) if gain > 0.0 else None
+
+    def reanchor_com(self, com_world: FloatArray, com_vel_world: FloatArray) -> None:
+        """Move the planner's own COM state to ``com_world``, ``com_vel_world`` (world, m and m/s),
+        its ZMP kept: the plan follows the robot where a step adjustment takes the robot's error
+        (``control/step_adjuster.py``); the MPC plans on from there."""
+        com, vel = _finite_com(com_world, com_vel_world)
+        self.impl.state_irf, self.impl.state_world = self.impl.with_com(com, vel)
 
     def _solve_state(self) -> tuple[FloatArray, FloatArray]:
         """(IRF, world) states the QP starts from: the planner's own, or with the measured COM."""

@@ -490,7 +490,7 @@ class WalkSession:
             self.refused_change = f"the change cannot be carried from where the walk is now ({exc})"
             out = planner.cycle(periods)
         fs = planner.footsteps
-        soles = {side: fs.foot_at(side, planner.k) for side in ("left", "right")}
+        soles = planner.soles_at(planner.k)
         self.steps_done = self._steps_earlier + fs.swings_ended(out.t) - self._steps_before
         message = out.fallback and f"MPC fallback to the previous solution: {out.fallback}"
         landed = out.t >= fs.swings[-1].t_end - 1e-9 if fs.swings else False
@@ -614,8 +614,8 @@ class WalkSession:
     def fault(self, reason: str) -> None:
         """Stop commanding motion; the robot is held where the plan is now (it stops walking)."""
         if self.state == WALKING and self.planner is not None:
-            fs, t = self.planner.footsteps, self.planner.t
-            left, right = fs.foot_state("left", t), fs.foot_state("right", t)
+            soles = self.planner.soles_at(self.planner.k)
+            left, right = soles["left"], soles["right"]
             self._stand_soles = {
                 "left": (left[0] * [1, 1, 0], left[1]),
                 "right": (right[0] * [1, 1, 0], right[1]),

@@ -116,6 +116,7 @@ def build_parser() -> argparse.ArgumentParser:
     push = sub.add_parser("push", help="the largest push survived in each direction, stabilizer on and off")
     _add_gait_flags(push)
     push.add_argument("--estimator", choices=("on", "off"), default="on")
+    _add_step_adjustment_flag(push)
     _add_world_flags(push)
     push.add_argument("--push-step", type=int, default=4)
     push.add_argument("--push-duration", type=float, default=0.1)
@@ -199,6 +200,7 @@ def with_world(args: argparse.Namespace, config: Config) -> Config:
 def _add_loop_flags(p: argparse.ArgumentParser) -> None:
     _add_world_flags(p)
     p.add_argument("--stabilizer", choices=("on", "off"), default="on", help="DCM stabilizer (default on)")
+    _add_step_adjustment_flag(p)
     _add_leg_momentum_flag(p)
     p.add_argument(
         "--estimator",
@@ -208,8 +210,27 @@ def _add_loop_flags(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_step_adjustment_flag(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--step-adjustment",
+        choices=("on", "off"),
+        default=None,
+        help="move the swing foot's foothold from the measured DCM (default: control.step_adjustment)",
+    )
+
+
+def with_step_adjustment(args: argparse.Namespace, config: Config) -> Config:
+    """``config`` with ``--step-adjustment`` applied, when given."""
+    if args.step_adjustment is None:
+        return config
+    control = dataclasses.replace(config.control, step_adjustment=args.step_adjustment == "on")
+    return dataclasses.replace(config, control=control)
+
+
 def loop_config(args: argparse.Namespace, config: Config) -> Config:
-    """The configuration with the closed-loop flags applied (``--stabilizer``, ``--leg-momentum``)."""
+    """The configuration with the closed-loop flags applied (``--stabilizer``, ``--step-adjustment``,
+    ``--leg-momentum``)."""
+    config = with_step_adjustment(args, config)
     control = dataclasses.replace(config.control, stabilizer=args.stabilizer == "on")
     config = with_world(args, config)
     mpc = dataclasses.replace(config.mpc, leg_momentum=args.leg_momentum == "on")
@@ -513,7 +534,7 @@ def _figure(value: float | None, scale: float, unit: str, digits: int = 2) -> st
 
 
 def cmd_push(args: argparse.Namespace) -> int:
-    config = with_world(args, load_config())
+    config = with_step_adjustment(args, with_world(args, load_config()))
     request = walk_request(args, config)
     if not (args.max_impulse > 0 and args.tolerance > 0 and args.push_duration > 0):
         raise IrfGaitError("--max-impulse, --tolerance and --push-duration must be > 0")

@@ -121,7 +121,8 @@ def run_push_search(
                     "walk": name, "radius_m": walk.radius_m if math.isfinite(walk.radius_m) else "inf",
                     "speed_kmh": walk.speed_mps * 3.6, "direction_turn": walk.direction, "model": walk.model,
                     "stabilizer": stabilizer, "push_direction": direction, "push_step": step,
-                    "push_duration_s": duration_s, "estimator": estimator, **r,
+                    "push_duration_s": duration_s, "estimator": estimator,
+                    "step_adjustment": config.control.step_adjustment, **r,
                 })  # fmt: skip
     path = out / "push.json"
     path.write_text(

@@ -86,6 +86,7 @@ def sim_summary(result: SimResult) -> dict[str, Any]:
         "engine": result.config.sim.engine,
         **terrain_summary(result),
         "stabilizer": result.config.control.stabilizer,
+        "step_adjustment": result.config.control.step_adjustment,
         "estimator": result.estimator,
         "sensor_noise": result.config.sim.sensor_noise,
         "step_length_used_m": result.footsteps.request.step_length_m,  # after any shortening
@@ -128,8 +129,23 @@ def sim_json(result: SimResult) -> dict[str, Any]:
     data["base_yaw"] = list(log.base_yaw)
     if result.commands is not None:
         data["twist_cmd"] = list(log.twist_cmd)
+    extra = ()
+    if result.config.control.step_adjustment:  # the swing foot's foothold, moved or not
+        extra = ("step_offset_irf", "step_foothold")
+        for name in extra:
+            data[name] = _rows(getattr(log, name))
     # JSON has no NaN: samples without a measurement (no foot loaded, no estimator) are null.
-    for name in ("zmp_meas", "cop_contact", "zmp_meas_irf", "zmp_cmd", "com_est", "com_vel_est", "dcm_error"):
+    names = (
+        "zmp_meas",
+        "cop_contact",
+        "zmp_meas_irf",
+        "zmp_cmd",
+        "com_est",
+        "com_vel_est",
+        "dcm_error",
+        *extra,
+    )
+    for name in names:
         data[name] = [None if any(map(math.isnan, v)) else v for v in data[name]]
     return data
 

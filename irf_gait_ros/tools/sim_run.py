@@ -60,6 +60,10 @@ class SimLog:
     com_vel: list[FloatArray] = field(default_factory=list)  # world, ground truth
     zmp_cmd: list[FloatArray] = field(default_factory=list)  # world, the stabilizer's commanded ZMP
     dcm_error: list[FloatArray] = field(default_factory=list)  # measured (on plan) minus planned, m
+    # Step adjustment: the swing foot's foothold offset from the plan (IRF x right, y along; NaN in
+    # double support) and where it lands (world x, y).
+    step_offset_irf: list[FloatArray] = field(default_factory=list)
+    step_foothold: list[FloatArray] = field(default_factory=list)
     # The setpoint as the planner node publishes it (gait_setpoint), for the --bag recording.
     soles_plan: list[dict] = field(default_factory=list)  # side -> (sole centre xyz, yaw), world
     alpha: list[float] = field(default_factory=list)
@@ -299,6 +303,8 @@ class ClosedLoop:
         log.com_vel_est.append(self.estimate.com_velocity if self.estimate is not None else nan3)
         log.com_vel.append(sample.com_vel)
         log.dcm_error.append(stabilized.dcm_error if stabilized is not None else nan2)
+        log.step_offset_irf.append(cycle.step.offset_irf if cycle.step is not None else nan2)
+        log.step_foothold.append(cycle.step.position if cycle.step is not None else nan2)
         log.soles_plan.append(cycle.planned.soles)
         log.alpha.append(float(out.alpha))
         log.dzmp.append(float(out.dzmp))
