@@ -34,6 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from irf_gait_ros.config import Config
+from irf_gait_ros.errors import InvalidRequestError
 from irf_gait_ros.planning.footsteps import SOLE_CLEARANCE_M, Swing
 from irf_gait_ros.planning.planner import TurningWalkPlanner
 
@@ -143,7 +144,10 @@ class StepAdjuster:
                     share = np.where(np.abs(error) > 1e-12, np.clip(stepped / error, 0.0, 1.0), 0.0)
                 com = np.asarray(planned[0], float)[:2] + to_irf.T @ (share * com_error)
                 vel = np.asarray(planned[1], float)[:2] + to_irf.T @ (share * vel_error)
-                planner.reanchor_com(com, vel)
+                try:
+                    planner.reanchor_com(com, vel)
+                except InvalidRequestError:  # no IRF coordinates there (beyond a turn's centre)
+                    return None
         moved = shifts.move(swing.to_index, wanted)
         f = fs.footholds[swing.to_index]
         position = np.array([f.x, f.y]) + moved.offset_world

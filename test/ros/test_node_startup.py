@@ -110,6 +110,7 @@ def test_the_bridge_alone_publishes_its_sensors_from_its_start(mode: str) -> Non
     from sensor_msgs.msg import Imu, JointState
 
     from irf_gait_ros.ros.common import RELIABLE, seconds_of
+    from sim_bridge.bridge_node import DIAGNOSTICS_PERIOD_S
 
     with ros_context() as (context, executor):
         probe = Node("probe", context=context)
@@ -137,7 +138,13 @@ def test_the_bridge_alone_publishes_its_sensors_from_its_start(mode: str) -> Non
             mark = len(stamps)
             end = time.monotonic() + 1.0
             spin_until(executor, lambda: time.monotonic() > end, 5.0)
+            # The bridge's own count of the states it stepped and published, one report to the next
+            # (DIAGNOSTICS_PERIOD_S apart on its clock): the probe's arrival rate is the probe's
+            # own when it falls behind (171 Hz in the CI run of 7558f62, its queue kept every state).
             assert truth.refresh(executor, 5.0)
+            steps_before = int(truth.values["steps"])
+            assert truth.refresh(executor, 5.0)
+            published_hz = (int(truth.values["steps"]) - steps_before) / DIAGNOSTICS_PERIOD_S
         finally:
             executor.remove_node(probe)
             probe.destroy_node()
@@ -147,8 +154,7 @@ def test_the_bridge_alone_publishes_its_sensors_from_its_start(mode: str) -> Non
     assert rc == 0 and "Traceback" not in out, out[-2000:]
     assert first_s < 5.0, first_s
     window = np.array(stamps[mark:])
-    rate = (len(arrivals) - mark) / (arrivals[-1] - arrivals[mark])
-    assert rate > 200.0, (rate, truth.timing())  # 250 Hz, less the machine's hiccups
+    assert published_hz > 200.0, (published_hz, truth.timing())  # 250 Hz, less the machine's hiccups
     gaps = np.diff(window)
     assert np.median(gaps) == pytest.approx(0.004, abs=1e-6) and gaps.min() > 0.0
     assert imu and truth.lowest_com_m > 0.75, truth.values  # the robot stands
