@@ -141,4 +141,3 @@ def test_off_or_turning_in_place_or_closing_the_walk_it_moves_nothing():
     in_place = _mid_swing(radius_m=math.inf, turn_in_place_rad=0.2)
     assert in_place.footsteps.request.in_place
     assert _decide(in_place, np.array([0.3, 0.3]))[0] is None and not in_place.impl.shifts
-
