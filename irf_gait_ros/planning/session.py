@@ -64,6 +64,18 @@ class PlannedWalk:
     changes_at_s: float  # its first new lift-off: it must be adopted before (a change)
     then: WalkRequest | None = None  # a walk of another kind, started where this one stops
     then_footsteps: tuple[FootstepPlan, ...] = ()  # its footsteps from there (handover_footsteps)
+    closing: str = ""  # the reason the walk closes its feet (``CloseFeet``), when it does
+
+
+@dataclass(frozen=True)
+class CloseFeet:
+    """What ``WalkSession.plan_close`` plans: the walk in progress ends with its feet together, for
+    ``reason`` (a still velocity command); a turn in place at ``turned_rad``, the body yaw its
+    command asked for since it started (rad). It is planned like a change (beside a real-time
+    cycle too: ``ChangeBeside``), so a stop costs the cycle nothing."""
+
+    reason: str
+    turned_rad: float | None = None
 
 
 @dataclass
@@ -358,6 +370,8 @@ class WalkSession:
             self._steps_earlier = 0
         if planned.then is not None:
             self.message = f"stopping to change the kind of walk: {self.message}"
+        if planned.closing:
+            self.message = f"closing the feet ({planned.closing}): {self.message}"
         return self.message
 
     @staticmethod
@@ -416,23 +430,53 @@ class WalkSession:
         self.queued = None
         if not self.walking or self.planner.done:
             return False
-        live = self.planner
-        upcoming = [sw for sw in live.footsteps.swings if sw.t_start > live.t + 1e-9]
-        walk = live.footsteps.request
-        turn_end = turned_rad if walk.in_place else None
-        least = 2 if turn_end is not None else 1
-        if len(upcoming) > least:
-
-            def close(steps: int) -> str:
-                return self.request(
-                    dataclasses.replace(walk, steps=steps + least - 1, in_place_end_rad=turn_end)
-                )
-
-            self._closing(close)
-        self.message = f"closing the feet ({reason}): {self.message}"
+        planned = self.plan_close(CloseFeet(reason, turned_rad), lead_s=self.planner.dt)
+        if planned is not None:
+            self.adopt(planned)
+        else:
+            self.message = f"closing the feet ({reason}): {self.message}"
         self.queued = then
         self._handing_over = then is not None
         return True
+
+    def plan_close(
+        self, close: CloseFeet, base: TurningWalkPlanner | None = None, lead_s: float = 0.0
+    ) -> PlannedWalk | None:
+        """The walk in progress closing its feet (``close``), planned as ``plan`` plans a change
+        (from ``base``, a snapshot, at the first lift-off ``lead_s`` after it) for ``adopt``: one
+        more step closes them, or more when the COM is too fast to stop over that foot; a turn in
+        place given ``close.turned_rad`` takes two, to end at that yaw. None when the walk closes
+        anyway (its last step has lifted or lifts next); RequestError when there is no walk."""
+        live = base or (self.planner.snapshot() if self.walking else None)
+        closing = self._closing_walk(close, live)
+        if closing is None:
+            return None
+        walk, least = closing
+
+        def plan(steps: int) -> PlannedWalk:
+            return self.plan(dataclasses.replace(walk, steps=steps + least - 1), live, lead_s)
+
+        return dataclasses.replace(self._closing(plan), closing=close.reason)
+
+    def needs_closing_plan(self, close: CloseFeet) -> bool:
+        """Whether closing the feet needs a walk planned (``plan_close``): not when the walk's last
+        step has lifted or lifts next. RequestError when there is no walk."""
+        return self._closing_walk(close, self.planner if self.walking else None) is not None
+
+    def _closing_walk(
+        self, close: CloseFeet, live: TurningWalkPlanner | None
+    ) -> tuple[WalkRequest, int] | None:
+        """The walk that closes ``live``'s feet (its steps still to set) and the fewest steps it
+        takes, or None when ``live`` closes them anyway."""
+        if live is None or live.done or not self.walking:
+            raise RequestError("no walk to close the feet of")
+        walk = live.footsteps.request
+        turn_end = close.turned_rad if walk.in_place else None
+        least = 2 if turn_end is not None else 1
+        upcoming = [sw for sw in live.footsteps.swings if sw.t_start > live.t + 1e-9]
+        if len(upcoming) <= least:
+            return None
+        return dataclasses.replace(walk, in_place_end_rad=turn_end), least
 
     def halt(self, reason: str) -> bool:
         """End the walk at the first double support the robot can stop in: the swing in progress

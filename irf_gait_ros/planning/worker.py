@@ -32,9 +32,10 @@ import threading
 from concurrent.futures import Future
 from typing import BinaryIO
 
+from irf_gait_ros.errors import StalePlanError
 from irf_gait_ros.planning.planner import TurningWalkPlanner
 from irf_gait_ros.planning.request import WalkRequest
-from irf_gait_ros.planning.session import PlannedWalk, WalkSession
+from irf_gait_ros.planning.session import CloseFeet, PlannedWalk, WalkSession
 
 # Its start: no Ctrl-C (the terminal's goes to the caller too, which ends it) and the lowest
 # priority (nice 19: a sixtieth of a core beside a busy process, and never none, as SCHED_IDLE would
@@ -56,9 +57,16 @@ class _Planned:
     resumes_halted_walk: bool
 
 
-def _plan(session: WalkSession, request: WalkRequest, lead_s: float) -> _Planned:
-    """In the worker: ``session.plan`` from the session's walk in progress (the caller's snapshot)."""
-    planned = session.plan(request, session.planner if session.walking else None, lead_s)
+def _plan(session: WalkSession, request: WalkRequest | CloseFeet, lead_s: float) -> _Planned:
+    """In the worker: ``session.plan`` (or ``plan_close``) from the session's walk in progress (the
+    caller's snapshot)."""
+    base = session.planner if session.walking else None
+    if isinstance(request, CloseFeet):
+        planned = session.plan_close(request, base, lead_s)
+        if planned is None:
+            raise StalePlanError("the walk closes its feet anyway")
+    else:
+        planned = session.plan(request, base, lead_s)
     changes = planned.changes is not None and planned.changes is session.planner
     resumes = planned.resume is not None and planned.resume is session.halted_walk
     return _Planned(dataclasses.replace(planned, changes=None, resume=None), changes, resumes)
@@ -115,11 +123,16 @@ class PlanningWorker:
         threading.Thread(target=self._read, args=(proc, self._pending), daemon=True).start()
 
     def plan(
-        self, session: WalkSession, base: TurningWalkPlanner | None, request: WalkRequest, lead_s: float
+        self,
+        session: WalkSession,
+        base: TurningWalkPlanner | None,
+        request: WalkRequest | CloseFeet,
+        lead_s: float,
     ) -> Future:
-        """Plan ``request`` from ``session`` as it is now, its walk in progress given as ``base`` (a
-        snapshot taken in the control cycle's thread): a Future of the PlannedWalk (or of the
-        exception that refused it), whose walks are the caller's own."""
+        """Plan ``request`` (a walk, or the walk's feet closing) from ``session`` as it is now, its
+        walk in progress given as ``base`` (a snapshot taken in the control cycle's thread): a
+        Future of the PlannedWalk (or of the exception that refused it), whose walks are the
+        caller's own."""
         self.start()
         sent = session.for_planning(base)
         future: Future = Future()

@@ -69,7 +69,7 @@ from irf_gait_ros.control.gait_controller import ControlCycle, GaitController, M
 from irf_gait_ros.errors import IrfGaitError, RequestError
 from irf_gait_ros.planning.change_beside import ChangeBeside
 from irf_gait_ros.planning.request import WalkRequest
-from irf_gait_ros.planning.session import FAULT, STATE_NAMES, WALKING, command_request
+from irf_gait_ros.planning.session import FAULT, STATE_NAMES, WALKING, CloseFeet, command_request
 from irf_gait_ros.planning.twist import Twist as Twist_
 from irf_gait_ros.planning.twist import saturate, twist_request
 from irf_gait_ros.ros.common import (
@@ -377,6 +377,11 @@ class PlannerNode(Node):
         it is rejected with the reason."""
         if retriable and self.change.retry(time.monotonic()):
             return
+        if isinstance(self.change.request, CloseFeet):  # the walk must end all the same
+            self.get_logger().warn(f"the feet could not be closed beside the cycle ({reason}): stopping")
+            self.session.halt(self.change.request.reason)
+            self.publish_status()
+            return
         self.get_logger().warn(f"rejected: {reason}")
         self.publish_status(override=(PlannerStatus.REJECTED, f"rejected: {reason}"))
         self.walk_goals.end("aborted", f"rejected: {reason}")
@@ -441,12 +446,26 @@ class PlannerNode(Node):
         turned = None
         if live is not None and live.in_place:
             turned = self.cmd_vel_command.wz * (self.sim_time - self.cmd_vel_turn_since)
+        close = CloseFeet(reason, turned)
+        # A robot that does not wait: the closing walk is planned beside the cycle, as a change is
+        # (in the cycle it held the robot's last command for 61-434 ms, measured). It supersedes a
+        # change of the walk still being planned (the command it was for is over).
+        if live is not None and not self._robot_waits() and self._needs_closing_plan(close):
+            self.change.drop()
+            self.change.ask(close, quiet=False, now_s=time.monotonic())
+            return
         try:
             self.session.close_feet(reason, turned_rad=turned)
         except RequestError as exc:
             self.get_logger().warn(f"could not close the feet ({exc}); stopping at the next double support")
             self.session.halt(reason)
         self.publish_status()
+
+    def _needs_closing_plan(self, close: CloseFeet) -> bool:
+        try:
+            return self.session.needs_closing_plan(close)
+        except RequestError:  # the walk ended meanwhile: nothing to close
+            return False
 
     def on_com_state(self, msg: ComState) -> None:
         self.last_state_wall = time.monotonic()

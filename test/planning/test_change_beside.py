@@ -12,7 +12,7 @@ from test_worker import _walking
 
 from irf_gait_ros.config import load_config
 from irf_gait_ros.planning.change_beside import ChangeBeside
-from irf_gait_ros.planning.session import DONE, command_request
+from irf_gait_ros.planning.session import DONE, CloseFeet, command_request
 
 CONFIG = load_config()
 # Other radii, directions and models than the nodes' tests walk.
@@ -102,3 +102,23 @@ def test_retries_stop_when_the_walk_ended(session_and_change) -> None:
     while session.walking:
         session.cycle()
     assert change.retry(now_s=1.0) is False
+
+
+def test_a_stop_supersedes_a_change_being_planned_and_closes_the_feet(session_and_change) -> None:
+    """A still command while a change is being planned: the change is dropped (its answer, when it
+    comes, is not taken) and the closing walk, planned beside the cycle too, is taken over."""
+    session, change = session_and_change
+    steps_planned = len(session.planner.footsteps.swings)
+    with _worker_stopped(change):
+        assert change.ask(CHANGE, quiet=False, now_s=0.0)
+        change.drop()
+        assert not change.pending and not change.ready
+        assert change.ask(CloseFeet("cmd_vel is zero"), quiet=False, now_s=0.0)
+    _until_ready(change)
+    taken = change.take()
+    assert taken is not None and not taken.refusal, taken
+    assert taken.message.startswith("closing the feet (cmd_vel is zero)"), taken.message
+    assert change.take() is None  # the dropped change's answer was not kept
+    while session.walking:
+        session.cycle()
+    assert session.state == DONE and len(session.planner.footsteps.swings) < steps_planned

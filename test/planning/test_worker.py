@@ -10,7 +10,7 @@ import pytest
 from irf_gait_ros.config import load_config
 from irf_gait_ros.errors import RequestError, StalePlanError
 from irf_gait_ros.planning.planner import TurningWalkPlanner
-from irf_gait_ros.planning.session import DONE, WalkSession, command_request
+from irf_gait_ros.planning.session import DONE, CloseFeet, WalkSession, command_request
 from irf_gait_ros.planning.worker import PlanningWorker
 
 CONFIG = load_config()
@@ -111,3 +111,33 @@ def test_a_planner_carried_to_another_process_walks_on_as_the_original() -> None
         a, b = original.cycle(), twin.cycle()
         worst = max(worst, np.abs(a.zmp - b.zmp).max(), np.abs(a.com - b.com).max())
     assert worst < 1e-6  # the QP's tolerance is 1e-7: a cold start lands elsewhere within it
+
+
+@pytest.mark.parametrize(
+    ("walk", "turned"),
+    [(WALK, None), (command_request(CONFIG, 12, 0.25, 0.7, 0.9, -1, "lip"), None), ("in_place", -0.9)],
+)
+def test_the_feet_closed_in_the_worker_walk_as_closed_here(worker: PlanningWorker, walk, turned) -> None:
+    """A still velocity command's closing walk (``CloseFeet``), planned in the worker, is the one
+    ``close_feet`` plans and takes in the caller's process: the same message, the same walk, cycle
+    by cycle; a turn in place closes toward the yaw asked."""
+    if walk == "in_place":
+        from irf_gait_ros.planning.twist import Twist, twist_request
+
+        walk = twist_request(Twist(0.0, 0.0, -0.4), CONFIG, 12, "irf")
+    here, there = _walking(400, walk), _walking(400, walk)
+    close = CloseFeet("cmd_vel is zero", turned)
+    assert here.close_feet(close.reason, turned_rad=turned)
+    planned = worker.plan(there, there.planner.snapshot(), close, there.planner.dt).result(timeout=60)
+    assert planned.changes is there.planner and planned.closing == close.reason
+    assert there.adopt(planned) == here.message and here.message.startswith("closing the feet")
+    while here.walking or there.walking:
+        a, b = here.cycle(), there.cycle()
+        assert np.allclose(a.com, b.com, rtol=0.0, atol=1e-9) and a.walking == b.walking
+    assert here.state == there.state == DONE and here.steps_done == there.steps_done
+    assert here.steps_done < walk.steps
+    if turned is not None:
+        left, right = here.standing().soles["left"][1], here.standing().soles["right"][1]
+        assert left == pytest.approx(right, abs=1e-9)  # side by side
+        # toward the yaw asked, as far as its two closing steps reach (2 turns of the hip yaw)
+        assert turned <= left < 0.0 and left - turned <= 2 * abs(walk.turn_in_place_rad) + 1e-9

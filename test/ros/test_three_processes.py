@@ -102,3 +102,71 @@ def test_the_processes_walk_a_turn_and_stop_cleanly_on_sigint(
     finally:
         codes = interrupt(procs, list(logs))
     assert_clean_exits(codes, logs)
+
+
+def test_a_cmd_vel_walk_stops_in_real_time_with_its_closing_planned_beside_the_cycle(tmp_path: Path) -> None:
+    """Bridge (real time) and ``irf_robot_stack``: a cmd_vel walk, then a zero command. A closing
+    walk that needs planning is planned beside the control cycle (``CloseFeet`` in the planner's
+    worker), so the cycle goes on meanwhile; the feet close (or, planned too late, the walk halts)
+    and the walk ends DONE without a fall."""
+    from geometry_msgs.msg import Twist
+
+    names = LAYOUTS["robot stack"]
+    logs = {script: tmp_path / f"{script}.log" for script in names}
+    extra = {"irf_sim_bridge": ["--ros-args", "-p", "mode:=realtime"]}
+    procs = [
+        subprocess.Popen(
+            [str(BIN / n), *extra.get(n, [])],
+            stdout=logs[n].open("w"),
+            stderr=subprocess.STDOUT,
+            env=os.environ,
+        )
+        for n in names
+    ]
+    try:
+        with ros_context() as (context, executor):
+            probe = Node("probe", context=context)
+            status: list[int] = []
+            messages: list[str] = []
+            probe.create_subscription(
+                PlannerStatus,
+                "planner_status",
+                lambda m: (status.append(m.state), messages.append(m.message)),
+                LATCHED,
+            )
+            truth = BridgeTruth(probe)
+            cmd_vel = probe.create_publisher(Twist, "cmd_vel", RELIABLE)
+            executor.add_node(probe)
+            assert spin_until(executor, lambda: status and truth.values, 60.0), "the nodes did not come up"
+            mark = len(status)
+            twist = Twist()
+            twist.linear.x, twist.angular.z = 0.25, 0.2  # an arc to the left, 1.25 m
+
+            def publish_for(seconds: float) -> None:
+                end = time.monotonic() + seconds
+                while time.monotonic() < end:
+                    cmd_vel.publish(twist)
+                    spin_until(executor, lambda: False, 0.05)  # 20 Hz, as nav2
+
+            publish_for(4.0)
+            assert PlannerStatus.WALKING in status[mark:], messages[-3:]
+            twist.linear.x, twist.angular.z = 0.0, 0.0
+            publish_for(0.5)
+
+            # The feet close (planned beside the cycle), or, when the worker had no CPU to plan it
+            # before the next step three times over (2 of 22 runs here), the walk halts at once.
+            def ended() -> bool:
+                return any(
+                    "closing the feet (cmd_vel is zero)" in m or m.startswith("stopping")
+                    for m in messages[mark:]
+                )
+
+            assert spin_until(executor, ended, 10.0), messages[-3:]
+            assert spin_until(executor, lambda: PlannerStatus.DONE in status[mark:], 60.0), messages[-3:]
+            assert truth.refresh(executor), "no /diagnostics from the bridge"
+            assert truth.lowest_com_m > 0.75, truth.timing()  # no fall
+            executor.remove_node(probe)
+            probe.destroy_node()
+    finally:
+        codes = interrupt(procs, list(logs))
+    assert_clean_exits(codes, logs)
