@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 from irf_gait_ros.errors import RequestError, StalePlanError
 from irf_gait_ros.planning.request import WalkRequest
-from irf_gait_ros.planning.session import CloseFeet, PlannedWalk, WalkSession
+from irf_gait_ros.planning.session import CloseFeet, Halt, PlannedWalk, WalkSession
 from irf_gait_ros.planning.worker import PlanningWorker
 
 # A change planned beside the cycle that has no answer this long after it was asked for (wall) is
@@ -55,7 +55,7 @@ class ChangeBeside:
         # it slowed that walk's first cycles down (9 ms for 3 s).
         self.worker = PlanningWorker()
         self.worker.start()
-        self.request: WalkRequest | CloseFeet | None = None
+        self.request: WalkRequest | CloseFeet | Halt | None = None
         self.quiet = False  # the change is a stream's repeat: its taking is not logged
         self._future: Future | None = None
         self._asked_s = -math.inf
@@ -72,7 +72,7 @@ class ChangeBeside:
         """An answer waits to be taken at the next cycle."""
         return self._outcome is not None
 
-    def ask(self, request: WalkRequest | CloseFeet, quiet: bool, now_s: float) -> bool:
+    def ask(self, request: WalkRequest | CloseFeet | Halt, quiet: bool, now_s: float) -> bool:
         """Plan ``request`` (a walk, or the walk's feet closing) from the walk in progress as it is
         now (call it in the cycle's thread: the snapshot is taken here); False, and nothing asked,
         while another change is pending."""

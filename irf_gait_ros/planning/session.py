@@ -65,6 +65,7 @@ class PlannedWalk:
     then: WalkRequest | None = None  # a walk of another kind, started where this one stops
     then_footsteps: tuple[FootstepPlan, ...] = ()  # its footsteps from there (handover_footsteps)
     closing: str = ""  # the reason the walk closes its feet (``CloseFeet``), when it does
+    halting: str = ""  # the reason the walk halts (``Halt``), when it does
 
 
 @dataclass(frozen=True)
@@ -76,6 +77,15 @@ class CloseFeet:
 
     reason: str
     turned_rad: float | None = None
+
+
+@dataclass(frozen=True)
+class Halt:
+    """What ``WalkSession.plan_halt`` plans: the walk in progress ends at the first double support
+    the robot can stop in, for ``reason`` (the stop service, a canceled goal); planned like a change
+    (beside a real-time cycle too: ``ChangeBeside``)."""
+
+    reason: str
 
 
 @dataclass
@@ -372,6 +382,9 @@ class WalkSession:
             self.message = f"stopping to change the kind of walk: {self.message}"
         if planned.closing:
             self.message = f"closing the feet ({planned.closing}): {self.message}"
+        if planned.halting:
+            self._halted = True
+            self.message = self._halt_message(planned.halting, planned.changes, planned.planner)
         return self.message
 
     @staticmethod
@@ -488,23 +501,61 @@ class WalkSession:
         if self._halted:
             return True
         previous = self.planner
+        halted = self._halted_planner(previous, previous.t)
+        if halted is not None:
+            self.planner = halted
+        self._halted = True
+        self.message = self._halt_message(reason, previous, self.planner)
+        return True
+
+    def plan_halt(
+        self, halt: Halt, base: TurningWalkPlanner | None = None, lead_s: float = 0.0
+    ) -> PlannedWalk | None:
+        """The walk in progress halting (``halt``), planned as ``plan`` plans a change (from
+        ``base``, a snapshot, keeping the swings started ``lead_s`` after it) for ``adopt``, which
+        must take it before the walk's next lift-off after then. None when there is nothing to
+        plan: the walk's own end comes first, or no stop can be carried from here (``halt``
+        leaves such a walk to end as planned)."""
+        if not self.walking or self.planner.done:
+            raise RequestError("no walk to halt")
+        previous = base or self.planner.snapshot()
+        t = previous.t + lead_s
+        planner = self._halted_planner(previous, t)
+        if planner is None:
+            return None
+        changes_at = next((sw.t_start for sw in previous.footsteps.swings if sw.t_start > t + 1e-9), math.inf)
+        fs = planner.footsteps
+        return PlannedWalk(fs.request, fs, planner, self.planner, None, changes_at, halting=halt.reason)
+
+    def plan_halt_needed(self) -> bool:
+        """Whether halting the walk in progress needs a walk planned: not when it is already
+        halting, or its last swing has started (its own end comes first)."""
+        if not self.walking or self.planner.done or self._halted:
+            return False
+        live = self.planner
+        return any(sw.t_start > live.t + 1e-9 for sw in live.footsteps.swings)
+
+    def _halted_planner(self, previous: TurningWalkPlanner, t: float) -> TurningWalkPlanner | None:
+        """``previous`` halted at the first double support after ``t`` (s) it can stop in: the
+        swing in progress lands and no step follows, or, when the COM is too fast to stop over that
+        foot (the MPC finds no ZMP inside the support that captures it), one more step, and so on.
+        None when the walk's own end comes first, or no stop holds."""
         for more in range(HALT_MAX_MORE_STEPS + 1):
-            footsteps = halt_footsteps(previous.footsteps, previous.t, more)
+            footsteps = halt_footsteps(previous.footsteps, t, more)
             if len(footsteps.swings) >= len(previous.footsteps.swings):
-                break  # the walk's own end comes first: let it finish
+                return None  # the walk's own end comes first: let it finish
             planner = TurningWalkPlanner(self.config, footsteps.request, footsteps)
             planner.continue_from(previous)
             if planner.feasible():
                 continue  # too fast to stop over that foot: one more step
-            self.planner = planner
-            break
-        self._halted = True
+            return planner
+        return None
+
+    @staticmethod
+    def _halt_message(reason: str, previous: TurningWalkPlanner, planner: TurningWalkPlanner) -> str:
         started = sum(1 for sw in previous.footsteps.swings if sw.t_start <= previous.t + 1e-9)
-        after = len(self.planner.footsteps.swings) - started
-        self.message = (
-            f"stopping ({reason}): {after} more step{'s' if after != 1 else ''} land, then the walk ends"
-        )
-        return True
+        after = len(planner.footsteps.swings) - started
+        return f"stopping ({reason}): {after} more step{'s' if after != 1 else ''} land, then the walk ends"
 
     # ----- cycles -----------------------------------------------------------------------------
     def standing(self) -> SessionCycle:

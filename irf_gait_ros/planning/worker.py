@@ -35,7 +35,7 @@ from typing import BinaryIO
 from irf_gait_ros.errors import StalePlanError
 from irf_gait_ros.planning.planner import TurningWalkPlanner
 from irf_gait_ros.planning.request import WalkRequest
-from irf_gait_ros.planning.session import CloseFeet, PlannedWalk, WalkSession
+from irf_gait_ros.planning.session import CloseFeet, Halt, PlannedWalk, WalkSession
 
 # Its start: no Ctrl-C (the terminal's goes to the caller too, which ends it) and the lowest
 # priority (nice 19: a sixtieth of a core beside a busy process, and never none, as SCHED_IDLE would
@@ -57,14 +57,15 @@ class _Planned:
     resumes_halted_walk: bool
 
 
-def _plan(session: WalkSession, request: WalkRequest | CloseFeet, lead_s: float) -> _Planned:
-    """In the worker: ``session.plan`` (or ``plan_close``) from the session's walk in progress (the
-    caller's snapshot)."""
+def _plan(session: WalkSession, request: WalkRequest | CloseFeet | Halt, lead_s: float) -> _Planned:
+    """In the worker: ``session.plan`` (``plan_close``, ``plan_halt``) from the session's walk in
+    progress (the caller's snapshot)."""
     base = session.planner if session.walking else None
-    if isinstance(request, CloseFeet):
-        planned = session.plan_close(request, base, lead_s)
+    if isinstance(request, CloseFeet | Halt):
+        plan = session.plan_close if isinstance(request, CloseFeet) else session.plan_halt
+        planned = plan(request, base, lead_s)
         if planned is None:
-            raise StalePlanError("the walk closes its feet anyway")
+            raise StalePlanError("the walk ends as planned first")
     else:
         planned = session.plan(request, base, lead_s)
     changes = planned.changes is not None and planned.changes is session.planner
@@ -126,7 +127,7 @@ class PlanningWorker:
         self,
         session: WalkSession,
         base: TurningWalkPlanner | None,
-        request: WalkRequest | CloseFeet,
+        request: WalkRequest | CloseFeet | Halt,
         lead_s: float,
     ) -> Future:
         """Plan ``request`` (a walk, or the walk's feet closing) from ``session`` as it is now, its

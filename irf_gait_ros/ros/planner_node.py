@@ -69,7 +69,7 @@ from irf_gait_ros.control.gait_controller import ControlCycle, GaitController, M
 from irf_gait_ros.errors import IrfGaitError, RequestError
 from irf_gait_ros.planning.change_beside import ChangeBeside
 from irf_gait_ros.planning.request import WalkRequest
-from irf_gait_ros.planning.session import FAULT, STATE_NAMES, WALKING, CloseFeet, command_request
+from irf_gait_ros.planning.session import FAULT, STATE_NAMES, WALKING, CloseFeet, Halt, command_request
 from irf_gait_ros.planning.twist import Twist as Twist_
 from irf_gait_ros.planning.twist import saturate, twist_request
 from irf_gait_ros.ros.common import (
@@ -274,7 +274,7 @@ class PlannerNode(Node):
         return self.walk_goals.execute(goal_handle)
 
     def on_walk_cancel(self, goal_handle: ServerGoalHandle) -> CancelResponse:
-        halted = goal_handle is self.walk_goals.goal and self.session.halt("walk goal canceled")
+        halted = goal_handle is self.walk_goals.goal and self._halt("walk goal canceled")
         self._busy_done()  # planning the stop blocked this node's executor
         if not halted:
             return CancelResponse.REJECT
@@ -284,13 +284,27 @@ class PlannerNode(Node):
 
     def on_stop(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         """End the walk at the first double support the robot can stop in."""
-        response.success = self.session.halt("stop service")
+        response.success = self._halt("stop service")
         self._busy_done()  # planning the stop blocked this node's executor
         response.message = self.session.message if response.success else "not walking"
         if response.success:
             self.get_logger().info(self.session.message)
             self.publish_status()
         return response
+
+    def _halt(self, reason: str) -> bool:
+        """End the walk at the first double support the robot can stop in (``WalkSession.halt``);
+        False when there is no walk. A robot that does not wait: the halted walk is planned beside
+        the cycle (``Halt``; in the cycle it held the last command 52-186 ms, measured), superseding
+        a change still being planned; given up, the walk halts in the cycle."""
+        if not self.session.walking or self.session.planner.done:
+            return False
+        if not self._robot_waits() and self.session.plan_halt_needed():
+            self.change.drop()
+            self.change.ask(Halt(reason), quiet=False, now_s=time.monotonic())
+            self.session.message = f"stopping ({reason}): planned beside the cycle"
+            return True
+        return self.session.halt(reason)
 
     def on_follow_path(self, msg: Path) -> None:
         """Walk along the path (world; its frame must be ``frame_id``), at the gait's default step
@@ -377,8 +391,8 @@ class PlannerNode(Node):
         it is rejected with the reason."""
         if retriable and self.change.retry(time.monotonic()):
             return
-        if isinstance(self.change.request, CloseFeet):  # the walk must end all the same
-            self.get_logger().warn(f"the feet could not be closed beside the cycle ({reason}): stopping")
+        if isinstance(self.change.request, CloseFeet | Halt):  # the walk must end all the same
+            self.get_logger().warn(f"the stop could not be planned beside the cycle ({reason}): stopping")
             self.session.halt(self.change.request.reason)
             self.publish_status()
             return

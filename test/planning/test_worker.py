@@ -10,7 +10,7 @@ import pytest
 from irf_gait_ros.config import load_config
 from irf_gait_ros.errors import RequestError, StalePlanError
 from irf_gait_ros.planning.planner import TurningWalkPlanner
-from irf_gait_ros.planning.session import DONE, CloseFeet, WalkSession, command_request
+from irf_gait_ros.planning.session import DONE, CloseFeet, Halt, WalkSession, command_request
 from irf_gait_ros.planning.worker import PlanningWorker
 
 CONFIG = load_config()
@@ -141,3 +141,23 @@ def test_the_feet_closed_in_the_worker_walk_as_closed_here(worker: PlanningWorke
         assert left == pytest.approx(right, abs=1e-9)  # side by side
         # toward the yaw asked, as far as its two closing steps reach (2 turns of the hip yaw)
         assert turned <= left < 0.0 and left - turned <= 2 * abs(walk.turn_in_place_rad) + 1e-9
+
+
+@pytest.mark.parametrize("cycles", [150, 333, 520])
+def test_a_halt_planned_in_the_worker_walks_as_one_halted_here(worker: PlanningWorker, cycles: int) -> None:
+    """The stop service's halt (``Halt``), planned in the worker at several moments of a step,
+    walks cycle by cycle as ``halt`` here, with the same message, and ends DONE with fewer steps."""
+    here, there = _walking(cycles), _walking(cycles)
+    assert here.halt("stop service") and there.plan_halt_needed()
+    planned = worker.plan(there, there.planner.snapshot(), Halt("stop service"), 0.0).result(timeout=60)
+    assert planned.changes is there.planner and planned.halting == "stop service"
+    assert there.adopt(planned) == here.message and here.message.startswith("stopping (stop service)")
+    assert not there.plan_halt_needed()  # halting already
+    assert there.planner.footsteps.footholds == here.planner.footsteps.footholds
+    assert there.planner.footsteps.swings == here.planner.footsteps.swings
+    # The same walk to the QP's tolerance: here the halted walk's QP is warm from its feasibility
+    # check, carried back from the worker it starts cold (``mpc._without_qp``).
+    while here.walking or there.walking:
+        a, b = here.cycle(), there.cycle()
+        assert np.allclose(a.com, b.com, rtol=0.0, atol=1e-5) and a.walking == b.walking
+    assert here.state == there.state == DONE and here.steps_done == there.steps_done < WALK.steps

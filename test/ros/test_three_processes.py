@@ -8,6 +8,7 @@ import os
 import subprocess
 import sys
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -104,13 +105,11 @@ def test_the_processes_walk_a_turn_and_stop_cleanly_on_sigint(
     assert_clean_exits(codes, logs)
 
 
-def test_a_cmd_vel_walk_stops_in_real_time_with_its_closing_planned_beside_the_cycle(tmp_path: Path) -> None:
-    """Bridge (real time) and ``irf_robot_stack``: a cmd_vel walk, then a zero command. A closing
-    walk that needs planning is planned beside the control cycle (``CloseFeet`` in the planner's
-    worker), so the cycle goes on meanwhile; the feet close (or, planned too late, the walk halts)
-    and the walk ends DONE without a fall."""
-    from geometry_msgs.msg import Twist
-
+@contextmanager
+def _realtime_stack(tmp_path: Path):
+    """Bridge (real time) and ``irf_robot_stack`` as processes, and a probe on the planner's status
+    and the bridge's diagnostics: yields (executor, probe node, states, messages, truth); the
+    processes end by SIGINT with exit code 0 and no traceback."""
     names = LAYOUTS["robot stack"]
     logs = {script: tmp_path / f"{script}.log" for script in names}
     extra = {"irf_sim_bridge": ["--ros-args", "-p", "mode:=realtime"]}
@@ -135,38 +134,73 @@ def test_a_cmd_vel_walk_stops_in_real_time_with_its_closing_planned_beside_the_c
                 LATCHED,
             )
             truth = BridgeTruth(probe)
-            cmd_vel = probe.create_publisher(Twist, "cmd_vel", RELIABLE)
             executor.add_node(probe)
             assert spin_until(executor, lambda: status and truth.values, 60.0), "the nodes did not come up"
-            mark = len(status)
-            twist = Twist()
-            twist.linear.x, twist.angular.z = 0.25, 0.2  # an arc to the left, 1.25 m
-
-            def publish_for(seconds: float) -> None:
-                end = time.monotonic() + seconds
-                while time.monotonic() < end:
-                    cmd_vel.publish(twist)
-                    spin_until(executor, lambda: False, 0.05)  # 20 Hz, as nav2
-
-            publish_for(4.0)
-            assert PlannerStatus.WALKING in status[mark:], messages[-3:]
-            twist.linear.x, twist.angular.z = 0.0, 0.0
-            publish_for(0.5)
-
-            # The feet close (planned beside the cycle), or, when the worker had no CPU to plan it
-            # before the next step three times over (2 of 22 runs here), the walk halts at once.
-            def ended() -> bool:
-                return any(
-                    "closing the feet (cmd_vel is zero)" in m or m.startswith("stopping")
-                    for m in messages[mark:]
-                )
-
-            assert spin_until(executor, ended, 10.0), messages[-3:]
-            assert spin_until(executor, lambda: PlannerStatus.DONE in status[mark:], 60.0), messages[-3:]
-            assert truth.refresh(executor), "no /diagnostics from the bridge"
-            assert truth.lowest_com_m > 0.75, truth.timing()  # no fall
+            yield executor, probe, status, messages, truth
             executor.remove_node(probe)
             probe.destroy_node()
     finally:
         codes = interrupt(procs, list(logs))
     assert_clean_exits(codes, logs)
+
+
+def test_the_stop_service_in_real_time_halts_the_walk_planned_beside_the_cycle(tmp_path: Path) -> None:
+    """A 20-step turn in real time, then the ``stop`` service: the halted walk is planned beside the
+    control cycle (``Halt`` in the planner's worker), the service answers at once, and the walk
+    stops at a double support, DONE, without a fall."""
+    from std_srvs.srv import Trigger
+
+    with _realtime_stack(tmp_path) as (executor, probe, status, messages, truth):
+        commands = probe.create_publisher(TurnCommand, "turn_command", RELIABLE)
+        stop = probe.create_client(Trigger, "stop")
+        mark = len(status)
+        commands.publish(TurnCommand(steps=20, step_length=0.3, step_duration=0.6, radius=0.9, direction=1))
+        assert spin_until(executor, lambda: PlannerStatus.WALKING in status[mark:], 60.0), messages[-3:]
+        end = time.monotonic() + 3.0
+        spin_until(executor, lambda: time.monotonic() > end, 10.0)
+        reply = stop.call_async(Trigger.Request())
+        assert spin_until(executor, reply.done, 5.0) and reply.result().success, messages[-3:]
+        assert "stopping (stop service)" in reply.result().message
+        stopped = lambda: any(m.startswith("stopped") for m in messages[mark:])  # noqa: E731
+        assert spin_until(executor, stopped, 30.0), messages[-3:]
+        done = next(m for m in messages[mark:] if m.startswith("stopped"))
+        assert int(done.split()[1]) < 20, done  # halted, not walked to its end
+        assert truth.refresh(executor), "no /diagnostics from the bridge"
+        assert truth.lowest_com_m > 0.75, truth.timing()  # no fall
+
+
+def test_a_cmd_vel_walk_stops_in_real_time_with_its_closing_planned_beside_the_cycle(tmp_path: Path) -> None:
+    """Bridge (real time) and ``irf_robot_stack``: a cmd_vel walk, then a zero command. A closing
+    walk that needs planning is planned beside the control cycle (``CloseFeet`` in the planner's
+    worker), so the cycle goes on meanwhile; the feet close (or, planned too late, the walk halts)
+    and the walk ends DONE without a fall."""
+    from geometry_msgs.msg import Twist
+
+    with _realtime_stack(tmp_path) as (executor, probe, status, messages, truth):
+        cmd_vel = probe.create_publisher(Twist, "cmd_vel", RELIABLE)
+        mark = len(status)
+        twist = Twist()
+        twist.linear.x, twist.angular.z = 0.25, 0.2  # an arc to the left, 1.25 m
+
+        def publish_for(seconds: float) -> None:
+            end = time.monotonic() + seconds
+            while time.monotonic() < end:
+                cmd_vel.publish(twist)
+                spin_until(executor, lambda: False, 0.05)  # 20 Hz, as nav2
+
+        publish_for(4.0)
+        assert PlannerStatus.WALKING in status[mark:], messages[-3:]
+        twist.linear.x, twist.angular.z = 0.0, 0.0
+        publish_for(0.5)
+
+        # The feet close (planned beside the cycle), or, when the worker had no CPU to plan it
+        # before the next step three times over (2 of about 30 runs here), the walk halts at once.
+        def ended() -> bool:
+            return any(
+                "closing the feet (cmd_vel is zero)" in m or m.startswith("stopping") for m in messages[mark:]
+            )
+
+        assert spin_until(executor, ended, 10.0), messages[-3:]
+        assert spin_until(executor, lambda: PlannerStatus.DONE in status[mark:], 60.0), messages[-3:]
+        assert truth.refresh(executor), "no /diagnostics from the bridge"
+        assert truth.lowest_com_m > 0.75, truth.timing()  # no fall
