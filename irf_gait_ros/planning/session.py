@@ -77,6 +77,7 @@ class CloseFeet:
 
     reason: str
     turned_rad: float | None = None
+    then: WalkRequest | None = None  # a walk of another kind that starts where the feet close
 
 
 @dataclass(frozen=True)
@@ -378,7 +379,7 @@ class WalkSession:
         )
         if not walking:
             self._steps_earlier = 0
-        if planned.then is not None:
+        if planned.then is not None and not planned.closing:
             self.message = f"stopping to change the kind of walk: {self.message}"
         if planned.closing:
             self.message = f"closing the feet ({planned.closing}): {self.message}"
@@ -443,7 +444,7 @@ class WalkSession:
         self.queued = None
         if not self.walking or self.planner.done:
             return False
-        planned = self.plan_close(CloseFeet(reason, turned_rad), lead_s=self.planner.dt)
+        planned = self.plan_close(CloseFeet(reason, turned_rad, then), lead_s=self.planner.dt)
         if planned is not None:
             self.adopt(planned)
         else:
@@ -469,7 +470,8 @@ class WalkSession:
         def plan(steps: int) -> PlannedWalk:
             return self.plan(dataclasses.replace(walk, steps=steps + least - 1), live, lead_s)
 
-        return dataclasses.replace(self._closing(plan), closing=close.reason)
+        # The walk after it waits for the feet to close (``queued``, ``_start_queued``).
+        return dataclasses.replace(self._closing(plan), closing=close.reason, then=close.then)
 
     def needs_closing_plan(self, close: CloseFeet) -> bool:
         """Whether closing the feet needs a walk planned (``plan_close``): not when the walk's last

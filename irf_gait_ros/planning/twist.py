@@ -119,3 +119,21 @@ def twist_request(twist: Twist, config: Config, steps: int, model: str = "irf") 
         model=model,
     )
     return dataclasses.replace(request, walk_angle_rad=math.atan2(twist.vy, twist.vx))
+
+
+# What a new velocity command does to the walk (``command_action``): the planner node's cmd_vel and
+# the offline schedules (``tools/twist_walk.py``) both follow it, so the two cannot drift apart.
+WALK, CLOSE, CLOSE_THEN_WALK = "walk", "close", "close then walk"
+
+
+def command_action(live: WalkRequest | None, request: WalkRequest | None) -> str:
+    """What the walk of ``request`` (None: a still command) does to the walk in progress ``live``
+    (None: standing): ``CLOSE`` ends it with the feet together; ``CLOSE_THEN_WALK`` ends a turn in
+    place at the yaw its command asked for, and the new walk (of another kind) starts from there;
+    ``WALK`` starts the walk, or changes the one in progress (``WalkSession.request``: from its
+    next step, or, for another kind, from where it closes its feet)."""
+    from irf_gait_ros.planning.footsteps import same_kind
+
+    if live is not None and live.in_place and (request is None or not same_kind(live, request)):
+        return CLOSE if request is None else CLOSE_THEN_WALK
+    return CLOSE if request is None else WALK

@@ -70,8 +70,8 @@ from irf_gait_ros.errors import IrfGaitError, RequestError
 from irf_gait_ros.planning.change_beside import ChangeBeside
 from irf_gait_ros.planning.request import WalkRequest
 from irf_gait_ros.planning.session import FAULT, STATE_NAMES, WALKING, CloseFeet, Halt, command_request
+from irf_gait_ros.planning.twist import CLOSE_THEN_WALK, command_action, saturate, twist_request
 from irf_gait_ros.planning.twist import Twist as Twist_
-from irf_gait_ros.planning.twist import saturate, twist_request
 from irf_gait_ros.ros.common import (
     LATCHED,
     NEWEST,
@@ -436,6 +436,13 @@ class PlannerNode(Node):
         if self.change.pending:
             return  # the last command is being planned; the next message brings this one again
         live = self.session.planner.footsteps.request if walking else None
+        if command_action(live if self.cmd_vel_walking else None, request) == CLOSE_THEN_WALK:
+            # A turn in place ends at the yaw its commands asked for, and the walk of the new kind
+            # starts where the feet close (as offline: ``tools/twist_walk.py``).
+            self._close_cmd_vel_walk("the turn in place ends", then=request)
+            self.cmd_vel_walking, self.cmd_vel_command, self.cmd_vel_replanned = True, command, now
+            self.walk_goals.end("aborted", "superseded by cmd_vel")
+            return
         # A change the walk cannot take at this step (its MPC has no solution from here, or the
         # step lifts off now) is retried a step later, the next message bringing the command
         # again; REJECTED when it is refused CMD_VEL_RETRIES steps in a row.
@@ -452,15 +459,15 @@ class PlannerNode(Node):
                 self.get_logger().info(f"cmd_vel {note}", throttle_duration_sec=1.0)
                 self.session.message += f" (cmd_vel {note})"
 
-    def _close_cmd_vel_walk(self, reason: str) -> None:
+    def _close_cmd_vel_walk(self, reason: str, then: WalkRequest | None = None) -> None:
         """End a walk that ``cmd_vel`` drives: the feet close at its next step (a turn in place at
-        the yaw its commands asked for)."""
+        the yaw its commands asked for); ``then``, a walk of another kind, starts from there."""
         self.cmd_vel_walking = False
         live = self.session.planner.footsteps.request if self.session.walking else None
         turned = None
         if live is not None and live.in_place:
             turned = self.cmd_vel_command.wz * (self.sim_time - self.cmd_vel_turn_since)
-        close = CloseFeet(reason, turned)
+        close = CloseFeet(reason, turned, then)
         # A robot that does not wait: the closing walk is planned beside the cycle, as a change is
         # (in the cycle it held the robot's last command for 61-434 ms, measured). It supersedes a
         # change of the walk still being planned (the command it was for is over).
@@ -469,7 +476,7 @@ class PlannerNode(Node):
             self.change.ask(close, quiet=False, now_s=time.monotonic())
             return
         try:
-            self.session.close_feet(reason, turned_rad=turned)
+            self.session.close_feet(reason, then=then, turned_rad=turned)
         except RequestError as exc:
             self.get_logger().warn(f"could not close the feet ({exc}); stopping at the next double support")
             self.session.halt(reason)

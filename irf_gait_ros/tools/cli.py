@@ -22,7 +22,7 @@ from irf_gait_ros.errors import ConfigError, IrfGaitError
 from irf_gait_ros.planning.request import WalkRequest
 from irf_gait_ros.planning.twist import Twist
 from irf_gait_ros.tools.campaign import CellRunner
-from irf_gait_ros.tools.disturbances import PUSH_DIRECTIONS
+from irf_gait_ros.tools.disturbances import PUSH_DIRECTIONS, PUSH_PHASES
 from irf_gait_ros.tools.twist_walk import TwistCommands, read_schedule
 
 
@@ -95,7 +95,13 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument(
         "--push-dir", choices=PUSH_DIRECTIONS, default="left", help="in the robot's heading frame"
     )
-    sim.add_argument("--push-step", type=int, default=4, help="from the middle of this step's single support")
+    sim.add_argument("--push-step", type=int, default=4, help="in this step's single support")
+    sim.add_argument(
+        "--push-phase",
+        choices=PUSH_PHASES,
+        default="middle",
+        help="from the single support's middle (default), its start, or ending at its end",
+    )
     sim.add_argument(
         "--push-duration", type=float, default=0.1, help="s (a constant force impulse / duration)"
     )
@@ -119,6 +125,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_step_adjustment_flag(push)
     _add_world_flags(push)
     push.add_argument("--push-step", type=int, default=4)
+    push.add_argument("--push-phase", choices=PUSH_PHASES, default="middle")
     push.add_argument("--push-duration", type=float, default=0.1)
     push.add_argument("--max-impulse", type=float, default=60.0, help="N s: the bisection's upper end")
     push.add_argument("--tolerance", type=float, default=1.0, help="N s: the bisection stops this close")
@@ -464,7 +471,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
     if args.push_impulse is not None:
         if not (args.push_impulse >= 0.0 and args.push_duration > 0.0):
             raise IrfGaitError("--push-impulse must be >= 0 and --push-duration > 0")
-        push = Push(args.push_impulse, args.push_dir, args.push_step, args.push_duration)
+        push = Push(args.push_impulse, args.push_dir, args.push_step, args.push_duration, args.push_phase)
     estimator = args.estimator == "on"
     hold = None
     if args.command_hold_at is not None:
@@ -547,7 +554,7 @@ def cmd_push(args: argparse.Namespace) -> int:
 
     path = run_push_search(
         config, request, args.out, args.push_step, args.push_duration, args.max_impulse, args.tolerance,
-        args.estimator == "on", directions, runner,
+        args.estimator == "on", directions, runner, args.push_phase,
     )  # fmt: skip
     print((args.out / "push.md").read_text())
     print(f"wrote {path}, push.md and push.png in {args.out}")

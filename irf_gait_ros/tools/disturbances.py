@@ -17,25 +17,34 @@ from irf_gait_ros.planning.footsteps import FootstepPlan
 FloatArray = NDArray[np.float64]
 
 PUSH_DIRECTIONS = ("left", "right", "forward", "backward")
+PUSH_PHASES = ("start", "middle", "end")  # of the single support: from lift-off, mid-way, up to touch-down
 
 
 @dataclass(frozen=True)
 class Push:
     """An evaluation push: ``impulse_ns`` (N s) as a constant force ``impulse / duration`` on the
-    pelvis, ``direction`` in the robot's heading frame, from the middle of step ``step``'s single
-    support (steps counted from 1)."""
+    pelvis, ``direction`` in the robot's heading frame, in step ``step``'s single support (steps
+    counted from 1): from its middle (the contract's), from its lift-off (``phase`` "start"), or
+    ending at its touch-down ("end")."""
 
     impulse_ns: float
     direction: str = "left"
     step: int = 4
     duration_s: float = 0.1
+    phase: str = "middle"
 
     def timing(self, footsteps: FootstepPlan) -> tuple[FloatArray, float]:
         """The force (N, world) and its start time (s) on this walk's plan."""
         if not 1 <= self.step <= len(footsteps.swings):
             raise IrfGaitError(f"--push-step must be within 1..{len(footsteps.swings)}, got {self.step}")
+        if self.phase not in PUSH_PHASES:
+            raise IrfGaitError(f"--push-phase takes {', '.join(PUSH_PHASES)}; got {self.phase!r}")
         swing = footsteps.swings[self.step - 1]
-        t_start = 0.5 * (swing.t_start + swing.t_end)
+        t_start = {
+            "start": swing.t_start,
+            "middle": 0.5 * (swing.t_start + swing.t_end),
+            "end": max(swing.t_end - self.duration_s, swing.t_start),
+        }[self.phase]
         heading = float(footsteps.path.heading(footsteps.zmp_ref[footsteps.index(t_start), 1]))
         c, s = math.cos(heading), math.sin(heading)
         unit = {"forward": (c, s), "backward": (-c, -s), "left": (-s, c), "right": (s, -c)}[self.direction]
@@ -48,6 +57,7 @@ class Push:
             "direction": self.direction,
             "step": self.step,
             "duration_s": self.duration_s,
+            "phase": self.phase,
             "t_start_s": t_start,
         }
 

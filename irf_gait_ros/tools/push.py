@@ -77,6 +77,7 @@ def run_push_search(
     estimator: bool = True,
     directions: tuple[str, ...] = PUSH_DIRECTIONS,
     runner: CellRunner | None = None,
+    phase: str = "middle",
 ) -> Path:
     """Every (walk, stabilizer, direction) bisection, where ``runner`` says (default: local
     processes on the cores); writes push.json, push.md and push.png."""
@@ -99,7 +100,7 @@ def run_push_search(
                         key,
                         cfg,
                         walk,
-                        Push(0.0, direction, step, duration_s),
+                        Push(0.0, direction, step, duration_s, phase),
                         max_impulse,
                         tolerance,
                         estimator,
@@ -121,6 +122,7 @@ def run_push_search(
                     "walk": name, "radius_m": walk.radius_m if math.isfinite(walk.radius_m) else "inf",
                     "speed_kmh": walk.speed_mps * 3.6, "direction_turn": walk.direction, "model": walk.model,
                     "stabilizer": stabilizer, "push_direction": direction, "push_step": step,
+                    "push_phase": phase,
                     "push_duration_s": duration_s, "estimator": estimator,
                     "step_adjustment": config.control.step_adjustment, **r,
                 })  # fmt: skip
@@ -139,6 +141,9 @@ def run_push_search(
     _write_table(rows, out / "push.md", max_impulse, directions)
     _plot(rows, out / "push.png", directions)
     return path
+
+
+_PHASE_WORDS = {"middle": "from the middle of", "start": "from the start of", "end": "ending at the end of"}
 
 
 def _cell(rows: list[dict[str, Any]], walk: str, stabilizer: bool, direction: str) -> float:
@@ -167,9 +172,9 @@ def _write_table(
     first = rows[0]
     lines.append("")
     lines.append(
-        f"Largest impulse survived (N s), a push of {first['push_duration_s']} s on the pelvis from the "
-        f"middle of step {first['push_step']}'s single support, {first['speed_kmh']:.1f} km/h, "
-        f"model {first['model']}."
+        f"Largest impulse survived (N s), a push of {first['push_duration_s']} s on the pelvis "
+        f"{_PHASE_WORDS[first['push_phase']]} step {first['push_step']}'s single support, "
+        f"{first['speed_kmh']:.1f} km/h, model {first['model']}."
     )
     path.write_text("\n".join(lines) + "\n")
 

@@ -18,9 +18,9 @@ import numpy as np
 
 from irf_gait_ros.config import Config, read_number_rows
 from irf_gait_ros.errors import ConfigError, RequestError
-from irf_gait_ros.planning.footsteps import SUPPORT_DOUBLE, SUPPORT_NAMES, FootstepPlan, same_kind
+from irf_gait_ros.planning.footsteps import SUPPORT_DOUBLE, SUPPORT_NAMES, FootstepPlan
 from irf_gait_ros.planning.request import WalkRequest
-from irf_gait_ros.planning.twist import Twist, saturate, twist_request
+from irf_gait_ros.planning.twist import CLOSE, WALK, Twist, command_action, saturate, twist_request
 
 # The first steps of a command are its transient; the tracking is measured after them.
 TRANSIENT_STEPS = 2
@@ -118,11 +118,12 @@ class TwistCommands:
         request = self._request(self._next, steps_taken)
         live = session.planner.footsteps.request if session.walking else None
         try:
-            if live is not None and live.in_place and (request is None or not same_kind(live, request)):
+            action = command_action(live, request)
+            if action != WALK and live is not None and live.in_place:
                 wz = before[1].wz if before is not None else 0.0
                 turned = wz * (t - self._in_place_since)
                 session.close_feet("the turn in place ends", then=request, turned_rad=turned)
-            elif request is None:
+            elif action == CLOSE:
                 session.close_feet("the velocity command is zero")
             else:
                 session.request(request)

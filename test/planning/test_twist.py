@@ -149,3 +149,20 @@ def _replace(request, **changes):
     import dataclasses
 
     return dataclasses.replace(request, **changes)
+
+
+def test_a_command_ends_a_turn_in_place_before_another_kind_of_walk_and_changes_any_other():
+    """``command_action``, which the planner node's cmd_vel and the offline schedules both follow."""
+    from irf_gait_ros.planning.twist import CLOSE, CLOSE_THEN_WALK, WALK, command_action
+
+    config = load_config()
+    arc = twist_request(Twist(0.3, 0.0, 0.2), config, 8)
+    faster = twist_request(Twist(0.4, 0.0, 0.2), config, 8)
+    sideways = twist_request(Twist(0.0, 0.1, 0.0), config, 8)
+    in_place = twist_request(Twist(0.0, 0.0, 0.4), config, 8)
+    other_turn = twist_request(Twist(0.0, 0.0, -0.4), config, 8)
+    assert command_action(None, arc) == WALK and command_action(arc, faster) == WALK
+    assert command_action(arc, sideways) == WALK  # another kind: the session closes and hands over
+    assert command_action(arc, None) == command_action(in_place, None) == CLOSE
+    assert command_action(in_place, arc) == command_action(in_place, other_turn) == CLOSE_THEN_WALK
+    assert command_action(in_place, in_place) == WALK

@@ -115,19 +115,27 @@ def test_a_planner_carried_to_another_process_walks_on_as_the_original() -> None
 
 @pytest.mark.parametrize(
     ("walk", "turned"),
-    [(WALK, None), (command_request(CONFIG, 12, 0.25, 0.7, 0.9, -1, "lip"), None), ("in_place", -0.9)],
+    [
+        (WALK, None),
+        (command_request(CONFIG, 12, 0.25, 0.7, 0.9, -1, "lip"), None),
+        ("in_place", -0.9),
+        ("in_place then arc", -0.9),
+    ],
 )
 def test_the_feet_closed_in_the_worker_walk_as_closed_here(worker: PlanningWorker, walk, turned) -> None:
     """A still velocity command's closing walk (``CloseFeet``), planned in the worker, is the one
     ``close_feet`` plans and takes in the caller's process: the same message, the same walk, cycle
     by cycle; a turn in place closes toward the yaw asked."""
-    if walk == "in_place":
+    then = None
+    if walk in ("in_place", "in_place then arc"):
         from irf_gait_ros.planning.twist import Twist, twist_request
 
+        if walk == "in_place then arc":  # the walk of another kind starts where the feet close
+            then = twist_request(Twist(0.25, 0.0, 0.2), CONFIG, 6, "irf")
         walk = twist_request(Twist(0.0, 0.0, -0.4), CONFIG, 12, "irf")
     here, there = _walking(400, walk), _walking(400, walk)
-    close = CloseFeet("cmd_vel is zero", turned)
-    assert here.close_feet(close.reason, turned_rad=turned)
+    close = CloseFeet("cmd_vel is zero", turned, then)
+    assert here.close_feet(close.reason, then=then, turned_rad=turned)
     planned = worker.plan(there, there.planner.snapshot(), close, there.planner.dt).result(timeout=60)
     assert planned.changes is there.planner and planned.closing == close.reason
     assert there.adopt(planned) == here.message and here.message.startswith("closing the feet")
@@ -135,6 +143,13 @@ def test_the_feet_closed_in_the_worker_walk_as_closed_here(worker: PlanningWorke
         a, b = here.cycle(), there.cycle()
         assert np.allclose(a.com, b.com, rtol=0.0, atol=1e-9) and a.walking == b.walking
     assert here.state == there.state == DONE and here.steps_done == there.steps_done
+    if then is not None:  # the arc was walked after the feet closed, its steps after the turn's
+        assert (
+            here.planner.footsteps.request.radius_m == then.radius_m
+            and not here.planner.footsteps.request.in_place
+        )
+        assert here.steps_done > then.steps
+        return
     assert here.steps_done < walk.steps
     if turned is not None:
         left, right = here.standing().soles["left"][1], here.standing().soles["right"][1]

@@ -222,9 +222,11 @@ def test_sim_open_loop_is_the_papers_experiment(tmp_path: Path) -> None:
 
 def test_push_bisects_and_writes_its_table(tmp_path: Path, capsys) -> None:
     args = ["--steps", "3", "--radius", "inf", "--directions", "backward", "--max-impulse", "30",
-            "--tolerance", "10", "--push-step", "2"]  # fmt: skip
+            "--tolerance", "10", "--push-step", "2", "--push-phase", "end"]  # fmt: skip
     assert main(["push", *args, "--out", str(tmp_path)]) == 0
     data = json.loads((tmp_path / "push.json").read_text())
+    assert all(r["push_phase"] == "end" and r["step_adjustment"] is False for r in data["rows"])
+    assert "ending at the end of step 2's single support" in (tmp_path / "push.md").read_text()
     assert {(r["stabilizer"], r["push_direction"]) for r in data["rows"]} == {
         (True, "backward"),
         (False, "backward"),
