@@ -50,10 +50,10 @@ control:
   # the swing foot's foothold moves, in the IRF, by the measured DCM error (against the plan's)
   # beyond the deadband, grown to touch-down by exp(omega tau), and the plan's own COM state follows
   # the robot by the error so stepped. The MPC plans on the moved foothold (planning/step_shift.py);
-  # later footholds are the commanded walk's. Off: measured, it does not yet buy margin (left and
-  # right pushes on the 0.67 m turn survived 11.2 and 18.8 N s with it, 15.0 and 23.4 without;
-  # docs/results.md, "Pushes"). The deadband is what the ankles take, about the sole's lateral
-  # half-width less the MPC's margin (0.07 - 0.015 m). Reach: the legs are 0.76 m hip to ankle,
+  # later footholds are the commanded walk's. Off: measured, it buys margin only sideways on the
+  # straight walk (30-38 N s outward against 20) and costs it elsewhere (the 0.67 m turn's outward
+  # 11 against 15, forward 22 against 57 N s; docs/results.md, "Pushes"). The deadband is what
+  # the ankles take, about the sole's lateral half-width less the MPC's margin (0.07 - 0.015 m). Reach: the legs are 0.76 m hip to ankle,
   # the ankles 0.66 m below the hips, so a foot reaches 0.37 m from below its hip with the knee
   # straight; 0.25 m outward and 0.2 m ahead of a 0.33 m step leave the knee bent. Back, a step
   # can shrink to nothing (0.3 m). Inward the swing foot passes the stance foot 1 cm from it
