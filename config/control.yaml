@@ -53,13 +53,13 @@ control:
   # later footholds are the commanded walk's. Off: measured, it buys margin only sideways on the
   # straight walk (30-38 N s outward against 20) and costs it elsewhere (the 0.67 m turn's outward
   # 11 against 15, forward 22 against 57 N s; docs/results.md, "Pushes"). The deadband is what
-  # the ankles take, about the sole's lateral half-width less the MPC's margin (0.07 - 0.015 m). Reach: the legs are 0.76 m hip to ankle,
-  # the ankles 0.66 m below the hips, so a foot reaches 0.37 m from below its hip with the knee
-  # straight; 0.25 m outward and 0.2 m ahead of a 0.33 m step leave the knee bent. Back, a step
-  # can shrink to nothing (0.3 m). Inward the swing foot passes the stance foot 1 cm from it
-  # (standing: 0.15 m apart, 0.14 m wide soles): derived from the plan, not configured. In the
-  # swing's last 40 ms (one MPC sample) the foot lands where it is going; it is redirected at most
-  # 4 m/s (a 20 cm move in the last 0.1 s of a swing).
+  # the ankles take, about the sole's lateral half-width less the MPC's margin (0.07 - 0.015 m).
+  # Reach: the legs are 0.76 m hip to ankle, the ankles 0.66 m below the hips, so a foot reaches
+  # 0.37 m from below its hip with the knee straight; 0.25 m outward and 0.2 m ahead of a 0.33 m
+  # step leave the knee bent. Back, a step can shrink to nothing (0.3 m). Inward the swing foot
+  # passes the stance foot 1 cm from it (standing: 0.15 m apart, 0.14 m wide soles): derived from
+  # the plan, not configured. In the swing's last 40 ms (one MPC sample) the foot lands where it is
+  # going; it is redirected at most 4 m/s (a 20 cm move in the last 0.1 s of a swing).
   step_adjustment: false
   step_adjust_deadband_m: 0.05
   step_adjust_max_outward_m: 0.25

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
+import sys
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -41,6 +43,27 @@ def spin_until(executor: Executor, done: Callable[[], bool], timeout_s: float) -
     while not done() and time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.01)
     return done()
+
+
+BIN = Path(sys.executable).parent
+
+
+def start_nodes(names: tuple[str, ...], log_dir: Path, mode: str = "lockstep") -> tuple[list, dict]:
+    """The console scripts ``names`` as processes, as a user starts them (no arguments; the bridge
+    in real time given ``mode`` "realtime"), each writing to ``<log_dir>/<name>.log``: the
+    processes and their logs by name."""
+    logs = {name: log_dir / f"{name}.log" for name in names}
+    extra = {"irf_sim_bridge": ["--ros-args", "-p", "mode:=realtime"]} if mode == "realtime" else {}
+    procs = [
+        subprocess.Popen(
+            [str(BIN / n), *extra.get(n, [])],
+            stdout=logs[n].open("w"),
+            stderr=subprocess.STDOUT,
+            env=os.environ,
+        )
+        for n in names
+    ]
+    return procs, logs
 
 
 def interrupt(procs: list[subprocess.Popen], names: list[str]) -> dict[str, int]:

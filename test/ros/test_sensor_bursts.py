@@ -8,9 +8,6 @@ dropped, by reason."""
 
 import copy
 import math
-import os
-import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -20,13 +17,12 @@ from geometry_msgs.msg import WrenchStamped
 from irf_gait_msgs.msg import PlannerStatus, TurnCommand
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy
-from ros_fixtures import BridgeTruth, assert_clean_exits, interrupt, ros_context, spin_until
+from ros_fixtures import BridgeTruth, assert_clean_exits, interrupt, ros_context, spin_until, start_nodes
 from sensor_msgs.msg import Imu, JointState
 
 from irf_gait_ros.estimation.reading_guard import REASONS
 from irf_gait_ros.ros.common import LATCHED, RELIABLE, seconds_of, stamp_of
 
-BIN = Path(sys.executable).parent
 DT = 0.004
 SAMPLE = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.BEST_EFFORT)
 
@@ -111,18 +107,7 @@ class Injector:
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
 def test_bursts_of_bad_readings_mid_walk_never_stop_the_robot(tmp_path: Path, mode: str) -> None:
-    names = ("irf_sim_bridge", "irf_robot_stack")
-    logs = {n: tmp_path / f"{n}.log" for n in names}
-    extra = {"irf_sim_bridge": ["--ros-args", "-p", f"mode:={mode}"]}
-    procs = [
-        subprocess.Popen(
-            [str(BIN / n), *extra.get(n, [])],
-            stdout=logs[n].open("w"),
-            stderr=subprocess.STDOUT,
-            env=os.environ,
-        )
-        for n in names
-    ]
+    procs, logs = start_nodes(("irf_sim_bridge", "irf_robot_stack"), tmp_path, mode)
     try:
         with ros_context() as (context, executor):
             node = Node("probe", context=context)

@@ -4,9 +4,6 @@ DONE, com_state comes from the estimator alone, and SIGINT, idle or mid-walk, en
 with exit code 0 and no traceback. With the bridge in real time (its deadline loop on the steady
 clock, the stack keeping up as it can), the robot walks the turn to DONE without falling."""
 
-import os
-import subprocess
-import sys
 import time
 from contextlib import contextmanager
 from pathlib import Path
@@ -14,114 +11,22 @@ from pathlib import Path
 import pytest
 from irf_gait_msgs.msg import ComState, PlannerStatus, TurnCommand
 from rclpy.node import Node
-from ros_fixtures import BridgeTruth, assert_clean_exits, interrupt, ros_context, spin_until
+from ros_fixtures import BridgeTruth, assert_clean_exits, interrupt, ros_context, spin_until, start_nodes
 
 from irf_gait_ros.ros.common import LATCHED, RELIABLE
 
-BIN = Path(sys.executable).parent
 LAYOUTS = {
     "three processes": ("irf_sim_bridge", "irf_state_estimator", "irf_planner"),
     "robot stack": ("irf_sim_bridge", "irf_robot_stack"),
 }
 
 
-@pytest.mark.parametrize(
-    ("layout", "mode", "interrupt_walking"),
-    [
-        ("three processes", "lockstep", False),
-        ("robot stack", "lockstep", True),
-        ("robot stack", "realtime", False),
-    ],
-)
-def test_the_processes_walk_a_turn_and_stop_cleanly_on_sigint(
-    tmp_path: Path, layout: str, mode: str, interrupt_walking: bool
-) -> None:
-    """In real time the walk is also changed while walking (planned beside the control cycle): the
-    change is taken (or refused with its reason) and the robot walks on to DONE."""
-    names = LAYOUTS[layout]
-    logs = {script: tmp_path / f"{script}.log" for script in names}
-    out = subprocess.STDOUT
-    extra = {"irf_sim_bridge": ["--ros-args", "-p", "mode:=realtime"]} if mode == "realtime" else {}
-    procs = [
-        subprocess.Popen(
-            [str(BIN / n), *extra.get(n, [])], stdout=logs[n].open("w"), stderr=out, env=os.environ
-        )
-        for n in names
-    ]
-    try:
-        with ros_context() as (context, executor):
-            probe = Node("probe", context=context)
-            status: list[int] = []
-            messages: list[str] = []
-            contacts: list[float] = []
-            probe.create_subscription(
-                PlannerStatus,
-                "planner_status",
-                lambda m: (status.append(m.state), messages.append(m.message)),
-                LATCHED,
-            )
-            estimates = probe.create_subscription(
-                ComState, "com_state", lambda m: contacts.append(m.left_contact + m.right_contact), RELIABLE
-            )
-            truth = BridgeTruth(probe)  # the simulator's: did the robot stay up?
-            commands = probe.create_publisher(TurnCommand, "turn_command", RELIABLE)
-            executor.add_node(probe)
-            assert spin_until(executor, lambda: status and contacts, 60.0), "the nodes did not come up"
-            if mode == "realtime":  # up: the probe leaves the 250 Hz topic to the processes under test
-                probe.destroy_subscription(estimates)
-            mark = len(status)
-            steps = 20 if interrupt_walking else 3 if mode == "lockstep" else 8
-            commands.publish(
-                TurnCommand(steps=steps, step_length=0.33, step_duration=0.6, radius=0.67, direction=-1)
-            )
-            if interrupt_walking:
-                assert spin_until(executor, lambda: PlannerStatus.WALKING in status[mark:], 60.0)
-                end = time.monotonic() + 3.0
-                spin_until(executor, lambda: time.monotonic() > end, 10.0)
-                assert status[-1] == PlannerStatus.WALKING  # still walking when interrupted
-            else:
-                if mode == "realtime":  # two steps in, a turn the other way
-                    end = time.monotonic() + 1.5
-                    spin_until(executor, lambda: time.monotonic() > end, 10.0)
-                    commands.publish(
-                        TurnCommand(steps=4, step_length=0.3, step_duration=0.6, radius=1.0, direction=1)
-                    )
-                    answered = lambda: any("changed" in m or "rejected" in m for m in messages)  # noqa: E731
-                    assert spin_until(executor, answered, 10.0), messages[-3:]
-                assert spin_until(executor, lambda: PlannerStatus.DONE in status[mark:], 180.0), status[-3:]
-                assert PlannerStatus.WALKING in status[mark:]
-                # The estimator's contact weights: always a foot down (in real time both feet
-                # were seen unloaded for 1-2 states of a walk, in 3 of 5 runs: not asserted there).
-                if mode == "lockstep":
-                    assert min(contacts) > 0.99
-                assert truth.refresh(executor), "no /diagnostics from the bridge"
-                assert truth.lowest_com_m > 0.75, truth.timing()  # walking height (0.8 m) all along: no fall
-            publishers = [p.node_name for p in probe.get_publishers_info_by_topic("com_state")]
-            assert publishers == ["irf_state_estimator"]
-            executor.remove_node(probe)
-            probe.destroy_node()
-    finally:
-        codes = interrupt(procs, list(logs))
-    assert_clean_exits(codes, logs)
-
-
 @contextmanager
-def _realtime_stack(tmp_path: Path):
-    """Bridge (real time) and ``irf_robot_stack`` as processes, and a probe on the planner's status
-    and the bridge's diagnostics: yields (executor, probe node, states, messages, truth); the
-    processes end by SIGINT with exit code 0 and no traceback."""
-    names = LAYOUTS["robot stack"]
-    logs = {script: tmp_path / f"{script}.log" for script in names}
-    extra = {"irf_sim_bridge": ["--ros-args", "-p", "mode:=realtime"]}
-    procs = [
-        subprocess.Popen(
-            [str(BIN / n), *extra.get(n, [])],
-            stdout=logs[n].open("w"),
-            stderr=subprocess.STDOUT,
-            env=os.environ,
-        )
-        for n in names
-    ]
+def _stack(tmp_path: Path, layout: str = "robot stack", mode: str = "realtime"):
+    """The processes of ``layout`` (the bridge in ``mode``), and a probe on the planner's status and
+    the bridge's diagnostics: yields (executor, probe node, states, messages, truth); the processes
+    end by SIGINT (mid-walk, if the caller left it walking) with exit code 0 and no traceback."""
+    procs, logs = start_nodes(LAYOUTS[layout], tmp_path, mode)
     try:
         with ros_context() as (context, executor):
             probe = Node("probe", context=context)
@@ -144,13 +49,66 @@ def _realtime_stack(tmp_path: Path):
     assert_clean_exits(codes, logs)
 
 
+@pytest.mark.parametrize(
+    ("layout", "mode", "interrupt_walking"),
+    [
+        ("three processes", "lockstep", False),
+        ("robot stack", "lockstep", True),
+        ("robot stack", "realtime", False),
+    ],
+)
+def test_the_processes_walk_a_turn_and_stop_cleanly_on_sigint(
+    tmp_path: Path, layout: str, mode: str, interrupt_walking: bool
+) -> None:
+    """In real time the walk is also changed while walking (planned beside the control cycle): the
+    change is taken (or refused with its reason) and the robot walks on to DONE."""
+    with _stack(tmp_path, layout, mode) as (executor, probe, status, messages, truth):
+        contacts: list[float] = []
+        estimates = probe.create_subscription(
+            ComState, "com_state", lambda m: contacts.append(m.left_contact + m.right_contact), RELIABLE
+        )
+        commands = probe.create_publisher(TurnCommand, "turn_command", RELIABLE)
+        assert spin_until(executor, lambda: contacts, 60.0), "no com_state from the estimator"
+        if mode == "realtime":  # up: the probe leaves the 250 Hz topic to the processes under test
+            probe.destroy_subscription(estimates)
+        mark = len(status)
+        steps = 20 if interrupt_walking else 3 if mode == "lockstep" else 8
+        commands.publish(
+            TurnCommand(steps=steps, step_length=0.33, step_duration=0.6, radius=0.67, direction=-1)
+        )
+        if interrupt_walking:
+            assert spin_until(executor, lambda: PlannerStatus.WALKING in status[mark:], 60.0)
+            end = time.monotonic() + 3.0
+            spin_until(executor, lambda: time.monotonic() > end, 10.0)
+            assert status[-1] == PlannerStatus.WALKING  # still walking when interrupted
+        else:
+            if mode == "realtime":  # two steps in, a turn the other way
+                end = time.monotonic() + 1.5
+                spin_until(executor, lambda: time.monotonic() > end, 10.0)
+                commands.publish(
+                    TurnCommand(steps=4, step_length=0.3, step_duration=0.6, radius=1.0, direction=1)
+                )
+                answered = lambda: any("changed" in m or "rejected" in m for m in messages)  # noqa: E731
+                assert spin_until(executor, answered, 10.0), messages[-3:]
+            assert spin_until(executor, lambda: PlannerStatus.DONE in status[mark:], 180.0), status[-3:]
+            assert PlannerStatus.WALKING in status[mark:]
+            # The estimator's contact weights: always a foot down (in real time both feet
+            # were seen unloaded for 1-2 states of a walk, in 3 of 5 runs: not asserted there).
+            if mode == "lockstep":
+                assert min(contacts) > 0.99
+            assert truth.refresh(executor), "no /diagnostics from the bridge"
+            assert truth.lowest_com_m > 0.75, truth.timing()  # walking height (0.8 m) all along: no fall
+        publishers = [p.node_name for p in probe.get_publishers_info_by_topic("com_state")]
+        assert publishers == ["irf_state_estimator"]
+
+
 def test_the_stop_service_in_real_time_halts_the_walk_planned_beside_the_cycle(tmp_path: Path) -> None:
     """A 20-step turn in real time, then the ``stop`` service: the halted walk is planned beside the
     control cycle (``Halt`` in the planner's worker), the service answers at once, and the walk
     stops at a double support, DONE, without a fall."""
     from std_srvs.srv import Trigger
 
-    with _realtime_stack(tmp_path) as (executor, probe, status, messages, truth):
+    with _stack(tmp_path) as (executor, probe, status, messages, truth):
         commands = probe.create_publisher(TurnCommand, "turn_command", RELIABLE)
         stop = probe.create_client(Trigger, "stop")
         mark = len(status)
@@ -176,7 +134,7 @@ def test_a_cmd_vel_walk_stops_in_real_time_with_its_closing_planned_beside_the_c
     and the walk ends DONE without a fall."""
     from geometry_msgs.msg import Twist
 
-    with _realtime_stack(tmp_path) as (executor, probe, status, messages, truth):
+    with _stack(tmp_path) as (executor, probe, status, messages, truth):
         cmd_vel = probe.create_publisher(Twist, "cmd_vel", RELIABLE)
         mark = len(status)
         twist = Twist()
