@@ -135,8 +135,7 @@ class TurningWalkPlanner:
             self.impl.state_irf = previous.impl.state_irf.copy()
             self.impl.state_world = previous.impl.state_world.copy()
         else:
-            com, vel = previous.com_world()
-            self.impl.state_irf, self.impl.state_world = self.impl.with_com(*_finite_com(com, vel))
+            self.reanchor_com(*previous.com_world())
         self.k = previous.k
         # The footholds it moved that this walk keeps (a change keeps the walk's footholds up to its
         # next step, in the same IRF: ``replan_footsteps``) stay moved.
@@ -149,8 +148,7 @@ class TurningWalkPlanner:
         """Take over, at the start of this walk's own timeline, the COM and ZMP of a walk on another
         path (a walk of another kind that starts as the previous one closes its feet): its state
         goes through the world into this walk's frame."""
-        com, vel = previous.com_world()
-        self.impl.state_irf, self.impl.state_world = self.impl.with_com(*_finite_com(com, vel))
+        self.reanchor_com(*previous.com_world())
         self.impl.set_zmp_world(previous.impl.zmp_world())
 
     def measure_com(self, com_world: FloatArray, com_vel_world: FloatArray, gain: float) -> None:
@@ -169,8 +167,8 @@ class TurningWalkPlanner:
 
     def reanchor_com(self, com_world: FloatArray, com_vel_world: FloatArray) -> None:
         """Move the planner's own COM state to ``com_world``, ``com_vel_world`` (world, m and m/s),
-        its ZMP kept: the plan follows the robot where a step adjustment takes the robot's error
-        (``control/step_adjuster.py``); the MPC plans on from there."""
+        its ZMP kept: a walk taken over by another model or on another path, and the plan following
+        the robot where a step adjustment takes the robot's error (``control/step_adjuster.py``)."""
         com, vel = _finite_com(com_world, com_vel_world)
         self.impl.state_irf, self.impl.state_world = self.impl.with_com(com, vel)
 
