@@ -17,16 +17,18 @@ ROS = {"rclpy", "rcl_interfaces", "builtin_interfaces", "std_msgs", "geometry_ms
 
 # layer -> (project layers it may import, third-party top-level modules it must not import)
 RULES: dict[str, tuple[set[str], set[str]]] = {
-    "planning": ({"config", "errors", "planning"}, FOREIGN_TO_CORE | ROS | {"pinocchio"}),
-    "robot": ({"config", "errors", "robot"}, FOREIGN_TO_CORE | ROS),
-    "control": ({"config", "errors", "planning", "robot", "control"}, FOREIGN_TO_CORE | ROS),
-    "estimation": ({"config", "errors", "robot", "estimation"}, FOREIGN_TO_CORE | ROS),
+    "planning": ({"config", "errors", "compiled", "planning"}, FOREIGN_TO_CORE | ROS | {"pinocchio"}),
+    "robot": ({"config", "errors", "compiled", "robot"}, FOREIGN_TO_CORE | ROS),
+    "control": ({"config", "errors", "compiled", "planning", "robot", "control"}, FOREIGN_TO_CORE | ROS),
+    "estimation": ({"config", "errors", "compiled", "robot", "estimation"}, FOREIGN_TO_CORE | ROS),
     "ros": (
-        {"config", "errors", "planning", "robot", "control", "estimation", "ros"},
+        {"config", "errors", "compiled", "planning", "robot", "control", "estimation", "ros"},
         {"pybullet", "mujoco"},
     ),
     "config": ({"errors"}, FOREIGN_TO_CORE | ROS),
     "errors": (set(), FOREIGN_TO_CORE | ROS),
+    # numba's njit for the hot path's arithmetic (compiled.py): the core's own base, like errors.
+    "compiled": (set(), FOREIGN_TO_CORE | ROS | {"pinocchio", "proxsuite"}),
     "sim_bridge": ({"config", "errors", "robot", "ros", "sim_bridge"}, set()),
 }
 

@@ -27,6 +27,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from irf_gait_ros.compiled import kernel
 from irf_gait_ros.errors import ConfigError, InvalidRequestError
 from irf_gait_ros.robot.attitude import quaternion_xyzw
 from irf_gait_ros.robot.description import LEG_JOINTS, SIDES
@@ -37,6 +38,108 @@ FloatArray = NDArray[np.float64]
 _AXES = {"hip_yaw": 2, "hip_roll": 0, "hip_pitch": 1, "knee": 1, "ankle_pitch": 1, "ankle_roll": 0}
 _COM_TOL_M = 1e-7  # 0.1 um: ten times tighter than WholeBodyIk's tolerance, far below any servo's
 _MAX_COM_ITERATIONS = 12
+
+
+@kernel("b1(f8[:], f8[:, ::1], f8[:, ::1], f8[:, :, ::1], f8[:, ::1], f8[:, ::1], f8[:], i8[:, ::1])")
+def _legs_closed_form(
+    p_world_pelvis: FloatArray,
+    r_world_pelvis: FloatArray,
+    p_world_soles: FloatArray,
+    r_world_feet: FloatArray,
+    legs: FloatArray,
+    limits: FloatArray,
+    q: FloatArray,
+    q_rows: NDArray[np.intp],
+) -> bool:
+    """Both legs in closed form (the module docstring), written into ``q`` at ``q_rows`` (2, 6), the
+    pelvis position into ``q[:3]``; whether both are exact (False: out of reach or past a joint
+    limit, the nearest angles clipped).
+
+    Per leg ``s``: the sole at ``p_world_soles[s]`` (m) turned ``r_world_feet[s]``; ``legs[s]`` =
+    hip offset in the pelvis (3), ankle-to-sole offset in the foot (3), thigh and shank (m);
+    ``limits[s]`` = the six lower then the six upper joint limits (rad)."""
+    exact = True
+    r = r_world_pelvis
+    q[:3] = p_world_pelvis
+    for s in range(2):
+        f, g, a, b = r_world_feet[s], legs[s], legs[s, 6], legs[s, 7]
+        h = np.empty(3)  # hip minus ankle (world); the ankle is the sole centre minus R_foot sole
+        for i in range(3):
+            hip = p_world_pelvis[i] + r[i, 0] * g[0] + r[i, 1] * g[1] + r[i, 2] * g[2]
+            h[i] = hip - p_world_soles[s, i] + f[i, 0] * g[3] + f[i, 1] * g[4] + f[i, 2] * g[5]
+        dx = f[0, 0] * h[0] + f[1, 0] * h[1] + f[2, 0] * h[2]  # R_foot^T h
+        dy = f[0, 1] * h[0] + f[1, 1] * h[1] + f[2, 1] * h[2]
+        dz = f[0, 2] * h[0] + f[1, 2] * h[1] + f[2, 2] * h[2]
+        cos_knee = (dx * dx + dy * dy + dz * dz - a * a - b * b) / (2.0 * a * b)
+        exact = exact and -1.0 <= cos_knee <= 1.0
+        knee = math.acos(min(max(cos_knee, -1.0), 1.0))
+        roll = math.atan2(dy, dz)
+        beta = math.atan2(a * math.sin(knee), a * math.cos(knee) + b)
+        pitch = math.atan2(-dx, math.copysign(math.hypot(dy, dz), dz)) - beta
+        cr, sr = math.cos(roll), math.sin(roll)
+        cp, sp = math.cos(knee + pitch), math.sin(knee + pitch)
+        # R_pelvis^T R_foot Rx(-roll) Ry(-(knee + pitch)): only the five entries the hip needs
+        rel = np.empty((3, 3))
+        for i in range(3):
+            for j in range(3):
+                rel[i, j] = r[0, i] * f[0, j] + r[1, i] * f[1, j] + r[2, i] * f[2, j]
+        m01 = rel[0, 1] * cr - rel[0, 2] * sr
+        m11 = rel[1, 1] * cr - rel[1, 2] * sr
+        m21 = rel[2, 1] * cr - rel[2, 2] * sr
+        m20 = rel[2, 0] * cp + rel[2, 1] * (sr * sp) + rel[2, 2] * (cr * sp)
+        m22 = rel[2, 0] * -sp + rel[2, 1] * (sr * cp) + rel[2, 2] * (cr * cp)
+        angles = (
+            math.atan2(-m01, m11),
+            math.atan2(m21, math.hypot(m01, m11)),
+            math.atan2(-m20, m22),
+            knee,
+            pitch,
+            roll,
+        )
+        for j in range(6):
+            lo, hi = limits[s, j], limits[s, 6 + j]
+            clipped = min(max(angles[j], lo), hi)
+            exact = exact and clipped == angles[j]
+            q[q_rows[s, j]] = clipped
+    return exact
+
+
+@kernel("b1(f8[:, ::1], f8[:], f8[:], f8[:, ::1], f8[:], f8)")
+def _quasi_newton_step(
+    inverse: FloatArray, com: FloatArray, reached: FloatArray, work: FloatArray, pelvis: FloatArray,
+    tolerance_m: float,
+) -> bool:  # fmt: skip
+    """One step of the COM iteration, in place: Broyden's update of the inverse Jacobian
+    ``inverse`` (3, 3) from the last step, then, unless the COM error is within ``tolerance_m``,
+    the pelvis moved by the next step. ``work`` (3, 3): the last step (all zero before the
+    first), the COM it reached, and this error (m). Returns whether the COM converged."""
+    step, reached_last, error = work[0], work[1], work[2]
+    if step[0] != 0.0 or step[1] != 0.0 or step[2] != 0.0:
+        h_moved = inverse @ (reached - reached_last)
+        denominator = step @ h_moved
+        if abs(denominator) > 1e-18:
+            inverse += np.outer(step - h_moved, step @ inverse) / denominator
+    error[:] = com - reached
+    if max(abs(error[0]), abs(error[1]), abs(error[2])) < tolerance_m:
+        return True
+    step[:] = inverse @ error
+    reached_last[:] = reached
+    pelvis += step
+    return False
+
+
+@kernel("Tuple((f8[:, ::1], f8[:, :, ::1]))(f8[:], f8, f8[:], f8)")
+def _sole_frames(
+    p_left: FloatArray, yaw_left: float, p_right: FloatArray, yaw_right: float
+) -> tuple[FloatArray, FloatArray]:
+    """The soles' positions (2, 3) and yaw rotations (2, 3, 3), in SIDES order."""
+    positions, rotations = np.empty((2, 3)), np.zeros((2, 3, 3))
+    positions[0], positions[1] = p_left, p_right
+    for s, yaw in enumerate((yaw_left, yaw_right)):
+        c, n = math.cos(yaw), math.sin(yaw)
+        rotations[s, 0, 0], rotations[s, 0, 1], rotations[s, 1, 0], rotations[s, 1, 1] = c, -n, n, c
+        rotations[s, 2, 2] = 1.0
+    return positions, rotations
 
 
 class LegGeometry:
@@ -69,66 +172,14 @@ class LegGeometry:
         self.sole = np.array(frame.placement.translation)  # ankle -> sole centre, foot frame
         self.q_lower = model.lowerPositionLimit[[model.joints[i].idx_q for i in ids]]
         self.q_upper = model.upperPositionLimit[[model.joints[i].idx_q for i in ids]]
-        self.sole_list = self.sole.tolist()
-        self.lower_list, self.upper_list = self.q_lower.tolist(), self.q_upper.tolist()
-        self.hip_list = self.hip.tolist()
-
-    def solve(
-        self,
-        p_world_hip: list[float],
-        p_world_sole: list[float],
-        r_world_foot: list[list[float]],
-        r_pelvis_foot: list[list[float]],
-    ) -> tuple[list[float], bool]:
-        """The six angles (rad; hip yaw, roll, pitch, knee, ankle pitch, roll) that put the sole at
-        ``p_world_sole`` (m) turned ``r_world_foot`` from a hip at ``p_world_hip`` (m), the foot
-        turned ``r_pelvis_foot`` from the pelvis (rotations as nested lists, rows first); and
-        whether they are exact (False: out of reach or past a joint limit: the nearest angles were
-        clipped in).
-
-        Plain float arithmetic: three-vectors in numpy cost more in call overhead than in work."""
-        a, b = self.thigh, self.shank
-        f = r_world_foot
-        sx, sy, sz = self.sole_list
-        # hip minus ankle (world), the ankle being the sole centre minus R_foot @ sole offset
-        h = [p_world_hip[i] - p_world_sole[i] + f[i][0] * sx + f[i][1] * sy + f[i][2] * sz for i in range(3)]
-        dx, dy, dz = (f[0][i] * h[0] + f[1][i] * h[1] + f[2][i] * h[2] for i in range(3))  # R_foot^T h
-        cos_knee = (dx * dx + dy * dy + dz * dz - a * a - b * b) / (2.0 * a * b)
-        exact = -1.0 <= cos_knee <= 1.0
-        knee = math.acos(min(max(cos_knee, -1.0), 1.0))
-        roll = math.atan2(dy, dz)
-        beta = math.atan2(a * math.sin(knee), a * math.cos(knee) + b)
-        pitch = math.atan2(-dx, math.copysign(math.hypot(dy, dz), dz)) - beta
-        cr, sr = math.cos(roll), math.sin(roll)
-        bent = knee + pitch
-        cp, sp = math.cos(bent), math.sin(bent)
-        undo = ((cp, 0.0, -sp), (sr * sp, cr, sr * cp), (cr * sp, -sr, cr * cp))  # Rx(-roll) Ry(-bent)
-        rel = r_pelvis_foot  # times undo: only the five entries the angles need
-
-        def entry(i: int, j: int) -> float:
-            return rel[i][0] * undo[0][j] + rel[i][1] * undo[1][j] + rel[i][2] * undo[2][j]
-
-        m01, m11, m21, m20, m22 = entry(0, 1), entry(1, 1), entry(2, 1), entry(2, 0), entry(2, 2)
-        q = [
-            math.atan2(-m01, m11),
-            math.atan2(m21, math.hypot(m01, m11)),
-            math.atan2(-m20, m22),
-            knee,
-            pitch,
-            roll,
-        ]
-        clipped = [min(max(v, lo), hi) for v, lo, hi in zip(q, self.lower_list, self.upper_list, strict=True)]
-        return clipped, exact and clipped == q
+        # The kernel's row: hip offset, sole offset, thigh, shank; and the limits, lower then upper.
+        self.row = np.concatenate([self.hip, self.sole, [self.thigh, self.shank]])
+        self.limits = np.concatenate([self.q_lower, self.q_upper])
 
 
-def _yaw_rotation(yaw: float) -> list[list[float]]:
+def _yaw_rotation(yaw: float) -> FloatArray:
     c, s = math.cos(yaw), math.sin(yaw)
-    return [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
-
-
-def _transpose_times(a: list[list[float]], b: list[list[float]]) -> list[list[float]]:
-    """``a^T b`` of two 3x3 rotations given as row lists."""
-    return [[a[0][i] * b[0][j] + a[1][i] * b[1][j] + a[2][i] * b[2][j] for j in range(3)] for i in range(3)]
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 class AnalyticIk:
@@ -146,6 +197,10 @@ class AnalyticIk:
             s: np.array([self.model.joints[self.model.getJointId(f"{s}_{j}")].idx_q for j in LEG_JOINTS])
             for s in SIDES
         }
+        # The legs' numbers, rows in SIDES order, for the compiled closed form.
+        self._leg_rows = np.stack([self.legs[s].row for s in SIDES])
+        self._leg_limits = np.stack([self.legs[s].limits for s in SIDES])
+        self._leg_q_rows = np.stack([self.leg_q[s] for s in SIDES]).astype(np.intp)
         self.q = oracle.q_nominal.copy()
         self.q[2] = oracle.q[2]
         self._com_jacobian_inv = self._pelvis_to_com_inverse()
@@ -157,8 +212,8 @@ class AnalyticIk:
         the nominal stance): the quasi-Newton step of the COM iteration."""
         q = self.oracle.q_nominal.copy()
         q[2] = self.oracle.q[2]
-        level = np.eye(3).tolist()
-        soles = self._leg_targets(level, {s: self._sole_target(q, s) for s in SIDES})
+        targets = [self._sole_target(q, s) for s in SIDES]
+        soles = (np.stack([p for p, _ in targets]), np.stack([r for _, r in targets]))
         base = q[:3].copy()
         step = 1e-4
         columns = []
@@ -167,39 +222,26 @@ class AnalyticIk:
             for sign in (1.0, -1.0):
                 p = base.copy()
                 p[axis] += sign * step
-                moved.append(self._com_of(p, level, soles)[0])
+                moved.append(self._com_of(p, np.eye(3), soles)[0])
             columns.append((moved[0] - moved[1]) / (2.0 * step))
-        return np.linalg.inv(np.column_stack(columns))
+        return np.ascontiguousarray(np.linalg.inv(np.column_stack(columns)))
 
-    @staticmethod
-    def _leg_targets(
-        r_world_pelvis: list[list[float]], soles: dict[str, tuple[list, list]]
-    ) -> dict[str, tuple]:
-        """Each sole's (position, rotation, rotation from the pelvis) as lists, for ``_com_of``."""
-        return {s: (p, r, _transpose_times(r_world_pelvis, r)) for s, (p, r) in soles.items()}
-
-    def _sole_target(self, q: FloatArray, side: str) -> tuple[list[float], list[list[float]]]:
+    def _sole_target(self, q: FloatArray, side: str) -> tuple[FloatArray, FloatArray]:
         pin.framesForwardKinematics(self.model, self.data, q)
         placement = self.data.oMf[self.sole_ids[side]]
-        return placement.translation.tolist(), placement.rotation.tolist()
+        return placement.translation.copy(), placement.rotation.copy()
 
     def _com_of(
-        self, p_world_pelvis: FloatArray, r_world_pelvis: list[list[float]], soles: dict[str, tuple]
+        self, p_world_pelvis: FloatArray, r_world_pelvis: FloatArray, soles: tuple[FloatArray, FloatArray]
     ) -> tuple[FloatArray, bool]:
-        """Legs in closed form for a pelvis at ``p_world_pelvis`` turned ``r_world_pelvis``, each
-        sole at (position, rotation, rotation from the pelvis) as lists (``_leg_targets``); the COM
-        (world, m) of that configuration (left in ``self.q``) and whether both legs reach exactly."""
+        """Legs in closed form for a pelvis at ``p_world_pelvis`` turned ``r_world_pelvis``, the soles
+        at ``soles`` = (positions (2, 3), rotations (2, 3, 3)) in SIDES order; the COM (world, m) of
+        that configuration (left in ``self.q``) and whether both legs reach exactly."""
         q = self.q
-        q[:3] = p_world_pelvis
-        exact = True
-        pelvis, r = p_world_pelvis.tolist(), r_world_pelvis
-        for side, (p_sole, r_foot, r_pelvis_foot) in soles.items():
-            leg = self.legs[side]
-            hx, hy, hz = leg.hip_list
-            hip = [pelvis[i] + r[i][0] * hx + r[i][1] * hy + r[i][2] * hz for i in range(3)]
-            angles, ok = leg.solve(hip, p_sole, r_foot, r_pelvis_foot)
-            q[self.leg_q[side]] = angles
-            exact = exact and ok
+        exact = _legs_closed_form(
+            p_world_pelvis, r_world_pelvis, soles[0], soles[1], self._leg_rows, self._leg_limits, q,
+            self._leg_q_rows,
+        )  # fmt: skip
         return pin.centerOfMass(self.model, self.data, q), exact
 
     def solve(
@@ -215,51 +257,41 @@ class AnalyticIk:
         if not math.isfinite(com.sum()) or not math.isfinite(yaw):
             raise InvalidRequestError("IK target is not finite")
         if tilt[0] or tilt[1]:
-            rotation = pin.rpy.rpyToMatrix(tilt[0], tilt[1], yaw)
-            r_pelvis, self.q[3:7] = rotation.tolist(), quaternion_xyzw(rotation)
+            r_pelvis = np.ascontiguousarray(pin.rpy.rpyToMatrix(tilt[0], tilt[1], yaw))
+            self.q[3:7] = quaternion_xyzw(r_pelvis)
         else:  # level (the walk): the quaternion (x, y, z, w) of a yaw, written out
             r_pelvis = _yaw_rotation(yaw)
             self.q[3:7] = (0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw))
-        targets = {s: (np.asarray(p, float).tolist(), _yaw_rotation(float(y))) for s, (p, y) in soles.items()}
+        (p_left, yaw_left), (p_right, yaw_right) = soles["left"], soles["right"]
+        targets = _sole_frames(
+            np.asarray(p_left, float), float(yaw_left), np.asarray(p_right, float), float(yaw_right)
+        )
         offsets = self._offsets
         if len(offsets) == 2:
             pelvis = com + 2.0 * offsets[1] - offsets[0]
         else:
             pelvis = com + (offsets[-1] if offsets else self.q[:3] - com)
-        error = np.full(3, np.inf)
         exact = True
         iterations = 0
-        inverse = self._com_jacobian_inv
-        reached_last = step = None
-        legs = self._leg_targets(r_pelvis, targets)
+        inverse = self._com_jacobian_inv  # updated in place
+        work = np.zeros((3, 3))  # the last step, the COM it reached, the error (m)
         for iterations in range(1, _MAX_COM_ITERATIONS + 1):  # noqa: B007 - the count is reported
-            reached, exact = self._com_of(pelvis, r_pelvis, legs)
-            if step is not None:
-                # Broyden's update of the inverse Jacobian from the step just taken (kept across
-                # cycles: the stance changes slowly, so the next cycle starts from a good one).
-                moved = reached - reached_last
-                h_moved = inverse @ moved
-                denominator = float(step @ h_moved)
-                if abs(denominator) > 1e-18:
-                    inverse = inverse + np.outer(step - h_moved, step @ inverse) / denominator
-            error = com - reached
-            ex, ey, ez = error.tolist()
-            if max(abs(ex), abs(ey), abs(ez)) < self.com_tolerance_m:
+            reached, exact = self._com_of(pelvis, r_pelvis, targets)
+            # Broyden's update of the inverse Jacobian from the step just taken (kept across
+            # cycles: the stance changes slowly, so the next cycle starts from a good one).
+            if _quasi_newton_step(inverse, com, reached, work, pelvis, self.com_tolerance_m):
                 break
-            step = inverse @ error
-            reached_last = reached
-            pelvis = pelvis + step
-        self._com_jacobian_inv = inverse
+        error = work[2]
         q = self.q.copy()
         self._offsets = [*offsets[-1:], q[:3] - com]
         position_error = float(np.linalg.norm(error))
         orientation_error = 0.0
         if not exact:  # a leg clipped: say how far its sole is from where it was asked
             pin.framesForwardKinematics(self.model, self.data, q)
-            for side, (p_sole, r_foot) in targets.items():
+            for side, p_sole, r_foot in zip(SIDES, *targets, strict=True):
                 placement = self.data.oMf[self.sole_ids[side]]
                 position_error = max(position_error, float(np.linalg.norm(placement.translation - p_sole)))
-                turned = pin.log3(placement.rotation.T @ np.array(r_foot))
+                turned = pin.log3(placement.rotation.T @ r_foot)
                 orientation_error = max(orientation_error, float(np.linalg.norm(turned)))
         return IkResult(q[self.q_index].copy(), q, position_error, orientation_error, iterations)
 

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from irf_gait_ros.compiled import kernel
 from irf_gait_ros.errors import InfeasibleError, InvalidRequestError
 from irf_gait_ros.planning.lip import LipTransition, discretize
 from irf_gait_ros.planning.qp_solver import proxqp
@@ -246,6 +247,46 @@ class _AxisTerms:
         return com, com_vel, s0[2] + self.Gp @ u
 
 
+_READY, _NOT_FINITE, _EMPTY_REGION = 0, 1, 2
+
+
+@kernel("i8(f8[:, ::1], f8[::1], f8[:], f8[:], f8[:], f8[:], f8[:], f8[:], f8, f8[:, ::1])")
+def _axis_qp_vectors(
+    grad_map: FloatArray, stab_map: FloatArray, state: FloatArray, shift: FloatArray, vel_ref: FloatArray,
+    zmp_ref: FloatArray, zmp_lo: FloatArray, zmp_hi: FloatArray, tail: float, out: FloatArray,
+) -> int:  # fmt: skip
+    """One axis' QP vectors for ``AxisMpc.solve``, written into ``out`` (4, N): the gradient
+    ``grad_map @ [s0, shift, vel_ref, zmp_ref]``, the bounds on ``Gp u`` (the ZMP box less ``p0``),
+    and in ``out[3, 0]`` the stability row's right-hand side ``stab_map @ [s0, shift] - tail``.
+    Returns _READY, or _NOT_FINITE (the state or the shift) or _EMPTY_REGION (a box with ``hi < lo``)."""
+    n = shift.size
+    stacked = np.empty(3 + 3 * n)
+    stacked[:3], stacked[3 : 3 + n] = state, shift
+    stacked[3 + n : 3 + 2 * n], stacked[3 + 2 * n :] = vel_ref, zmp_ref
+    if not math.isfinite(stacked[: 3 + n].sum()):
+        return _NOT_FINITE
+    if (zmp_hi - zmp_lo).min() < -1e-12:
+        return _EMPTY_REGION
+    out[0] = grad_map @ stacked
+    p0 = state[2]
+    out[1] = zmp_lo - p0
+    out[2] = zmp_hi - p0
+    out[3, 0] = stab_map @ stacked[: 3 + n] - tail
+    return _READY
+
+
+@kernel("Tuple((f8[::1], f8[::1], f8[::1]))(f8[:, ::1], f8[:], f8[:], f8[:])")
+def _axis_path(
+    traj_map: FloatArray, state: FloatArray, u: FloatArray, shift: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The predicted COM, COM velocity and ZMP at samples 1..N: ``traj_map @ [s0, u, shift]``."""
+    n = u.size
+    stacked = np.empty(3 + 2 * n)
+    stacked[:3], stacked[3 : 3 + n], stacked[3 + n :] = state, u, shift
+    path = traj_map @ stacked
+    return path[:n].copy(), path[n : 2 * n].copy(), path[2 * n :] + state[2]
+
+
 class AxisMpc:
     """One IRF axis: ``N`` ZMP velocities, ``N`` box rows on the ZMP, one stability row (Eq 14)."""
 
@@ -256,7 +297,8 @@ class AxisMpc:
         self.terms = _AxisTerms(omega, horizon, weights)
         self._settings = (eps_abs, max_iter)
         self._build_qp()
-        self._b = np.zeros(1)  # the stability row's right-hand side, rewritten each solve
+        # Each solve's gradient, ZMP bounds and stability right-hand side (``_axis_qp_vectors``).
+        self._vectors = np.zeros((4, horizon.h.size))
 
     def _build_qp(self) -> None:
         t, n = self.terms, self.horizon.h.size
@@ -287,20 +329,18 @@ class AxisMpc:
         samples 1..N; ``tail``: the anticipative tail integral (m) of ``p_ref + d`` past the horizon.
         """
         s0 = np.asarray(state, float)
-        stacked = np.concatenate([s0, shift, vel_ref, zmp_ref])
-        n = shift.size
-        if not math.isfinite(stacked[: 3 + n].sum()):
+        out, t = self._vectors, self.terms
+        ready = _axis_qp_vectors(
+            t.grad_map, t.stab_map, s0, shift, vel_ref, zmp_ref, zmp_lo, zmp_hi, tail, out
+        )
+        if ready == _NOT_FINITE:
             raise InvalidRequestError(f"{self.name} MPC: the state or the ZMP shift is not finite")
-        if (zmp_hi - zmp_lo).min() < -1e-12:
+        if ready == _EMPTY_REGION:
             raise InfeasibleError(f"{self.name} MPC: the allowable ZMP region is empty")
-        t = self.terms
-        g = t.grad_map @ stacked  # t.gradient(...)
-        self._b[0] = t.stab_map @ stacked[: 3 + n] - tail  # t.stability_rhs(...)
-        p0 = float(s0[2])
-        self.qp.update(None, g, None, self._b, None, zmp_lo - p0, zmp_hi - p0)
+        self.qp.update(None, out[0], None, out[3, :1], None, out[1], out[2])
         u, elapsed, iters = _solve(self.qp, f"{self.name} MPC")
-        path = t.traj_map @ np.concatenate([s0, u, shift])  # t.trajectory(...)
-        return MpcSolution(u, path[:n], path[n : 2 * n], path[2 * n :] + p0, elapsed, iters)
+        com, com_vel, zmp = _axis_path(t.traj_map, s0, u, shift)
+        return MpcSolution(u, com, com_vel, zmp, elapsed, iters)
 
 
 class WorldMpc:

@@ -28,6 +28,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from irf_gait_ros.compiled import kernel
+
 FloatArray = NDArray[np.float64]
 
 SoleTargets = dict[str, tuple[FloatArray, float]]  # side -> (sole centre xyz, yaw)
@@ -94,14 +96,86 @@ def reference_wrenches(
     return out
 
 
+@kernel("f8[::1](f8[:, :], f8[:])")
 def solve_base_transpose(jacobian: FloatArray, wrench: FloatArray) -> FloatArray:
     """``x`` with ``J_b^T x = wrench`` for a sole Jacobian ``J`` (world-aligned, Pinocchio's
     free-flyer first): ``J_b = [[R, C], [0, R]]`` (``R`` the base rotation, ``C = -[r]x R`` with ``r``
     from the base to the sole), whose inverse transpose is ``[[R, 0], [C, R]]`` (``C^T R`` is skew
     and cancels). Closed form of the 6x6 solve, which the control cycle makes three times."""
-    rotation, coupling = jacobian[:3, :3], jacobian[:3, 3:6]
-    force, moment = wrench[:3], wrench[3:6]
-    return np.concatenate([rotation @ force, rotation @ moment + coupling @ force])
+    rotation, coupling = np.ascontiguousarray(jacobian[:3, :3]), np.ascontiguousarray(jacobian[:3, 3:6])
+    force, moment = np.ascontiguousarray(wrench[:3]), np.ascontiguousarray(wrench[3:6])
+    out = np.empty(6)
+    out[:3] = rotation @ force
+    out[3:] = rotation @ moment + coupling @ force
+    return out
+
+
+@kernel("Tuple((f8[:, ::1], f8))(f8[::1], f8[:, :, ::1], f8[:, ::1], b1[::1])")
+def _consistent_wrenches(
+    tau: FloatArray, jacobians: FloatArray, reference: FloatArray, loaded: NDArray[np.bool_]
+) -> tuple[FloatArray, float]:
+    """Step 2 of the module docstring, after the RNEA's ``tau`` (nv,): the loaded soles' wrenches
+    (2, 6) nearest ``reference`` (2, 6) that supply the floating-base rows, and what of those rows
+    they leave (N, N m); ``tau`` loses the wrenches' ``J^T w`` in place. ``jacobians`` (2, 6, nv):
+    the soles' (SIDES order); ``loaded`` which feet carry a wrench."""
+    wrenches = np.zeros((2, 6))
+    rows = np.ascontiguousarray(tau[:6])
+    count = int(loaded[0]) + int(loaded[1])
+    if count == 0:
+        return wrenches, math.sqrt(rows @ rows)
+    sides = np.empty(count, np.intp)
+    k = 0
+    for side in range(2):
+        if loaded[side]:
+            sides[k] = side
+            k += 1
+    base_map = np.empty((6, 6 * count))  # (6, 6 k), full row rank
+    w0 = np.empty(6 * count)
+    for k in range(count):
+        base_map[:, 6 * k : 6 * k + 6] = jacobians[sides[k], :, :6].T
+        w0[6 * k : 6 * k + 6] = reference[sides[k]]
+    # The least change of w0 that supplies the base rows: B^T (B B^T)^-1 (r), the minimum-norm
+    # solution (what lstsq gives, without its SVD).
+    missing = rows - base_map @ w0
+    if count == 1:  # base_map = J_b^T of the stance sole
+        w = w0 + solve_base_transpose(np.ascontiguousarray(jacobians[sides[0]]), missing)
+    else:
+        w = w0 + base_map.T @ np.linalg.solve(base_map @ base_map.T, missing)
+    left = rows - base_map @ w
+    for k in range(count):
+        wrenches[sides[k]] = w[6 * k : 6 * k + 6]
+        tau -= np.ascontiguousarray(jacobians[sides[k]].T) @ wrenches[sides[k]]
+    return wrenches, math.sqrt(left @ left)
+
+
+@kernel("f8[::1](f8[::1], f8[:, :, ::1], f8[::1], f8[:, ::1], i8[:, ::1], i8[:, ::1], i8)")
+def _pelvis_torques(
+    quaternion_xyzw: FloatArray, jacobians: FloatArray, shares: FloatArray, wrench_world: FloatArray,
+    leg_columns: NDArray[np.intp], leg_v: NDArray[np.intp], actuated: int,
+) -> FloatArray:  # fmt: skip
+    """``InverseDynamics.pelvis_torques`` on arrays: ``wrench_world`` (2, 3) = force and moment
+    (world), the base's unit quaternion, the soles' Jacobians (2, 6, nv), shares (2,) and the leg
+    columns of the actuated torques (2, 6) with their velocity indices (2, 6)."""
+    x, y, z, w = quaternion_xyzw[0], quaternion_xyzw[1], quaternion_xyzw[2], quaternion_xyzw[3]
+    norm = math.sqrt(x * x + y * y + z * z + w * w)
+    x, y, z, w = x / norm, y / norm, z / norm, w / norm
+    rotation = np.array(
+        [
+            [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)],
+            [2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)],
+            [2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)],
+        ]
+    )
+    wrench = (wrench_world @ rotation).reshape(6)  # [force, moment] in the base frame
+    tau = np.zeros(actuated)
+    for side in range(2):
+        if shares[side] > 0.0:
+            sole = np.ascontiguousarray(jacobians[side])
+            base = solve_base_transpose(sole, wrench)
+            for j in range(leg_columns.shape[1]):
+                column = np.ascontiguousarray(sole[:, leg_v[side, j]])
+                tau[leg_columns[side, j]] = -shares[side] * (column @ base)
+    return tau
 
 
 class InverseDynamics:
@@ -123,9 +197,15 @@ class InverseDynamics:
             for side in sole_frames
         }
         self.leg_v = {side: self.v_index[cols] for side, cols in self.leg_columns.items()}
+        self.sides = tuple(sole_frames)  # the order of the stacked arrays below
+        if len(self.sides) != 2:
+            raise ValueError("InverseDynamics needs the two soles")
+        self._leg_columns = np.stack([self.leg_columns[s] for s in self.sides]).astype(np.intp)
+        self._leg_v = np.stack([self.leg_v[s] for s in self.sides]).astype(np.intp)
         self._jac_q: FloatArray | None = None
         self._jac_q_given: FloatArray | None = None  # the array last asked for (its copy above)
         self._jac: dict[str, FloatArray] = {}
+        self._jac_stacked = np.zeros((2, 6, model.nv))  # the same, (side, 6, nv) in ``sides`` order
 
     def _jacobians(self, q: FloatArray) -> dict[str, FloatArray]:
         """Sole Jacobians (world-aligned) at ``q``; the last ones are reused for the same ``q``."""
@@ -134,8 +214,9 @@ class InverseDynamics:
         pin.computeJointJacobians(self.model, self.data, q)
         pin.updateFramePlacements(self.model, self.data)
         world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        frames = self.sole_frames.items()
-        self._jac = {s: pin.getFrameJacobian(self.model, self.data, f, world) for s, f in frames}
+        for k, side in enumerate(self.sides):
+            self._jac_stacked[k] = pin.getFrameJacobian(self.model, self.data, self.sole_frames[side], world)
+        self._jac = {side: self._jac_stacked[k] for k, side in enumerate(self.sides)}
         self._jac_q, self._jac_q_given = np.array(q, copy=True), q
         return self._jac
 
@@ -147,26 +228,11 @@ class InverseDynamics:
         Feet with a zero reference wrench (in the air) get none.
         """
         tau = pin.rnea(self.model, self.data, q, v, a).copy()
-        jac = self._jacobians(q)
-        loaded = [s for s in jac if reference[s].any()]
-        wrenches = {s: np.zeros(6) for s in jac}
-        residual = float(np.linalg.norm(tau[:6]))
-        if loaded:
-            base_map = np.hstack([jac[s][:, :6].T for s in loaded])  # (6, 6 k), full row rank
-            w0 = np.concatenate([reference[s] for s in loaded])
-            # The least change of w0 that supplies the base rows: B^T (B B^T)^-1 (r), the
-            # minimum-norm solution (what lstsq gives, without its SVD).
-            missing = tau[:6] - base_map @ w0
-            if len(loaded) == 1:  # base_map = J_b^T of the stance sole
-                w = w0 + solve_base_transpose(jac[loaded[0]], missing)
-            else:
-                w = w0 + base_map.T @ np.linalg.solve(base_map @ base_map.T, missing)
-            for k, side in enumerate(loaded):
-                wrenches[side] = w[6 * k : 6 * k + 6]
-            residual = float(np.linalg.norm(tau[:6] - base_map @ w))
-        for side in loaded:
-            tau -= jac[side].T @ wrenches[side]
-        return FeedForward(tau[self.v_index], wrenches, residual)
+        self._jacobians(q)
+        ref = np.stack([np.asarray(reference[s], float) for s in self.sides])
+        loaded = ref.any(axis=1)
+        wrenches, residual = _consistent_wrenches(tau, self._jac_stacked, ref, loaded)
+        return FeedForward(tau[self.v_index], dict(zip(self.sides, wrenches, strict=True)), float(residual))
 
     def pelvis_torques(
         self, q: FloatArray, shares: dict[str, float], force: FloatArray, moment: FloatArray
@@ -178,17 +244,11 @@ class InverseDynamics:
         leg's joints as ``v_base = -J_b^-1 J_leg qdot`` (``J`` the sole Jacobian). So by virtual work,
         ``tau = -J_leg^T J_b^-T W`` with ``W`` the pelvis wrench in the base frame.
         """
-        tau = np.zeros(len(self.v_index))
-        jac = self._jacobians(q)
-        x, y, z, w = q[3:7].tolist()
-        rotation = pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
-        wrench = (
-            np.concatenate([np.asarray(force, float), np.asarray(moment, float)]).reshape(2, 3) @ rotation
-        )
-        wrench = wrench.reshape(6)  # [force, moment] in the base frame
-        for side, cols in self.leg_columns.items():
-            share = shares.get(side, 0.0)
-            if share > 0.0:
-                sole = jac[side]
-                tau[cols] = -share * (sole[:, self.leg_v[side]].T @ solve_base_transpose(sole, wrench))
-        return tau
+        self._jacobians(q)
+        wrench = np.empty((2, 3))
+        wrench[0], wrench[1] = force, moment
+        share = np.array([float(shares.get(s, 0.0)) for s in self.sides])
+        return _pelvis_torques(
+            np.ascontiguousarray(q[3:7]), self._jac_stacked, share, wrench, self._leg_columns, self._leg_v,
+            len(self.v_index),
+        )  # fmt: skip
