@@ -128,18 +128,18 @@ def _quasi_newton_step(
     return False
 
 
-@kernel("Tuple((f8[:, ::1], f8[:, :, ::1]))(f8[:], f8, f8[:], f8)")
+@kernel("void(f8[:], f8, f8[:], f8, f8[:, ::1], f8[:, :, ::1])")
 def _sole_frames(
-    p_left: FloatArray, yaw_left: float, p_right: FloatArray, yaw_right: float
-) -> tuple[FloatArray, FloatArray]:
-    """The soles' positions (2, 3) and yaw rotations (2, 3, 3), in SIDES order."""
-    positions, rotations = np.empty((2, 3)), np.zeros((2, 3, 3))
+    p_left: FloatArray, yaw_left: float, p_right: FloatArray, yaw_right: float, positions: FloatArray,
+    rotations: FloatArray,
+) -> None:  # fmt: skip
+    """The soles' positions (2, 3) and yaw rotations (2, 3, 3), in SIDES order, into the arrays given."""
+    rotations[:] = 0.0
     positions[0], positions[1] = p_left, p_right
     for s, yaw in enumerate((yaw_left, yaw_right)):
         c, n = math.cos(yaw), math.sin(yaw)
         rotations[s, 0, 0], rotations[s, 0, 1], rotations[s, 1, 0], rotations[s, 1, 1] = c, -n, n, c
         rotations[s, 2, 2] = 1.0
-    return positions, rotations
 
 
 class LegGeometry:
@@ -201,6 +201,7 @@ class AnalyticIk:
         self._leg_rows = np.stack([self.legs[s].row for s in SIDES])
         self._leg_limits = np.stack([self.legs[s].limits for s in SIDES])
         self._leg_q_rows = np.stack([self.leg_q[s] for s in SIDES]).astype(np.intp)
+        self._sole_targets = (np.zeros((2, 3)), np.zeros((2, 3, 3)))  # positions, rotations (SIDES)
         self.q = oracle.q_nominal.copy()
         self.q[2] = oracle.q[2]
         self._com_jacobian_inv = self._pelvis_to_com_inverse()
@@ -263,8 +264,9 @@ class AnalyticIk:
             r_pelvis = _yaw_rotation(yaw)
             self.q[3:7] = (0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw))
         (p_left, yaw_left), (p_right, yaw_right) = soles["left"], soles["right"]
-        targets = _sole_frames(
-            np.asarray(p_left, float), float(yaw_left), np.asarray(p_right, float), float(yaw_right)
+        targets = self._sole_targets  # this solve's, rewritten each solve
+        _sole_frames(
+            np.asarray(p_left, float), float(yaw_left), np.asarray(p_right, float), float(yaw_right), *targets
         )
         offsets = self._offsets
         if len(offsets) == 2:

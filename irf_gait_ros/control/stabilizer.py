@@ -40,7 +40,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from irf_gait_ros.config import Config
-from irf_gait_ros.robot.dynamics import SoleTargets, sole_points, support_shares
+from irf_gait_ros.robot.dynamics import SoleTargets, sole_loads
 
 FloatArray = NDArray[np.float64]
 
@@ -68,10 +68,12 @@ def split_zmp(
 ) -> tuple[dict[str, float], dict[str, FloatArray], FloatArray]:
     """Shares, each loaded foot's CoP clipped into its sole (``half_size_m``: half length, width),
     and the ZMP those CoPs make (world xy, m)."""
-    shares = support_shares(zmp, soles, stance)
-    points = sole_points(zmp, soles, shares, half_size_m)  # the feedforward's points, clipped the same
+    loads = sole_loads(zmp, soles, stance, half_size_m)  # the feedforward's points, clipped the same
+    shares = loads.share_of()
     cops = {
-        side: np.asarray(soles[side][0], float)[:2] + points[side] for side in soles if shares[side] > 0.0
+        side: np.asarray(soles[side][0], float)[:2] + loads.points[row]
+        for row, side in enumerate(("left", "right"))
+        if shares[side] > 0.0
     }
     total = sum((shares[side] * cop for side, cop in cops.items()), np.zeros(2))
     return shares, cops, total

@@ -22,8 +22,7 @@ from irf_gait_ros.robot.dynamics import (
     FeedForward,
     InverseDynamics,
     SoleTargets,
-    reference_wrenches,
-    support_shares,
+    sole_loads,
 )
 from irf_gait_ros.robot.interface import JointCommand, PelvisState
 from irf_gait_ros.robot.kinematics import IkResult, make_ik
@@ -213,11 +212,10 @@ class WholeBodyController:
         their reference wrenches (the LIP's COM acceleration ``com_acc``, Eq 5) and the RNEA
         torques of ``(q, v, a)``. ``dynamics``: another solver's scratch data (the preview's)."""
         robot = self.config.robot
-        shares = support_shares(zmp, soles, stance)
-        reference = reference_wrenches(
-            robot.mass_kg, robot.gravity_mps2, zmp, com_acc, soles, shares, self.sole_half_size
+        loads = sole_loads(
+            zmp, soles, stance, self.sole_half_size, robot.mass_kg, robot.gravity_mps2, com_acc
         )
-        return shares, (dynamics or self.dynamics).feedforward(q, v, a, reference)
+        return loads.share_of(), (dynamics or self.dynamics).feedforward(q, v, a, loads.wrenches)
 
     def _prepare(
         self,

@@ -25,6 +25,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import expm
 
+from irf_gait_ros.compiled import kernel
+
 FloatArray = NDArray[np.float64]
 
 
@@ -42,6 +44,30 @@ class LipTransition:
         u, d = np.broadcast_to(u, np.shape(state)[1:]), np.broadcast_to(d, np.shape(state)[1:])
         return self.Ad @ state + np.multiply.outer(self.Bd, u) + np.multiply.outer(self.Ed, d)
 
+    def advance_rows(self, states: FloatArray, u: FloatArray, d: FloatArray) -> FloatArray:
+        """Advance several axes at once: ``states`` (k, 3) rows ``(c, cdot, p)``, ``u`` and ``d`` (k,);
+        a new (k, 3) array (the control cycle's form, compiled)."""
+        out = np.empty_like(states, dtype=float)
+        _advance_rows(np.ascontiguousarray(states, float), u, d, self.Ad, self.Bd, self.Ed, out)
+        return out
+
+
+@kernel("void(f8[:, ::1], f8[:], f8[:], f8[:, ::1], f8[::1], f8[::1], f8[:, ::1])")
+def _advance_rows(
+    states: FloatArray, u: FloatArray, d: FloatArray, Ad: FloatArray, Bd: FloatArray, Ed: FloatArray,
+    out: FloatArray,
+) -> None:  # fmt: skip
+    """``out[i] = Ad states[i] + Bd u[i] + Ed d[i]`` for each row ``i`` (``LipTransition.advance_rows``)."""
+    for i in range(states.shape[0]):
+        for j in range(3):
+            out[i, j] = (
+                Ad[j, 0] * states[i, 0]
+                + Ad[j, 1] * states[i, 1]
+                + Ad[j, 2] * states[i, 2]
+                + Bd[j] * u[i]
+                + Ed[j] * d[i]
+            )
+
 
 def continuous_matrices(omega: float) -> tuple[FloatArray, FloatArray, FloatArray]:
     """``(A, B, E)`` of Eq 9 with the Eq 7 shift as the separate input ``d`` (units: 1/s^2, -, 1/s^2)."""
@@ -58,7 +84,7 @@ def discretize(omega: float, h: float) -> LipTransition:
     M = np.zeros((5, 5))
     M[:3, :3], M[:3, 3], M[:3, 4] = A, B, E
     Phi = expm(M * h)
-    return LipTransition(h, Phi[:3, :3], Phi[:3, 3].copy(), Phi[:3, 4].copy())
+    return LipTransition(h, np.ascontiguousarray(Phi[:3, :3]), Phi[:3, 3].copy(), Phi[:3, 4].copy())
 
 
 def divergent_component(com: FloatArray, com_vel: FloatArray, omega: float) -> FloatArray:

@@ -66,6 +66,9 @@ class StateView:
     com: FloatArray
     com_vel: FloatArray
     zmp: FloatArray
+    # The path's heading (rad) and curvature (1/m) at the COM's arc length, when the view has them.
+    alpha: float | None = None
+    kappa: float | None = None
 
 
 class PlanModel(ABC):
@@ -269,14 +272,13 @@ class _IrfAxesModel(PlanModel):
         k = min(k, self.momentum.irf.shape[0] - 1)
         legs = self.momentum.irf[k]
         shift = self.drift_now(self.state_irf, legs, self.momentum.world[k]) + legs
-        advance = self.setup.advance
         # Both axes at once: rows are (lateral, forward) states (c, cdot, p).
-        self.state_irf = self.state_irf @ advance.Ad.T + np.outer(u, advance.Bd) + np.outer(shift, advance.Ed)
+        self.state_irf = self.setup.advance.advance_rows(self.state_irf, np.asarray(u, float), shift)
 
     def view(self) -> StateView:
         s, path = self.state_irf, self.path
         (cx, cy), (vx, vy), (zx, zy) = s[:, 0].tolist(), s[:, 1].tolist(), s[:, 2].tolist()
-        px, py, wx, wy, _, _ = path.state_to_world(cx, cy, vx, vy)
+        px, py, wx, wy, alpha_com, kappa_com = path.state_to_world(cx, cy, vx, vy)
         zmp_x, zmp_y, alpha, _ = path.frame_at(zy)
         ca, sa = math.cos(alpha), math.sin(alpha)
         return StateView(
@@ -286,6 +288,8 @@ class _IrfAxesModel(PlanModel):
             np.array([px, py]),
             np.array([wx, wy]),
             np.array([zmp_x + zx * sa, zmp_y - zx * ca]),
+            alpha_com,
+            kappa_com,
         )
 
     def with_com(self, com_world: FloatArray, com_vel_world: FloatArray) -> tuple[FloatArray, FloatArray]:

@@ -275,16 +275,18 @@ def _axis_qp_vectors(
     return _READY
 
 
-@kernel("Tuple((f8[::1], f8[::1], f8[::1]))(f8[:, ::1], f8[:], f8[:], f8[:])")
+@kernel("void(f8[:, ::1], f8[:], f8[:], f8[:], f8[:, ::1])")
 def _axis_path(
-    traj_map: FloatArray, state: FloatArray, u: FloatArray, shift: FloatArray
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """The predicted COM, COM velocity and ZMP at samples 1..N: ``traj_map @ [s0, u, shift]``."""
+    traj_map: FloatArray, state: FloatArray, u: FloatArray, shift: FloatArray, out: FloatArray
+) -> None:
+    """The predicted COM, COM velocity and ZMP at samples 1..N, ``traj_map @ [s0, u, shift]``, as
+    the rows of ``out`` (3, N). (Written into the caller's array: a kernel's new array costs a
+    microsecond to hand back.)"""
     n = u.size
     stacked = np.empty(3 + 2 * n)
     stacked[:3], stacked[3 : 3 + n], stacked[3 + n :] = state, u, shift
     path = traj_map @ stacked
-    return path[:n].copy(), path[n : 2 * n].copy(), path[2 * n :] + state[2]
+    out[0], out[1], out[2] = path[:n], path[n : 2 * n], path[2 * n :] + state[2]
 
 
 class AxisMpc:
@@ -339,8 +341,9 @@ class AxisMpc:
             raise InfeasibleError(f"{self.name} MPC: the allowable ZMP region is empty")
         self.qp.update(None, out[0], None, out[3, :1], None, out[1], out[2])
         u, elapsed, iters = _solve(self.qp, f"{self.name} MPC")
-        com, com_vel, zmp = _axis_path(t.traj_map, s0, u, shift)
-        return MpcSolution(u, com, com_vel, zmp, elapsed, iters)
+        path = np.empty((3, u.size))
+        _axis_path(t.traj_map, s0, u, shift, path)
+        return MpcSolution(u, path[0], path[1], path[2], elapsed, iters)
 
 
 class WorldMpc:

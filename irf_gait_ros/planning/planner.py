@@ -263,7 +263,10 @@ class TurningWalkPlanner:
     def _output(self, solve_s: float, start: float, fallback: str) -> CycleOutput:
         path, fs = self.footsteps.path, self.footsteps
         v = self.impl.view()
-        _, _, alpha, kappa = path.frame_at(float(v.com_irf[1]))
+        if v.alpha is None or v.kappa is None:
+            _, _, alpha, kappa = path.frame_at(float(v.com_irf[1]))
+        else:
+            alpha, kappa = v.alpha, v.kappa
         speed = float(v.com_vel_irf[1])
         dzmp = abs(speed * speed * kappa) / (self.omega * self.omega)  # |Eq 7|, m
         k = min(self.k, fs.support.size - 1)

@@ -42,36 +42,87 @@ class FeedForward:
     base_residual: float  # |floating-base rows| the contact wrenches could not supply (N, N m)
 
 
+_SIDES = ("left", "right")  # the rows of the arrays below (robot.description.SIDES)
+
+
+@kernel("void(f8[:], f8[:], f8[:, ::1], f8[::1], i8, f8, f8, f8, f8, f8[::1], f8[:, ::1], f8[:, ::1])")
+def _sole_loads(
+    zmp: FloatArray, com_acc: FloatArray, sole_xyz: FloatArray, sole_yaw: FloatArray, stance: int,
+    half_x: float, half_y: float, mass_kg: float, gravity_mps2: float, shares: FloatArray,
+    points: FloatArray, wrenches: FloatArray,
+) -> None:  # fmt: skip
+    """Step 1 of the module docstring on arrays (rows left, right), into ``shares`` (2,), ``points``
+    (2, 2) and ``wrenches`` (2, 6): each foot's share of the load (all on ``stance``, 0 left or 1
+    right; -1: split along the sole segment by where ``zmp`` projects on it), its point nearest the
+    ZMP on its sole as an offset from the sole centre (world xy, m; the ZMP's offset from the point
+    of the segment it projects on, clipped into the sole's ``half_x``, ``half_y``), and its share of
+    ``m (g + cddot)`` acting there (N, N m about the sole centre)."""
+    zx, zy = zmp[0], zmp[1]
+    lx, ly, rx, ry = sole_xyz[0, 0], sole_xyz[0, 1], sole_xyz[1, 0], sole_xyz[1, 1]
+    if stance >= 0:
+        shares[0], shares[1] = (1.0, 0.0) if stance == 0 else (0.0, 1.0)
+    else:
+        sx, sy = rx - lx, ry - ly
+        along = ((zx - lx) * sx + (zy - ly) * sy) / max(sx * sx + sy * sy, 1e-12)
+        share_right = min(max(along, 0.0), 1.0)
+        shares[0], shares[1] = 1.0 - share_right, share_right
+    share = shares[1]
+    dx, dy = zx - (lx + share * (rx - lx)), zy - (ly + share * (ry - ly))
+    ax, ay = com_acc[0], com_acc[1]
+    for side in range(2):
+        c, n = math.cos(sole_yaw[side]), math.sin(sole_yaw[side])
+        along_sole = min(max(c * dx + n * dy, -half_x), half_x)  # in the sole frame, clipped into it
+        across_sole = min(max(-n * dx + c * dy, -half_y), half_y)
+        px, py = c * along_sole - n * across_sole, n * along_sole + c * across_sole
+        points[side, 0], points[side, 1] = px, py
+        # from the sole centre to the point on the ground; the moment is arm x force
+        pz = -sole_xyz[side, 2]
+        load = shares[side] * mass_kg
+        fx, fy, fz = load * ax, load * ay, load * gravity_mps2
+        w = wrenches[side]
+        w[0], w[1], w[2] = fx, fy, fz
+        w[3], w[4], w[5] = py * fz - pz * fy, pz * fx - px * fz, px * fy - py * fx
+
+
+@dataclass(frozen=True)
+class SoleLoads:
+    """``sole_loads``' result: rows left, right."""
+
+    shares: FloatArray  # (2,) share of the vertical load
+    points: FloatArray  # (2, 2) the point nearest the ZMP on each sole, from its centre (world xy, m)
+    wrenches: FloatArray  # (2, 6) reference wrench [f, m] on each sole (N, N m, world, about the sole)
+
+    def share_of(self) -> dict[str, float]:
+        return {"left": float(self.shares[0]), "right": float(self.shares[1])}
+
+
+def sole_loads(
+    zmp: FloatArray,
+    soles: SoleTargets,
+    stance: str | None,
+    sole_half_size_m: tuple[float, float],
+    mass_kg: float = 0.0,
+    gravity_mps2: float = 0.0,
+    com_acc: FloatArray | None = None,
+) -> SoleLoads:
+    """Step 1 of the module docstring (``_sole_loads``) for ``soles`` {side: (centre xyz, yaw)}: the
+    shares, the points nearest ``zmp`` and, with the mass and gravity, the reference wrenches of the
+    COM acceleration ``com_acc`` (xy, m/s^2; none: zero)."""
+    (p_left, yaw_left), (p_right, yaw_right) = soles["left"], soles["right"]
+    xyz = np.zeros((2, 3))
+    xyz[0, : len(p_left)], xyz[1, : len(p_right)] = p_left, p_right
+    shares, points, wrenches = np.empty(2), np.empty((2, 2)), np.empty((2, 6))
+    _sole_loads(
+        np.asarray(zmp, float), np.zeros(2) if com_acc is None else np.asarray(com_acc, float), xyz,
+        np.array([float(yaw_left), float(yaw_right)]), {None: -1, "left": 0, "right": 1}[stance],
+        sole_half_size_m[0], sole_half_size_m[1], mass_kg, gravity_mps2, shares, points, wrenches,
+    )  # fmt: skip
+    return SoleLoads(shares, points, wrenches)
+
+
 def support_shares(zmp: FloatArray, soles: SoleTargets, stance: str | None) -> dict[str, float]:
     """Share of the vertical load on each foot: all on ``stance``, or split along the sole segment."""
-    if stance is not None:
-        return {side: float(side == stance) for side in soles}
-    (lx, ly), (rx, ry) = soles["left"][0][:2].tolist(), soles["right"][0][:2].tolist()
-    zx, zy = np.asarray(zmp, float)[:2].tolist()
-    sx, sy = rx - lx, ry - ly
-    along = ((zx - lx) * sx + (zy - ly) * sy) / max(sx * sx + sy * sy, 1e-12)
-    share_right = min(max(along, 0.0), 1.0)
-    return {"left": 1.0 - share_right, "right": share_right}
-
-
-def sole_points(
-    zmp: FloatArray, soles: SoleTargets, shares: dict[str, float], sole_half_size_m: tuple[float, float]
-) -> dict[str, FloatArray]:
-    """Each foot's point nearest ``zmp`` on its sole, as an offset (world xy, m) from the sole centre:
-    the ZMP's offset from the point of the sole segment it projects on (by ``shares``), clipped into
-    the sole's half length and width."""
-    zx, zy = np.asarray(zmp, float)[:2].tolist()
-    (lx, ly), (rx, ry) = soles["left"][0][:2].tolist(), soles["right"][0][:2].tolist()
-    share = shares["right"]
-    dx, dy = zx - (lx + share * (rx - lx)), zy - (ly + share * (ry - ly))
-    half_x, half_y = sole_half_size_m
-    out = {}
-    for side, (_, yaw) in soles.items():  # scalar arithmetic: the control cycle's hot path
-        c, s = math.cos(yaw), math.sin(yaw)
-        ax = min(max(c * dx + s * dy, -half_x), half_x)  # in the sole frame, clipped into the sole
-        ay = min(max(-s * dx + c * dy, -half_y), half_y)
-        out[side] = np.array([c * ax - s * ay, s * ax + c * ay])
-    return out
+    return sole_loads(zmp, soles, stance, (0.0, 0.0)).share_of()
 
 
 def reference_wrenches(
@@ -80,20 +131,13 @@ def reference_wrenches(
     zmp: FloatArray,
     com_acc: FloatArray,
     soles: SoleTargets,
-    shares: dict[str, float],
+    stance: str | None,
     sole_half_size_m: tuple[float, float],
 ) -> dict[str, FloatArray]:
-    """Step 1 of the module docstring: each foot's share of ``m (g + cddot)``, at its point nearest p."""
-    ax, ay = np.asarray(com_acc, float)[:2].tolist()
-    points = sole_points(zmp, soles, shares, sole_half_size_m)
-    out = {}
-    for side, (centre, _) in soles.items():
-        # from the sole centre to the point on the ground; the moment is arm x force
-        (rx, ry), rz = points[side].tolist(), -float(centre[2])
-        share = shares[side] * mass_kg
-        fx, fy, fz = share * ax, share * ay, share * gravity_mps2
-        out[side] = np.array([fx, fy, fz, ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx])
-    return out
+    """Step 1 of the module docstring: each foot's share of ``m (g + cddot)``, at its point nearest
+    p (``stance``: the foot carrying it all, None in double support)."""
+    loads = sole_loads(zmp, soles, stance, sole_half_size_m, mass_kg, gravity_mps2, com_acc)
+    return dict(zip(_SIDES, loads.wrenches, strict=True))
 
 
 @kernel("f8[::1](f8[:, :], f8[:])")
@@ -110,19 +154,23 @@ def solve_base_transpose(jacobian: FloatArray, wrench: FloatArray) -> FloatArray
     return out
 
 
-@kernel("Tuple((f8[:, ::1], f8))(f8[::1], f8[:, :, ::1], f8[:, ::1], b1[::1])")
+@kernel("f8(f8[::1], f8[:, :, ::1], f8[:, ::1], b1[::1], f8[:, ::1])")
 def _consistent_wrenches(
-    tau: FloatArray, jacobians: FloatArray, reference: FloatArray, loaded: NDArray[np.bool_]
-) -> tuple[FloatArray, float]:
+    tau: FloatArray,
+    jacobians: FloatArray,
+    reference: FloatArray,
+    loaded: NDArray[np.bool_],
+    wrenches: FloatArray,
+) -> float:
     """Step 2 of the module docstring, after the RNEA's ``tau`` (nv,): the loaded soles' wrenches
     (2, 6) nearest ``reference`` (2, 6) that supply the floating-base rows, and what of those rows
     they leave (N, N m); ``tau`` loses the wrenches' ``J^T w`` in place. ``jacobians`` (2, 6, nv):
-    the soles' (SIDES order); ``loaded`` which feet carry a wrench."""
-    wrenches = np.zeros((2, 6))
+    the soles' (SIDES order); ``loaded`` which feet carry a wrench; ``wrenches`` is written."""
+    wrenches[:] = 0.0
     rows = np.ascontiguousarray(tau[:6])
     count = int(loaded[0]) + int(loaded[1])
     if count == 0:
-        return wrenches, math.sqrt(rows @ rows)
+        return math.sqrt(rows @ rows)
     sides = np.empty(count, np.intp)
     k = 0
     for side in range(2):
@@ -145,17 +193,17 @@ def _consistent_wrenches(
     for k in range(count):
         wrenches[sides[k]] = w[6 * k : 6 * k + 6]
         tau -= np.ascontiguousarray(jacobians[sides[k]].T) @ wrenches[sides[k]]
-    return wrenches, math.sqrt(left @ left)
+    return math.sqrt(left @ left)
 
 
-@kernel("f8[::1](f8[::1], f8[:, :, ::1], f8[::1], f8[:, ::1], i8[:, ::1], i8[:, ::1], i8)")
+@kernel("void(f8[::1], f8[:, :, ::1], f8[::1], f8[:, ::1], i8[:, ::1], i8[:, ::1], f8[::1])")
 def _pelvis_torques(
     quaternion_xyzw: FloatArray, jacobians: FloatArray, shares: FloatArray, wrench_world: FloatArray,
-    leg_columns: NDArray[np.intp], leg_v: NDArray[np.intp], actuated: int,
-) -> FloatArray:  # fmt: skip
+    leg_columns: NDArray[np.intp], leg_v: NDArray[np.intp], tau: FloatArray,
+) -> None:  # fmt: skip
     """``InverseDynamics.pelvis_torques`` on arrays: ``wrench_world`` (2, 3) = force and moment
     (world), the base's unit quaternion, the soles' Jacobians (2, 6, nv), shares (2,) and the leg
-    columns of the actuated torques (2, 6) with their velocity indices (2, 6)."""
+    columns of the actuated torques (2, 6) with their velocity indices (2, 6); into ``tau``."""
     x, y, z, w = quaternion_xyzw[0], quaternion_xyzw[1], quaternion_xyzw[2], quaternion_xyzw[3]
     norm = math.sqrt(x * x + y * y + z * z + w * w)
     x, y, z, w = x / norm, y / norm, z / norm, w / norm
@@ -167,7 +215,7 @@ def _pelvis_torques(
         ]
     )
     wrench = (wrench_world @ rotation).reshape(6)  # [force, moment] in the base frame
-    tau = np.zeros(actuated)
+    tau[:] = 0.0
     for side in range(2):
         if shares[side] > 0.0:
             sole = np.ascontiguousarray(jacobians[side])
@@ -175,7 +223,6 @@ def _pelvis_torques(
             for j in range(leg_columns.shape[1]):
                 column = np.ascontiguousarray(sole[:, leg_v[side, j]])
                 tau[leg_columns[side, j]] = -shares[side] * (column @ base)
-    return tau
 
 
 class InverseDynamics:
@@ -197,9 +244,9 @@ class InverseDynamics:
             for side in sole_frames
         }
         self.leg_v = {side: self.v_index[cols] for side, cols in self.leg_columns.items()}
-        self.sides = tuple(sole_frames)  # the order of the stacked arrays below
-        if len(self.sides) != 2:
-            raise ValueError("InverseDynamics needs the two soles")
+        if set(sole_frames) != set(_SIDES):
+            raise ValueError("InverseDynamics needs the two soles, left and right")
+        self.sides = _SIDES  # the order of the stacked arrays below
         self._leg_columns = np.stack([self.leg_columns[s] for s in self.sides]).astype(np.intp)
         self._leg_v = np.stack([self.leg_v[s] for s in self.sides]).astype(np.intp)
         self._jac_q: FloatArray | None = None
@@ -221,7 +268,7 @@ class InverseDynamics:
         return self._jac
 
     def feedforward(
-        self, q: FloatArray, v: FloatArray, a: FloatArray, reference: dict[str, FloatArray]
+        self, q: FloatArray, v: FloatArray, a: FloatArray, reference: dict[str, FloatArray] | FloatArray
     ) -> FeedForward:
         """Steps 2 and 3: wrenches consistent with ``(q, v, a)`` near ``reference``, and the torques.
 
@@ -229,9 +276,13 @@ class InverseDynamics:
         """
         tau = pin.rnea(self.model, self.data, q, v, a).copy()
         self._jacobians(q)
-        ref = np.stack([np.asarray(reference[s], float) for s in self.sides])
+        if isinstance(reference, np.ndarray):  # (2, 6), rows in ``sides`` order (``sole_loads``)
+            ref = np.ascontiguousarray(reference, float)
+        else:
+            ref = np.stack([np.asarray(reference[s], float) for s in self.sides])
         loaded = ref.any(axis=1)
-        wrenches, residual = _consistent_wrenches(tau, self._jac_stacked, ref, loaded)
+        wrenches = np.empty((2, 6))
+        residual = _consistent_wrenches(tau, self._jac_stacked, ref, loaded, wrenches)
         return FeedForward(tau[self.v_index], dict(zip(self.sides, wrenches, strict=True)), float(residual))
 
     def pelvis_torques(
@@ -248,7 +299,14 @@ class InverseDynamics:
         wrench = np.empty((2, 3))
         wrench[0], wrench[1] = force, moment
         share = np.array([float(shares.get(s, 0.0)) for s in self.sides])
-        return _pelvis_torques(
-            np.ascontiguousarray(q[3:7]), self._jac_stacked, share, wrench, self._leg_columns, self._leg_v,
-            len(self.v_index),
-        )  # fmt: skip
+        tau = np.empty(len(self.v_index))
+        _pelvis_torques(
+            np.ascontiguousarray(q[3:7]),
+            self._jac_stacked,
+            share,
+            wrench,
+            self._leg_columns,
+            self._leg_v,
+            tau,
+        )
+        return tau

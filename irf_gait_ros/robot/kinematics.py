@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 from irf_gait_ros.config import Config
 from irf_gait_ros.errors import InvalidRequestError
 from irf_gait_ros.robot.description import NOMINAL_POSTURE, actuated_joint_names
-from irf_gait_ros.robot.dynamics import InverseDynamics, reference_wrenches, support_shares
+from irf_gait_ros.robot.dynamics import InverseDynamics, reference_wrenches
 from irf_gait_ros.robot.interface import JointCommand
 from irf_gait_ros.robot.model import floating_base_model
 
@@ -179,10 +179,9 @@ def standing_command(config: Config) -> JointCommand:
     result = ik.solve(com, yaw, soles, max_iterations=100)
     robot, names = config.robot, actuated_joint_names()
     dynamics = InverseDynamics(ik.model, ik.sole_ids, names)
-    shares = support_shares(com[:2], soles, None)
     half_size = (robot.foot_length_m / 2, robot.foot_width_m / 2)
     reference = reference_wrenches(
-        robot.mass_kg, robot.gravity_mps2, com[:2], np.zeros(2), soles, shares, half_size
+        robot.mass_kg, robot.gravity_mps2, com[:2], np.zeros(2), soles, None, half_size
     )
     still = np.zeros(ik.model.nv)
     torques = dynamics.feedforward(result.q, still, still, reference).torques

@@ -30,9 +30,8 @@ def test_shares_follow_the_zmp_between_the_soles() -> None:
 
 def test_reference_wrench_puts_the_weight_at_the_zmp() -> None:
     zmp = np.array([0.02, 0.03])
-    shares = support_shares(zmp, SOLES, None)
     w = reference_wrenches(
-        CONFIG.robot.mass_kg, CONFIG.robot.gravity_mps2, zmp, np.zeros(2), SOLES, shares, HALF
+        CONFIG.robot.mass_kg, CONFIG.robot.gravity_mps2, zmp, np.zeros(2), SOLES, None, HALF
     )
     force = w["left"][:3] + w["right"][:3]
     assert force == pytest.approx([0.0, 0.0, WEIGHT])
@@ -45,9 +44,8 @@ def test_standing_wrenches_carry_the_weight_and_leave_no_base_residual(setup) ->
     ik, dyn, q = setup
     zeros = np.zeros(ik.model.nv)
     com = ik.com(q)
-    shares = support_shares(com[:2], SOLES, None)
     ref = reference_wrenches(
-        CONFIG.robot.mass_kg, CONFIG.robot.gravity_mps2, com[:2], np.zeros(2), SOLES, shares, HALF
+        CONFIG.robot.mass_kg, CONFIG.robot.gravity_mps2, com[:2], np.zeros(2), SOLES, None, HALF
     )
     ff = dyn.feedforward(q, zeros, zeros, ref)
     assert ff.base_residual < 1e-8
@@ -71,8 +69,8 @@ def test_single_support_moves_all_the_load_to_the_stance_foot(setup) -> None:
     ik, dyn, q = setup
     zeros = np.zeros(ik.model.nv)
     ref = reference_wrenches(
-        CONFIG.robot.mass_kg, CONFIG.robot.gravity_mps2, np.array([0.0, 0.075]), np.zeros(2), SOLES,
-        support_shares(np.zeros(2), SOLES, "left"), HALF,
+        CONFIG.robot.mass_kg, CONFIG.robot.gravity_mps2, np.array([0.0, 0.075]), np.zeros(2), SOLES, "left",
+        HALF,
     )  # fmt: skip
     ff = dyn.feedforward(q, zeros, zeros, ref)
     assert np.all(ff.wrenches["right"] == 0.0)
