@@ -39,10 +39,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from irf_gait_ros.compiled import kernel
 from irf_gait_ros.config import Config
-from irf_gait_ros.robot.dynamics import SoleTargets, sole_loads
+from irf_gait_ros.robot.dynamics import SoleTargets, sole_loads_into
 
 FloatArray = NDArray[np.float64]
+_NO_DCM = np.zeros(2)  # the measured DCM's place when there is none
 
 
 def dcm(com: FloatArray, com_velocity: FloatArray, omega: float) -> FloatArray:
@@ -60,23 +62,45 @@ class StabilizerOutput:
     force: FloatArray  # (2,) N, world: the horizontal force on the body that moves the ZMP so
 
 
-def split_zmp(
-    zmp: FloatArray,
-    soles: SoleTargets,
-    stance: str | None,
-    half_size_m: tuple[float, float],
-) -> tuple[dict[str, float], dict[str, FloatArray], FloatArray]:
-    """Shares, each loaded foot's CoP clipped into its sole (``half_size_m``: half length, width),
-    and the ZMP those CoPs make (world xy, m)."""
-    loads = sole_loads(zmp, soles, stance, half_size_m)  # the feedforward's points, clipped the same
-    shares = loads.share_of()
-    cops = {
-        side: np.asarray(soles[side][0], float)[:2] + loads.points[row]
-        for row, side in enumerate(("left", "right"))
-        if shares[side] > 0.0
-    }
-    total = sum((shares[side] * cop for side, cop in cops.items()), np.zeros(2))
-    return shares, cops, total
+_STANCE_CODE = {None: -1, "left": 0, "right": 1}
+
+
+@kernel("b1(f8[:], f8[:], f8[:], b1, b1, f8[:, ::1], f8[::1], i8, " + "f8, " * 7 + "f8[::1], f8[:, ::1])")
+def _stabilize(
+    zmp_plan: FloatArray, dcm_plan: FloatArray, dcm_measured: FloatArray, measured: bool, enabled: bool,
+    sole_xyz: FloatArray, sole_yaw: FloatArray, stance: int, half_x: float, half_y: float, k_p: float,
+    k_i: float, leak: float, dt: float, stiffness_n_per_m: float, integral: FloatArray, out: FloatArray,
+) -> bool:  # fmt: skip
+    """``DcmStabilizer.update`` on arrays (the module docstring): the integral (2,) is updated in
+    place and ``out`` (6, 2) gets the commanded ZMP, the DCM error, each foot's commanded CoP (rows
+    left, right; world xy, m), the load shares and the force (N). Returns whether the command was
+    clipped (always False when not ``enabled``, where the plan is the command)."""
+    error, feedback = np.zeros(2), np.zeros(2)
+    if measured:
+        error[:] = dcm_measured[:2] - dcm_plan[:2]
+        if enabled:
+            feedback[:] = k_p * error + k_i * integral
+    wanted = zmp_plan[:2] + feedback
+    shares, points, wrenches = out[4], np.empty((2, 2)), np.empty((2, 6))
+    sole_loads_into(
+        wanted, np.zeros(2), sole_xyz, sole_yaw, stance, half_x, half_y, 0.0, 0.0, shares, points, wrenches
+    )
+    zmp_cmd = np.zeros(2)
+    for side in range(2):  # the ZMP the clipped CoPs of the loaded feet make
+        out[2 + side] = sole_xyz[side, :2] + points[side]
+        if shares[side] > 0.0:
+            zmp_cmd += shares[side] * out[2 + side]
+    out[1] = error
+    if not enabled:
+        out[0], out[5] = wanted, 0.0
+        return False
+    miss = zmp_cmd - wanted
+    clipped = math.sqrt(miss[0] * miss[0] + miss[1] * miss[1]) > 1e-6
+    if measured and not clipped:  # no wind-up while clipped
+        integral[:] = leak * integral + error * dt
+    out[0] = zmp_cmd
+    out[5] = -stiffness_n_per_m * (zmp_cmd - zmp_plan[:2])
+    return clipped
 
 
 class DcmStabilizer:
@@ -108,18 +132,17 @@ class DcmStabilizer:
         stance: str | None,
     ) -> StabilizerOutput:
         """The commanded ZMP of this cycle; the planned one (clipped) without a measurement."""
-        error = np.zeros(2)
-        feedback = np.zeros(2)
-        if dcm_measured is not None:
-            error = np.asarray(dcm_measured, float)[:2] - np.asarray(dcm_plan, float)[:2]
-        if self.enabled and dcm_measured is not None:
-            feedback = self.k_p * error + self.k_i * self.integral
-        wanted = np.asarray(zmp_plan, float)[:2] + feedback
-        shares, cops, zmp_cmd = split_zmp(wanted, soles, stance, self.half_size)
-        clipped = bool(np.linalg.norm(zmp_cmd - wanted) > 1e-6)
-        if self.enabled and dcm_measured is not None and not clipped:
-            self.integral = self.leak * self.integral + error * self.dt
-        if not self.enabled:  # the plan is the command: the paper's open loop
-            return StabilizerOutput(wanted, error, cops, shares, False, np.zeros(2))
-        force = -self.stiffness_n_per_m * (zmp_cmd - np.asarray(zmp_plan, float)[:2])
-        return StabilizerOutput(zmp_cmd, error, cops, shares, clipped, force)
+        (p_left, yaw_left), (p_right, yaw_right) = soles["left"], soles["right"]
+        xyz = np.zeros((2, 3))
+        xyz[0, : len(p_left)], xyz[1, : len(p_right)] = p_left, p_right
+        out = np.empty((6, 2))
+        measured = dcm_measured is not None
+        clipped = _stabilize(
+            np.asarray(zmp_plan, float), np.asarray(dcm_plan, float),
+            np.asarray(dcm_measured, float) if measured else _NO_DCM, measured, self.enabled, xyz,
+            np.array([float(yaw_left), float(yaw_right)]), _STANCE_CODE[stance], *self.half_size, self.k_p,
+            self.k_i, self.leak, self.dt, self.stiffness_n_per_m, self.integral, out,
+        )  # fmt: skip
+        shares = {"left": float(out[4, 0]), "right": float(out[4, 1])}
+        cops = {side: out[2 + row] for row, side in enumerate(("left", "right")) if shares[side] > 0.0}
+        return StabilizerOutput(out[0], out[1], cops, shares, bool(clipped), out[5])

@@ -8,6 +8,7 @@ the stance legs' torques of a pelvis wrench (attitude from the IMU, COM velocity
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -15,6 +16,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from irf_gait_ros.compiled import kernel
 from irf_gait_ros.config import Config
 from irf_gait_ros.control.leg_ik import AnalyticIk
 from irf_gait_ros.robot.description import SIDES, actuated_joint_names
@@ -29,6 +31,7 @@ from irf_gait_ros.robot.kinematics import IkResult, make_ik
 from irf_gait_ros.robot.limits import JointLimits
 
 FloatArray = NDArray[np.float64]
+_ZERO3 = np.zeros(3)  # an input not measured (read only)
 MAX_ANKLE_OFFSET_RAD = 0.1  # the foot damping's reach: a CoP across the sole is a few hundredths
 
 
@@ -51,8 +54,34 @@ class PendingCommand:
     com_velocity: FloatArray  # (2,) planned COM velocity, world, m/s
 
 
-def _yaw_matrix(yaw: float) -> FloatArray:
-    return pin.rpy.rpyToMatrix(0.0, 0.0, yaw)
+@kernel("f8[:, ::1](f8, f8[:, :])")
+def _yawed_back(yaw: float, rotation: FloatArray) -> FloatArray:
+    """``Rz(yaw)^T rotation``: an attitude seen from the heading ``yaw`` (rad)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    out = np.empty((3, 3))
+    for j in range(3):
+        out[0, j] = c * rotation[0, j] + s * rotation[1, j]
+        out[1, j] = -s * rotation[0, j] + c * rotation[1, j]
+        out[2, j] = rotation[2, j]
+    return out
+
+
+@kernel("void(f8, f8[:], f8[:], f8[:], f8[:], f8, f8, f8, f8[:, ::1])")
+def _pelvis_wrench_world(
+    yaw: float, tilt_local: FloatArray, rate: FloatArray, com_velocity_error: FloatArray,
+    extra_force: FloatArray, stiffness: float, damping: float, com_damping: float, out: FloatArray,
+) -> None:  # fmt: skip
+    """The pelvis wrench (world; ``out`` rows force, moment): the attitude moment
+    ``-K Rz(yaw) tilt_local - D rate`` (``tilt_local``: the IMU's tilt from the heading, log3, rad),
+    the COM velocity damping ``-C error`` and ``extra_force`` (the stabilizer's), N and N m. Zero
+    rows and gains stand for what is not measured."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    tilt = (c * tilt_local[0] - s * tilt_local[1], s * tilt_local[0] + c * tilt_local[1], tilt_local[2])
+    for i in range(3):
+        out[1, i] = -stiffness * tilt[i] - damping * rate[i]
+    out[0, 0] = -com_damping * com_velocity_error[0] + extra_force[0]
+    out[0, 1] = -com_damping * com_velocity_error[1] + extra_force[1]
+    out[0, 2] = 0.0
 
 
 class WholeBodyController:
@@ -181,19 +210,21 @@ class WholeBodyController:
         if pelvis is None and measured_com_velocity is None and stabilizer_force is None:
             return pending.command
         gains = self.config.control
-        force, moment = np.zeros(3), np.zeros(3)
+        tilt, rate, error, extra = _ZERO3, _ZERO3, _ZERO3, _ZERO3
         if pelvis is not None:
-            target = _yaw_matrix(pending.yaw)
-            tilt = target @ pin.log3(target.T @ np.asarray(pelvis.rotation, float))
+            tilt = pin.log3(_yawed_back(pending.yaw, np.asarray(pelvis.rotation, float)))
             rate = np.asarray(pelvis.angular_velocity, float)
-            moment = -gains.attitude_stiffness_nm_per_rad * tilt - gains.attitude_damping_nms_per_rad * rate
         if measured_com_velocity is not None:
             error = np.asarray(measured_com_velocity, float)[:2] - pending.com_velocity
-            force[:2] = -gains.com_damping_ns_per_m * error
         if stabilizer_force is not None:
-            force[:2] += np.asarray(stabilizer_force, float)[:2]
+            extra = np.asarray(stabilizer_force, float)
+        wrench = np.empty((2, 3))  # force, moment (world)
+        _pelvis_wrench_world(
+            pending.yaw, tilt, rate, error, extra, gains.attitude_stiffness_nm_per_rad,
+            gains.attitude_damping_nms_per_rad, gains.com_damping_ns_per_m, wrench,
+        )  # fmt: skip
         c = pending.command
-        torques = self.dynamics.pelvis_torques(c.ik.q, pending.shares, force, moment)
+        torques = self.dynamics.pelvis_torques(c.ik.q, pending.shares, wrench[0], wrench[1])
         joints = JointCommand(c.joints.positions, c.joints.velocities, c.joints.efforts + torques)
         return WholeBodyCommand(joints, c.ik, c.base_residual)
 

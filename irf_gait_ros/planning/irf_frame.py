@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from irf_gait_ros.compiled import kernel
 from irf_gait_ros.errors import InvalidRequestError
 
 FloatArray = NDArray[np.float64]
@@ -43,6 +44,47 @@ def _arc_offsets(kappa: FloatArray | float, s: FloatArray) -> tuple[FloatArray, 
     along = s * np.sinc(ks / np.pi)
     across = 0.5 * kappa * s * s * np.sinc(ks / (2.0 * np.pi)) ** 2
     return along, across
+
+
+@kernel("UniTuple(f8, 4)(f8[:], f8[:], f8[:, :], f8[:], f8)")
+def _frame_at(
+    starts: FloatArray, kappas: FloatArray, seg_origin: FloatArray, seg_heading: FloatArray, y: float
+) -> tuple[float, float, float, float]:
+    """``ReferencePath.frame_at`` on the path's arrays: world point (m), heading (rad), curvature."""
+    i = max(int(np.searchsorted(starts, y, side="right")) - 1, 0)
+    kappa = kappas[i]
+    s = y - starts[i]
+    half = 0.5 * kappa * s
+    # sin(k s)/k and (1 - cos(k s))/k = (k s^2 / 2) (sin(k s/2) / (k s/2))^2, exact at k = 0.
+    along = s * (math.sin(2.0 * half) / (2.0 * half)) if half != 0.0 else s
+    ratio = math.sin(half) / half if half != 0.0 else 1.0
+    across = 0.5 * kappa * s * s * ratio * ratio
+    h0 = seg_heading[i]
+    c0, s0 = math.cos(h0), math.sin(h0)
+    return (
+        seg_origin[i, 0] + c0 * along - s0 * across,
+        seg_origin[i, 1] + s0 * along + c0 * across,
+        h0 + kappa * s,
+        kappa,
+    )
+
+
+@kernel("UniTuple(f8, 2)(f8[:], f8[:], f8[:, :], f8[:], f8[:, :], f8[:, ::1])")
+def _irf_state_to_world(
+    starts: FloatArray, kappas: FloatArray, seg_origin: FloatArray, seg_heading: FloatArray,
+    state_irf: FloatArray, out: FloatArray,
+) -> tuple[float, float]:  # fmt: skip
+    """``ReferencePath.irf_state_to_world`` on the path's arrays, into ``out`` (6, 2)."""
+    (cx, vx, zx), (cy, vy, zy) = state_irf[0], state_irf[1]
+    bx, by, alpha, kappa = _frame_at(starts, kappas, seg_origin, seg_heading, cy)
+    ca, sa = math.cos(alpha), math.sin(alpha)
+    forward = vy * (1.0 + kappa * cx)
+    out[0, 0], out[0, 1], out[1, 0], out[1, 1], out[2, 0], out[2, 1] = cx, cy, vx, vy, zx, zy
+    out[3, 0], out[3, 1] = bx + cx * sa, by - cx * ca
+    out[4, 0], out[4, 1] = forward * ca + vx * sa, forward * sa - vx * ca
+    zmp_x, zmp_y, alpha_zmp, _ = _frame_at(starts, kappas, seg_origin, seg_heading, zy)
+    out[5, 0], out[5, 1] = zmp_x + zx * math.sin(alpha_zmp), zmp_y - zx * math.cos(alpha_zmp)
+    return alpha, kappa
 
 
 @dataclass(frozen=True)
@@ -128,26 +170,21 @@ class ReferencePath:
         return np.stack([px, py], axis=-1)
 
     def frame_at(self, y: float) -> tuple[float, float, float, float]:
-        """The path at one arc length ``y`` (m), in scalar arithmetic (the control cycle's hot path,
-        where numpy's per-call overhead is most of the cost): world point ``(px, py)`` (m), heading
-        ``alpha`` (rad) and curvature ``kappa`` (1/m). The same closed form as :meth:`to_world`."""
-        i = max(bisect.bisect_right(self.starts, y) - 1, 0)
-        kappa = float(self.kappas[i])
-        s = y - float(self.starts[i])
-        half = 0.5 * kappa * s
-        # sin(k s)/k and (1 - cos(k s))/k = (k s^2 / 2) (sin(k s/2) / (k s/2))^2, exact at k = 0.
-        along = s * (math.sin(2.0 * half) / (2.0 * half)) if half != 0.0 else s
-        ratio = math.sin(half) / half if half != 0.0 else 1.0
-        across = 0.5 * kappa * s * s * ratio * ratio
-        h0 = float(self.seg_heading[i])
-        c0, s0 = math.cos(h0), math.sin(h0)
-        ox, oy = self.seg_origin[i]
-        return (
-            float(ox) + c0 * along - s0 * across,
-            float(oy) + s0 * along + c0 * across,
-            h0 + kappa * s,
-            kappa,
+        """The path at one arc length ``y`` (m), compiled (the control cycle's hot path, where numpy's
+        per-call overhead was most of the cost): world point ``(px, py)`` (m), heading ``alpha``
+        (rad) and curvature ``kappa`` (1/m). The same closed form as :meth:`to_world`."""
+        return _frame_at(self.starts, self.kappas, self.seg_origin, self.seg_heading, float(y))
+
+    def irf_state_to_world(self, state_irf: FloatArray) -> tuple[FloatArray, float, float]:
+        """One IRF state ``(2, 3)`` (rows lateral, forward; columns ``(c, cdot, p)``) in both frames:
+        (6, 2) rows COM, COM velocity and ZMP in the IRF (the state's columns), then the same in the
+        world (m, m/s; :meth:`state_to_world` for the COM, the ZMP at its own arc length), and the
+        heading (rad) and curvature (1/m) at the COM's arc length."""
+        out = np.empty((6, 2))
+        alpha, kappa = _irf_state_to_world(
+            self.starts, self.kappas, self.seg_origin, self.seg_heading, np.asarray(state_irf, float), out
         )
+        return out, alpha, kappa
 
     def state_to_world(
         self, x: float, y: float, xdot: float, ydot: float

@@ -191,6 +191,7 @@ class _IrfAxesModel(PlanModel):
             for name in ("lateral", "forward")
         ]
         self._tail_values: FloatArray | None = None
+        self._timeline: FloatArray | None = None
         self._no_velocity = np.zeros(setup.horizon.h.size)
 
     @abstractmethod
@@ -233,21 +234,30 @@ class _IrfAxesModel(PlanModel):
             self._tail_values = self.tail_integrals(np.stack([lateral, fs.zmp_ref[:, 1] + legs[:, 1]], 1))
         return self._tail_values
 
+    def _timeline_rows(self, idx: NDArray[np.intp]) -> FloatArray:
+        """The plan's reference ZMP, box corners and reference velocity at the timeline indices
+        ``idx``: (N, 8) rows ``[ref x, y, lo x, y, hi x, y, vel x, y]`` (one gather, not four)."""
+        if self._timeline is None:
+            fs = self.footsteps
+            self._timeline = np.concatenate([fs.zmp_ref, fs.zmp_lo, fs.zmp_hi, fs.vel_ref], axis=1)
+        return self._timeline[idx]
+
     def solve(
         self, idx: NDArray[np.intp], k: int, state_irf: FloatArray, state_world: FloatArray
     ) -> list[MpcSolution]:
-        fs, (lateral, forward), tail = self.footsteps, self.axes, self._tails()[k]
+        (lateral, forward), tail = self.axes, self._tails()[k]
         sy = state_irf[1]
         over = self.momentum_over(idx, "irf")
         over_world = self.momentum_over(idx, "world") if self.uses_world_legs else over
-        ref, lo, hi = fs.zmp_ref[idx], fs.zmp_lo[idx], fs.zmp_hi[idx]
+        rows = self._timeline_rows(idx)
+        ref, lo, hi, vel_ref = rows[:, 0:2], rows[:, 2:4], rows[:, 4:6], rows[:, 7]
         if self.shifts:
             move, tail_move = self.shifts.box_offsets(idx, k)
             ref, lo, hi, tail = ref + move, lo + move, hi + move, tail + tail_move
         sol_y = forward.solve(
             sy,
             over[:, 1] + self.forward_drift(state_irf, over, over_world),
-            fs.vel_ref[idx, 1],
+            vel_ref,
             ref[:, 1],
             lo[:, 1],
             hi[:, 1],
@@ -276,21 +286,8 @@ class _IrfAxesModel(PlanModel):
         self.state_irf = self.setup.advance.advance_rows(self.state_irf, np.asarray(u, float), shift)
 
     def view(self) -> StateView:
-        s, path = self.state_irf, self.path
-        (cx, cy), (vx, vy), (zx, zy) = s[:, 0].tolist(), s[:, 1].tolist(), s[:, 2].tolist()
-        px, py, wx, wy, alpha_com, kappa_com = path.state_to_world(cx, cy, vx, vy)
-        zmp_x, zmp_y, alpha, _ = path.frame_at(zy)
-        ca, sa = math.cos(alpha), math.sin(alpha)
-        return StateView(
-            np.array([cx, cy]),
-            np.array([vx, vy]),
-            np.array([zx, zy]),
-            np.array([px, py]),
-            np.array([wx, wy]),
-            np.array([zmp_x + zx * sa, zmp_y - zx * ca]),
-            alpha_com,
-            kappa_com,
-        )
+        rows, alpha, kappa = self.path.irf_state_to_world(self.state_irf)
+        return StateView(*rows, alpha, kappa)
 
     def with_com(self, com_world: FloatArray, com_vel_world: FloatArray) -> tuple[FloatArray, FloatArray]:
         state_irf = self.state_irf.copy()

@@ -46,7 +46,7 @@ _SIDES = ("left", "right")  # the rows of the arrays below (robot.description.SI
 
 
 @kernel("void(f8[:], f8[:], f8[:, ::1], f8[::1], i8, f8, f8, f8, f8, f8[::1], f8[:, ::1], f8[:, ::1])")
-def _sole_loads(
+def sole_loads_into(
     zmp: FloatArray, com_acc: FloatArray, sole_xyz: FloatArray, sole_yaw: FloatArray, stance: int,
     half_x: float, half_y: float, mass_kg: float, gravity_mps2: float, shares: FloatArray,
     points: FloatArray, wrenches: FloatArray,
@@ -105,14 +105,14 @@ def sole_loads(
     gravity_mps2: float = 0.0,
     com_acc: FloatArray | None = None,
 ) -> SoleLoads:
-    """Step 1 of the module docstring (``_sole_loads``) for ``soles`` {side: (centre xyz, yaw)}: the
+    """Step 1 of the module docstring (``sole_loads_into``) for ``soles`` {side: (centre xyz, yaw)}: the
     shares, the points nearest ``zmp`` and, with the mass and gravity, the reference wrenches of the
     COM acceleration ``com_acc`` (xy, m/s^2; none: zero)."""
     (p_left, yaw_left), (p_right, yaw_right) = soles["left"], soles["right"]
     xyz = np.zeros((2, 3))
     xyz[0, : len(p_left)], xyz[1, : len(p_right)] = p_left, p_right
     shares, points, wrenches = np.empty(2), np.empty((2, 2)), np.empty((2, 6))
-    _sole_loads(
+    sole_loads_into(
         np.asarray(zmp, float), np.zeros(2) if com_acc is None else np.asarray(com_acc, float), xyz,
         np.array([float(yaw_left), float(yaw_right)]), {None: -1, "left": 0, "right": 1}[stance],
         sole_half_size_m[0], sole_half_size_m[1], mass_kg, gravity_mps2, shares, points, wrenches,
