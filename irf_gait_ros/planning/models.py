@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.signal import fftconvolve
 
+from irf_gait_ros.compiled import kernel
 from irf_gait_ros.config import Config
 from irf_gait_ros.planning.footsteps import FootstepPlan
 from irf_gait_ros.planning.lip import LipTransition, centrifugal_shift
@@ -71,6 +72,29 @@ class StateView:
     kappa: float | None = None
 
 
+@kernel("b1(f8[:, ::1], i8[::1], i8[::1], f8[::1], f8[:, ::1])")
+def _interval_means(
+    sums: FloatArray,
+    ends: NDArray[np.intp],
+    periods: NDArray[np.intp],
+    per_period: FloatArray,
+    out: FloatArray,
+) -> bool:
+    """``PlanModel.momentum_over`` where no sample is clipped (the horizon's samples ``ends`` all on
+    the timeline, the first past its start): each interval's mean of the timeline whose running
+    sums are ``sums`` (n + 1, 2), into ``out`` (N, 2). False (``out`` untouched) otherwise."""
+    n = ends.size
+    if ends[0] < periods[0] or ends[n - 1] >= sums.shape[0]:
+        return False
+    for j in range(1, n):
+        if ends[j] - ends[j - 1] != periods[j]:
+            return False
+    for j in range(n):
+        for a in range(2):
+            out[j, a] = (sums[ends[j], a] - sums[ends[j] - periods[j], a]) * per_period[j]
+    return True
+
+
 class PlanModel(ABC):
     """One planner model: its state, its solve over the horizon and its one-period integration."""
 
@@ -94,8 +118,8 @@ class PlanModel(ABC):
         self.shifts = FootholdShifts(setup.footsteps, setup.tail_weights, setup.tail_start)
 
         steps = setup.horizon.control_steps
-        self._interval_periods = np.diff(np.concatenate([[0], steps]))  # control periods per interval
-        self._per_period = (1.0 / self._interval_periods)[:, None]
+        self._interval_periods = np.diff(np.concatenate([[0], steps])).astype(np.intp)  # periods per interval
+        self._per_period = 1.0 / self._interval_periods
         self._momentum_sums = {
             frame: np.concatenate([np.zeros((1, 2)), np.cumsum(values, axis=0)])
             for frame, values in (("irf", self.momentum.irf), ("world", self.momentum.world))
@@ -107,10 +131,10 @@ class PlanModel(ABC):
         Interval j runs over the control periods from sample j-1 (the first: one period from now)
         to sample j; past the end of the timeline the last value holds."""
         sums, values = self._momentum_sums[frame], getattr(self.momentum, frame)
-        ends = np.asarray(idx, np.intp)
-        steps = self.setup.horizon.control_steps
-        if ends[0] >= 1 and ends[-1] - ends[0] == steps[-1] - steps[0]:  # no sample clipped: the common case
-            return (sums[ends] - sums[ends - self._interval_periods]) * self._per_period
+        ends = np.ascontiguousarray(idx, np.intp)
+        out = np.empty((ends.size, 2))
+        if _interval_means(sums, ends, self._interval_periods, self._per_period, out):
+            return out  # no sample clipped: the common case
         starts = np.concatenate([[max(int(ends[0]) - 1, 0)], ends[:-1]])
         count = (ends - starts)[:, None]
         mean = (sums[ends] - sums[starts]) / np.maximum(count, 1)

@@ -154,20 +154,21 @@ def solve_base_transpose(jacobian: FloatArray, wrench: FloatArray) -> FloatArray
     return out
 
 
-@kernel("f8(f8[::1], f8[:, :, ::1], f8[:, ::1], b1[::1], f8[:, ::1])")
+@kernel("f8(f8[::1], f8[:, :, ::1], f8[:, ::1], f8[:, ::1])")
 def _consistent_wrenches(
     tau: FloatArray,
     jacobians: FloatArray,
     reference: FloatArray,
-    loaded: NDArray[np.bool_],
     wrenches: FloatArray,
 ) -> float:
     """Step 2 of the module docstring, after the RNEA's ``tau`` (nv,): the loaded soles' wrenches
     (2, 6) nearest ``reference`` (2, 6) that supply the floating-base rows, and what of those rows
     they leave (N, N m); ``tau`` loses the wrenches' ``J^T w`` in place. ``jacobians`` (2, 6, nv):
-    the soles' (SIDES order); ``loaded`` which feet carry a wrench; ``wrenches`` is written."""
+    the soles' (SIDES order); a foot whose reference is all zero is in the air (no wrench);
+    ``wrenches`` is written."""
     wrenches[:] = 0.0
     rows = np.ascontiguousarray(tau[:6])
+    loaded = (np.any(reference[0] != 0.0), np.any(reference[1] != 0.0))
     count = int(loaded[0]) + int(loaded[1])
     if count == 0:
         return math.sqrt(rows @ rows)
@@ -280,9 +281,8 @@ class InverseDynamics:
             ref = np.ascontiguousarray(reference, float)
         else:
             ref = np.stack([np.asarray(reference[s], float) for s in self.sides])
-        loaded = ref.any(axis=1)
         wrenches = np.empty((2, 6))
-        residual = _consistent_wrenches(tau, self._jac_stacked, ref, loaded, wrenches)
+        residual = _consistent_wrenches(tau, self._jac_stacked, ref, wrenches)
         return FeedForward(tau[self.v_index], dict(zip(self.sides, wrenches, strict=True)), float(residual))
 
     def pelvis_torques(
