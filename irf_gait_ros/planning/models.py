@@ -376,6 +376,73 @@ class IrfModel(_IrfAxesModel):
         return self.shift_ref
 
 
+@kernel("void(f8[:, :], f8[:, :], f8[:, :], f8[:, :], f8[:], f8[:], f8[:], f8, f8[:, ::1])")
+def _full_shifts(
+    lateral: FloatArray, forward: FloatArray, legs_irf: FloatArray, legs_world: FloatArray,
+    starts: FloatArray, kappas: FloatArray, seg_heading: FloatArray, omega2: float, out: FloatArray,
+) -> None:  # fmt: skip
+    """``IrfFullModel._shifts`` per row ``j`` of the (c, cdot, p) rows of both axes (N, 3) and the
+    legs' shift (N, 2, IRF carried and world), into ``out`` (N, 2) = ``(d_x, d_y)``, m: the
+    docstring's terms with the legs' shift as the IRF sees it at the pendulum's ZMP, minus the legs'
+    shift the QPs already carry.
+
+    The legs' shift (world, ``momentum.py``) as the IRF sees it: the world point ZMP + shift in IRF
+    coordinates, minus the ZMP's (the frame bends it). Exact on a piece of constant curvature,
+    where the IRF is polar about the turn centre: with the ZMP at signed radius
+    ``rho = 1 / kappa + x_z`` and the shift ``(d_r, d_t)`` along ``e_r`` and the heading there, the
+    shifted point is at radius ``sqrt((rho + d_r)^2 + d_t^2)`` and turned by
+    ``atan2(d_t, rho + d_r)`` (signs as ``rho``'s), i.e. ``1 / kappa`` times that in arc length;
+    straight, the shift is the IRF's as it is."""
+    last = starts.size - 1
+    for j in range(lateral.shape[0]):
+        x, xdot, x_p = lateral[j, 0], lateral[j, 1], lateral[j, 2]
+        y, ydot, y_p = forward[j, 0], forward[j, 1], forward[j, 2]
+        i = min(max(int(np.searchsorted(starts, y, side="right")) - 1, 0), last)
+        kappa = kappas[i]
+        i = min(max(int(np.searchsorted(starts, y_p, side="right")) - 1, 0), last)
+        kappa_z = kappas[i]
+        alpha = seg_heading[i] + kappa_z * (y_p - starts[i])
+        ca, sa = math.cos(alpha), math.sin(alpha)
+        d_r = legs_world[j, 0] * sa - legs_world[j, 1] * ca
+        d_t = legs_world[j, 0] * ca + legs_world[j, 1] * sa
+        if abs(kappa_z) > 1e-9:
+            rho = 1.0 / kappa_z + x_p
+            sign = 1.0 if rho > 0.0 else (-1.0 if rho < 0.0 else 0.0)
+            dx = sign * math.hypot(rho + d_r, d_t) - rho
+            dy = math.atan2(sign * d_t, sign * (rho + d_r)) / kappa_z
+        else:
+            dx, dy = d_r, d_t
+        x_z, y_z = x_p + dx, y_p + dy  # the pendulum point
+        radius = 1.0 + kappa * x
+        d_x = -kappa * (ydot * ydot) * radius / omega2 - 0.5 * kappa * (1.0 + kappa * x_z) * (
+            (y - y_z) * (y - y_z)
+        )
+        d_y = 2.0 * kappa * xdot * ydot / (radius * omega2)
+        d_y = d_y + kappa * (x - x_z) * (y - y_z) / radius
+        out[j, 0] = d_x + dx - legs_irf[j, 0]
+        out[j, 1] = d_y + dy - legs_irf[j, 1]
+
+
+@kernel("void(f8[:], f8[:], f8[:], f8[:], f8[:, ::1])")
+def _state_then_samples(
+    state: FloatArray, com: FloatArray, com_vel: FloatArray, zmp: FloatArray, out: FloatArray
+) -> None:
+    """One axis' (c, cdot, p) rows: ``state`` then the samples ``(com, com_vel, zmp)[j]``, into
+    ``out`` (rows 0..len(out) - 1)."""
+    out[0] = state
+    for j in range(out.shape[0] - 1):
+        out[j + 1, 0], out[j + 1, 1], out[j + 1, 2] = com[j], com_vel[j], zmp[j]
+
+
+@kernel("void(f8[:, ::1], i8[::1], f8[::1], f8[:, ::1])")
+def _blend_rows(rows: FloatArray, below: NDArray[np.intp], weight: FloatArray, out: FloatArray) -> None:
+    """``rows[i] + w (rows[i + 1] - rows[i])`` for each ``(i, w)`` of ``below``, ``weight``, into ``out``."""
+    for j in range(below.size):
+        i, w = below[j], weight[j]
+        for c in range(rows.shape[1]):
+            out[j, c] = rows[i, c] + w * (rows[i + 1, c] - rows[i, c])
+
+
 class IrfFullModel(IrfModel):
     """The IRF LIP with every inertial term of the rotating frame (Sec. 4's exact kinematics).
 
@@ -420,14 +487,16 @@ class IrfFullModel(IrfModel):
         h = setup.horizon
         starts = h.t[:-1] + setup.dt
         below = np.clip(np.searchsorted(h.t, starts, side="right") - 1, 0, h.t.size - 2)
-        self._blend_index = below
-        self._blend = ((starts - h.t[below]) / (h.t[below + 1] - h.t[below]))[:, None]
+        self._blend_index = below.astype(np.intp)
+        self._blend = (starts - h.t[below]) / (h.t[below + 1] - h.t[below])
 
     def remember(self, solutions: list[MpcSolution], state_irf: FloatArray) -> None:
-        self._previous = tuple(
-            np.vstack([state_irf[a], np.stack([s.com, s.com_vel, s.zmp], axis=1)])
-            for a, s in enumerate(solutions)
-        )
+        previous = []
+        for a, s in enumerate(solutions):
+            rows = np.empty((s.com.size + 1, 3))
+            _state_then_samples(state_irf[a], s.com, s.com_vel, s.zmp, rows)
+            previous.append(rows)
+        self._previous = (previous[0], previous[1])
         self._at_intervals = None
 
     def _previous_at_intervals(self, state_irf: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -438,62 +507,30 @@ class IrfFullModel(IrfModel):
         n = self.setup.horizon.h.size
         if self._previous is None:
             return np.tile(state_irf[0], (n, 1)), np.tile(state_irf[1], (n, 1))
-        i, w = self._blend_index, self._blend
-        lateral, forward = (axis[i] + w * (axis[i + 1] - axis[i]) for axis in self._previous)  # np.interp
+        lateral, forward = np.empty((n, 3)), np.empty((n, 3))
+        for axis, out in zip(self._previous, (lateral, forward), strict=True):  # np.interp, each column
+            _blend_rows(axis, self._blend_index, self._blend, out)
         self._at_intervals = (lateral, forward)
         return self._at_intervals
-
-    def _legs_in_irf(self, lateral: FloatArray, forward: FloatArray, legs_world: FloatArray) -> FloatArray:
-        """The legs' shift (world, ``momentum.py``) as the IRF sees it at the pendulum's ZMP: the
-        world point ZMP + shift in IRF coordinates, minus the ZMP's (the frame bends it).
-
-        Exact on a piece of constant curvature, where the IRF is polar about the turn centre: with
-        the ZMP at signed radius ``rho = 1 / kappa + x_z`` and the shift ``(d_r, d_t)`` along
-        ``e_r`` and the heading there, the shifted point is at radius ``sqrt((rho + d_r)^2 + d_t^2)``
-        and turned by ``atan2(d_t, rho + d_r)`` (signs as ``rho``'s), i.e. ``1 / kappa`` times that
-        in arc length; straight, the shift is the IRF's as it is."""
-        legs = np.asarray(legs_world, float)
-        x_z, y_z = np.asarray(lateral[..., 2], float), np.asarray(forward[..., 2], float)
-        path = self.path
-        i = path.segment(y_z)
-        kappa = path.kappas[i]
-        alpha = path.seg_heading[i] + kappa * (y_z - path.starts[i])  # path.heading(y_z)
-        d_r = legs[..., 0] * np.sin(alpha) - legs[..., 1] * np.cos(alpha)
-        d_t = legs[..., 0] * np.cos(alpha) + legs[..., 1] * np.sin(alpha)
-        curved = np.abs(kappa) > 1e-9
-        k = np.where(curved, kappa, 1.0)
-        rho = 1.0 / k + x_z
-        sign = np.sign(rho)
-        dx = np.where(curved, sign * np.hypot(rho + d_r, d_t) - rho, d_r)
-        dy = np.where(curved, np.arctan2(sign * d_t, sign * (rho + d_r)) / k, d_t)
-        return np.stack([dx, dy], axis=-1)
 
     def _shifts(
         self, lateral: FloatArray, forward: FloatArray, legs_irf: FloatArray, legs_world: FloatArray
     ) -> tuple[FloatArray, FloatArray]:
         """``(d_x, d_y)`` of the docstring from (c, cdot, p) rows of both axes, each with the legs'
         shift as the IRF sees it, minus the legs' shift the QPs already carry (``legs_irf``), m."""
-        kappa = self.path.kappa(forward[..., 0])
-        legs = self._legs_in_irf(lateral, forward, legs_world)
-        x_z, y_z = lateral[..., 2] + legs[..., 0], forward[..., 2] + legs[..., 1]  # the pendulum point
-        radius = 1.0 + kappa * lateral[..., 0]
-        omega2 = self.setup.omega**2
-        d_x = (
-            -kappa * forward[..., 1] ** 2 * radius / omega2
-            - 0.5 * kappa * (1.0 + kappa * x_z) * (forward[..., 0] - y_z) ** 2
-        )
-        d_y = 2.0 * kappa * lateral[..., 1] * forward[..., 1] / (radius * omega2)
-        d_y = d_y + kappa * (lateral[..., 0] - x_z) * (forward[..., 0] - y_z) / radius
-        carried = np.asarray(legs_irf, float)
-        return d_x + legs[..., 0] - carried[..., 0], d_y + legs[..., 1] - carried[..., 1]
+        path, out = self.path, np.empty((lateral.shape[0], 2))
+        _full_shifts(
+            lateral, forward, np.asarray(legs_irf, float), np.asarray(legs_world, float), path.starts,
+            path.kappas, path.seg_heading, self.setup.omega**2, out,
+        )  # fmt: skip
+        return out[:, 0], out[:, 1]
 
     def lateral_shift(
         self, state_irf: FloatArray, forward: MpcSolution, legs_irf: FloatArray, legs_world: FloatArray
     ) -> FloatArray:
         lateral, _ = self._previous_at_intervals(state_irf)
-        rows = np.vstack(
-            [state_irf[1], np.stack([forward.com[:-1], forward.com_vel[:-1], forward.zmp[:-1]], axis=1)]
-        )
+        rows = np.empty((forward.com.size, 3))
+        _state_then_samples(state_irf[1], forward.com, forward.com_vel, forward.zmp, rows)
         return self._shifts(lateral, rows, legs_irf, legs_world)[0]
 
     def forward_drift(
@@ -508,7 +545,7 @@ class IrfFullModel(IrfModel):
         _, _, alpha, kappa_z = self.path.frame_at(y_p)
         ca, sa = math.cos(alpha), math.sin(alpha)
         d_r, d_t = lx * sa - ly * ca, lx * ca + ly * sa
-        if abs(kappa_z) > 1e-9:  # _legs_in_irf
+        if abs(kappa_z) > 1e-9:  # the legs' shift in the IRF (_full_shifts)
             rho = 1.0 / kappa_z + x_p
             sign = float((rho > 0.0) - (rho < 0.0))
             dx = sign * math.hypot(rho + d_r, d_t) - rho
