@@ -212,7 +212,8 @@ class GaitController:
         if placed is not None and self.session.planner is not None:
             # The next cycle's MPC and swing plan on the foothold chosen here.
             step = self.step_adjuster.update(self.session.planner, placed, (out.com, out.com_vel), out.alpha)
-        split = dataclasses.replace(prepared.split, feedback_s=time.perf_counter() - start)
+        ready = prepared.split
+        split = CycleSplit(ready.plan_s, ready.ik_s, ready.feedforward_s, time.perf_counter() - start)
         return ControlCycle(command, planned, stabilized, split, step)
 
     @staticmethod

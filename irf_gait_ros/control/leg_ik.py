@@ -286,7 +286,7 @@ class AnalyticIk:
         error = work[2]
         q = self.q.copy()
         self._offsets = [*offsets[-1:], q[:3] - com]
-        position_error = float(np.linalg.norm(error))
+        position_error = math.sqrt(float(error @ error))
         orientation_error = 0.0
         if not exact:  # a leg clipped: say how far its sole is from where it was asked
             pin.framesForwardKinematics(self.model, self.data, q)
@@ -295,7 +295,7 @@ class AnalyticIk:
                 position_error = max(position_error, float(np.linalg.norm(placement.translation - p_sole)))
                 turned = pin.log3(placement.rotation.T @ r_foot)
                 orientation_error = max(orientation_error, float(np.linalg.norm(turned)))
-        return IkResult(q[self.q_index].copy(), q, position_error, orientation_error, iterations)
+        return IkResult(q[self.q_index], q, position_error, orientation_error, iterations)
 
     def restart(self) -> None:
         """Forget the warm start (a new stance, e.g. the walk re-anchored far from the last pose)."""

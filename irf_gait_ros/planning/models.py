@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -57,9 +58,10 @@ class ModelSetup:
         return Weights(mpc.weight_com_velocity, mpc.weight_zmp_velocity, mpc.weight_zmp_reference)
 
 
-@dataclass(frozen=True)
-class StateView:
-    """The model's state in both frames (IRF rows lateral/forward; world X/Y), m and m/s."""
+class StateView(NamedTuple):
+    """The model's state in both frames (IRF rows lateral/forward; world X/Y), m and m/s.
+    A named tuple, not a frozen dataclass: made every control cycle, where a frozen dataclass's
+    per-field ``object.__setattr__`` costs a few microseconds; read-only all the same."""
 
     com_irf: FloatArray
     com_vel_irf: FloatArray
@@ -236,9 +238,9 @@ class _IrfAxesModel(PlanModel):
 
     def forward_drift(
         self, state_irf: FloatArray, legs_irf: FloatArray, legs_world: FloatArray
-    ) -> FloatArray:
-        """The forward ZMP shift (m) per horizon interval beside the legs': none in Eq 6."""
-        return np.zeros(self.setup.horizon.h.size)
+    ) -> FloatArray | None:
+        """The forward ZMP shift (m) per horizon interval beside the legs': none in Eq 6 (None)."""
+        return None
 
     def drift_now(self, state_irf: FloatArray, legs_irf: FloatArray, legs_world: FloatArray) -> FloatArray:
         """Both axes' shifts (m) over the control period being applied, beside the legs' (2,)."""
@@ -278,9 +280,10 @@ class _IrfAxesModel(PlanModel):
         if self.shifts:
             move, tail_move = self.shifts.box_offsets(idx, k)
             ref, lo, hi, tail = ref + move, lo + move, hi + move, tail + tail_move
+        drift = self.forward_drift(state_irf, over, over_world)
         sol_y = forward.solve(
             sy,
-            over[:, 1] + self.forward_drift(state_irf, over, over_world),
+            over[:, 1] if drift is None else over[:, 1] + drift,
             vel_ref,
             ref[:, 1],
             lo[:, 1],

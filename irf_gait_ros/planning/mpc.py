@@ -33,6 +33,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -68,9 +69,10 @@ class Horizon:
         return float(self.t[-1])
 
 
-@dataclass(frozen=True)
-class MpcSolution:
-    """What one solve returns: the inputs and the predicted trajectory at the horizon samples."""
+class MpcSolution(NamedTuple):
+    """What one solve returns: the inputs and the predicted trajectory at the horizon samples.
+    A named tuple, not a frozen dataclass: made every control cycle, where a frozen dataclass's
+    per-field ``object.__setattr__`` costs a few microseconds; read-only all the same."""
 
     u: FloatArray  # (N,) or (N, 2): ZMP velocity per interval, m/s
     com: FloatArray  # predicted COM at samples 1..N, m

@@ -21,6 +21,7 @@ import bisect
 import copy
 import time
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -36,9 +37,10 @@ from irf_gait_ros.planning.request import WalkRequest
 FloatArray = NDArray[np.float64]
 
 
-@dataclass(frozen=True)
-class CycleOutput:
-    """The setpoint of one control cycle, for the time ``t`` (s) at its end."""
+class CycleOutput(NamedTuple):
+    """The setpoint of one control cycle, for the time ``t`` (s) at its end.
+    A named tuple, not a frozen dataclass: made every control cycle, where a frozen dataclass's
+    per-field ``object.__setattr__`` costs a few microseconds; read-only all the same."""
 
     t: float
     com: FloatArray  # world (x, y), m
