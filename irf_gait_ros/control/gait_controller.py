@@ -17,9 +17,9 @@ converged IK of the COM over the middle of the feet, with its static feedforward
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -60,8 +60,7 @@ class Measurement:
     sole_wrenches: dict[str, FloatArray] | None = None
 
 
-@dataclass(frozen=True)
-class CycleSplit:
+class CycleSplit(NamedTuple):  # a named tuple: made every control cycle (see MpcSolution)
     """What one cycle cost, by part (s): the plan (MPC), the IK, the feedforward, the feedback."""
 
     plan_s: float = 0.0
@@ -74,8 +73,7 @@ class CycleSplit:
         return self.plan_s + self.ik_s + self.feedforward_s + self.feedback_s
 
 
-@dataclass(frozen=True)
-class PreparedCycle:
+class PreparedCycle(NamedTuple):  # a named tuple: made every control cycle (see MpcSolution)
     """A cycle planned and solved up to the feedback that needs the newest measurement."""
 
     planned: SessionCycle
@@ -83,8 +81,7 @@ class PreparedCycle:
     split: CycleSplit = CycleSplit()  # what preparing it cost (plan, IK, feedforward)
 
 
-@dataclass(frozen=True)
-class ControlCycle:
+class ControlCycle(NamedTuple):  # a named tuple: made every control cycle (see MpcSolution)
     """One cycle's result: the command to send and the setpoint it realizes."""
 
     command: WholeBodyCommand
@@ -191,7 +188,7 @@ class GaitController:
             self.stabilizer.reset()
             # The foot damping's ankle offsets of the walk fade out (foot_damping_leak_s).
             command = self.whole_body.release(self.standing_command())
-            split = dataclasses.replace(prepared.split, feedback_s=time.perf_counter() - start)
+            split = prepared.split._replace(feedback_s=time.perf_counter() - start)
             return ControlCycle(command, prepared.planned, None, split)
         m = measurement if measurement is not None else Measurement()
         planned, out = prepared.planned, prepared.planned.output

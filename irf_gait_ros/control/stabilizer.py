@@ -34,7 +34,7 @@ gives way to a push and cannot come back while the ZMP is clipped: a 15 N s push
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -52,8 +52,7 @@ def dcm(com: FloatArray, com_velocity: FloatArray, omega: float) -> FloatArray:
     return np.asarray(com, float)[:2] + np.asarray(com_velocity, float)[:2] / omega
 
 
-@dataclass(frozen=True)
-class StabilizerOutput:
+class StabilizerOutput(NamedTuple):  # a named tuple: made every control cycle (see MpcSolution)
     zmp_cmd: FloatArray  # (2,) commanded ZMP, world, m (after clipping into the soles)
     dcm_error: FloatArray  # (2,) measured minus planned DCM, m
     cops: dict[str, FloatArray]  # side -> commanded centre of pressure (2,), world, feet with load

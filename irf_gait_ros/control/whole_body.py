@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -35,8 +35,7 @@ _ZERO3 = np.zeros(3)  # an input not measured (read only)
 MAX_ANKLE_OFFSET_RAD = 0.1  # the foot damping's reach: a CoP across the sole is a few hundredths
 
 
-@dataclass(frozen=True)
-class WholeBodyCommand:
+class WholeBodyCommand(NamedTuple):  # a named tuple: made every control cycle (see MpcSolution)
     """The joint command of one cycle, with what the controller knows about how it was made."""
 
     joints: JointCommand
@@ -44,8 +43,7 @@ class WholeBodyCommand:
     base_residual: float  # N, N m of the floating-base dynamics the contact wrenches could not supply
 
 
-@dataclass(frozen=True)
-class PendingCommand:
+class PendingCommand(NamedTuple):  # a named tuple: made every control cycle (see MpcSolution)
     """A command without its pelvis wrench, which needs the newest IMU reading (see ``finish``)."""
 
     command: WholeBodyCommand

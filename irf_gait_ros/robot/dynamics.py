@@ -22,7 +22,7 @@ Units: rad, rad/s, rad/s^2 for ``q, v, a`` (Pinocchio's floating-base convention
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -35,8 +35,7 @@ FloatArray = NDArray[np.float64]
 SoleTargets = dict[str, tuple[FloatArray, float]]  # side -> (sole centre xyz, yaw)
 
 
-@dataclass(frozen=True)
-class FeedForward:
+class FeedForward(NamedTuple):  # a named tuple: made every control cycle (see MpcSolution)
     torques: FloatArray  # (n_actuated,) N m, in the joint order given to InverseDynamics
     wrenches: dict[str, FloatArray]  # side -> [f (N), m (N m)] ground on sole, world axes, about the sole
     base_residual: float  # |floating-base rows| the contact wrenches could not supply (N, N m)
@@ -84,8 +83,7 @@ def sole_loads_into(
         w[3], w[4], w[5] = py * fz - pz * fy, pz * fx - px * fz, px * fy - py * fx
 
 
-@dataclass(frozen=True)
-class SoleLoads:
+class SoleLoads(NamedTuple):  # a named tuple: made every control cycle (see MpcSolution)
     """``sole_loads``' result: rows left, right."""
 
     shares: FloatArray  # (2,) share of the vertical load

@@ -8,6 +8,7 @@ standing in for it) runs each joint's impedance servo on it. The pelvis IMU give
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -16,8 +17,7 @@ FloatArray = NDArray[np.float64]
 CONTACT_FZ_N = 10.0  # an F/T normal force below this (N): the foot carries no load worth a CoP
 
 
-@dataclass(frozen=True)
-class JointCommand:
+class JointCommand(NamedTuple):  # a named tuple: made every control cycle (see MpcSolution)
     """One joint-impedance command: tau = effort + K (position - q) + D (velocity - qdot)."""
 
     positions: FloatArray  # (23,) rad, in actuated_joint_names() order

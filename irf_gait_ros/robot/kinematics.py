@@ -15,7 +15,7 @@ its hardware stands as the controller will first command it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -34,8 +34,7 @@ _POSTURE_WEIGHT = 1e-3
 _DAMPING = 1e-6
 
 
-@dataclass(frozen=True)
-class IkResult:
+class IkResult(NamedTuple):  # a named tuple: made every control cycle (see MpcSolution)
     """Joint angles (actuated, in ``joint_names`` order), the base pose, and the residuals."""
 
     joints: FloatArray
