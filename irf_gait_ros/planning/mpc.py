@@ -307,6 +307,14 @@ class AxisMpc:
         self._build_qp()
         # Each solve's gradient, ZMP bounds and stability right-hand side (``_axis_qp_vectors``).
         self._vectors = np.zeros((4, horizon.h.size))
+        self._what = f"{name} MPC"
+        self._view_vectors()
+
+    def _view_vectors(self) -> None:
+        """The views of ``_vectors`` the QP is updated from, made once (and again in a copy of this
+        MPC: a pickled view is a copy of its own, no longer a view)."""
+        out = self._vectors
+        self._qp_vectors = (None, out[0], None, out[3, :1], None, out[1], out[2])
 
     def _build_qp(self) -> None:
         t, n = self.terms, self.horizon.h.size
@@ -320,6 +328,7 @@ class AxisMpc:
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
         self._build_qp()
+        self._view_vectors()
 
     def solve(
         self,
@@ -345,8 +354,8 @@ class AxisMpc:
             raise InvalidRequestError(f"{self.name} MPC: the state or the ZMP shift is not finite")
         if ready == _EMPTY_REGION:
             raise InfeasibleError(f"{self.name} MPC: the allowable ZMP region is empty")
-        self.qp.update(None, out[0], None, out[3, :1], None, out[1], out[2])
-        u, elapsed, iters = _solve(self.qp, f"{self.name} MPC")
+        self.qp.update(*self._qp_vectors)
+        u, elapsed, iters = _solve(self.qp, self._what)
         path = np.empty((3, u.size))
         _axis_path(t.traj_map, s0, u, shift, path)
         return MpcSolution(u, path[0], path[1], path[2], elapsed, iters)
