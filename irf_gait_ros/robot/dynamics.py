@@ -255,7 +255,7 @@ class InverseDynamics:
 
     def _jacobians(self, q: FloatArray) -> dict[str, FloatArray]:
         """Sole Jacobians (world-aligned) at ``q``; the last ones are reused for the same ``q``."""
-        if self._jac_q is not None and (q is self._jac_q_given or np.array_equal(self._jac_q, q)):
+        if self._jac_q is not None and (q is self._jac_q_given or bool((self._jac_q == q).all())):
             return self._jac
         pin.computeJointJacobians(self.model, self.data, q)
         pin.updateFramePlacements(self.model, self.data)
