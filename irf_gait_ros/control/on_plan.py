@@ -12,6 +12,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from irf_gait_ros.compiled import kernel
 from irf_gait_ros.robot.description import SIDES
 from irf_gait_ros.robot.dynamics import SoleTargets
 from irf_gait_ros.robot.interface import CONTACT_FZ_N
@@ -57,24 +58,42 @@ def point_on_plan(
     is carried from the measured sole pose to the planned one, weighted by the sole's vertical force
     (N); None when no foot carries load.
     """
+    (c_left, r_left), (c_right, r_right) = soles_measured["left"], soles_measured["right"]
+    (p_left, yaw_left), (p_right, yaw_right) = soles_planned["left"], soles_planned["right"]
+    out = np.empty((2, 2))
+    placed = _point_on_plan(
+        np.asarray(point, float), np.asarray(velocity, float), np.asarray(c_left, float),
+        np.asarray(r_left, float), float(sole_forces["left"]), np.asarray(c_right, float),
+        np.asarray(r_right, float), float(sole_forces["right"]), np.asarray(p_left, float), float(yaw_left),
+        np.asarray(p_right, float), float(yaw_right), out,
+    )  # fmt: skip
+    return (out[0], out[1]) if placed else None
+
+
+@kernel("b1(f8[:], f8[:], f8[:], f8[:, :], f8, f8[:], f8[:, :], f8, f8[:], f8, f8[:], f8, f8[:, ::1])")
+def _point_on_plan(
+    point: FloatArray, velocity: FloatArray, c_left: FloatArray, r_left: FloatArray, f_left: float,
+    c_right: FloatArray, r_right: FloatArray, f_right: float, p_left: FloatArray, yaw_left: float,
+    p_right: FloatArray, yaw_right: float, out: FloatArray,
+) -> bool:  # fmt: skip
+    """``point_on_plan`` on arrays (rows of ``out``: the placed point, its velocity); False when no
+    foot carries load."""
     total, px, py, vx, vy = 0.0, 0.0, 0.0, 0.0, 0.0
-    point_x, point_y = np.asarray(point, float)[:2].tolist()
-    vel_x, vel_y = np.asarray(velocity, float)[:2].tolist()
-    for side in SIDES:  # scalar arithmetic: the control cycle's hot path
-        fz = float(sole_forces[side])
+    for side in range(2):
+        fz = f_left if side == 0 else f_right
         if fz <= 0.0:
             continue
-        planned, yaw = soles_planned[side]
-        centre, rot = soles_measured[side]
+        centre, rot = (c_left, r_left) if side == 0 else (c_right, r_right)
+        planned, yaw = (p_left, yaw_left) if side == 0 else (p_right, yaw_right)
         turn = yaw - math.atan2(rot[1, 0], rot[0, 0])
         c, s = math.cos(turn), math.sin(turn)
-        (ax, ay), (cx, cy) = planned[:2].tolist(), centre[:2].tolist()
-        dx, dy = point_x - cx, point_y - cy
-        px += fz * (ax + c * dx - s * dy)
-        py += fz * (ay + s * dx + c * dy)
-        vx += fz * (c * vel_x - s * vel_y)
-        vy += fz * (s * vel_x + c * vel_y)
+        dx, dy = point[0] - centre[0], point[1] - centre[1]
+        px += fz * (planned[0] + c * dx - s * dy)
+        py += fz * (planned[1] + s * dx + c * dy)
+        vx += fz * (c * velocity[0] - s * velocity[1])
+        vy += fz * (s * velocity[0] + c * velocity[1])
         total += fz
     if total <= 0.0:
-        return None
-    return np.array([px / total, py / total]), np.array([vx / total, vy / total])
+        return False
+    out[0, 0], out[0, 1], out[1, 0], out[1, 1] = px / total, py / total, vx / total, vy / total
+    return True

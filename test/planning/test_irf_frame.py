@@ -87,3 +87,21 @@ def test_scalar_maps_equal_the_vectorised_ones(kappa: float) -> None:
         state = path.state_to_world(x, float(y), xdot, ydot)
         assert np.allclose(state[:2], path.to_world(x, y), atol=1e-12, rtol=0.0)
         assert np.allclose(state[2:4], path.velocity_to_world(x, y, xdot, ydot), atol=1e-12, rtol=0.0)
+
+
+@pytest.mark.parametrize("kappa", [*CURVATURES, -1 / 0.2])
+def test_a_state_in_both_frames_is_the_vectorised_maps(kappa: float) -> None:
+    """irf_state_to_world (compiled, the control cycle's view of its state) is to_world and
+    velocity_to_world of the COM, to_world of the ZMP at its own arc length, and the heading and
+    curvature at the COM, on every segment and before the path."""
+    path = ReferencePath.build([0.0, 0.7, 1.9], [kappa, -0.5 * kappa, 0.0], origin=(0.4, -1.0), heading0=-2.0)
+    rng = np.random.default_rng(5)
+    for y in [-0.2, 0.0, 0.7, 1.9, *rng.uniform(-0.5, 6.0, 40)]:
+        state = np.array([rng.uniform(-0.2, 0.2, 3), [y, rng.uniform(-1.0, 1.0), y + rng.uniform(-0.2, 0.2)]])
+        rows, alpha, k = path.irf_state_to_world(state)
+        (x, xdot, x_p), (_, ydot, y_p) = state
+        assert np.array_equal(rows[:3], state.T)
+        assert np.allclose(rows[3], path.to_world(x, y), atol=1e-12, rtol=0.0)
+        assert np.allclose(rows[4], path.velocity_to_world(x, y, xdot, ydot), atol=1e-12, rtol=0.0)
+        assert np.allclose(rows[5], path.to_world(x_p, y_p), atol=1e-12, rtol=0.0)
+        assert abs(alpha - float(path.heading(y))) < 1e-12 and k == float(path.kappa(y))

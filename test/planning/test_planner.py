@@ -215,3 +215,38 @@ def test_the_feet_at_each_cycle_are_foot_state() -> None:
         for side in ("left", "right"):
             (p, yaw), (p_ref, yaw_ref) = fs.foot_at(side, k), fs.foot_state(side, k * fs.dt)
             assert np.allclose(p, p_ref, atol=1e-12, rtol=0.0) and abs(yaw - yaw_ref) < 1e-12
+
+
+@pytest.mark.parametrize("model", ["irf", "irf_full"])
+def test_the_legs_interval_means_are_the_means_over_each_interval(model: str) -> None:
+    """momentum_over (compiled where no horizon sample is clipped) is, per horizon interval, the
+    mean of the legs' shift over its control periods, and past the timeline's end its last value."""
+    planner = TurningWalkPlanner(CONFIG, _request(model=model, steps=4))
+    impl, steps = planner.impl, planner.horizon.control_steps
+    n = impl.momentum.irf.shape[0]
+    for k in [0, 1, 5, 377, n // 2, n - steps[-1] - 1, n - 40, n - 1]:
+        idx = np.minimum(k + steps, n - 1)
+        got = impl.momentum_over(idx, "irf")
+        for j, end in enumerate(idx):
+            start = max(int(end) - 1, 0) if j == 0 else int(idx[j - 1])
+            expected = impl.momentum.irf[start:end].mean(axis=0) if end > start else impl.momentum.irf[start]
+            assert np.allclose(got[j], expected, atol=1e-12, rtol=0.0), (k, j)
+
+
+def test_irf_fulls_shifts_along_the_horizon_are_its_shifts_of_one_state() -> None:
+    """The rotating-frame terms along the horizon (compiled, _shifts) are, row by row, those of the
+    state now (drift_now, in scalar arithmetic): the same formulas, the legs' shift bent alike."""
+    planner = TurningWalkPlanner(CONFIG, _request(model="irf_full", steps=4, radius_m=0.67))
+    impl = planner.impl
+    rng = np.random.default_rng(11)
+    rows = 30
+    lateral = np.column_stack(
+        [rng.uniform(-0.1, 0.1, rows), rng.uniform(-0.3, 0.3, rows), rng.uniform(-0.1, 0.1, rows)]
+    )
+    y = rng.uniform(0.0, 3.0, rows)
+    forward = np.column_stack([y, rng.uniform(0.2, 0.8, rows), y + rng.uniform(-0.15, 0.15, rows)])
+    legs_irf, legs_world = rng.uniform(-0.05, 0.05, (rows, 2)), rng.uniform(-0.05, 0.05, (rows, 2))
+    d_x, d_y = impl._shifts(lateral, forward, legs_irf, legs_world)
+    for j in range(rows):
+        one = impl.drift_now(np.array([lateral[j], forward[j]]), legs_irf[j], legs_world[j])
+        assert np.allclose([d_x[j], d_y[j]], one, atol=1e-12, rtol=0.0), j
