@@ -159,17 +159,23 @@ def main() -> int:
     parser.add_argument("--freeze-ms", type=float, default=100.0, help="how long each freeze lasts [ms]")
     parser.add_argument("--seed", type=int, default=0, help="of the freezes' moments")
     parser.add_argument("--preview", choices=("on", "off"), default="on", help="the command preview")
+    parser.add_argument(
+        "--rt-priority", type=int, help="SCHED_FIFO priority of the robot stack's nodes (default: theirs)"
+    )
     parser.add_argument("--until-done", action="store_true", help="wait for the walk's result")
     parser.add_argument("--profile", type=Path, help="run the robot's processes under cProfile, into here")
     args = parser.parse_args()
     logs = Path(tempfile.mkdtemp(prefix="irf_timing_"))
     bridge_args = ["--ros-args", "-p", f"mode:={args.mode}", "-p", f"engine:={args.engine}"]
     procs = {}
-    planner_args = [] if args.preview == "on" else ["--ros-args", "-p", "control.preview_horizon_s:=0.0"]
+    priority = ["-p", f"rt_priority:={args.rt_priority}"] if args.rt_priority is not None else []
+    preview = [] if args.preview == "on" else ["-p", "control.preview_horizon_s:=0.0"]
+    planner_args = ["--ros-args", *preview, *priority] if preview or priority else []
+    estimator_args = ["--ros-args", *priority] if priority else []
     robot = (
         [("irf_robot_stack", planner_args)]
         if args.stack
-        else [("irf_state_estimator", []), ("irf_planner", planner_args)]
+        else [("irf_state_estimator", estimator_args), ("irf_planner", planner_args)]
     )
     for name, extra in (("irf_sim_bridge", bridge_args), *robot):
         err = open(logs / f"{name}.err", "w")  # noqa: SIM115 (closed with the process)
