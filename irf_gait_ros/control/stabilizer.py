@@ -41,7 +41,7 @@ from numpy.typing import NDArray
 
 from irf_gait_ros.compiled import kernel
 from irf_gait_ros.config import Config
-from irf_gait_ros.robot.dynamics import SoleTargets, sole_loads_into
+from irf_gait_ros.robot.dynamics import STANCE_CODE, SoleTargets, sole_arrays, sole_loads_into
 
 FloatArray = NDArray[np.float64]
 _NO_DCM = np.zeros(2)  # the measured DCM's place when there is none
@@ -59,9 +59,6 @@ class StabilizerOutput(NamedTuple):  # a named tuple: made every control cycle (
     shares: dict[str, float]  # side -> share of the vertical load
     clipped: bool
     force: FloatArray  # (2,) N, world: the horizontal force on the body that moves the ZMP so
-
-
-_STANCE_CODE = {None: -1, "left": 0, "right": 1}
 
 
 @kernel("b1(f8[:], f8[:], f8[:], b1, b1, f8[:, ::1], f8[::1], i8, " + "f8, " * 7 + "f8[::1], f8[:, ::1])")
@@ -131,15 +128,13 @@ class DcmStabilizer:
         stance: str | None,
     ) -> StabilizerOutput:
         """The commanded ZMP of this cycle; the planned one (clipped) without a measurement."""
-        (p_left, yaw_left), (p_right, yaw_right) = soles["left"], soles["right"]
-        xyz = np.zeros((2, 3))
-        xyz[0, : len(p_left)], xyz[1, : len(p_right)] = p_left, p_right
+        xyz, yaws = sole_arrays(soles)
         out = np.empty((6, 2))
         measured = dcm_measured is not None
         clipped = _stabilize(
             np.asarray(zmp_plan, float), np.asarray(dcm_plan, float),
             np.asarray(dcm_measured, float) if measured else _NO_DCM, measured, self.enabled, xyz,
-            np.array([float(yaw_left), float(yaw_right)]), _STANCE_CODE[stance], *self.half_size, self.k_p,
+            yaws, STANCE_CODE[stance], *self.half_size, self.k_p,
             self.k_i, self.leak, self.dt, self.stiffness_n_per_m, self.integral, out,
         )  # fmt: skip
         shares = {"left": float(out[4, 0]), "right": float(out[4, 1])}

@@ -83,6 +83,18 @@ def sole_loads_into(
         w[3], w[4], w[5] = py * fz - pz * fy, pz * fx - px * fz, px * fy - py * fx
 
 
+STANCE_CODE = {None: -1, "left": 0, "right": 1}  # the kernels' ``stance``: double support, left, right
+
+
+def sole_arrays(soles: SoleTargets) -> tuple[FloatArray, FloatArray]:
+    """``soles`` {side: (centre xy or xyz, yaw)} as the kernels take them: centres (2, 3), z 0 when
+    not given, and yaws (2,), rows left, right."""
+    (p_left, yaw_left), (p_right, yaw_right) = soles["left"], soles["right"]
+    xyz = np.zeros((2, 3))
+    xyz[0, : len(p_left)], xyz[1, : len(p_right)] = p_left, p_right
+    return xyz, np.array([float(yaw_left), float(yaw_right)])
+
+
 class SoleLoads(NamedTuple):  # a named tuple: made every control cycle (see MpcSolution)
     """``sole_loads``' result: rows left, right."""
 
@@ -106,13 +118,11 @@ def sole_loads(
     """Step 1 of the module docstring (``sole_loads_into``) for ``soles`` {side: (centre xyz, yaw)}: the
     shares, the points nearest ``zmp`` and, with the mass and gravity, the reference wrenches of the
     COM acceleration ``com_acc`` (xy, m/s^2; none: zero)."""
-    (p_left, yaw_left), (p_right, yaw_right) = soles["left"], soles["right"]
-    xyz = np.zeros((2, 3))
-    xyz[0, : len(p_left)], xyz[1, : len(p_right)] = p_left, p_right
+    xyz, yaws = sole_arrays(soles)
     shares, points, wrenches = np.empty(2), np.empty((2, 2)), np.empty((2, 6))
     sole_loads_into(
         np.asarray(zmp, float), np.zeros(2) if com_acc is None else np.asarray(com_acc, float), xyz,
-        np.array([float(yaw_left), float(yaw_right)]), {None: -1, "left": 0, "right": 1}[stance],
+        yaws, STANCE_CODE[stance],
         sole_half_size_m[0], sole_half_size_m[1], mass_kg, gravity_mps2, shares, points, wrenches,
     )  # fmt: skip
     return SoleLoads(shares, points, wrenches)
