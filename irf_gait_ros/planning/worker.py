@@ -43,7 +43,8 @@ from irf_gait_ros.planning.session import CloseFeet, Halt, PlannedWalk, WalkSess
 # session: with the kernel's autogroup (on here) a session of its own would have its own fair share
 # of the CPU, whatever its niceness, and it slowed the control cycle down (cycles of 9 ms for 3 s).
 WORKER_COMMAND = (
-    "import os, signal; signal.signal(signal.SIGINT, signal.SIG_IGN); os.nice(19); "
+    "import os, signal; signal.signal(signal.SIGINT, signal.SIG_IGN); "
+    "os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0)); os.nice(19); "
     "from irf_gait_ros.planning.worker import serve; serve()"
 )
 

@@ -9,11 +9,14 @@ SIGINT and SIGTERM only set ``STOP`` and wake the executor, the loop ends betwee
 shut down: exit code 0, no traceback, whatever the node was doing.
 
 A node with an ``rt_priority`` parameter (1-99) spins under SCHED_FIFO at that priority, as the
-control threads of a robot do; by default only the bridge's real-time loop (40). The estimator and
-the planner default to the normal scheduler: under SCHED_FIFO (30 and 20, measured) their
-processes' DDS threads, which stay on the normal scheduler, waited behind them, and the real-time
-loop got worse (94.8-96.1 % of periods on time instead of 99.3-99.6 %, and the robot fell). Without
-the permission a node says so and runs on the normal scheduler.
+control threads of a robot do (ros2_control's controller manager runs its loop so), and the other
+threads of its process (the middleware's) one below it. By default the bridge's real-time loop at
+40, under it the estimator and the planner at 30 (``irf_robot_stack``: the higher of its nodes').
+Measured in real time (``docs/results.md``, Real time), beside a busy process, bridge +
+``irf_robot_stack``: on the normal scheduler the stack took 52-68 % of the states and the robot fell
+in 4 of 4 walks; under SCHED_FIFO it took 94-99 % and walked 8 of 9. Under SCHED_FIFO for the spin
+alone (tried earlier), the processes' DDS threads waited behind it on the normal scheduler and the
+real-time loop got worse. Without the permission a node says so and runs on the normal scheduler.
 
 The executor is rclpy's EventsExecutor (``rclpy.experimental``, in Jazzy): the default
 SingleThreadedExecutor rebuilds its wait set on every spin, which in the planner (subscriptions,
@@ -24,6 +27,7 @@ time: with the SingleThreadedExecutor the commands reached the bridge 2 periods 
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import os
 import signal
@@ -46,7 +50,7 @@ WAKE_S = 0.05  # the longest the executor blocks: how late a signal may be handl
 # worker thread (``planner_node``), and the control cycle must get the interpreter back within a
 # fraction of its 4 ms period.
 SWITCH_INTERVAL_S = 0.0005
-RT_PRIORITY = {"irf_sim_bridge": 40}  # defaults
+RT_PRIORITY = {"irf_sim_bridge": 40, "irf_state_estimator": 30, "irf_planner": 30}  # defaults
 STOP = threading.Event()  # set by SIGINT / SIGTERM: every loop of a node's process ends
 
 
@@ -60,17 +64,32 @@ def declare_rt_priority(node: Node) -> int:
     return int(node.declare_parameter("rt_priority", RT_PRIORITY.get(node.get_name(), 0), descriptor).value)
 
 
-def real_time_scheduling(node: Node) -> None:
-    if not node.has_parameter("rt_priority"):
-        return
-    priority = int(node.get_parameter("rt_priority").value)
+def real_time_scheduling(nodes: list[Node]) -> None:
+    """The spin under SCHED_FIFO at the highest ``rt_priority`` of the process's nodes, and every
+    other thread of the process one below it.
+
+    Every thread, not only the spin's: the middleware's own threads (DDS reception and events)
+    carry the states and the commands, and on the normal scheduler they waited behind the spin and
+    behind any busy process. One below, so that they never delay the spin itself. Threads started
+    later inherit the priority of the thread that starts them.
+    """
+    priorities = [int(n.get_parameter("rt_priority").value) for n in nodes if n.has_parameter("rt_priority")]
+    priority = max(priorities, default=0)
     if priority == 0:
         return
+    spin = threading.get_native_id()
     try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-        node.get_logger().info(f"spinning under SCHED_FIFO, priority {priority}")
+        threads = [int(tid) for tid in os.listdir("/proc/self/task")]
+        for tid in threads:
+            level = priority if tid == spin else max(priority - 1, 1)
+            with contextlib.suppress(ProcessLookupError):  # a thread that ended meanwhile
+                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(level))
+        nodes[0].get_logger().info(
+            f"spinning under SCHED_FIFO, priority {priority} (the process's {len(threads) - 1} other threads"
+            f" {max(priority - 1, 1)})"
+        )
     except OSError as exc:
-        node.get_logger().warn(f"no SCHED_FIFO ({exc}): spinning on the normal scheduler")
+        nodes[0].get_logger().warn(f"no SCHED_FIFO ({exc}): spinning on the normal scheduler")
 
 
 def spin_main(make_node: Callable[[], Node | list[Node]], args: list[str] | None = None) -> int:
@@ -96,7 +115,7 @@ def spin_main(make_node: Callable[[], Node | list[Node]], args: list[str] | None
         nodes = made if isinstance(made, list) else [made]
         for node in nodes:
             executor.add_node(node)
-            real_time_scheduling(node)
+        real_time_scheduling(nodes)
         node = nodes[0]
         # What was built at start-up lives as long as the node: the collector skips it from now on,
         # which keeps its passes (pauses of the control cycle) short.

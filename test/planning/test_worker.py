@@ -176,3 +176,34 @@ def test_a_halt_planned_in_the_worker_walks_as_one_halted_here(worker: PlanningW
         a, b = here.cycle(), there.cycle()
         assert np.allclose(a.com, b.com, rtol=0.0, atol=1e-5) and a.walking == b.walking
     assert here.state == there.state == DONE and here.steps_done == there.steps_done < WALK.steps
+
+
+WORKER_OF_A_REAL_TIME_CALLER = """
+import os, sys
+try:
+    os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(5))
+except PermissionError:
+    print("no SCHED_FIFO"); sys.exit(0)
+from irf_gait_ros.planning.worker import PlanningWorker
+worker = PlanningWorker()
+worker.start()
+worker.ready.wait(60.0)
+pid = worker._proc.pid
+print(os.sched_getscheduler(pid) == os.SCHED_OTHER, os.getpriority(os.PRIO_PROCESS, pid))
+worker.close()
+"""
+
+
+def test_the_worker_of_a_real_time_caller_plans_on_the_normal_scheduler_at_nice_19() -> None:
+    """Started from a SCHED_FIFO thread (a real-time node's spin), the worker would inherit its
+    priority and take the core from the cycle it must leave alone."""
+    import subprocess
+    import sys
+
+    out = subprocess.run(
+        [sys.executable, "-c", WORKER_OF_A_REAL_TIME_CALLER], capture_output=True, text=True, timeout=120
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    if "no SCHED_FIFO" in out.stdout:
+        pytest.skip("this user may not use SCHED_FIFO")
+    assert out.stdout.split() == ["True", "19"], out.stdout

@@ -159,3 +159,46 @@ def test_the_bridge_alone_publishes_its_sensors_from_its_start(mode: str) -> Non
     assert np.median(gaps) == pytest.approx(0.004, abs=1e-6) and gaps.min() > 0.0
     assert imu and truth.lowest_com_m > 0.75, truth.values  # the robot stands
     assert "standing by in the default posture" in out
+
+
+def _scheduling(tid: int) -> tuple[int, int]:
+    return os.sched_getscheduler(tid), os.sched_getparam(tid).sched_priority
+
+
+def test_a_real_time_stack_runs_every_thread_under_sched_fifo_and_its_planning_worker_below() -> None:
+    """``rt_priority`` N: the spin under SCHED_FIFO at N, every other thread of the process (the
+    middleware's) at N - 1, and the worker that plans a change beside the cycle back on the normal
+    scheduler at nice 19, whatever it inherited."""
+    proc = _start("irf_robot_stack", "--ros-args", "-p", "rt_priority:=10")
+    output = _Output(proc)
+    try:
+        out = output.wait_for("SCHED_FIFO", timeout_s=60.0)
+        if "no SCHED_FIFO" in out:
+            pytest.skip("this user may not use SCHED_FIFO")
+        assert "spinning under SCHED_FIFO, priority 10" in out, out[-2000:]
+        threads = [int(t) for t in os.listdir(f"/proc/{proc.pid}/task")]
+        assert len(threads) > 3  # the spin and the middleware's own threads
+        policies = {tid: _scheduling(tid) for tid in threads}
+        assert policies.pop(proc.pid) == (os.SCHED_FIFO, 10)
+        # Threads the spin started since (the worker's pipe threads) inherit its priority.
+        assert set(policies.values()) <= {(os.SCHED_FIFO, 9), (os.SCHED_FIFO, 10)}, policies
+        names = {tid: Path(f"/proc/{proc.pid}/task/{tid}/comm").read_text().strip() for tid in policies}
+        middleware = [tid for tid, name in names.items() if name.startswith("dds.")]
+        assert middleware and all(policies[tid] == (os.SCHED_FIFO, 9) for tid in middleware), names
+        deadline = time.monotonic() + 30.0
+        children: list[int] = []
+        listing = Path(f"/proc/{proc.pid}/task/{proc.pid}/children")
+        while not children and time.monotonic() < deadline:
+            children = [int(c) for c in listing.read_text().split()]
+            time.sleep(0.1)
+        assert children, "no planning worker"
+        time.sleep(1.0)  # its first instruction lowers it; give it the time to start
+        for child in children:
+            assert _scheduling(child) == (os.SCHED_OTHER, 0)
+            assert os.getpriority(os.PRIO_PROCESS, child) == 19
+        proc.send_signal(signal.SIGINT)
+        rc = proc.wait(timeout=15)
+    finally:
+        proc.kill()
+    out = output.finish()
+    assert rc == 0 and "Traceback" not in out, out[-2000:]
