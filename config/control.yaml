@@ -35,6 +35,11 @@ control:
   # Gauss-Newton iterations per 4 ms cycle, warm-started from the last cycle's solution: the targets
   # move a few millimetres per cycle, so two leave residuals far below 1 mm and 0.01 rad (measured).
   ik_iterations_per_cycle: 2
+  # The pelvis tilted this far from level (the IMU's attitude) is a fallen robot: the planner stops
+  # walking (FAULT) and holds the standing command until the pelvis is level again, rather than walk
+  # its plan on the ground. 0.8 rad: no walk here recovered from a tilt near it (the simulator counts
+  # a fall at the same tilt, sim.fall_tilt_rad), and a walk's own pelvis tilt stays under 0.1 rad.
+  fall_tilt_rad: 0.8
   # The stabilizer (control/stabilizer.py): the MPC's plan runs open loop from its own state, as the
   # anchors' MPCs do, and the commanded ZMP is the planned one plus k_p times the DCM error
   # (Murooka's BaselineWalkingController; Englsberger 2015), realized as the pelvis force

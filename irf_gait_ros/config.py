@@ -244,6 +244,11 @@ class ControlConfig:
     ik_iterations_per_cycle: int = field(
         metadata=_num(1, 100, "", "Gauss-Newton IK iterations per control cycle", read_only=True)
     )
+    fall_tilt_rad: float = field(
+        metadata=_num(
+            0.1, 3.2, "rad", "pelvis tilt (IMU) at which the robot has fallen: walking stops", read_only=True
+        )
+    )
     stabilizer: bool = field(metadata=_flag("DCM feedback on the planned ZMP (control/stabilizer.py)"))
     dcm_gain: float = field(
         metadata=_num(

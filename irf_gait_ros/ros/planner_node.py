@@ -17,7 +17,9 @@ IK, feedforward) right after the command before it is sent, while the robot carr
 out, and finished with the next state by the feedback alone (``_prepare_next``), as the in-process
 loop does (``tools/sim_run.py``); in real time, when its state comes.
 A steady-clock watchdog reports FAULT when ``com_state`` stops for longer than ``com_timeout_s``,
-whatever the sim clock does.
+whatever the sim clock does. A pelvis tilted past ``control.fall_tilt_rad`` (the IMU in
+``com_state``) is a fallen robot: FAULT, the walk (and its goal) ends, the standing command is held,
+and commands are taken again once the pelvis has stayed level (below half that tilt) for 1 s.
 
 A walk comes as a ``turn_command`` (fire and forget), a ``follow_path`` (nav_msgs/Path, world: walked
 along, from a standstill), a ``walk`` action goal (accepted or rejected
@@ -107,6 +109,7 @@ CMD_VEL_STEPS = 4  # steps planned ahead per cmd_vel; the walk stops with a clos
 CMD_VEL_RETRIES = 3  # steps a cmd_vel change may be refused in a row before it is REJECTED
 STANDING_RESEND_S = 0.2  # until the robot answers, its standing command is sent this often (steady)
 LATE_PERIOD_S = 0.0005  # a state period this far off the control period is late (diagnostics)
+LEVEL_AGAIN_S = 1.0  # a fallen robot's pelvis level this long (robot time): set back up
 # Control periods the plan advances over at most on one state: the planner's default com_timeout_s
 # (0.5 s), past which it faults anyway. A robot that played its preview through a frozen planner
 # (tested to 0.3-0.5 s, README) is that much further on; the plan must follow it, not stay behind.
@@ -225,6 +228,9 @@ class PlannerNode(Node):
         self.walked_last_cycle = False
         self.timeouts = 0  # com_state silences past com_timeout_s
         self.invalid_states = 0  # com_state messages that were not finite
+        self.fallen = False  # the pelvis tilted past control.fall_tilt_rad, not level since
+        self.level_since_s = math.inf  # robot time since which a fallen robot's pelvis is level
+        self.falls = 0
         self.last_imu_wall = -math.inf
         self.walk_goals = WalkGoals(self.session)  # the walk action's goal in progress
         self.cmd_vel_last = -math.inf
@@ -504,6 +510,7 @@ class PlannerNode(Node):
             self.state = state
             if state.pelvis is not None:
                 self.last_imu_wall = self.last_state_wall
+                self._watch_for_a_fall(state.pelvis.tilt_rad, stamp)
         else:
             self.invalid_states += 1
         if stamp < self.last_stamp - 1e-9:
@@ -525,6 +532,25 @@ class PlannerNode(Node):
         self.last_stamp = stamp
         self.sim_time = stamp
         self.control_cycle(stamp + self.dt, periods=cycles)
+
+    def _watch_for_a_fall(self, tilt_rad: float, stamp_s: float) -> None:
+        """FAULT on a fallen robot (its plan walked on the ground helps nobody); commands again once
+        its pelvis has stayed level for ``LEVEL_AGAIN_S`` (a tumbling robot passes level in flight)."""
+        limit = self.config.control.fall_tilt_rad
+        if self.fallen:
+            if tilt_rad >= 0.5 * limit:
+                self.level_since_s = math.inf
+                return
+            self.level_since_s = min(self.level_since_s, stamp_s)
+            if stamp_s - self.level_since_s >= LEVEL_AGAIN_S:
+                self.fallen = False
+                self.session.recover()
+                self.publish_status()
+            return
+        if tilt_rad > limit:
+            self.fallen, self.level_since_s = True, math.inf
+            self.falls += 1
+            self._fault(f"the robot fell: the pelvis tilted {tilt_rad:.2f} rad (fall_tilt_rad {limit})")
 
     @staticmethod
     def _state_of(msg: ComState) -> Measurement | None:
@@ -755,6 +781,7 @@ class PlannerNode(Node):
             "com_state age [s]": com_age if self.have_state else float("inf"),
             "imu age [s]": imu_age,  # the IMU reading comes with com_state
             "com_state timeouts": self.timeouts,
+            "falls (pelvis tilt)": self.falls,
             "com_state not finite": self.invalid_states,
             "estimator feet in contact": sum(w > 0.0 for w in (self.state.sole_forces or {}).values())
             if self.state is not None

@@ -237,6 +237,31 @@ def test_bridge_loss_gives_fault_within_a_second_and_the_planner_recovers(system
     assert _wait_state(system, PlannerStatus.WALKING, mark, 20.0)
 
 
+def test_a_robot_pushed_over_mid_walk_stops_walking_with_a_fault_and_holds_its_standing_command(
+    system,
+) -> None:
+    """A fallen robot (its pelvis tilted past control.fall_tilt_rad, read off the IMU in com_state)
+    is a FAULT with the reason, not a plan walked on the ground; the planner stays up and keeps
+    sending its commands, and refuses a walk while the robot lies there."""
+    probe, executor, bridge = system["probe"], system["executor"], system["bridge"]
+    planner = system["planner"]
+    mark = len(probe.status)
+    probe.send(steps=8)
+    assert _wait_state(system, PlannerStatus.WALKING, mark, 10.0)
+    spin_until(executor, lambda: len(probe.setpoints) > 200, 30.0)
+    # Sideways, hard, at the pelvis, for 0.3 s: far past any push a step takes (docs/results.md).
+    bridge.robot.push(np.array([0.0, 1500.0, 0.0]), bridge.robot.t, 0.3)
+    assert _wait_state(system, PlannerStatus.FAULT, mark, 20.0), probe.status[mark:]
+    fault = next(m for st, m in probe.status[mark:] if st == PlannerStatus.FAULT)
+    assert fault.startswith("the robot fell: the pelvis tilted") and planner.falls == 1, fault
+    sent = len(probe.joint_commands)
+    assert spin_until(executor, lambda: len(probe.joint_commands) > sent + 100, 20.0)
+    assert planner.session.state == PlannerStatus.FAULT and not planner.session.walking, probe.status[mark:]
+    mark = len(probe.status)
+    probe.send(steps=2)
+    assert spin_until(executor, lambda: PlannerStatus.REJECTED in probe.states_since(mark), 5.0)
+
+
 def test_new_command_mid_walk_changes_the_gait_from_the_next_step(system) -> None:
     probe, executor, planner = system["probe"], system["executor"], system["planner"]
     mark = len(probe.status)
@@ -355,3 +380,28 @@ def test_the_bridge_on_mujoco_walks_a_short_turn(system) -> None:
     assert min(probe.com_heights[heights_before:]) > 0.75
     gaps = np.diff(np.array(probe.setpoints))
     assert len(gaps) > 1000 and np.mean(np.abs(gaps - 0.004) < 0.0005) >= 0.99
+
+
+def test_a_fallen_robot_is_taken_back_only_after_its_pelvis_stayed_level_for_a_second() -> None:
+    """A tumbling robot passes level in flight: level for a moment is not up again."""
+    from irf_gait_ros.planning.session import FAULT, IDLE
+
+    with ros_context() as (context, _executor):
+        planner = PlannerNode(context=context)
+        try:
+            limit = planner.config.control.fall_tilt_rad
+            planner._watch_for_a_fall(0.9 * limit, 1.0)
+            assert planner.session.state == IDLE and planner.falls == 0  # tilted, not fallen
+            planner._watch_for_a_fall(1.2 * limit, 1.004)
+            assert planner.session.state == FAULT and planner.falls == 1
+            for t in np.arange(1.008, 1.6, 0.004):  # level in flight for 0.6 s, then over again
+                planner._watch_for_a_fall(0.1, float(t))
+            planner._watch_for_a_fall(1.5, 1.604)
+            for t in np.arange(1.608, 2.5, 0.004):
+                planner._watch_for_a_fall(0.1, float(t))
+            assert planner.session.state == FAULT and planner.falls == 1  # one fall, not yet up
+            for t in np.arange(2.5, 2.7, 0.004):
+                planner._watch_for_a_fall(0.1, float(t))
+            assert planner.session.state == IDLE  # level for a second: commands again
+        finally:
+            planner.destroy_node()
