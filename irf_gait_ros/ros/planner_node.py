@@ -498,9 +498,7 @@ class PlannerNode(Node):
         self.last_state_wall = time.monotonic()
         if not self.have_state:
             self.have_state = True
-            if self.session.state == FAULT:
-                self.session.recover()
-                self.publish_status()
+            self._recover_if_ready()
         if self.states_to_look_at > 0 and not self.plan_ahead:
             self.states_to_look_at -= 1
             self.plan_ahead = self._robot_waits()
@@ -544,13 +542,19 @@ class PlannerNode(Node):
             self.level_since_s = min(self.level_since_s, stamp_s)
             if stamp_s - self.level_since_s >= LEVEL_AGAIN_S:
                 self.fallen = False
-                self.session.recover()
-                self.publish_status()
+                self._recover_if_ready()
             return
         if tilt_rad > limit:
             self.fallen, self.level_since_s = True, math.inf
             self.falls += 1
             self._fault(f"the robot fell: the pelvis tilted {tilt_rad:.2f} rad (fall_tilt_rad {limit})")
+
+    def _recover_if_ready(self) -> None:
+        """Out of FAULT once nothing holds it: the COM state comes and the robot is not lying
+        fallen (either alone, the COM state back or the pelvis level again, is not enough)."""
+        if self.session.state == FAULT and self.have_state and not self.fallen:
+            self.session.recover()
+            self.publish_status()
 
     @staticmethod
     def _state_of(msg: ComState) -> Measurement | None:

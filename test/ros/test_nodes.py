@@ -390,10 +390,13 @@ def test_a_fallen_robot_is_taken_back_only_after_its_pelvis_stayed_level_for_a_s
         planner = PlannerNode(context=context)
         try:
             limit = planner.config.control.fall_tilt_rad
+            planner.have_state = True  # as on_com_state sets it before it watches the tilt
             planner._watch_for_a_fall(0.9 * limit, 1.0)
             assert planner.session.state == IDLE and planner.falls == 0  # tilted, not fallen
             planner._watch_for_a_fall(1.2 * limit, 1.004)
             assert planner.session.state == FAULT and planner.falls == 1
+            planner._recover_if_ready()  # as when com_state comes back after a silence
+            assert planner.session.state == FAULT  # the robot still lies there
             for t in np.arange(1.008, 1.6, 0.004):  # level in flight for 0.6 s, then over again
                 planner._watch_for_a_fall(0.1, float(t))
             planner._watch_for_a_fall(1.5, 1.604)
