@@ -4,9 +4,10 @@ The robot (on ``sim.engine``: PyBullet, or MuJoCo) is set down at the bridge's s
 default posture (``robot.kinematics.standing_command``: the standstill its controller also first
 commands, with the static torques of its weight), soles on the floor, and settles there
 (``RobotSimulator.place_and_settle``); it stands by, held there by its servos, and publishes its
-sensors at the control rate, as a robot's hardware interface does before any controller is up, until the first
-valid ``joint_commands`` comes. The bridge knows the robot description and the messages, nothing
-of the controller.
+sensors at the control rate, as a robot's hardware interface does before any controller is up,
+until the first valid ``joint_commands`` comes; ``robot_standby`` (latched) says which: True until
+then, False after. The bridge knows the robot description and the messages, nothing of the
+controller.
 
 Lock-step mode (default): the bridge owns time. Standing by, it steps once per control period of
 wall time. From the first command on it publishes ``/clock`` and the robot's state, then waits;
@@ -70,6 +71,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Bool
 from trajectory_msgs.msg import JointTrajectory
 
 from irf_gait_ros.config import ENGINES, default_config_dir, load_terrain
@@ -79,6 +81,7 @@ from irf_gait_ros.robot.interface import CommandPreview, JointCommand
 from irf_gait_ros.robot.kinematics import standing_command
 from irf_gait_ros.robot.limits import JointLimits
 from irf_gait_ros.ros.common import (
+    LATCHED,
     NEWEST,
     RELIABLE,
     imu_of,
@@ -188,6 +191,12 @@ class BridgeNode(Node):
         # behind them (the planner on time, the robot falling). In lock-step one command comes per
         # state, so nothing is dropped.
         self.create_subscription(JointState, "joint_commands", self.on_command, NEWEST)
+        # Its mode, latched, as a robot's hardware reports it: True while it stands by in its default
+        # posture (no valid command taken yet), False from the first on. A controller that walks on
+        # the states of a robot standing by walks alone: in lock-step the standby's states come by
+        # the wall clock, and a planner whose commands were not yet matched (DDS discovery: once
+        # 1.8 s after its first) walked a step of its plan in them, and the robot joined mid-step.
+        self.pub_standby = self.create_publisher(Bool, "robot_standby", LATCHED)
         self.create_subscription(JointTrajectory, "joint_trajectory", self.on_trajectory, NEWEST)
         # The newest command's preview (real time): its start stamp (that of its command) and its
         # points, each within the joints' limits; periods played from one, and the longest run.
@@ -222,6 +231,7 @@ class BridgeNode(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         # Standing by until the first valid command: set down in the default posture, held there.
         self.standby = True
+        self.pub_standby.publish(Bool(data=True))
         self.sample = self.robot.place_and_settle(self._command())
         self.wall_start = time.perf_counter()
         self.standby_timer = None
@@ -266,6 +276,8 @@ class BridgeNode(Node):
         self.command_stamp_s = stamp_s if stamp_s > 0.0 else None
         self.commands_since_step += 1
         first, self.standby = self.standby, False
+        if first:
+            self.pub_standby.publish(Bool(data=False))
         if first and self.standby_timer is not None:  # the robot leaves its default posture for it
             self.standby_timer.cancel()
         if self.mode == "lockstep" and (

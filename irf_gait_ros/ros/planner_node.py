@@ -61,7 +61,7 @@ from rclpy.action.server import ServerGoalHandle
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Header
+from std_msgs.msg import Bool, Header
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
@@ -107,6 +107,12 @@ SECTIONS = ("robot", "gait", "mpc", "control", "sim")  # sim: the body the contr
 PATH_MAX_STEPS = 10000  # a follow_path walk: as many steps as the path is long
 CMD_VEL_STEPS = 4  # steps planned ahead per cmd_vel; the walk stops with a closing step when they stop
 CMD_VEL_RETRIES = 3  # steps a cmd_vel change may be refused in a row before it is REJECTED
+# A walk asked for while the robot stands by (``robot_standby``) waits for it this long (steady) at
+# most: its joint_commands are not getting through.
+HOLD_S = 5.0
+# A hardware that reports no standby (no ``robot_standby`` publisher seen) is taken as commanded
+# this long after the robot's first state: its report, latched, may take as long to be discovered.
+UNREPORTED_S = 2.0
 STANDING_RESEND_S = 0.2  # until the robot answers, its standing command is sent this often (steady)
 LATE_PERIOD_S = 0.0005  # a state period this far off the control period is late (diagnostics)
 LEVEL_AGAIN_S = 1.0  # a fallen robot's pelvis level this long (robot time): set back up
@@ -186,6 +192,12 @@ class PlannerNode(Node):
         if subscribe_com_state:
             self.create_subscription(ComState, "com_state", self.on_com_state, NEWEST)
         self.create_subscription(PointStamped, "zmp_measured", self.on_zmp, NEWEST)
+        # The robot's mode, from a hardware that reports it (``robot_standby``, latched): a walk
+        # planned on the states of a robot standing by is walked by nobody (``on_robot_standby``).
+        self.robot_standby: bool | None = None
+        self.held: tuple[tuple, list | None, float] | None = None  # (command, path, when): waiting
+        self.first_state_wall = math.inf
+        self.create_subscription(Bool, "robot_standby", self.on_robot_standby, LATCHED)
         self.walk_server = ActionServer(
             self,
             Walk,
@@ -264,7 +276,7 @@ class PlannerNode(Node):
             goal.model,
         )
         previous = self.walk_goals.goal
-        if not self._apply(*command):
+        if not self._apply(*command, hold=False):
             return GoalResponse.REJECT
         if previous is not None:
             self.walk_goals.end("aborted", "superseded by a newer walk goal")
@@ -327,9 +339,10 @@ class PlannerNode(Node):
         if self._apply(*command, path=waypoints):
             self.walk_goals.end("aborted", "superseded by a follow_path")
 
-    def _apply(self, *command, quiet: bool = False, path: list | None = None) -> bool:
+    def _apply(self, *command, quiet: bool = False, path: list | None = None, hold: bool = True) -> bool:
         """A TurnCommand's fields (SI) as a walk (along ``path``, world waypoints, when given):
-        accepted, or REJECTED with the reason (``_walk``)."""
+        accepted, or REJECTED with the reason (``_walk``). Asked for while the robot cannot be
+        walked yet (``_standing_by``), it is held until it can (``hold``; a goal is REJECTED)."""
         try:
             request = command_request(self.config, *command)
             if path is not None:
@@ -339,7 +352,47 @@ class PlannerNode(Node):
             self.publish_status(override=(PlannerStatus.REJECTED, f"rejected: {exc}"))
             return False
         self.cmd_vel_walking = False
+        if not self.session.walking and self.session.state != FAULT and self._standing_by():
+            if not hold:
+                reason = "the robot stands by: it has taken no command yet; send it again in a moment"
+                self.get_logger().warn(f"rejected: {reason}")
+                self.publish_status(override=(PlannerStatus.REJECTED, f"rejected: {reason}"))
+                return False
+            self.held = (command, path, time.monotonic())
+            message = "held until the robot takes commands (it stands by in its default posture)"
+            self.get_logger().info(f"a walk {message}")
+            self.publish_status(override=(self.session.state, message))
+            return True
         return self._walk(request, quiet)
+
+    def _standing_by(self) -> bool:
+        """The robot cannot be walked yet: no state of it has come, or it has taken none of this
+        planner's commands (its ``robot_standby`` says so or, before that came, a hardware that
+        reports it is there: a publisher of it or the lock-step bridge's ``/clock``; or neither is
+        seen yet, within ``UNREPORTED_S`` of the first state: DDS discovery took 1.8 s once)."""
+        if not self.have_state:
+            return True
+        if self.robot_standby is not None:
+            return self.robot_standby
+        if self.count_publishers("robot_standby") > 0 or self._robot_waits():
+            return True
+        return time.monotonic() - self.first_state_wall < UNREPORTED_S
+
+    def on_robot_standby(self, msg: Bool) -> None:
+        """The robot's mode. A walk asked for while it stood by starts once it takes commands: on
+        a lock-step robot the standby's states come by the wall clock whether or not the commands
+        get through, and a walk started on them ran a step of its plan alone (the commands not yet
+        matched by DDS discovery, once for 1.8 s), the robot joining it mid-step."""
+        self.robot_standby = bool(msg.data)
+        self._start_held()
+
+    def _start_held(self) -> None:
+        """The walk held while the robot could not be walked, once it can."""
+        if self.held is None or self._standing_by():
+            return
+        (command, path, _), self.held = self.held, None
+        self.get_logger().info("the robot takes commands: the walk held for it starts")
+        self._apply(*command, path=path)
 
     def _walk(self, request: WalkRequest, quiet: bool = False, report: bool = True) -> bool:
         """Start or change the walk ``request`` asks for: accepted, or REJECTED with the reason
@@ -425,6 +478,9 @@ class PlannerNode(Node):
             return
         self.cmd_vel_last = now
         walking = self.session.state == WALKING
+        if not walking and not command.still and self._standing_by():  # the next message brings it again
+            self.get_logger().info("cmd_vel waits: the robot stands by", throttle_duration_sec=1.0)
+            return
         if command.still:
             if walking and self.cmd_vel_walking:
                 self._close_cmd_vel_walk("cmd_vel is zero")
@@ -498,7 +554,10 @@ class PlannerNode(Node):
         self.last_state_wall = time.monotonic()
         if not self.have_state:
             self.have_state = True
+            self.first_state_wall = min(self.first_state_wall, self.last_state_wall)
             self._recover_if_ready()
+        if self.held is not None:
+            self._start_held()
         if self.states_to_look_at > 0 and not self.plan_ahead:
             self.states_to_look_at -= 1
             self.plan_ahead = self._robot_waits()
@@ -735,6 +794,11 @@ class PlannerNode(Node):
             # the silence is its own, not its input's, and the states that waited come next.
             self._busy_done()
             return
+        if self.held is not None and now - self.held[2] > HOLD_S:
+            self.held = None
+            reason = f"the robot took no command in {HOLD_S:.0f} s (stands by: do joint_commands reach it?)"
+            self.get_logger().warn(f"rejected: {reason}")
+            self.publish_status(override=(PlannerStatus.REJECTED, f"rejected: {reason}"))
         if reason := self.change.overdue(now):
             self._retry_or_reject(reason, retriable=False)
         if self.cmd_vel_walking and self.session.walking and now - self.cmd_vel_last > self.cmd_vel_timeout_s:

@@ -408,3 +408,60 @@ def test_a_fallen_robot_is_taken_back_only_after_its_pelvis_stayed_level_for_a_s
             assert planner.session.state == IDLE  # level for a second: commands again
         finally:
             planner.destroy_node()
+
+
+def _started_nodes(executor, nodes) -> None:
+    for node in nodes:
+        executor.add_node(node)
+
+
+def _walk_planner(context) -> PlannerNode:
+    return PlannerNode(
+        context=context, parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, True)]
+    )
+
+
+def test_a_walk_asked_for_before_the_robot_is_up_starts_when_it_takes_the_commands() -> None:
+    """Sent before the robot is there, a turn_command is held, not walked alone on the states of a
+    robot standing by (in lock-step they come by the wall clock, taken or not): the walk starts
+    once the bridge has taken a command, and from its first cycle each state answers one."""
+    with ros_context() as (context, executor):
+        planner, probe = _walk_planner(context), Probe(context)
+        _started_nodes(executor, (EstimatorNode(context=context), planner, probe.node))
+        assert spin_until(executor, lambda: probe.commands.get_subscription_count() > 0, 10.0)
+        mark = len(probe.status)
+        probe.send()
+        assert spin_until(executor, lambda: any("held until" in m for _, m in probe.status[mark:]), 5.0)
+        bridge = BridgeNode(context=context)
+        _started_nodes(executor, (bridge,))
+        assert spin_until(executor, lambda: PlannerStatus.WALKING in probe.states_since(mark), 20.0)
+        assert not bridge.standby and not planner.robot_standby
+        assert spin_until(executor, lambda: PlannerStatus.DONE in probe.states_since(mark), 120.0)
+        gaps = np.diff(np.array(probe.setpoints))
+        assert len(gaps) > 1000 and np.all(np.abs(gaps - 0.004) < 1e-6), "a state the planner did not command"
+        assert min(probe.com_heights) > 0.75
+        for node in executor.get_nodes():
+            executor.remove_node(node)
+            node.destroy_node()
+
+
+def test_a_walk_held_for_a_robot_that_takes_no_command_is_rejected_with_the_reason(monkeypatch) -> None:
+    """The bridge does not hear the planner (its joint_commands remapped away): it stands by, and
+    a walk held for it is REJECTED after ``HOLD_S``, the robot left standing."""
+    import irf_gait_ros.ros.planner_node as planner_node
+
+    monkeypatch.setattr(planner_node, "HOLD_S", 1.0)
+    with ros_context() as (context, executor):
+        deaf = BridgeNode(context=context, cli_args=["--ros-args", "-r", "joint_commands:=elsewhere"])
+        planner, probe = _walk_planner(context), Probe(context)
+        _started_nodes(executor, (deaf, EstimatorNode(context=context), planner, probe.node))
+        assert spin_until(executor, lambda: planner.have_state and planner.robot_standby, 20.0)
+        mark = len(probe.status)
+        probe.send()
+        assert spin_until(executor, lambda: PlannerStatus.REJECTED in probe.states_since(mark), 10.0)
+        assert "the robot took no command in 1 s" in probe.status[-1][1]
+        assert deaf.standby and not planner.session.walking
+        assert PlannerStatus.WALKING not in probe.states_since(mark)
+        for node in executor.get_nodes():
+            executor.remove_node(node)
+            node.destroy_node()

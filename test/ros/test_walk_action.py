@@ -59,7 +59,9 @@ def system():
         for node in (*nodes, client.node):
             executor.add_node(node)
         assert client.walk.wait_for_server(timeout_sec=10.0)
-        assert spin_until(executor, lambda: bool(client.com_z), 30.0)
+        planner = nodes[2]  # a goal is taken once the robot takes the planner's commands
+        assert spin_until(executor, lambda: bool(client.com_z) and planner.robot_standby is False, 30.0)
+        assert spin_until(executor, lambda: planner.have_state, 5.0)
         yield executor, client
         for node in executor.get_nodes():
             executor.remove_node(node)
