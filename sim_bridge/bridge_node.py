@@ -505,7 +505,24 @@ class BridgeNode(Node):
             effort=sensors.joint_efforts.tolist(),
         )
         joints.header.stamp = stamp
-        # Ground truth first: the sensor readings that follow trigger the robot stack's cycle.
+        if self.lowest_com_m is None or sample.com[2] < self.lowest_com_m:
+            self.lowest_com_m = float(sample.com[2])
+            if self.lowest_com_m < self.config.sim.fall_height_m and self.fell_at_s is None:
+                self.fell_at_s = stamp_s
+        for side in SIDES:
+            msg = WrenchStamped(wrench=wrench(sensors.foot_wrenches[side]))
+            msg.header.stamp, msg.header.frame_id = stamp, sole_frame(side)
+            self.pub_wrench[side].publish(msg)
+        imu = imu_reading_msg(sensors.imu)
+        imu.header.stamp, imu.header.frame_id = stamp, "pelvis"
+        self.pub_imu.publish(imu)
+        self.pub_joints.publish(joints)  # the robot stack's cycle starts when its four readings are in
+        # For monitors, after the readings: made while the robot stack estimates on the other core
+        # (before them, they held up its cycle in lock-step).
+        if sample.zmp is not None:
+            zmp = PointStamped(point=point(sample.zmp))
+            zmp.header.stamp, zmp.header.frame_id = stamp, self.frame_id
+            self.pub_zmp.publish(zmp)
         truth_com, truth_pelvis = (
             p.get_subscription_count() for p in (self.pub_true_com, self.pub_true_pelvis)
         )
@@ -519,22 +536,6 @@ class BridgeNode(Node):
             self.pub_true_com.publish(com)
         if truth_pelvis:
             self.pub_true_pelvis.publish(pelvis)
-        if self.lowest_com_m is None or sample.com[2] < self.lowest_com_m:
-            self.lowest_com_m = float(sample.com[2])
-            if self.lowest_com_m < self.config.sim.fall_height_m and self.fell_at_s is None:
-                self.fell_at_s = stamp_s
-        for side in SIDES:
-            msg = WrenchStamped(wrench=wrench(sensors.foot_wrenches[side]))
-            msg.header.stamp, msg.header.frame_id = stamp, sole_frame(side)
-            self.pub_wrench[side].publish(msg)
-        if sample.zmp is not None:
-            zmp = PointStamped(point=point(sample.zmp))
-            zmp.header.stamp, zmp.header.frame_id = stamp, self.frame_id
-            self.pub_zmp.publish(zmp)
-        imu = imu_reading_msg(sensors.imu)
-        imu.header.stamp, imu.header.frame_id = stamp, "pelvis"
-        self.pub_imu.publish(imu)
-        self.pub_joints.publish(joints)
 
     def _pelvis_odometry(self, sample: SimSample, stamp) -> Odometry:
         odom = Odometry()
