@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PointStamped, WrenchStamped
+from geometry_msgs.msg import PointStamped
 from irf_gait_msgs.msg import ComState, GaitSetpoint, PlannerStatus, TurnCommand
 from nav_msgs.msg import Odometry
 from rclpy.context import Context
@@ -67,6 +67,7 @@ class WalkRecord:
     alpha: list[float] = field(default_factory=list)
     zmp_meas: list[list[float]] = field(default_factory=list)  # world, as zmp_measured gives it
     zmp_on_plan: list[list[float]] = field(default_factory=list)  # the F/T ZMP placed on the plan
+    soles: list[dict] = field(default_factory=list)  # each setpoint's planned soles (pose, yaw)
     accepted: str = ""  # the planner's status when it accepted the walk
     com_est: dict[float, list[float]] = field(default_factory=dict)  # stamp -> the estimator's COM
     com_true: dict[float, list[float]] = field(default_factory=dict)  # stamp -> the simulator's
@@ -95,14 +96,15 @@ class DemoScript:
         self.node.create_subscription(
             ComState, "ground_truth/com_state", lambda m: self.on_com(m, "com_true"), RELIABLE
         )
-        for side in SIDES:
-            self.node.create_subscription(
-                WrenchStamped, f"foot_wrench/{side}", lambda m, s=side: self.on_wrench(s, m), RELIABLE
-            )
         self.records: list[WalkRecord] = []
         self.state, self.message, self.steps_done = PlannerStatus.IDLE, "", 0
         self.last_zmp: list[float] | None = None
-        self.wrenches = {side: np.zeros(6) for side in SIDES}  # in each sole's frame
+        # The readings by their stamp (ms), paired with the setpoint of the command made from them
+        # when a walk ends (``pair_readings``): this process, beside the robot's, takes its
+        # messages late at times, and topic by topic in no set order.
+        self.zmp_by_stamp: dict[int, list[float]] = {}
+        self.wrenches_by_stamp: dict[int, dict[str, np.ndarray]] = {}  # in each sole's frame
+        self.period_ms = round(config.mpc.control_period_s * 1e3)
         self.com_z = 1.0
         self.planner_cycle: dict[str, str] = {}  # the planner's /diagnostics: its control cycle
         self.first_state: tuple[float, float] | None = None  # (stamp, wall) of the first com_state
@@ -132,7 +134,6 @@ class DemoScript:
         rec.zmp_ref.append([msg.zmp.x, msg.zmp.y])
         rec.zmp_ref_irf.append([msg.zmp_irf.x, msg.zmp_irf.y])
         rec.alpha.append(msg.alpha)
-        rec.zmp_meas.append(self.last_zmp if self.last_zmp is not None else [math.nan, math.nan])
         soles = {
             "left": (array_of(msg.left_foot.position), yaw_of(msg.left_foot.orientation)),
             "right": (array_of(msg.right_foot.position), yaw_of(msg.right_foot.orientation)),
@@ -144,9 +145,20 @@ class DemoScript:
             ):
                 key = (side, round(position[0] * 200), round(position[1] * 200))  # one per 5 mm
                 rec.footprints.setdefault(key, (float(position[0]), float(position[1]), yaw))
-        placed = zmp_on_plan(self.wrenches, soles)
-        rec.zmp_on_plan.append(list(placed) if placed is not None else [math.nan, math.nan])
+        rec.soles.append(soles)
         rec.com.append([msg.com.x, msg.com.y])
+
+    def pair_readings(self, rec: WalkRecord) -> None:
+        """Each setpoint (stamped as its command: its state's stamp plus one period) with the
+        measured ZMP and the F/T wrenches of that state; NaN where a reading did not come."""
+        nan = [math.nan, math.nan]
+        rec.zmp_meas, rec.zmp_on_plan = [], []
+        for t, soles in zip(rec.t, rec.soles, strict=True):
+            state_ms = round(t * 1e3) - self.period_ms
+            rec.zmp_meas.append(self.zmp_by_stamp.get(state_ms, nan))
+            wrenches = self.wrenches_by_stamp.get(state_ms, {})
+            placed = zmp_on_plan(wrenches, soles) if len(wrenches) == len(SIDES) else None
+            rec.zmp_on_plan.append(list(placed) if placed is not None else nan)
 
     @property
     def realtime_factor(self) -> float:
@@ -165,14 +177,16 @@ class DemoScript:
             self.last_state = (seconds_of(msg.header.stamp), time.perf_counter())
             if self.first_state is None:
                 self.first_state = self.last_state
+            # The cycle's F/T readings, as the estimator took them (one message, not two more topics
+            # for this process to keep up with: it lost a quarter of its messages beside the robot).
+            wrenches = {"left": wrench_array(msg.left_wrench), "right": wrench_array(msg.right_wrench)}
+            self.wrenches_by_stamp[round(self.last_state[0] * 1e3)] = wrenches
         if self.current is not None and self.state == PlannerStatus.WALKING:
             getattr(self.current, which)[seconds_of(msg.header.stamp)] = list(array_of(msg.position))
 
     def on_zmp(self, msg: PointStamped) -> None:
         self.last_zmp = [msg.point.x, msg.point.y]
-
-    def on_wrench(self, side: str, msg: WrenchStamped) -> None:
-        self.wrenches[side] = wrench_array(msg.wrench)
+        self.zmp_by_stamp[round(seconds_of(msg.header.stamp) * 1e3)] = self.last_zmp
 
     def on_pelvis(self, msg: Odometry) -> None:
         """Ground truth, for judging the walk only: has the robot fallen?"""
@@ -332,12 +346,17 @@ def run_demo(out: Path, timeout_per_walk_s: float = 240.0, bag: Path | None = No
 def _summary(script: DemoScript, wall_s: float) -> dict[str, Any]:
     walks, cycle = [], script.planner_cycle
     for rec in script.records:
+        script.pair_readings(rec)
         walks.append(
             {
                 "walk": rec.name,
                 "steps_done": rec.steps_done,
                 "fell": rec.fell,
                 "setpoints": len(rec.t),
+                # of them, those whose state's F/T readings came (the rest are left out of the RMS)
+                "setpoints_with_readings": int(
+                    np.isfinite(np.array(rec.zmp_on_plan, float).reshape(-1, 2)[:, 0]).sum()
+                ),
                 **walk_errors(rec),
                 "fall_reason": rec.fall_reason,
                 "accepted": rec.accepted,
@@ -393,9 +412,10 @@ def _write(out: Path, script: DemoScript, summary: dict[str, Any]) -> None:
         f"(realtime factor {summary['realtime_factor']:.2f}); falls: {summary['falls']}.",
         "",
         "ZMP errors: measured minus planned, in the IRF, as `irf-gait sim` takes them: the F/T ZMP",
-        "(foot_wrench/*) placed on the planned footholds (gait_setpoint). The world columns take the",
-        "world ZMP as measured (zmp_measured): they include the robot's drift over the floor, which adds",
-        "up from walk to walk (its feet land a few mm short of the plan each step).",
+        "(com_state's wrenches) placed on the planned footholds (gait_setpoint), over the setpoints whose",
+        "state's readings came. The world columns take the world ZMP as measured (zmp_measured): they",
+        "include the robot's drift over the floor, which adds up from walk to walk (its feet land a few",
+        "mm short of the plan each step).",
     ]
     (out / "summary.md").write_text("\n".join(lines) + "\n")
     fig, (top, lat) = plt.subplots(1, 2, figsize=(14, 5.5), gridspec_kw={"width_ratios": [1.2, 1]})

@@ -1,0 +1,60 @@
+"""The demo's script (``tools/demo.py``): what it makes of the messages, however late they come."""
+
+import math
+
+import rclpy
+from geometry_msgs.msg import PointStamped
+from irf_gait_msgs.msg import ComState, GaitSetpoint, PlannerStatus
+from rclpy.context import Context
+
+from irf_gait_ros.config import load_config
+from irf_gait_ros.ros.common import stamp_of
+from irf_gait_ros.tools.demo import DemoScript, WalkRecord
+
+
+def _setpoint(t_s: float) -> GaitSetpoint:
+    msg = GaitSetpoint(support=GaitSetpoint.DOUBLE)
+    msg.header.stamp = stamp_of(t_s)
+    msg.left_foot.position.y, msg.right_foot.position.y = 0.1, -0.1
+    msg.left_foot.orientation.w = msg.right_foot.orientation.w = 1.0
+    return msg
+
+
+def _zmp(t_s: float, x: float) -> PointStamped:
+    msg = PointStamped()
+    msg.header.stamp, msg.point.x = stamp_of(t_s), x
+    return msg
+
+
+def _state(t_s: float, fz_left: float, fz_right: float) -> ComState:
+    """The estimator's: a cycle's state, with the F/T readings it was made from."""
+    msg = ComState()
+    msg.header.stamp = stamp_of(t_s)
+    msg.left_wrench.force.z, msg.right_wrench.force.z = fz_left, fz_right
+    return msg
+
+
+def test_each_setpoint_is_paired_with_the_readings_of_its_state_whatever_order_they_come_in() -> None:
+    """A setpoint is stamped as its command (its state's stamp plus one period): it goes with that
+    state's ZMP and F/T readings, which may come after it; a reading that never came is NaN."""
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        script = DemoScript(context, load_config())
+        rec = WalkRecord("walk")
+        script.records.append(rec)
+        script.state = PlannerStatus.WALKING
+        for t in (1.004, 1.008, 1.012):  # the setpoints first, the readings after them
+            script.on_setpoint(_setpoint(t))
+        for t, x in ((1.004, 0.2), (1.000, 0.1)):  # none for 1.008
+            script.on_zmp(_zmp(t, x))
+            script.on_com(_state(t, 100.0 if t < 1.002 else 0.0, 300.0), "com_est")
+        script.pair_readings(rec)
+        assert [z[0] for z in rec.zmp_meas[:2]] == [0.1, 0.2]
+        assert all(math.isnan(v) for v in rec.zmp_meas[2] + rec.zmp_on_plan[2])
+        # 1.000: a quarter of the load on the left sole (y 0.1), the rest on the right (y -0.1)
+        assert math.isclose(rec.zmp_on_plan[0][1], 0.25 * 0.1 - 0.75 * 0.1, abs_tol=1e-9)
+        assert math.isclose(rec.zmp_on_plan[1][1], -0.1, abs_tol=1e-9)  # 1.004: the right alone
+        script.node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
