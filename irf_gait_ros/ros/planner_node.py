@@ -196,6 +196,8 @@ class PlannerNode(Node):
         # planned on the states of a robot standing by is walked by nobody (``on_robot_standby``).
         self.robot_standby: bool | None = None
         self.held: tuple[tuple, list | None, float] | None = None  # (command, path, when): waiting
+        self.held_goal = False  # the walk held is a goal's (accepted, its walk not started yet)
+        self.held_goal_canceled = False  # ... and its cancel was accepted (the watchdog ends it)
         self.first_state_wall = math.inf
         self.create_subscription(Bool, "robot_standby", self.on_robot_standby, LATCHED)
         self.walk_server = ActionServer(
@@ -276,22 +278,26 @@ class PlannerNode(Node):
             goal.model,
         )
         previous = self.walk_goals.goal
-        if not self._apply(*command, hold=False):
+        if not self._apply(*command):
             return GoalResponse.REJECT
         if previous is not None:
             self.walk_goals.end("aborted", "superseded by a newer walk goal")
+        self.held_goal = self.held is not None  # accepted, its walk starts when the robot can walk
         self.walk_goals.started()
         return GoalResponse.ACCEPT
 
     def on_walk_accepted(self, goal_handle: ServerGoalHandle) -> None:
         """The walk started when its goal was accepted; the goal is executed when the walk ends
         (``walk_action.WalkGoals``)."""
-        self.walk_goals.accepted(goal_handle)
+        self.walk_goals.accepted(goal_handle, waiting=self.held_goal)
 
     def execute_walk(self, goal_handle: ServerGoalHandle) -> Walk.Result:
         return self.walk_goals.execute(goal_handle)
 
     def on_walk_cancel(self, goal_handle: ServerGoalHandle) -> CancelResponse:
+        if goal_handle is self.walk_goals.goal and self.held_goal:  # its walk never started
+            self.held, self.held_goal, self.held_goal_canceled = None, False, True
+            return CancelResponse.ACCEPT
         halted = goal_handle is self.walk_goals.goal and self._halt("walk goal canceled")
         self._busy_done()  # planning the stop blocked this node's executor
         if not halted:
@@ -339,10 +345,10 @@ class PlannerNode(Node):
         if self._apply(*command, path=waypoints):
             self.walk_goals.end("aborted", "superseded by a follow_path")
 
-    def _apply(self, *command, quiet: bool = False, path: list | None = None, hold: bool = True) -> bool:
+    def _apply(self, *command, quiet: bool = False, path: list | None = None) -> bool:
         """A TurnCommand's fields (SI) as a walk (along ``path``, world waypoints, when given):
         accepted, or REJECTED with the reason (``_walk``). Asked for while the robot cannot be
-        walked yet (``_standing_by``), it is held until it can (``hold``; a goal is REJECTED)."""
+        walked yet (``_standing_by``), it is held until it can (``held``), up to ``HOLD_S``."""
         try:
             request = command_request(self.config, *command)
             if path is not None:
@@ -353,16 +359,12 @@ class PlannerNode(Node):
             return False
         self.cmd_vel_walking = False
         if not self.session.walking and self.session.state != FAULT and self._standing_by():
-            if not hold:
-                reason = "the robot stands by: it has taken no command yet; send it again in a moment"
-                self.get_logger().warn(f"rejected: {reason}")
-                self.publish_status(override=(PlannerStatus.REJECTED, f"rejected: {reason}"))
-                return False
-            self.held = (command, path, time.monotonic())
+            self.held, self.held_goal = (command, path, time.monotonic()), False
             message = "held until the robot takes commands (it stands by in its default posture)"
             self.get_logger().info(f"a walk {message}")
             self.publish_status(override=(self.session.state, message))
             return True
+        self.held, self.held_goal = None, False  # a walk held before is superseded by this one
         return self._walk(request, quiet)
 
     def _standing_by(self) -> bool:
@@ -391,8 +393,13 @@ class PlannerNode(Node):
         if self.held is None or self._standing_by():
             return
         (command, path, _), self.held = self.held, None
+        goal, self.held_goal = self.held_goal, False
         self.get_logger().info("the robot takes commands: the walk held for it starts")
-        self._apply(*command, path=path)
+        if self._apply(*command, path=path):
+            if goal:
+                self.walk_goals.started()
+        elif goal:
+            self.walk_goals.end("aborted", "rejected when the robot took commands (see planner_status)")
 
     def _walk(self, request: WalkRequest, quiet: bool = False, report: bool = True) -> bool:
         """Start or change the walk ``request`` asks for: accepted, or REJECTED with the reason
@@ -794,11 +801,17 @@ class PlannerNode(Node):
             # the silence is its own, not its input's, and the states that waited come next.
             self._busy_done()
             return
+        if self.held_goal_canceled:
+            self.held_goal_canceled = False
+            self.walk_goals.end("canceled", "canceled before its walk started")
         if self.held is not None and now - self.held[2] > HOLD_S:
             self.held = None
             reason = f"the robot took no command in {HOLD_S:.0f} s (stands by: do joint_commands reach it?)"
             self.get_logger().warn(f"rejected: {reason}")
             self.publish_status(override=(PlannerStatus.REJECTED, f"rejected: {reason}"))
+            if self.held_goal:
+                self.held_goal = False
+                self.walk_goals.end("aborted", f"rejected: {reason}")
         if reason := self.change.overdue(now):
             self._retry_or_reject(reason, retriable=False)
         if self.cmd_vel_walking and self.session.walking and now - self.cmd_vel_last > self.cmd_vel_timeout_s:

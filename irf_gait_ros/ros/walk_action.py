@@ -1,10 +1,10 @@
 """The `walk` action's goals on the planner's walk session: which goal the walk in progress answers,
 its feedback at every landing, and how it ends (succeeded, canceled or aborted).
 
-A goal is accepted when its walk starts (``PlannerNode.on_walk_goal``) and executed when the walk
-ends (``end``), answering at once. Not a coroutine awaiting the walk's end, as rclpy's examples
-have it: in Jazzy an awaiting task is polled on every spin (ros2/rclpy#1405), 12,700 times a
-second, which cost the planner node a third of a core.
+A goal is accepted when its walk starts (``PlannerNode.on_walk_goal``) or is held until the robot
+takes commands, and executed when the walk ends (``end``), answering at once. Not a coroutine
+awaiting the walk's end, as rclpy's examples have it: in Jazzy an awaiting task is polled on every
+spin (ros2/rclpy#1405), 12,700 times a second, which cost the planner node a third of a core.
 """
 
 from __future__ import annotations
@@ -32,9 +32,10 @@ class WalkGoals:
         self.feedback_steps = 0
         self.step_zmp_errors.clear()
 
-    def accepted(self, goal_handle: ServerGoalHandle) -> None:
+    def accepted(self, goal_handle: ServerGoalHandle, waiting: bool = False) -> None:
+        """``waiting``: its walk is held until the robot takes commands (``PlannerNode._apply``)."""
         self.goal = goal_handle
-        if self.session.state != WALKING:  # it ended (or faulted) before it was accepted
+        if self.session.state != WALKING and not waiting:  # it ended (or faulted) before it was accepted
             self.end(*self.outcome())
 
     def outcome(self) -> tuple[str, str]:

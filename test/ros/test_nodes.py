@@ -421,22 +421,38 @@ def _walk_planner(context) -> PlannerNode:
     )
 
 
-def test_a_walk_asked_for_before_the_robot_is_up_starts_when_it_takes_the_commands() -> None:
-    """Sent before the robot is there, a turn_command is held, not walked alone on the states of a
-    robot standing by (in lock-step they come by the wall clock, taken or not): the walk starts
-    once the bridge has taken a command, and from its first cycle each state answers one."""
+@pytest.mark.parametrize("by", ["turn_command", "walk goal"])
+def test_a_walk_asked_for_before_the_robot_is_up_starts_when_it_takes_the_commands(by) -> None:
+    """Sent before the robot is there, a turn_command (or a walk goal, accepted) is held, not walked
+    alone on the states of a robot standing by (in lock-step they come by the wall clock, taken or
+    not): the walk starts once the bridge has taken a command, and from its first cycle each state
+    answers one; the goal succeeds."""
+    from irf_gait_msgs.action import Walk
+    from rclpy.action import ActionClient
+
     with ros_context() as (context, executor):
         planner, probe = _walk_planner(context), Probe(context)
         _started_nodes(executor, (EstimatorNode(context=context), planner, probe.node))
+        walk = ActionClient(probe.node, Walk, "walk")
         assert spin_until(executor, lambda: probe.commands.get_subscription_count() > 0, 10.0)
+        assert walk.wait_for_server(timeout_sec=10.0)
         mark = len(probe.status)
-        probe.send()
+        if by == "turn_command":
+            probe.send()
+        else:
+            fields = {k: v for k, v in FAST_TURN.items() if k != "model"}
+            sent = walk.send_goal_async(Walk.Goal(**fields, model="irf"))
+            assert spin_until(executor, sent.done, 10.0) and sent.result().accepted
         assert spin_until(executor, lambda: any("held until" in m for _, m in probe.status[mark:]), 5.0)
         bridge = BridgeNode(context=context)
         _started_nodes(executor, (bridge,))
         assert spin_until(executor, lambda: PlannerStatus.WALKING in probe.states_since(mark), 20.0)
         assert not bridge.standby and not planner.robot_standby
         assert spin_until(executor, lambda: PlannerStatus.DONE in probe.states_since(mark), 120.0)
+        if by == "walk goal":
+            result = sent.result().get_result_async()
+            assert spin_until(executor, result.done, 10.0)
+            assert result.result().result.success, result.result().result.message
         gaps = np.diff(np.array(probe.setpoints))
         assert len(gaps) > 1000 and np.all(np.abs(gaps - 0.004) < 1e-6), "a state the planner did not command"
         assert min(probe.com_heights) > 0.75
