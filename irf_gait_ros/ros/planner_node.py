@@ -48,6 +48,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+from typing import NamedTuple
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -139,6 +140,15 @@ def _param(
     return node.declare_parameter(name, value, descriptor).value
 
 
+class HeldWalk(NamedTuple):
+    """A walk asked for while the robot could not be walked yet (``PlannerNode._standing_by``)."""
+
+    command: tuple  # the TurnCommand's fields (``PlannerNode._apply``)
+    path: list | None  # a follow_path's world waypoints
+    since_s: float  # asked for at (steady)
+    goal: bool = False  # a walk goal's: accepted, its walk not started yet
+
+
 class PlannerNode(Node):
     """Turn commands and COM state in; setpoints, joint commands and status out, one cycle per 4 ms."""
 
@@ -195,9 +205,8 @@ class PlannerNode(Node):
         # The robot's mode, from a hardware that reports it (``robot_standby``, latched): a walk
         # planned on the states of a robot standing by is walked by nobody (``on_robot_standby``).
         self.robot_standby: bool | None = None
-        self.held: tuple[tuple, list | None, float] | None = None  # (command, path, when): waiting
-        self.held_goal = False  # the walk held is a goal's (accepted, its walk not started yet)
-        self.held_goal_canceled = False  # ... and its cancel was accepted (the watchdog ends it)
+        self.held: HeldWalk | None = None  # a walk waiting for the robot to take commands
+        self.held_goal_canceled = False  # a held goal's cancel was accepted (the watchdog ends it)
         self.first_state_wall = math.inf
         self.create_subscription(Bool, "robot_standby", self.on_robot_standby, LATCHED)
         self.walk_server = ActionServer(
@@ -282,21 +291,22 @@ class PlannerNode(Node):
             return GoalResponse.REJECT
         if previous is not None:
             self.walk_goals.end("aborted", "superseded by a newer walk goal")
-        self.held_goal = self.held is not None  # accepted, its walk starts when the robot can walk
+        if self.held is not None:  # accepted, its walk starts when the robot can walk
+            self.held = self.held._replace(goal=True)
         self.walk_goals.started()
         return GoalResponse.ACCEPT
 
     def on_walk_accepted(self, goal_handle: ServerGoalHandle) -> None:
         """The walk started when its goal was accepted; the goal is executed when the walk ends
         (``walk_action.WalkGoals``)."""
-        self.walk_goals.accepted(goal_handle, waiting=self.held_goal)
+        self.walk_goals.accepted(goal_handle, waiting=self.held is not None and self.held.goal)
 
     def execute_walk(self, goal_handle: ServerGoalHandle) -> Walk.Result:
         return self.walk_goals.execute(goal_handle)
 
     def on_walk_cancel(self, goal_handle: ServerGoalHandle) -> CancelResponse:
-        if goal_handle is self.walk_goals.goal and self.held_goal:  # its walk never started
-            self.held, self.held_goal, self.held_goal_canceled = None, False, True
+        if goal_handle is self.walk_goals.goal and self.held is not None and self.held.goal:
+            self.held, self.held_goal_canceled = None, True  # its walk never started
             return CancelResponse.ACCEPT
         halted = goal_handle is self.walk_goals.goal and self._halt("walk goal canceled")
         self._busy_done()  # planning the stop blocked this node's executor
@@ -359,12 +369,12 @@ class PlannerNode(Node):
             return False
         self.cmd_vel_walking = False
         if not self.session.walking and self.session.state != FAULT and self._standing_by():
-            self.held, self.held_goal = (command, path, time.monotonic()), False
+            self.held = HeldWalk(command, path, time.monotonic())
             message = "held until the robot takes commands (it stands by in its default posture)"
             self.get_logger().info(f"a walk {message}")
             self.publish_status(override=(self.session.state, message))
             return True
-        self.held, self.held_goal = None, False  # a walk held before is superseded by this one
+        self.held = None  # a walk held before is superseded by this one
         return self._walk(request, quiet)
 
     def _standing_by(self) -> bool:
@@ -392,13 +402,12 @@ class PlannerNode(Node):
         """The walk held while the robot could not be walked, once it can."""
         if self.held is None or self._standing_by():
             return
-        (command, path, _), self.held = self.held, None
-        goal, self.held_goal = self.held_goal, False
+        held, self.held = self.held, None
         self.get_logger().info("the robot takes commands: the walk held for it starts")
-        if self._apply(*command, path=path):
-            if goal:
+        if self._apply(*held.command, path=held.path):
+            if held.goal:
                 self.walk_goals.started()
-        elif goal:
+        elif held.goal:
             self.walk_goals.end("aborted", "rejected when the robot took commands (see planner_status)")
 
     def _walk(self, request: WalkRequest, quiet: bool = False, report: bool = True) -> bool:
@@ -804,13 +813,12 @@ class PlannerNode(Node):
         if self.held_goal_canceled:
             self.held_goal_canceled = False
             self.walk_goals.end("canceled", "canceled before its walk started")
-        if self.held is not None and now - self.held[2] > HOLD_S:
-            self.held = None
+        if self.held is not None and now - self.held.since_s > HOLD_S:
+            held, self.held = self.held, None
             reason = f"the robot took no command in {HOLD_S:.0f} s (stands by: do joint_commands reach it?)"
             self.get_logger().warn(f"rejected: {reason}")
             self.publish_status(override=(PlannerStatus.REJECTED, f"rejected: {reason}"))
-            if self.held_goal:
-                self.held_goal = False
+            if held.goal:
                 self.walk_goals.end("aborted", f"rejected: {reason}")
         if reason := self.change.overdue(now):
             self._retry_or_reject(reason, retriable=False)

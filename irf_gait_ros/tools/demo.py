@@ -81,6 +81,11 @@ class WalkRecord:
     footprints: dict[tuple[str, int, int], tuple[float, float, float]] = field(default_factory=dict)
 
 
+def _ms(seconds: float) -> int:
+    """A stamp as the key of its control cycle (ms: the cycles are 4 ms apart)."""
+    return round(seconds * 1e3)
+
+
 class DemoScript:
     """The user: publishes the sequence and records what comes back."""
 
@@ -104,7 +109,7 @@ class DemoScript:
         # messages late at times, and topic by topic in no set order.
         self.zmp_by_stamp: dict[int, list[float]] = {}
         self.wrenches_by_stamp: dict[int, dict[str, np.ndarray]] = {}  # in each sole's frame
-        self.period_ms = round(config.mpc.control_period_s * 1e3)
+        self.period_ms = _ms(config.mpc.control_period_s)
         self.com_z = 1.0
         self.planner_cycle: dict[str, str] = {}  # the planner's /diagnostics: its control cycle
         self.first_state: tuple[float, float] | None = None  # (stamp, wall) of the first com_state
@@ -154,7 +159,7 @@ class DemoScript:
         nan = [math.nan, math.nan]
         rec.zmp_meas, rec.zmp_on_plan = [], []
         for t, soles in zip(rec.t, rec.soles, strict=True):
-            state_ms = round(t * 1e3) - self.period_ms
+            state_ms = _ms(t) - self.period_ms
             rec.zmp_meas.append(self.zmp_by_stamp.get(state_ms, nan))
             wrenches = self.wrenches_by_stamp.get(state_ms, {})
             placed = zmp_on_plan(wrenches, soles) if len(wrenches) == len(SIDES) else None
@@ -180,13 +185,13 @@ class DemoScript:
             # The cycle's F/T readings, as the estimator took them (one message, not two more topics
             # for this process to keep up with: it lost a quarter of its messages beside the robot).
             wrenches = {"left": wrench_array(msg.left_wrench), "right": wrench_array(msg.right_wrench)}
-            self.wrenches_by_stamp[round(self.last_state[0] * 1e3)] = wrenches
+            self.wrenches_by_stamp[_ms(self.last_state[0])] = wrenches
         if self.current is not None and self.state == PlannerStatus.WALKING:
             getattr(self.current, which)[seconds_of(msg.header.stamp)] = list(array_of(msg.position))
 
     def on_zmp(self, msg: PointStamped) -> None:
         self.last_zmp = [msg.point.x, msg.point.y]
-        self.zmp_by_stamp[round(seconds_of(msg.header.stamp) * 1e3)] = self.last_zmp
+        self.zmp_by_stamp[_ms(seconds_of(msg.header.stamp))] = self.last_zmp
 
     def on_pelvis(self, msg: Odometry) -> None:
         """Ground truth, for judging the walk only: has the robot fallen?"""
