@@ -62,7 +62,7 @@ from rclpy.action.server import ServerGoalHandle
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Bool, Header
+from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
@@ -101,7 +101,7 @@ from irf_gait_ros.ros.diagnostics import (
 )
 from irf_gait_ros.ros.node_main import declare_rt_priority, spin_main
 from irf_gait_ros.ros.params import describe, node_config
-from irf_gait_ros.ros.planner_viz import com_path, footprints
+from irf_gait_ros.ros.planner_viz import PlannerViz
 from irf_gait_ros.ros.walk_action import WalkGoals
 
 SECTIONS = ("robot", "gait", "mpc", "control", "sim")  # sim: the body the controller's model is built of
@@ -196,6 +196,7 @@ class PlannerNode(Node):
         self.pub_status = self.create_publisher(PlannerStatus, "planner_status", LATCHED)
         self.pub_path = self.create_publisher(Path, "planned_com_path", RELIABLE)
         self.pub_markers = self.create_publisher(MarkerArray, "footprints", RELIABLE)
+        self.viz = PlannerViz(self.config.robot, self.frame_id)
         self.create_subscription(TurnCommand, "turn_command", self.on_turn_command, RELIABLE)
         self.create_subscription(Twist, "cmd_vel", self.on_cmd_vel, RELIABLE)
         self.create_subscription(Path, "follow_path", self.on_follow_path, RELIABLE)
@@ -835,9 +836,9 @@ class PlannerNode(Node):
         msg = PlannerStatus()
         msg.header.stamp = self.get_clock().now().to_msg()
         state, message = override or (self.session.state, self.session.message)
-        if self.compute.values and override is None:
-            ms = np.array(self.compute.values) * 1e3
-            message += f" | cycle p50 {np.percentile(ms, 50):.2f} ms, p99 {np.percentile(ms, 99):.2f} ms"
+        if self.compute.count and override is None:
+            p50, p99 = self.compute.percentiles_ms(50, 99)
+            message += f" | cycle p50 {p50:.2f} ms, p99 {p99:.2f} ms"
         msg.state, msg.message, msg.steps_done = int(state), message[:1000], int(self.session.steps_done)
         self.pub_status.publish(msg)
 
@@ -895,9 +896,13 @@ class PlannerNode(Node):
         planner = self.session.planner
         if planner is None or self.session.state != WALKING:
             return
-        header = Header(stamp=stamp_of(self.sim_time), frame_id=self.frame_id)  # the robot's time
-        self.pub_path.publish(com_path(planner, header, self.config.robot.com_height_m))
-        self.pub_markers.publish(footprints(planner, header, self.config.robot))
+        # Made only for a listener (RViz): built and serialized in the control cycle's thread, they
+        # held it up 3 ms five times a second with nobody listening.
+        stamp = stamp_of(self.sim_time)  # the robot's time
+        if self.pub_path.get_subscription_count():
+            self.pub_path.publish(self.viz.com_path(planner, stamp, self.config.robot.com_height_m))
+        if self.pub_markers.get_subscription_count():
+            self.pub_markers.publish(self.viz.footprints(planner, stamp))
 
     def destroy_node(self) -> None:
         self.change.close()
