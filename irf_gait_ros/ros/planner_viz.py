@@ -28,7 +28,7 @@ class PlannerViz:
         self.path = Path()
         self.path.header.frame_id = frame_id
         self.markers = MarkerArray()
-        self._drawn: tuple[int, int] | None = None  # (footstep plan, first foothold) of the markers
+        self._drawn: tuple[object, int] | None = None  # (footstep plan, first foothold) of the markers
         self._azr = Marker(ns="azr", id=0, type=Marker.POINTS, action=Marker.ADD)
         self._azr.scale = Vector3(x=0.005, y=0.005, z=0.0)
         self._azr.color.g, self._azr.color.a = 1.0, 1.0
@@ -53,8 +53,8 @@ class PlannerViz:
         fs = planner.footsteps
         on_ground = [i for i, f in enumerate(fs.footholds) if f.t_start <= planner.t + 1e-9]
         first = max(0, (on_ground[-1] if on_ground else 0) - VIZ_FOOTHOLDS_BEHIND)
-        if self._drawn != (id(fs), first):
-            self._drawn = (id(fs), first)
+        if self._drawn is None or self._drawn[0] is not fs or self._drawn[1] != first:
+            self._drawn = (fs, first)  # the plan itself, not its id: a new plan may reuse an old id
             self.markers.markers = [Marker(ns="footprints", action=Marker.DELETEALL)]
             for i, f in list(enumerate(fs.footholds))[first : first + VIZ_FOOTHOLDS]:
                 m = Marker(ns="footprints", id=i, type=Marker.CUBE, action=Marker.ADD)
