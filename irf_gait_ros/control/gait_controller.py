@@ -129,23 +129,31 @@ class GaitController:
     def request(self, request: WalkRequest, measurement: Measurement | None = None) -> str:
         """Start (or change) a walk; RequestError with the reason when refused. A walk that starts
         from standing starts where ``measurement`` puts the soles (re-anchoring), when given."""
+        note = self.reanchor(measurement)
+        message = self.session.request(request)
+        if note:
+            self.session.message = message = f"{message} ({note})"
+        return message
+
+    def reanchor(self, measurement: Measurement | None) -> str:
+        """Before a walk from standing: the standstill moved to where ``measurement`` puts the soles
+        when the robot stands measurably away from the plan's, and what that moved, in words ("":
+        nothing moved; walking, or with the feet apart, nothing is)."""
         standing = not self.session.walking and not self.session.feet_apart
-        if standing and measurement is not None and measurement.soles is not None:
-            origin, heading = stance_pose(measurement.soles)
-            standing = self.session.standing()
-            moved = np.linalg.norm(origin - standing.com[:2])
-            turned = abs(float(np.angle(np.exp(1j * (heading - standing.yaw)))))
-            if moved > REANCHOR_M or turned > REANCHOR_RAD:
-                self.session.anchor(origin, heading)
-                self.previews.restart()
-                # The whole-body controller's IK and its finite differences start over in the new
-                # frame (a warm start 3 cm away would read as a 7 m/s jump of the base).
-                self.standing_command()
-                message = self.session.request(request)
-                shift = f"{moved * 100:.1f} cm and {turned:.3f} rad"
-                self.session.message = f"{message} (from the measured pose, {shift} off the plan)"
-                return self.session.message
-        return self.session.request(request)
+        if not standing or measurement is None or measurement.soles is None:
+            return ""
+        origin, heading = stance_pose(measurement.soles)
+        planned = self.session.standing()
+        moved = np.linalg.norm(origin - planned.com[:2])
+        turned = abs(float(np.angle(np.exp(1j * (heading - planned.yaw)))))
+        if moved <= REANCHOR_M and turned <= REANCHOR_RAD:
+            return ""
+        self.session.anchor(origin, heading)
+        self.previews.restart()
+        # The whole-body controller's IK and its finite differences start over in the new frame (a
+        # warm start 3 cm away would read as a 7 m/s jump of the base).
+        self.standing_command()
+        return f"from the measured pose, {moved * 100:.1f} cm and {turned:.3f} rad off the plan"
 
     def standing_command(self) -> WholeBodyCommand:
         """The standing pose of the session's current standstill (solved once per pose)."""

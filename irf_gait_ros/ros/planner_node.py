@@ -265,6 +265,7 @@ class PlannerNode(Node):
         self.cmd_vel_turn_since = 0.0  # the robot's time the turn in place under way was asked for
         # A change of the walk planned beside the control cycle (a robot that does not wait).
         self.change = ChangeBeside(self.session, self.change_lead_s)
+        self.start_note = ""  # a walk from standing planned beside the cycle: its re-anchoring, in words
         self.publish_status()
         self.get_logger().info(
             f"loaded configuration from {default_config_dir()}:\n" + describe(self.config, SECTIONS)
@@ -298,9 +299,15 @@ class PlannerNode(Node):
         return GoalResponse.ACCEPT
 
     def on_walk_accepted(self, goal_handle: ServerGoalHandle) -> None:
-        """The walk started when its goal was accepted; the goal is executed when the walk ends
-        (``walk_action.WalkGoals``)."""
-        self.walk_goals.accepted(goal_handle, waiting=self.held is not None and self.held.goal)
+        """The walk started when its goal was accepted (or is being planned beside the cycle, or
+        held for the robot); the goal is executed when the walk ends (``walk_action.WalkGoals``)."""
+        held = self.held is not None and self.held.goal
+        self.walk_goals.accepted(goal_handle, waiting=held or self.starting_beside)
+
+    @property
+    def starting_beside(self) -> bool:
+        """A walk from the standstill is being planned beside the cycle, or waits to be taken."""
+        return self.change.starting and (self.change.pending or self.change.ready)
 
     def execute_walk(self, goal_handle: ServerGoalHandle) -> Walk.Result:
         return self.walk_goals.execute(goal_handle)
@@ -308,6 +315,10 @@ class PlannerNode(Node):
     def on_walk_cancel(self, goal_handle: ServerGoalHandle) -> CancelResponse:
         if goal_handle is self.walk_goals.goal and self.held is not None and self.held.goal:
             self.held, self.held_goal_canceled = None, True  # its walk never started
+            return CancelResponse.ACCEPT
+        if goal_handle is self.walk_goals.goal and self.starting_beside:
+            self.change.drop()
+            self.held_goal_canceled = True  # its walk never started
             return CancelResponse.ACCEPT
         halted = goal_handle is self.walk_goals.goal and self._halt("walk goal canceled")
         self._busy_done()  # planning the stop blocked this node's executor
@@ -332,6 +343,10 @@ class PlannerNode(Node):
         False when there is no walk. A robot that does not wait: the halted walk is planned beside
         the cycle (``Halt``; in the cycle it held the last command 52-186 ms, measured), superseding
         a change still being planned; given up, the walk halts in the cycle."""
+        if self.starting_beside:  # a walk still being planned from the standstill: it never starts
+            self.change.drop()
+            self.session.message = f"stopped ({reason}) before the walk started"
+            return True
         if not self.session.walking or self.session.planner.done:
             return False
         if not self._robot_waits() and self.session.plan_halt_needed():
@@ -413,11 +428,14 @@ class PlannerNode(Node):
 
     def _walk(self, request: WalkRequest, quiet: bool = False, report: bool = True) -> bool:
         """Start or change the walk ``request`` asks for: accepted, or REJECTED with the reason
-        (``report`` False: a refusal is only logged, as a stream of commands retries it). A change
-        of a walk in progress on a robot that does not wait for its commands is planned beside the
-        control cycle (``_plan_beside``)."""
+        (``report`` False: a refusal is only logged, as a stream of commands retries it). On a robot
+        that does not wait for its commands, the walk, or the change of the walk in progress, is
+        planned beside the control cycle (``_plan_beside``), and accepted when it is taken over."""
         try:
-            if self.session.walking and not self._robot_waits():
+            if not self._robot_waits():
+                # The standstill moves to the measured pose first, as in the cycle (cheap).
+                walking = self.session.walking
+                self.start_note = "" if walking else self.controller.reanchor(self._measurement())
                 return self._plan_beside(request, quiet)
             message = self.controller.request(request, self._measurement())
         except RequestError as exc:
@@ -440,8 +458,12 @@ class PlannerNode(Node):
         return self.count_publishers("/clock") > 0
 
     def _plan_beside(self, request: WalkRequest, quiet: bool) -> bool:
-        """Plan a change of the walk in progress beside the control cycle (``ChangeBeside``);
-        ``_take_change`` hands it over at a cycle. One change at a time: REJECTED meanwhile."""
+        """Plan a walk, or a change of the walk in progress, beside the control cycle (``ChangeBeside``);
+        ``_take_change`` hands it over at a cycle. One change at a time: REJECTED meanwhile; but a
+        walk from the standstill not yet started is superseded by a newer one, as it would be once
+        started."""
+        if self.starting_beside and not self.session.walking:
+            self.change.drop()
         if self.change.ask(request, quiet, time.monotonic()):
             return True
         reason = "a change of the walk is being planned; send it again in a moment"
@@ -456,8 +478,11 @@ class PlannerNode(Node):
         if taken.refusal:
             self._retry_or_reject(taken.refusal, taken.retriable)
             return
+        if self.change.starting and self.start_note:
+            self.session.message = f"{taken.message} ({self.start_note})"
         if not self.change.quiet:
-            self.get_logger().info(taken.message)
+            planned_in = time.monotonic() - self.change.asked_s
+            self.get_logger().info(f"{self.session.message} [planned beside the cycle in {planned_in:.2f} s]")
         self.publish_status()
 
     def _retry_or_reject(self, reason: str, retriable: bool) -> None:

@@ -1,18 +1,21 @@
 """A change of the walk planned beside the control cycle (``planning/change_beside.py``): asked while
 the walk goes on, taken over at a cycle, one at a time, given up when it cannot come in time or its
-walk ended, and planned again (twice at most) when it came too late for its step."""
+walk ended, and planned again (twice at most) when it came too late for its step; and a walk from
+the standstill, planned there too."""
 
+import copy
 import os
 import signal
 import time
 from contextlib import contextmanager
 
+import numpy as np
 import pytest
 from test_worker import _walking
 
 from irf_gait_ros.config import load_config
 from irf_gait_ros.planning.change_beside import ChangeBeside
-from irf_gait_ros.planning.session import DONE, CloseFeet, command_request
+from irf_gait_ros.planning.session import DONE, CloseFeet, WalkSession, command_request
 
 CONFIG = load_config()
 # Other radii, directions and models than the nodes' tests walk.
@@ -122,3 +125,52 @@ def test_a_stop_supersedes_a_change_being_planned_and_closes_the_feet(session_an
     while session.walking:
         session.cycle()
     assert session.state == DONE and len(session.planner.footsteps.swings) < steps_planned
+
+
+@pytest.mark.parametrize("after_a_walk", [False, True])
+def test_a_walk_from_the_standstill_is_planned_beside_and_walks_as_one_planned_in_the_cycle(
+    after_a_walk,
+) -> None:
+    """From standing (at the start, or after a walk that ended DONE): the walk taken over from the
+    worker has the footholds of the one ``WalkSession.request`` plans in the cycle, and walks DONE."""
+    session = WalkSession(CONFIG)
+    if after_a_walk:
+        session.request(CHANGE)
+        while session.walking:
+            session.cycle()
+    here = copy.deepcopy(session)
+    here.request(WALK)
+    change = ChangeBeside(session, lead_s=0.3)
+    try:
+        assert change.ask(WALK, quiet=False, now_s=0.0) and change.starting
+        while change.pending:  # standing meanwhile, as the robot is
+            assert session.cycle().walking is False
+            assert change.overdue(now_s=1.0) == ""  # no walk to end: it is waited for
+            time.sleep(0.005)
+        taken = change.take()
+        assert taken is not None and not taken.refusal and taken.message.startswith("walking"), taken
+        planned = [(f.x, f.y, f.yaw, f.t_start) for f in session.planner.footsteps.footholds]
+        expected = [(f.x, f.y, f.yaw, f.t_start) for f in here.planner.footsteps.footholds]
+        np.testing.assert_allclose(planned, expected, atol=1e-12)
+        while session.walking:
+            session.cycle()
+        assert session.state == DONE
+    finally:
+        change.close()
+
+
+def test_a_walk_from_the_standstill_pending_too_long_or_overtaken_is_given_up() -> None:
+    session = WalkSession(CONFIG)
+    change = ChangeBeside(session, lead_s=0.3)
+    try:
+        with _worker_stopped(change):
+            assert change.ask(WALK, quiet=False, now_s=10.0)
+            assert change.start_timeout_s > change.timeout_s  # the robot stands meanwhile
+            assert change.overdue(now_s=10.0 + change.start_timeout_s) == ""
+            late = change.overdue(now_s=10.0 + change.start_timeout_s + 0.01)
+            assert "the walk could not be planned within" in late
+            assert change.ask(WALK, quiet=False, now_s=20.0)
+            session.request(CHANGE)  # another walk started meanwhile (in the cycle)
+            assert change.overdue(now_s=20.0) == "another walk started before this one was planned"
+    finally:
+        change.close()
