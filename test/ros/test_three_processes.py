@@ -83,6 +83,8 @@ def test_the_processes_walk_a_turn_and_stop_cleanly_on_sigint(
             assert status[-1] == PlannerStatus.WALKING  # still walking when interrupted
         else:
             if mode == "realtime":  # two steps in, a turn the other way
+                # (in real time the walk starts once planned beside the cycle: counted from then)
+                assert spin_until(executor, lambda: PlannerStatus.WALKING in status[mark:], 60.0)
                 end = time.monotonic() + 1.5
                 spin_until(executor, lambda: time.monotonic() > end, 10.0)
                 commands.publish(
@@ -140,14 +142,16 @@ def test_a_cmd_vel_walk_stops_in_real_time_with_its_closing_planned_beside_the_c
         twist = Twist()
         twist.linear.x, twist.angular.z = 0.25, 0.2  # an arc to the left, 1.25 m
 
-        def publish_for(seconds: float) -> None:
+        def publish_for(seconds: float, until=lambda: False) -> None:
             end = time.monotonic() + seconds
-            while time.monotonic() < end:
+            while time.monotonic() < end and not until():
                 cmd_vel.publish(twist)
                 spin_until(executor, lambda: False, 0.05)  # 20 Hz, as nav2
 
-        publish_for(4.0)
+        # The walk starts once planned beside the cycle (in real time), then goes on for 2.5 s.
+        publish_for(30.0, until=lambda: PlannerStatus.WALKING in status[mark:])
         assert PlannerStatus.WALKING in status[mark:], messages[-3:]
+        publish_for(2.5)
         twist.linear.x, twist.angular.z = 0.0, 0.0
         publish_for(0.5)
 
