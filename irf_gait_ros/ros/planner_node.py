@@ -925,7 +925,7 @@ class PlannerNode(Node):
         # held it up 3 ms five times a second with nobody listening.
         stamp = stamp_of(self.sim_time)  # the robot's time
         if self.pub_path.get_subscription_count():
-            self.pub_path.publish(self.viz.com_path(planner, stamp, self.config.robot.com_height_m))
+            self.pub_path.publish(self.viz.com_path(planner, stamp))
         if self.pub_markers.get_subscription_count():
             self.pub_markers.publish(self.viz.footprints(planner, stamp))
 
