@@ -462,7 +462,7 @@ class PlannerNode(Node):
         ``_take_change`` hands it over at a cycle. One change at a time: REJECTED meanwhile; but a
         walk from the standstill not yet started is superseded by a newer one, as it would be once
         started."""
-        if self.starting_beside and not self.session.walking:
+        if self.starting_beside:
             self.change.drop()
         if self.change.ask(request, quiet, time.monotonic()):
             return True
