@@ -96,6 +96,7 @@ class BridgeTruth:
 
     def __init__(self, node: Node) -> None:
         self.values: dict[str, str] = {}
+        self.reports: list[dict[str, str]] = []  # every report, oldest first (1 Hz: small)
         self.received = 0
         node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, RELIABLE)
 
@@ -103,6 +104,7 @@ class BridgeTruth:
         for status in msg.status:
             if status.name == self.LOOP:
                 self.values = {kv.key: kv.value for kv in status.values}
+                self.reports.append(self.values)
                 self.received += 1
 
     @property

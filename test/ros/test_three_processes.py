@@ -170,23 +170,23 @@ def test_a_cmd_vel_walk_stops_in_real_time_with_its_closing_planned_beside_the_c
 
 def test_a_long_walk_asked_for_in_real_time_is_planned_beside_the_cycle_which_goes_on(tmp_path: Path) -> None:
     """Bridge (real time) and ``irf_robot_stack``: a 400-step walk from standing takes a second or
-    more to plan and check (1.1 s in one quiet process). It is planned in the planner's worker, so
-    the control cycle answers every state meanwhile: over the bridge's last 10 s, which hold the
-    whole planning, no command came later than 200 ms (in the cycle's thread the robot went that
-    second without a new command, and the estimator of the same process without its core)."""
+    more to plan and check (1.1 s in one quiet process, 12 s on a loaded CI machine). It is planned
+    in the planner's worker, so the control cycle answers every state meanwhile: in every report of
+    the bridge from the request until 1.5 s into the walk (each the worst lag of its last 10 s, so
+    together they cover the whole planning), no command came later than 200 ms (in the cycle's
+    thread the robot went that second without a new command, and the estimator of the same process
+    without its core)."""
     with _stack(tmp_path) as (executor, probe, status, messages, truth):
         commands = probe.create_publisher(TurnCommand, "turn_command", RELIABLE)
         settled = time.monotonic() + 11.0  # the start-up's first commands out of the bridge's window
         spin_until(executor, lambda: time.monotonic() > settled, 20.0)
-        mark, asked = len(status), time.monotonic()
+        mark, first_report = len(status), truth.received
         commands.publish(TurnCommand(steps=400, step_length=0.3, step_duration=0.65, radius=1.2, direction=1))
         assert spin_until(executor, lambda: PlannerStatus.WALKING in status[mark:], 60.0), messages[-3:]
-        started = time.monotonic()
-        end = started + 1.5
+        end = time.monotonic() + 1.5
         spin_until(executor, lambda: time.monotonic() > end, 5.0)
-        received = truth.received
-        assert spin_until(executor, lambda: truth.received > received, 5.0), "no /diagnostics from the bridge"
-        assert started - asked < 10.0  # the window still holds the planning
-        lag_max_ms = float(truth.values["command lag max [ms]"])
-        assert lag_max_ms < 200.0, (started - asked, truth.timing())
+        assert truth.refresh(executor), "no /diagnostics from the bridge"
+        reports = truth.reports[first_report:]
+        lags_ms = [float(report["command lag max [ms]"]) for report in reports]
+        assert max(lags_ms) < 200.0, (lags_ms, truth.timing())
         assert truth.lowest_com_m > 0.75, truth.timing()
