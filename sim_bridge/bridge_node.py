@@ -217,6 +217,7 @@ class BridgeNode(Node):
         # Wall time between two steps (the loop's real rhythm, whatever the stamps say).
         self.periods = TimingStats(target_s=self.config.mpc.control_period_s, tolerance_s=PERIOD_TOLERANCE_S)
         self.step_times = TimingStats()  # physics step and publishing, wall
+        self.physics_times = TimingStats()  # of which the physics (the command applied, one period)
         # How late the commands are: the stamp of the state a step ends in minus that of the command
         # it applies (the controller stamps a command with its state's stamp plus one period): 0 in
         # lock-step, and in real time when the command came within the period it was made for.
@@ -378,6 +379,7 @@ class BridgeNode(Node):
         self.last_step_wall = start
         self._apply_at(self.tick_ros_s)
         self.sample = self.robot.advance()
+        self.physics_times.add(time.perf_counter() - start)
         self.steps += 1
         step_stamp_s = self._stamp_s(self.sample)
         if self.command_stamp_s is not None and step_stamp_s is not None:
@@ -446,6 +448,7 @@ class BridgeNode(Node):
     def publish_diagnostics(self) -> None:
         values: dict[str, object] = {"mode": self.mode, "steps": self.steps}
         values |= self.periods.figures("period") | self.step_times.figures("step")
+        values |= self.physics_times.figures("step's physics")
         values |= self.command_lags.figures("command lag")
         values |= {f"period {k}": v for k, v in self.periods.on_target_since_start().items()}
         values |= self._lag_percentiles()
@@ -495,8 +498,6 @@ class BridgeNode(Node):
         self.last_publish_wall = time.monotonic()
         stamp_s = self._stamp_s(sample)
         stamp = stamp_of(stamp_s) if stamp_s is not None else self.get_clock().now().to_msg()
-        if self.mode == "lockstep":
-            self.pub_clock.publish(ClockMsg(clock=stamp))
         sensors = sample.sensors
         joints = JointState(
             name=self.names,
@@ -517,6 +518,8 @@ class BridgeNode(Node):
         imu.header.stamp, imu.header.frame_id = stamp, "pelvis"
         self.pub_imu.publish(imu)
         self.pub_joints.publish(joints)  # the robot stack's cycle starts when its four readings are in
+        if self.mode == "lockstep":  # after the readings: the robot stack needs them, not the clock
+            self.pub_clock.publish(ClockMsg(clock=stamp))
         # For monitors, after the readings: made while the robot stack estimates on the other core
         # (before them, they held up its cycle in lock-step).
         if sample.zmp is not None:

@@ -430,14 +430,16 @@ def in_place_half_width_m(config: Config, turn_rad: float) -> float:
     """Half the distance between the soles (m) while turning in place by ``turn_rad`` per step.
 
     The foot on the turning side opens by twice that (it turns out ahead of the other, then the
-    other closes to it), by once that at the first step; at the robot's hip width its heel would
-    swing into the other sole (0.15 m between centres, 0.14 m wide soles). The stance widens until
-    the two soles keep ``SOLE_CLEARANCE_M`` through the whole opening: the first step's, from the
-    standing stance, and every later one's."""
+    other closes to it), from the first step on, so that the body turns at its rate at once; at the
+    robot's hip width its heel would swing into the other sole (0.15 m between centres, 0.14 m wide
+    soles). The stance widens until the two soles keep ``SOLE_CLEARANCE_M`` through the whole
+    opening: the first step's, from the standing stance, and every later one's (0.14 m off the body
+    centre at 0.3 rad a step; one turn at the first step, the walk's first two steps at half its
+    rate, needed 0.11: ``docs/design-notes.md``)."""
     standing = config.robot.hip_width_m / 2
 
     def clear(half: float) -> bool:
-        return _opening_clear(config, turn_rad / 2, standing, half) and _opening_clear(
+        return _opening_clear(config, turn_rad, standing, half) and _opening_clear(
             config, turn_rad, half, half
         )
 
@@ -697,14 +699,13 @@ def _new_placements(
 def _in_place_turns(request: WalkRequest, placements: list[Placement], first: str) -> list[float]:
     """The heading offsets ``phi`` (rad) of a turn in place's new steps after ``placements``.
 
-    The foot on the turning side opens two turns beyond the other (one at a walk's first step,
+    The foot on the turning side opens two turns beyond the other (at a walk's first step too,
     from the feet side by side), the other closes to it, and the last step closes the feet. A turn
     given its end (``in_place_end_rad``) takes its last two steps there: the first opens toward it
     by at most two turns (the stance is widened for no more), the last closes."""
     psi = request.turn_in_place_rad
     turning = "left" if psi > 0.0 else "right"
     phis = {side: phi for side, _, phi, _, _ in placements}
-    fresh = len(placements) == 2
     end = request.in_place_end_rad
     out = []
     side = first
@@ -715,7 +716,7 @@ def _in_place_turns(request: WalkRequest, placements: list[Placement], first: st
         elif end is not None and k == request.steps - 1:
             phi = phis[other] + min(max(-end - phis[other], -2 * abs(psi)), 2 * abs(psi))
         elif side == turning:
-            phi = phis[other] - (psi if fresh and k == 1 else 2 * psi)
+            phi = phis[other] - 2 * psi
         else:
             phi = phis[other]
         phis[side] = phi

@@ -153,15 +153,23 @@ def middle_yaw(a: Foothold, b: Foothold) -> float:
     return a.yaw + 0.5 * float(np.angle(np.exp(1j * (b.yaw - a.yaw))))
 
 
-def handover_footsteps(config: Config, closing: FootstepPlan, request: WalkRequest) -> list[FootstepPlan]:
+# A walk that cannot take over one double support after the closing step (the COM arrives too
+# fast for its first footholds: an arc of 0.3 m/s into a turn in place) is tried again with its
+# first lift-off this many double supports after, before the walk comes to rest instead.
+HANDOVER_LONGER_DOUBLE_SUPPORTS = (2.0, 4.0)
+
+
+def handover_footsteps(
+    config: Config, closing: FootstepPlan, request: WalkRequest, double_supports: float = 1.0
+) -> list[FootstepPlan]:
     """The footsteps of ``request`` from the feet ``closing`` brings together, its first lift-off
-    one double support after: the walk that takes over without a stop (``WalkSession._hand_over``),
-    one per foot that may go first. Forward, backward and on arcs either may (the one the COM's
-    motion allows is found when the walk takes over); sideways and in place the leading foot must
-    (the other would step into it)."""
+    ``double_supports`` double supports after: the walk that takes over without a stop
+    (``WalkSession._hand_over``), one per foot that may go first. Forward, backward and on arcs
+    either may (the one the COM's motion allows is found when the walk takes over); sideways and in
+    place the leading foot must (the other would step into it)."""
     last, partner, stand, origin = last_stance(closing)
     heading = middle_yaw(last, partner)
-    ds_t = request.step_duration_s * config.gait.double_support_ratio
+    ds_t = request.step_duration_s * config.gait.double_support_ratio * double_supports
     natural = leading_side(request)
     fixed = request.sideways or request.in_place
     sides = [natural] if fixed else [natural, "left" if natural == "right" else "right"]
@@ -635,11 +643,16 @@ class WalkSession:
                 plans = handover_footsteps(self.config, live.footsteps, request)
             except IrfGaitError:
                 return ""
-        for footsteps in plans:
-            planner = self._carried(live, footsteps)
+        planner = self._first_carried(live, plans)
+        for double_supports in HANDOVER_LONGER_DOUBLE_SUPPORTS:
             if planner is not None:
                 break
-        else:
+            try:
+                longer = handover_footsteps(self.config, live.footsteps, request, double_supports)
+            except IrfGaitError:
+                break
+            planner = self._first_carried(live, longer)
+        if planner is None:
             return ""  # not from here: the walk comes to rest, and the next one starts from there
         self.queued = None
         self._steps_earlier = self.steps_done
@@ -649,6 +662,16 @@ class WalkSession:
         self._yaw_carry = (planner, None, max(1, round(first_lift / planner.dt)))
         self.message = f"changed without stopping: {self._walk_message(planner.footsteps.request, request)}"
         return ""
+
+    def _first_carried(
+        self, live: TurningWalkPlanner, plans: list[FootstepPlan]
+    ) -> TurningWalkPlanner | None:
+        """The planner of the first of ``plans`` that takes over ``live`` (``_carried``), or None."""
+        for footsteps in plans:
+            planner = self._carried(live, footsteps)
+            if planner is not None:
+                return planner
+        return None
 
     def _carried(self, live: TurningWalkPlanner, footsteps: FootstepPlan) -> TurningWalkPlanner | None:
         """A planner on ``footsteps`` taking over ``live``'s COM and ZMP, when its first moments

@@ -41,6 +41,7 @@ from irf_gait_ros.ros.common import (
     imu_reading_of,
     point,
     pose_of,
+    rotation_quaternion,
     seconds_of,
     vector,
     wrench,
@@ -81,12 +82,13 @@ class EstimatorNode(Node):
         # states may arrive before this cycle's last wrench, and neither cycle must be lost.
         self.pending: dict[float, dict[str, object]] = {}
         # The last estimate: its stamp, the estimate and its two messages (re-sent for a re-send).
-        self.last: tuple[float, Estimate, tuple[Odometry, ComState]] | None = None
+        self.last: tuple[float, Estimate, tuple[ComState, Odometry | None]] | None = None
         self.estimates = 0
         self.guard = ReadingGuard(self.config, self.names)
         # Complete-or-not cycles stamped off the robot's time: a restarted robot's (ReadingGuard).
         self.off_time: dict[float, dict[str, object]] = {}
         self.periods = TimingStats()  # between the stamps of two estimates
+        self.estimate_times = TimingStats()  # the last reading of a stamp to its com_state sent, wall
         self.last_estimate_wall = -float("inf")
         self.diagnostics = DiagnosticsPublisher(self)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -169,6 +171,7 @@ class EstimatorNode(Node):
             return
         for stamp in [s for s in self.pending if s <= t]:
             del self.pending[stamp]
+        start = time.perf_counter()
         q, v, e = readings["joints"]
         wrenches = {s: readings[s] for s in SIDES}
         imu = readings["imu"]
@@ -178,9 +181,12 @@ class EstimatorNode(Node):
             self.periods.add(t - self.last[0])
         self.estimates += 1
         self.last_estimate_wall = time.monotonic()
-        messages = self.messages(estimate, header_stamp, imu.angular_velocity, wrenches)
-        self.last = (t, estimate, messages)
-        self.publish(*messages)
+        com = self.com_state(estimate, header_stamp, imu.angular_velocity, wrenches)
+        self.publish(com, None, started=start)
+        odom = self.odometry(estimate, header_stamp)
+        self.last = (t, estimate, (com, odom))
+        if odom is not None:
+            self.pub_odom.publish(odom)
 
     def publish_diagnostics(self) -> None:
         age = time.monotonic() - self.last_estimate_wall
@@ -190,7 +196,7 @@ class EstimatorNode(Node):
             **{f"readings dropped: {reason}": self.guard.dropped[reason] for reason in REASONS},
             "last estimate age [s]": age,
         }
-        values |= self.periods.figures("reading period")
+        values |= self.periods.figures("reading period") | self.estimate_times.figures("estimate")
         if self.last is not None:
             weights = self.last[1].contact_weights
             values |= {f"{side} contact weight": float(weights[side]) for side in SIDES}
@@ -198,40 +204,50 @@ class EstimatorNode(Node):
         level, message = (WARN, "no complete readings for 0.5 s") if stale else (OK, "ok")
         self.diagnostics.publish([status("irf_state_estimator: estimate", level, message, values)])
 
-    def messages(
+    def com_state(
         self, estimate: Estimate, stamp, gyro_pelvis: np.ndarray, wrenches: dict[str, np.ndarray]
-    ) -> tuple[Odometry | None, ComState]:
-        """``odom`` (None while nobody reads it: building it cost 0.09 ms of each real-time cycle)
-        and ``com_state`` of one estimate; ``com_state`` also carries the cycle's IMU attitude and
-        rate (pelvis frame) and the F/T wrenches (sole frames), so that it is the controller's
-        whole measurement of the cycle."""
-        pelvis = pose_of(estimate.base_position, estimate.base_rotation)
-        odom = None
-        if self.pub_odom.get_subscription_count():
-            odom = Odometry()
-            odom.header.stamp, odom.header.frame_id, odom.child_frame_id = stamp, self.frame_id, "pelvis"
-            odom.pose.pose = pelvis
-            odom.twist.twist.linear = vector(estimate.base_rotation.T @ estimate.base_velocity)
-            odom.twist.twist.angular = vector(estimate.base_rotation.T @ estimate.base_angular_velocity)
+    ) -> ComState:
+        """``com_state`` of one estimate: the COM state and what it stands on, with the cycle's IMU
+        attitude and rate (pelvis frame) and the F/T wrenches (sole frames), so that it is the
+        controller's whole measurement of the cycle."""
         com = ComState(position=point(estimate.com), velocity=vector(estimate.com_velocity))
         com.header.stamp, com.header.frame_id = stamp, self.frame_id
         com.left_sole = pose_of(*estimate.soles["left"])
         com.right_sole = pose_of(*estimate.soles["right"])
         com.left_contact = float(estimate.contact_weights["left"])
         com.right_contact = float(estimate.contact_weights["right"])
-        com.pelvis_orientation = pelvis.orientation
+        com.pelvis_orientation = rotation_quaternion(estimate.base_rotation)
         com.pelvis_angular_velocity = vector(gyro_pelvis)
         com.left_wrench, com.right_wrench = wrench(wrenches["left"]), wrench(wrenches["right"])
-        return odom, com
+        return com
 
-    def publish(self, odom: Odometry | None, com: ComState) -> None:
+    def odometry(self, estimate: Estimate, stamp) -> Odometry | None:
+        """``odom`` of one estimate; None while nobody reads it (building it cost 0.09 ms of each
+        real-time cycle)."""
+        if not self.pub_odom.get_subscription_count():
+            return None
+        odom = Odometry()
+        odom.header.stamp, odom.header.frame_id, odom.child_frame_id = stamp, self.frame_id, "pelvis"
+        odom.pose.pose = pose_of(estimate.base_position, estimate.base_rotation)
+        odom.twist.twist.linear = vector(estimate.base_rotation.T @ estimate.base_velocity)
+        odom.twist.twist.angular = vector(estimate.base_rotation.T @ estimate.base_angular_velocity)
+        return odom
+
+    def publish(self, com: ComState, odom: Odometry | None, started: float | None = None) -> None:
+        """Send an estimate: ``com_state`` first, then its listeners (in ``irf_robot_stack``, the
+        planner's cycle), and the odometry after them, off the path from the readings to the
+        command (in lock-step, before them it held up every cycle by its making and sending).
+        ``started``: when its making began (``perf_counter``), for the estimate's time in
+        /diagnostics (up to ``com_state`` sent)."""
         # A topic nobody reads costs no serialization (in the robot stack, com_state often).
-        if odom is not None and self.pub_odom.get_subscription_count():
-            self.pub_odom.publish(odom)
         if self.pub_com.get_subscription_count():
             self.pub_com.publish(com)
-        for listener in self.listeners:  # last: it triggers the planner's cycle
+        if started is not None:
+            self.estimate_times.add(time.perf_counter() - started)
+        for listener in self.listeners:
             listener(com)
+        if odom is not None and self.pub_odom.get_subscription_count():
+            self.pub_odom.publish(odom)
 
 
 def main(args: list[str] | None = None) -> None:

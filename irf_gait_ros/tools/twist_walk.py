@@ -24,6 +24,29 @@ from irf_gait_ros.planning.twist import CLOSE, WALK, Twist, command_action, satu
 
 # The first steps of a command are its transient; the tracking is measured after them.
 TRANSIENT_STEPS = 2
+# A velocity walked "at" its command (issue 20): within 15 % of it or these floors, whichever is
+# larger, per body-frame axis (vx, vy in m/s, wz in rad/s).
+TRACKING_SHARE = 0.15
+TRACKING_FLOORS = (0.03, 0.03, 0.05)
+
+
+def within_tracking(measured: list[float], cmd: list[float]) -> bool:
+    """Whether a body-frame velocity ``measured`` is within the tracking tolerance of ``cmd``."""
+    return all(
+        abs(m - c) <= max(TRACKING_SHARE * abs(c), floor)
+        for m, c, floor in zip(measured, cmd, TRACKING_FLOORS, strict=True)
+    )
+
+
+def _body_velocity(t: np.ndarray, base_pos: np.ndarray, base_yaw: np.ndarray, a: int, b: int) -> list[float]:
+    """The pelvis's body-frame velocity (vx, vy averaged, m/s) and yaw rate (rad/s) from sample
+    ``a`` to ``b`` (ground truth)."""
+    velocity = np.diff(base_pos[a : b + 1, :2], axis=0) / np.diff(t[a : b + 1])[:, None]
+    yaw = base_yaw[a:b]
+    c, s = np.cos(yaw), np.sin(yaw)
+    vx, vy = velocity[:, 0], velocity[:, 1]
+    turned = float(np.unwrap(base_yaw[a : b + 1])[-1] - np.unwrap(base_yaw[a : b + 1])[0])
+    return [float((c * vx + s * vy).mean()), float((-s * vx + c * vy).mean()), turned / float(t[b] - t[a])]
 
 
 def read_schedule(path: Path) -> list[tuple[float, Twist]]:
@@ -164,19 +187,34 @@ def twist_tracking(
         entry["measured"] = None
         if len(inside) >= 3:
             a, b = inside[0], inside[-1]
-            velocity = np.diff(base_pos[a : b + 1, :2], axis=0) / np.diff(t[a : b + 1])[:, None]
-            yaw = base_yaw[a:b]
-            c, s = np.cos(yaw), np.sin(yaw)
-            vx, vy = velocity[:, 0], velocity[:, 1]
-            body = np.stack([c * vx + s * vy, -s * vx + c * vy], axis=1)
-            turned = float(np.unwrap(base_yaw[a : b + 1])[-1] - np.unwrap(base_yaw[a : b + 1])[0])
-            entry.update(
-                t_start_s=float(t[a]),
-                t_end_s=float(t[b]),
-                measured=[float(body[:, 0].mean()), float(body[:, 1].mean()), turned / float(t[b] - t[a])],
-            )
+            measured = _body_velocity(t, base_pos, base_yaw, a, b)
+            entry.update(t_start_s=float(t[a]), t_end_s=float(t[b]), measured=measured)
+        entry["steps_to_velocity"] = _steps_to_velocity(t, base_pos, base_yaw, landings, start, end, twist)
         out.append(entry)
     return out
+
+
+def _steps_to_velocity(
+    t: np.ndarray,
+    base_pos: np.ndarray,
+    base_yaw: np.ndarray,
+    landings: list[int],
+    start: float,
+    end: float,
+    twist: Twist,
+) -> float | None:
+    """How long, in steps of the command's duration, from a command to the first two steps walked
+    at its velocity (``within_tracking``, landing to landing, ground truth): the start of the first
+    such window after the command, which ends before the next command. None when no window of the
+    command is (a still command, one too short, or one never reached)."""
+    if twist.still:
+        return None
+    inside = [i for i in landings if start - 1e-9 <= t[i] < end]
+    step_s = float(np.median(np.diff(t[inside]))) if len(inside) >= 2 else 0.0
+    for a, b in zip(inside, inside[2:], strict=False):
+        if within_tracking(_body_velocity(t, base_pos, base_yaw, a, b), twist.as_list()):
+            return (float(t[a]) - start) / step_s
+    return None
 
 
 def tracking_error(entry: dict[str, Any]) -> list[float] | None:

@@ -96,7 +96,12 @@ def test_every_walk_keeps_its_feet_apart_and_its_mpc_solved(twist: tuple[float, 
     assert last.beside(partner)
     body_turn = last.yaw
     if walk.in_place:
-        assert body_turn == pytest.approx(walk.turn_in_place_rad * (walk.steps - 1), abs=1e-9)
+        # Each opening step turns the turning foot two turns, and the last step closes the feet.
+        assert body_turn == pytest.approx(2 * walk.turn_in_place_rad * (walk.steps // 2), abs=1e-9)
+        # At its rate from the first step: the turning foot opens two turns beyond the standing one.
+        first = fs.footholds[2]
+        standing = next(f for f in fs.footholds[:2] if f.side != first.side)
+        assert first.yaw - standing.yaw == pytest.approx(2 * walk.turn_in_place_rad, abs=1e-9)
         assert np.hypot(last.x + partner.x, last.y + partner.y) / 2 < 1e-9  # the path is a point
     else:
         assert body_turn == pytest.approx(walk.curvature * walk.step_length_m * (walk.steps - 1), abs=1e-9)

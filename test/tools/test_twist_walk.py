@@ -68,6 +68,30 @@ def test_the_closed_loop_walks_a_sideways_command_and_changes_walk_angle_without
             assert abs(e) <= max(0.15 * abs(cmd), floor), (entry, axis)
 
 
+def test_an_arc_turns_in_place_at_its_rate_a_step_after_the_command_without_a_stop() -> None:
+    """From an arc at the forward limit of the turns (0.3 m/s) into a turn in place: the arc closes
+    its feet and the turn takes over from them without coming to rest (its first lift-off a longer
+    double support after, when the COM arrives too fast for one), turning at its rate from its
+    first step. ``steps_to_velocity``: from the command to the first two steps at its velocity."""
+    from irf_gait_ros.tools.twist_walk import twist_tracking
+
+    rows = [(0.0, Twist(0.3, 0.0, 0.3)), (5.0, Twist(0.0, 0.0, 0.5)), (10.0, Twist(0.0, 0.0, 0.0))]
+    commands = TwistCommands(CONFIG, rows, steps=60, model="irf")
+    result = run_sim(CONFIG, commands.first_request(), commands=commands)
+    assert not result.fell and not result.planner_error, result.fall_reason
+    t, support = np.array(result.log.t), result.log.support
+    lifts = [t[i] for i in range(1, len(t)) if support[i] != "double" and support[i - 1] == "double"]
+    gaps = np.diff(lifts)
+    assert gaps.max() < 2 * CONFIG.gait.step_duration_s, gaps  # no standstill between the walks
+    log = result.log
+    tracking = twist_tracking(t, np.array(log.base_pos), np.array(log.base_yaw), support, commands)
+    in_place = tracking[1]
+    assert in_place["measured"] is not None and abs(in_place["measured"][2] - 0.5) <= 0.15 * 0.5, in_place
+    # The closing step of the arc, then the turn at its rate: the command's step, plus one.
+    assert in_place["steps_to_velocity"] is not None and in_place["steps_to_velocity"] < 1.5, in_place
+    assert tracking[2]["steps_to_velocity"] is None  # a still command has no velocity to reach
+
+
 def test_twist_flags_take_a_leading_minus_and_refuse_garbage_in_one_line(tmp_path: Path, capsys) -> None:
     assert _joined_values(["sim", "--twist", "-0.15,0,0"]) == ["sim", "--twist=-0.15,0,0"]
     assert _joined_values(["sim", "--twist", "0.1,0,0"]) == ["sim", "--twist", "0.1,0,0"]
