@@ -241,7 +241,9 @@ def main() -> int:
                 next_sample += 5.0
                 for name, (proc, _) in procs.items():
                     memory[name].append((time.monotonic() - t0, resident_kb(proc.pid)))
-            return walked() >= args.walk_s
+            # A fall ends the measurement (the bridge's report of it holds the figures): the
+            # setpoints whose stamps count the walk stop with it, and the probe waited 3x the walk.
+            return walked() >= args.walk_s or probe.fell_at is not None
 
         probe.spin_until(measured, 3 * args.walk_s + 60)
         wall = time.monotonic() - t0

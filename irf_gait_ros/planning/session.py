@@ -207,9 +207,9 @@ class WalkSession:
         # A walk halted with the feet apart: the next one continues from its footholds (and state).
         self._resume: TurningWalkPlanner | None = None
         self._steps_before = 0  # steps of the halted walk a resumed plan starts with (not this walk's)
-        # A change just taken over mid-walk, until its first cycle: the walk it replaced and that
-        # walk's message, to go back to (``cycle``).
-        self._before_change: tuple[TurningWalkPlanner, str] | None = None
+        # A change just taken over mid-walk, until its first cycle: the walk it replaced and what
+        # ``adopt`` changed besides (``_session_flags``), to go back to (``cycle``).
+        self._before_change: tuple[TurningWalkPlanner, tuple] | None = None
         self.refused_change = ""  # why the last change was given up at its first cycle ("": none)
         # Standing on soles that are not the standing pose's (a turn in place ends wider): the next
         # walk starts from them. None: side by side at the hip width about the origin.
@@ -367,7 +367,7 @@ class WalkSession:
             if live.t + live.dt > planned.changes_at_s - 1e-9:
                 raise StalePlanError("the change was planned too late for the next step")
             planned.planner.continue_from(live)
-            self._before_change = (live, self.message)
+            self._before_change = (live, self._session_flags())
         elif self.walking or self._resume is not planned.resume:
             raise StalePlanError("the walk changed while this walk was planned")
         request, footsteps = planned.request, planned.footsteps
@@ -395,6 +395,20 @@ class WalkSession:
             self._halted = True
             self.message = self._halt_message(planned.halting, planned.changes, planned.planner)
         return self.message
+
+    def _session_flags(self) -> tuple:
+        """What ``adopt`` sets besides the planner, as a walk in progress had it (``cycle`` restores
+        it when the change is given up at its first cycle)."""
+        return (
+            self.message, self.queued, self._queued_for, self._queued_footsteps, self._handing_over,
+            self._stand_feet, self._halted,
+        )  # fmt: skip
+
+    def _restore_flags(self, flags: tuple) -> None:
+        (
+            self.message, self.queued, self._queued_for, self._queued_footsteps, self._handing_over,
+            self._stand_feet, self._halted,
+        ) = flags  # fmt: skip
 
     @staticmethod
     def _walk_message(g: WalkRequest, request: WalkRequest) -> str:
@@ -590,7 +604,8 @@ class WalkSession:
             # (planned beside a cycle on a loaded machine), it may not be carried from where the
             # walk is now (its MPC has no solution). The walk in progress goes on, as it was: it
             # was not cycled since, so it catches up on this cycle's periods.
-            planner, self.message = before
+            planner, flags = before
+            self._restore_flags(flags)  # a halt given up is not halting: a stop asked again halts
             self.planner = planner
             self.refused_change = f"the change cannot be carried from where the walk is now ({exc})"
             out = planner.cycle(periods)

@@ -209,6 +209,33 @@ def test_a_change_taken_over_too_near_its_first_new_step_gives_way_to_the_walk_i
     assert not early.refused_change and early.planner is planned.planner
 
 
+def test_a_halt_given_up_at_its_first_cycle_leaves_a_walk_that_a_stop_asked_again_halts() -> None:
+    """A halt planned beside the cycle and taken over, then given up at its first cycle (no MPC
+    solution from where the walk is now), gives the walk in progress back as it was, not halting:
+    the stop asked again halts it (it walked all 8 steps and ended "stopped" when the given-up halt
+    left the session marked as halting)."""
+    from irf_gait_ros.errors import InfeasibleError
+    from irf_gait_ros.planning.session import Halt
+
+    session = _walking(400)
+    planned = session.plan_halt(Halt("stop service"), session.planner.snapshot())
+    assert planned is not None and session.adopt(planned).startswith("stopping")
+    halted = session.planner
+
+    def no_solution(periods: int = 1) -> None:
+        raise InfeasibleError("lateral MPC: the QP has no solution (a test)")
+
+    halted.cycle = no_solution  # the halted walk cannot be carried from here
+    session.cycle()
+    assert "cannot be carried" in session.refused_change and session.planner is not halted
+    assert session.message.startswith("walking")
+    assert session.plan_halt_needed()  # not halting: a stop must be planned again
+    assert session.halt("stop service, again")
+    while session.walking:
+        session.cycle()
+    assert session.state == DONE and session.message.startswith("stopped") and session.steps_done < 8
+
+
 @pytest.mark.parametrize("lead_s", [0.1, 0.3, 0.7])
 def test_a_change_with_a_lead_starts_at_the_first_lift_off_that_far_ahead(lead_s: float) -> None:
     """Planned beside the cycle with a lead (``plan(..., lead_s)``), a change keeps every step that
