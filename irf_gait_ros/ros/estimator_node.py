@@ -185,8 +185,7 @@ class EstimatorNode(Node):
         self.publish(com, None, started=start)
         odom = self.odometry(estimate, header_stamp)
         self.last = (t, estimate, (com, odom))
-        if odom is not None:
-            self.pub_odom.publish(odom)
+        self._send_odometry(odom)
 
     def publish_diagnostics(self) -> None:
         age = time.monotonic() - self.last_estimate_wall
@@ -246,6 +245,9 @@ class EstimatorNode(Node):
             self.estimate_times.add(time.perf_counter() - started)
         for listener in self.listeners:
             listener(com)
+        self._send_odometry(odom)
+
+    def _send_odometry(self, odom: Odometry | None) -> None:
         if odom is not None and self.pub_odom.get_subscription_count():
             self.pub_odom.publish(odom)
 

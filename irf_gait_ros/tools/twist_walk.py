@@ -177,9 +177,8 @@ def twist_tracking(
     out = []
     for j, (start, twist) in enumerate(commands.applied):
         end = commands.applied[j + 1][0] if j + 1 < len(commands.applied) else math.inf
-        inside = [i for i in landings if start - 1e-9 <= t[i] < end]
-        if end == math.inf:
-            inside = inside[:-1]  # the closing step (the feet come together) is not steady walking
+        landed = [i for i in landings if start - 1e-9 <= t[i] < end]  # the command's landings
+        inside = landed[:-1] if end == math.inf else landed  # the closing step is not steady walking
         inside = inside[TRANSIENT_STEPS:]
         if len(inside) % 2 == 0 and inside:
             inside = inside[:-1]
@@ -189,7 +188,7 @@ def twist_tracking(
             a, b = inside[0], inside[-1]
             measured = _body_velocity(t, base_pos, base_yaw, a, b)
             entry.update(t_start_s=float(t[a]), t_end_s=float(t[b]), measured=measured)
-        entry["steps_to_velocity"] = _steps_to_velocity(t, base_pos, base_yaw, landings, start, end, twist)
+        entry["steps_to_velocity"] = _steps_to_velocity(t, base_pos, base_yaw, landed, start, twist)
         out.append(entry)
     return out
 
@@ -198,18 +197,16 @@ def _steps_to_velocity(
     t: np.ndarray,
     base_pos: np.ndarray,
     base_yaw: np.ndarray,
-    landings: list[int],
+    inside: list[int],
     start: float,
-    end: float,
     twist: Twist,
 ) -> float | None:
-    """How long, in steps of the command's duration, from a command to the first two steps walked
-    at its velocity (``within_tracking``, landing to landing, ground truth): the start of the first
-    such window after the command, which ends before the next command. None when no window of the
-    command is (a still command, one too short, or one never reached)."""
+    """How long, in steps of the command's duration, from a command (at ``start``) to the first two
+    steps walked at its velocity (``within_tracking``, landing to landing, ground truth): the start
+    of the first such window among the command's landings ``inside`` (before the next command).
+    None when no window of the command is (a still command, one too short, or one never reached)."""
     if twist.still:
         return None
-    inside = [i for i in landings if start - 1e-9 <= t[i] < end]
     step_s = float(np.median(np.diff(t[inside]))) if len(inside) >= 2 else 0.0
     for a, b in zip(inside, inside[2:], strict=False):
         if within_tracking(_body_velocity(t, base_pos, base_yaw, a, b), twist.as_list()):
