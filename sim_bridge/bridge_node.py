@@ -84,14 +84,13 @@ from irf_gait_ros.ros.common import (
     LATCHED,
     NEWEST,
     RELIABLE,
-    imu_of,
-    imu_reading_msg,
-    point,
     preview_of,
     seconds_of,
+    set_imu_reading,
+    set_quaternion,
+    set_wrench,
+    set_xyz,
     stamp_of,
-    vector,
-    wrench,
 )
 from irf_gait_ros.ros.diagnostics import (
     DIAGNOSTICS_PERIOD_S,
@@ -122,6 +121,31 @@ PERIOD_TOLERANCE_S = 0.0005  # a period within this of the control period counts
 # The lag histogram's last bin (control periods, 1 s): a planner that stops would otherwise add a
 # bin per period for as long as it is gone. The lag's maximum is kept apart, exactly.
 LAG_HISTOGRAM_LAST_BIN = 250
+
+
+@dataclasses.dataclass
+class SentMessages:
+    """The messages the bridge sends every step, kept and filled anew for each (``common.set_xyz``:
+    made anew, they cost a fifth of the step's publishing)."""
+
+    joints: JointState
+    wrenches: dict[str, WrenchStamped]
+    imu: Imu
+    clock: ClockMsg
+    zmp: PointStamped
+    true_com: ComState
+    true_pelvis: Odometry
+
+    @classmethod
+    def made(cls, names: list[str], frame_id: str) -> SentMessages:
+        wrenches = {side: WrenchStamped() for side in SIDES}
+        for side, msg in wrenches.items():
+            msg.header.frame_id = sole_frame(side)
+        imu, zmp, true_com, true_pelvis = Imu(), PointStamped(), ComState(), Odometry()
+        imu.header.frame_id = "pelvis"
+        zmp.header.frame_id = true_com.header.frame_id = true_pelvis.header.frame_id = frame_id
+        true_pelvis.child_frame_id = "pelvis"
+        return cls(JointState(name=list(names)), wrenches, imu, ClockMsg(), zmp, true_com, true_pelvis)
 
 
 class BridgeNode(Node):
@@ -185,6 +209,7 @@ class BridgeNode(Node):
         }
         self.pub_true_com = self.create_publisher(ComState, "ground_truth/com_state", RELIABLE)
         self.pub_true_pelvis = self.create_publisher(Odometry, "ground_truth/pelvis", RELIABLE)
+        self.sent = SentMessages.made(self.names, self.frame_id)
         # The newest command only, as a hardware interface applies it: with a queue (depth 10), a
         # bridge whose physics step had filled the period took one queued command per spin, and in
         # real time it applied commands 50-100 ms old for seconds on end while fresh ones waited
@@ -498,55 +523,53 @@ class BridgeNode(Node):
         self.last_publish_wall = time.monotonic()
         stamp_s = self._stamp_s(sample)
         stamp = stamp_of(stamp_s) if stamp_s is not None else self.get_clock().now().to_msg()
-        sensors = sample.sensors
-        joints = JointState(
-            name=self.names,
-            position=sensors.joint_positions.tolist(),
-            velocity=sensors.joint_velocities.tolist(),
-            effort=sensors.joint_efforts.tolist(),
-        )
-        joints.header.stamp = stamp
+        sensors, sent = sample.sensors, self.sent
         if self.lowest_com_m is None or sample.com[2] < self.lowest_com_m:
             self.lowest_com_m = float(sample.com[2])
             if self.lowest_com_m < self.config.sim.fall_height_m and self.fell_at_s is None:
                 self.fell_at_s = stamp_s
         for side in SIDES:
-            msg = WrenchStamped(wrench=wrench(sensors.foot_wrenches[side]))
-            msg.header.stamp, msg.header.frame_id = stamp, sole_frame(side)
+            msg = sent.wrenches[side]
+            msg.header.stamp = stamp
+            set_wrench(msg.wrench, sensors.foot_wrenches[side])
             self.pub_wrench[side].publish(msg)
-        imu = imu_reading_msg(sensors.imu)
-        imu.header.stamp, imu.header.frame_id = stamp, "pelvis"
-        self.pub_imu.publish(imu)
+        sent.imu.header.stamp = stamp
+        set_imu_reading(sent.imu, sensors.imu)
+        self.pub_imu.publish(sent.imu)
+        joints = sent.joints
+        joints.header.stamp = stamp
+        joints.position = sensors.joint_positions.tolist()
+        joints.velocity = sensors.joint_velocities.tolist()
+        joints.effort = sensors.joint_efforts.tolist()
         self.pub_joints.publish(joints)  # the robot stack's cycle starts when its four readings are in
         if self.mode == "lockstep":  # after the readings: the robot stack needs them, not the clock
-            self.pub_clock.publish(ClockMsg(clock=stamp))
+            sent.clock.clock = stamp
+            self.pub_clock.publish(sent.clock)
         # For monitors, after the readings: made while the robot stack estimates on the other core
         # (before them, they held up its cycle in lock-step).
         if sample.zmp is not None:
-            zmp = PointStamped(point=point(sample.zmp))
-            zmp.header.stamp, zmp.header.frame_id = stamp, self.frame_id
-            self.pub_zmp.publish(zmp)
+            sent.zmp.header.stamp = stamp
+            set_xyz(sent.zmp.point, sample.zmp)
+            self.pub_zmp.publish(sent.zmp)
         truth_com, truth_pelvis = (
             p.get_subscription_count() for p in (self.pub_true_com, self.pub_true_pelvis)
         )
         if truth_com or truth_pelvis:
-            pelvis = self._pelvis_odometry(sample, stamp)
+            pelvis = sent.true_pelvis
+            pelvis.header.stamp = stamp
+            set_xyz(pelvis.pose.pose.position, sample.base_pos)
+            set_quaternion(pelvis.pose.pose.orientation, sample.pelvis.rotation)
+            set_xyz(pelvis.twist.twist.angular, sample.pelvis.rotation.T @ sample.pelvis.angular_velocity)
         if truth_com:
-            com = ComState(position=point(sample.com), velocity=vector(sample.com_vel))
-            com.header.stamp, com.header.frame_id = stamp, self.frame_id
+            com = sent.true_com
+            com.header.stamp = stamp
+            set_xyz(com.position, sample.com)
+            set_xyz(com.velocity, sample.com_vel)
             com.pelvis_orientation = pelvis.pose.pose.orientation
             com.pelvis_angular_velocity = pelvis.twist.twist.angular
             self.pub_true_com.publish(com)
         if truth_pelvis:
             self.pub_true_pelvis.publish(pelvis)
-
-    def _pelvis_odometry(self, sample: SimSample, stamp) -> Odometry:
-        odom = Odometry()
-        odom.header.stamp, odom.header.frame_id, odom.child_frame_id = stamp, self.frame_id, "pelvis"
-        odom.pose.pose.position = point(sample.base_pos)
-        odom.pose.pose.orientation = imu_of(sample.pelvis).orientation
-        odom.twist.twist.angular = vector(sample.pelvis.rotation.T @ sample.pelvis.angular_velocity)
-        return odom
 
     @property
     def realtime_factor(self) -> float:

@@ -37,14 +37,49 @@ def seconds_of(stamp: Time | Duration) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 
+# The ``set_*`` helpers fill a message a node keeps and sends every cycle, in place: a message made
+# anew each time (rclpy's generated constructors make every nested default first) cost 85 us for a
+# ComState, against 9 us filled; the robot's three nodes send ten such messages a cycle.
+def set_xyz(msg: Point | Vector3, xyz: FloatArray) -> None:
+    """``msg``'s x, y, z from ``xyz`` (up to 3 values; the missing ones 0)."""
+    if len(xyz) == 3:
+        msg.x, msg.y, msg.z = float(xyz[0]), float(xyz[1]), float(xyz[2])
+    else:
+        msg.x, msg.y, msg.z = [float(a) for a in xyz] + [0.0] * (3 - len(xyz))
+
+
+def set_quaternion(msg: Quaternion, rotation: FloatArray) -> None:
+    """``msg`` as the unit quaternion of the rotation matrix ``rotation``."""
+    msg.x, msg.y, msg.z, msg.w = (float(v) for v in quaternion_xyzw(rotation))
+
+
+def set_pose(msg: Pose, position: FloatArray, rotation: FloatArray) -> None:
+    set_xyz(msg.position, position)
+    set_quaternion(msg.orientation, rotation)
+
+
+def set_sole_pose(msg: Pose, position: FloatArray, yaw: float) -> None:
+    set_xyz(msg.position, position)
+    q = msg.orientation
+    q.x, q.y, q.z, q.w = 0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)
+
+
+def set_wrench(msg: Wrench, values: FloatArray) -> None:
+    """``msg`` from ``[fx, fy, fz, tx, ty, tz]``."""
+    set_xyz(msg.force, values[:3])
+    set_xyz(msg.torque, values[3:])
+
+
 def point(xyz: FloatArray) -> Point:
-    v = [float(a) for a in xyz] + [0.0] * (3 - len(xyz))
-    return Point(x=v[0], y=v[1], z=v[2])
+    msg = Point()
+    set_xyz(msg, xyz)
+    return msg
 
 
 def vector(xyz: FloatArray) -> Vector3:
-    v = [float(a) for a in xyz] + [0.0] * (3 - len(xyz))
-    return Vector3(x=v[0], y=v[1], z=v[2])
+    msg = Vector3()
+    set_xyz(msg, xyz)
+    return msg
 
 
 def array_of(msg: Point | Vector3) -> FloatArray:
@@ -60,32 +95,33 @@ def yaw_of(q: Quaternion) -> float:
 
 
 def sole_pose(position: FloatArray, yaw: float) -> Pose:
-    return Pose(position=point(position), orientation=yaw_quaternion(yaw))
+    msg = Pose()
+    set_sole_pose(msg, position, yaw)
+    return msg
 
 
 def wrench(values: FloatArray) -> Wrench:
     """``[fx, fy, fz, tx, ty, tz]`` as a geometry_msgs/Wrench."""
-    return Wrench(force=vector(values[:3]), torque=vector(values[3:]))
+    msg = Wrench()
+    set_wrench(msg, values)
+    return msg
 
 
 def wrench_array(msg: Wrench) -> FloatArray:
     return np.concatenate([array_of(msg.force), array_of(msg.torque)])
 
 
-def imu_of(pelvis: PelvisState) -> Imu:
-    """The pelvis state as sensor_msgs/Imu: orientation, and the body-frame rate an IMU gives."""
-    imu = Imu()
-    imu.orientation = rotation_quaternion(pelvis.rotation)
-    imu.angular_velocity = vector(pelvis.rotation.T @ pelvis.angular_velocity)
-    return imu
+def set_imu_reading(imu: Imu, reading: ImuReading) -> None:
+    """``imu`` (sensor_msgs/Imu) as an IMU reading: orientation, body-frame rate, specific force."""
+    set_quaternion(imu.orientation, reading.orientation)
+    set_xyz(imu.angular_velocity, reading.angular_velocity)
+    set_xyz(imu.linear_acceleration, reading.linear_acceleration)
 
 
 def imu_reading_msg(reading: ImuReading) -> Imu:
     """An IMU reading as sensor_msgs/Imu (orientation, body-frame rate, specific force)."""
     imu = Imu()
-    imu.orientation = rotation_quaternion(reading.orientation)
-    imu.angular_velocity = vector(reading.angular_velocity)
-    imu.linear_acceleration = vector(reading.linear_acceleration)
+    set_imu_reading(imu, reading)
     return imu
 
 
@@ -100,12 +136,15 @@ def imu_reading_of(imu: Imu) -> ImuReading | None:
 
 
 def rotation_quaternion(rotation: FloatArray) -> Quaternion:
-    x, y, z, w = quaternion_xyzw(rotation)
-    return Quaternion(x=float(x), y=float(y), z=float(z), w=float(w))
+    msg = Quaternion()
+    set_quaternion(msg, rotation)
+    return msg
 
 
 def pose_of(position: FloatArray, rotation: FloatArray) -> Pose:
-    return Pose(position=point(position), orientation=rotation_quaternion(rotation))
+    msg = Pose()
+    set_pose(msg, position, rotation)
+    return msg
 
 
 def pose_arrays(pose: Pose) -> tuple[FloatArray, FloatArray]:

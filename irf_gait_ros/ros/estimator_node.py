@@ -39,12 +39,11 @@ from irf_gait_ros.ros.common import (
     NEWEST,
     RELIABLE,
     imu_reading_of,
-    point,
-    pose_of,
-    rotation_quaternion,
     seconds_of,
-    vector,
-    wrench,
+    set_pose,
+    set_quaternion,
+    set_wrench,
+    set_xyz,
     wrench_array,
 )
 from irf_gait_ros.ros.diagnostics import (
@@ -74,6 +73,12 @@ class EstimatorNode(Node):
         self.names = actuated_joint_names()
         self.pub_com = self.create_publisher(ComState, "com_state", RELIABLE)
         self.pub_odom = self.create_publisher(Odometry, "odom", RELIABLE)
+        # The two messages of an estimate, kept and filled anew for each (``com_state``, ``odometry``):
+        # the last is what a re-send sends again.
+        self.com_msg = ComState()
+        self.com_msg.header.frame_id = self.frame_id
+        self.odom_msg = Odometry()
+        self.odom_msg.header.frame_id, self.odom_msg.child_frame_id = self.frame_id, "pelvis"
         # Nodes in this process that take each com_state as it is made, as an rclcpp component
         # container's intra-process transport would (rclpy has none: through DDS, the one message
         # per cycle cost its serialization and a copy in both nodes).
@@ -209,15 +214,18 @@ class EstimatorNode(Node):
         """``com_state`` of one estimate: the COM state and what it stands on, with the cycle's IMU
         attitude and rate (pelvis frame) and the F/T wrenches (sole frames), so that it is the
         controller's whole measurement of the cycle."""
-        com = ComState(position=point(estimate.com), velocity=vector(estimate.com_velocity))
-        com.header.stamp, com.header.frame_id = stamp, self.frame_id
-        com.left_sole = pose_of(*estimate.soles["left"])
-        com.right_sole = pose_of(*estimate.soles["right"])
+        com = self.com_msg  # one message, filled anew each cycle (``common.set_xyz``)
+        com.header.stamp = stamp
+        set_xyz(com.position, estimate.com)
+        set_xyz(com.velocity, estimate.com_velocity)
+        set_pose(com.left_sole, *estimate.soles["left"])
+        set_pose(com.right_sole, *estimate.soles["right"])
         com.left_contact = float(estimate.contact_weights["left"])
         com.right_contact = float(estimate.contact_weights["right"])
-        com.pelvis_orientation = rotation_quaternion(estimate.base_rotation)
-        com.pelvis_angular_velocity = vector(gyro_pelvis)
-        com.left_wrench, com.right_wrench = wrench(wrenches["left"]), wrench(wrenches["right"])
+        set_quaternion(com.pelvis_orientation, estimate.base_rotation)
+        set_xyz(com.pelvis_angular_velocity, gyro_pelvis)
+        set_wrench(com.left_wrench, wrenches["left"])
+        set_wrench(com.right_wrench, wrenches["right"])
         return com
 
     def odometry(self, estimate: Estimate, stamp) -> Odometry | None:
@@ -225,11 +233,11 @@ class EstimatorNode(Node):
         real-time cycle)."""
         if not self.pub_odom.get_subscription_count():
             return None
-        odom = Odometry()
-        odom.header.stamp, odom.header.frame_id, odom.child_frame_id = stamp, self.frame_id, "pelvis"
-        odom.pose.pose = pose_of(estimate.base_position, estimate.base_rotation)
-        odom.twist.twist.linear = vector(estimate.base_rotation.T @ estimate.base_velocity)
-        odom.twist.twist.angular = vector(estimate.base_rotation.T @ estimate.base_angular_velocity)
+        odom = self.odom_msg
+        odom.header.stamp = stamp
+        set_pose(odom.pose.pose, estimate.base_position, estimate.base_rotation)
+        set_xyz(odom.twist.twist.linear, estimate.base_rotation.T @ estimate.base_velocity)
+        set_xyz(odom.twist.twist.angular, estimate.base_rotation.T @ estimate.base_angular_velocity)
         return odom
 
     def publish(self, com: ComState, odom: Odometry | None, started: float | None = None) -> None:

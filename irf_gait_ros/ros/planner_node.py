@@ -81,13 +81,12 @@ from irf_gait_ros.ros.common import (
     RELIABLE,
     array_of,
     pelvis_of,
-    point,
     pose_arrays,
     seconds_of,
-    sole_pose,
+    set_sole_pose,
+    set_xyz,
     stamp_of,
     trajectory_msg,
-    vector,
     wrench_array,
 )
 from irf_gait_ros.ros.diagnostics import (
@@ -187,6 +186,10 @@ class PlannerNode(Node):
         self.dt = self.config.mpc.control_period_s
         self.pub_setpoint = self.create_publisher(GaitSetpoint, "gait_setpoint", RELIABLE)
         self.pub_joints = self.create_publisher(JointState, "joint_commands", RELIABLE)
+        # The two messages of every cycle, kept and filled anew for each (``common.set_xyz``).
+        self.command_msg = JointState(name=list(self.controller.joint_names))
+        self.setpoint_msg = GaitSetpoint()
+        self.setpoint_msg.header.frame_id = self.frame_id
         # Each command's preview (control/preview.py), for the hardware to play while no newer
         # command comes: stamped as the command, which it begins with.
         self.pub_trajectory = self.create_publisher(JointTrajectory, "joint_trajectory", RELIABLE)
@@ -793,13 +796,10 @@ class PlannerNode(Node):
             self.walk_goals.end(*self.walk_goals.outcome())
 
     def _publish_joints(self, cycle: ControlCycle, stamp: Time) -> None:
-        joints = cycle.command.joints
-        msg = JointState(
-            name=self.controller.joint_names,
-            position=joints.positions.tolist(),
-            velocity=joints.velocities.tolist(),
-            effort=joints.efforts.tolist(),  # feedforward torque of the joint impedance servo
-        )
+        joints, msg = cycle.command.joints, self.command_msg  # one message, filled anew each cycle
+        msg.position = joints.positions.tolist()
+        msg.velocity = joints.velocities.tolist()
+        msg.effort = joints.efforts.tolist()  # feedforward torque of the joint impedance servo
         msg.header.stamp = stamp
         self.pub_joints.publish(msg)
 
@@ -813,15 +813,14 @@ class PlannerNode(Node):
             self._publish_joints(cycle, stamp_of(self.get_clock().now().nanoseconds * 1e-9 + self.dt))
 
     def _setpoint(self, planned, stamp: Time) -> GaitSetpoint:
-        out = planned.output
-        msg = GaitSetpoint()
-        msg.header.stamp, msg.header.frame_id = stamp, self.frame_id
-        msg.com = point([*out.com, planned.com[2]])
-        msg.com_velocity = vector(out.com_vel)
-        msg.zmp = point(out.zmp)
-        msg.zmp_irf = point(out.zmp_irf)
-        msg.left_foot = sole_pose(*planned.soles["left"])
-        msg.right_foot = sole_pose(*planned.soles["right"])
+        out, msg = planned.output, self.setpoint_msg  # one message, filled anew each cycle
+        msg.header.stamp = stamp
+        set_xyz(msg.com, [*out.com, planned.com[2]])
+        set_xyz(msg.com_velocity, out.com_vel)
+        set_xyz(msg.zmp, out.zmp)
+        set_xyz(msg.zmp_irf, out.zmp_irf)
+        set_sole_pose(msg.left_foot, *planned.soles["left"])
+        set_sole_pose(msg.right_foot, *planned.soles["right"])
         msg.support = int(out.support)
         msg.alpha = float(out.alpha)
         msg.dzmp = float(out.dzmp)

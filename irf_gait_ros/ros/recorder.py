@@ -11,6 +11,8 @@ the typestore of Jazzy plus this package's ``irf_gait_msgs`` (from their ``.msg`
 from __future__ import annotations
 
 import importlib
+import time
+from collections.abc import Callable
 from pathlib import Path
 
 from rclpy.clock import Clock, ClockType
@@ -47,11 +49,15 @@ class BagRecorder(Node):
         self.path = path
         self.connections: dict[str, object] = {}
         self.counts: dict[str, int] = {}
+        # Nodes of this process that take a topic's messages (raw) from the recorder's subscription
+        # rather than a second one of their own (``tap``).
+        self.taps: dict[str, list[Callable[[bytes], None]]] = {}
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(DISCOVERY_PERIOD_S, self.discover, clock=self.steady)
         self.discover()
 
     def discover(self) -> None:
+        self.on_sim_time = self.get_clock().ros_time_is_active
         for topic, types in self.get_topic_names_and_types():
             if topic in self.connections or topic in SKIPPED or not types:
                 continue
@@ -70,9 +76,21 @@ class BagRecorder(Node):
                 message_class, topic, lambda data, t=topic: self.on_message(t, data), qos, raw=True
             )
 
+    def tap(self, topic: str, callback: Callable[[bytes], None]) -> None:
+        """``callback`` gets each message of ``topic`` (relative name, as the graph has it without
+        the leading slash) the recorder takes, raw, after it is written."""
+        self.taps.setdefault("/" + topic.lstrip("/"), []).append(callback)
+
     def on_message(self, topic: str, data: bytes) -> None:
-        self.writer.write(self.connections[topic], self.get_clock().now().nanoseconds, data)
+        self.writer.write(self.connections[topic], self._receive_time_ns(), data)
         self.counts[topic] += 1
+        for callback in self.taps.get(topic, ()):
+            callback(data)
+
+    def _receive_time_ns(self) -> int:
+        """The node's clock (ns): the system's, read directly (rclpy's ``Clock.now()`` costs 7 us, at
+        5,000 messages a second), unless the node runs on sim time (looked at on each discovery)."""
+        return self.get_clock().now().nanoseconds if self.on_sim_time else time.time_ns()
 
     def destroy_node(self) -> None:
         self.writer.close()

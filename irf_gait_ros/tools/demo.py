@@ -32,6 +32,7 @@ from nav_msgs.msg import Odometry
 from rclpy.context import Context
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 
 from irf_gait_ros.config import Config, load_config
 from irf_gait_ros.control.on_plan import zmp_on_plan
@@ -40,6 +41,7 @@ from irf_gait_ros.planning.azr import foot_rectangle
 from irf_gait_ros.planning.irf_frame import ReferencePath
 from irf_gait_ros.robot.description import SIDES
 from irf_gait_ros.ros.common import LATCHED, RELIABLE, array_of, seconds_of, wrench_array, yaw_of
+from irf_gait_ros.ros.recorder import BagRecorder
 from irf_gait_ros.tools.metrics import fall_reason, to_irf_batch, zmp_errors
 
 SEQUENCE = [
@@ -86,39 +88,100 @@ def _ms(seconds: float) -> int:
     return round(seconds * 1e3)
 
 
-class DemoScript:
-    """The user: publishes the sequence and records what comes back."""
+# The topics the script judges a walk by, kept as they travel (raw CDR bytes) and read after the
+# walks (``DemoScript.replay``): turned into Python messages as they came (rclpy's conversion: 60-100
+# us for a ComState or an Odometry), the five of them took a sixth of the machine from the robot.
+KEPT_RAW = {
+    "gait_setpoint": GaitSetpoint,
+    "zmp_measured": PointStamped,
+    "ground_truth/pelvis": Odometry,
+    "com_state": ComState,
+    "ground_truth/com_state": ComState,
+}
 
-    def __init__(self, context: Context, config: Config) -> None:
+
+@dataclass
+class Kept:
+    """A message kept raw: its topic, the walk it came in (index into ``records``, -1: none yet),
+    whether that walk was under way (the planner WALKING it), and its CDR bytes."""
+
+    topic: str
+    walk: int
+    walking: bool
+    data: bytes
+
+
+class DemoScript:
+    """The user: publishes the sequence and records what comes back.
+
+    The planner's status and ``/diagnostics`` are read as they come (they steer the script); the
+    topics of ``KEPT_RAW`` are kept raw with the walk they came in, and read after it
+    (``replay``). With a bag recorder in this process (``recorder``), the script takes them from
+    the recorder's own subscriptions instead of a second one per topic."""
+
+    def __init__(self, context: Context, config: Config, recorder: BagRecorder | None = None) -> None:
         self.config = config
         self.node = Node("demo_script", context=context)
         self.pub = self.node.create_publisher(TurnCommand, "turn_command", RELIABLE)
         self.node.create_subscription(PlannerStatus, "planner_status", self.on_status, LATCHED)
-        self.node.create_subscription(GaitSetpoint, "gait_setpoint", self.on_setpoint, RELIABLE)
-        self.node.create_subscription(PointStamped, "zmp_measured", self.on_zmp, RELIABLE)
-        self.node.create_subscription(Odometry, "ground_truth/pelvis", self.on_pelvis, RELIABLE)
-        self.node.create_subscription(ComState, "com_state", lambda m: self.on_com(m, "com_est"), RELIABLE)
-        self.node.create_subscription(
-            ComState, "ground_truth/com_state", lambda m: self.on_com(m, "com_true"), RELIABLE
-        )
+        self.kept: list[Kept] = []
+        for topic, message_type in KEPT_RAW.items():
+            if recorder is not None:
+                recorder.tap(topic, lambda data, t=topic: self.keep(t, data))
+            else:
+                self.node.create_subscription(
+                    message_type, topic, lambda data, t=topic: self.keep(t, data), RELIABLE, raw=True
+                )
         self.records: list[WalkRecord] = []
         self.state, self.message, self.steps_done = PlannerStatus.IDLE, "", 0
-        self.last_zmp: list[float] | None = None
+        self.robot_answered = False  # a zmp_measured came: the robot is up
         # The readings by their stamp (ms), paired with the setpoint of the command made from them
         # when a walk ends (``pair_readings``): this process, beside the robot's, takes its
         # messages late at times, and topic by topic in no set order.
         self.zmp_by_stamp: dict[int, list[float]] = {}
         self.wrenches_by_stamp: dict[int, dict[str, np.ndarray]] = {}  # in each sole's frame
         self.period_ms = _ms(config.mpc.control_period_s)
-        self.com_z = 1.0
+        self.last_pelvis: bytes | None = None  # the newest ground_truth/pelvis, read for the log
         self.planner_cycle: dict[str, str] = {}  # the planner's /diagnostics: its control cycle
-        self.first_state: tuple[float, float] | None = None  # (stamp, wall) of the first com_state
-        self.last_state: tuple[float, float] = (0.0, 0.0)
+        # The first and the newest com_state with their wall time (perf_counter): the realtime factor.
+        self.first_state: tuple[bytes, float] | None = None
+        self.last_state: tuple[bytes, float] | None = None
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self.on_diagnostics, RELIABLE)
 
     @property
     def current(self) -> WalkRecord | None:
         return self.records[-1] if self.records else None
+
+    def keep(self, topic: str, data: bytes) -> None:
+        """A message of ``KEPT_RAW``, kept with the walk it came in (nothing is made of it now)."""
+        self.kept.append(Kept(topic, len(self.records) - 1, self.state == PlannerStatus.WALKING, data))
+        if topic == "zmp_measured":
+            self.robot_answered = True
+        elif topic == "ground_truth/pelvis":
+            self.last_pelvis = data
+        elif topic == "com_state":
+            self.last_state = (data, time.perf_counter())
+            if self.first_state is None:
+                self.first_state = self.last_state
+
+    def replay(self, topics: tuple[str, ...] = tuple(KEPT_RAW)) -> None:
+        """Read the kept messages of ``topics``, in the order they came, as they would have been
+        read then (each with its walk, and whether it was under way); they are kept no more."""
+        handlers = {
+            "gait_setpoint": self.on_setpoint,
+            "zmp_measured": self.on_zmp,
+            "ground_truth/pelvis": self.on_pelvis,
+            "com_state": lambda rec, walking, msg: self.on_com(rec, walking, msg, "com_est"),
+            "ground_truth/com_state": lambda rec, walking, msg: self.on_com(rec, walking, msg, "com_true"),
+        }
+        left = []
+        for kept in self.kept:
+            if kept.topic not in topics:
+                left.append(kept)
+                continue
+            rec = self.records[kept.walk] if kept.walk >= 0 else None
+            handlers[kept.topic](rec, kept.walking, deserialize_message(kept.data, KEPT_RAW[kept.topic]))
+        self.kept = left
 
     def on_status(self, msg: PlannerStatus) -> None:
         self.state, self.message, self.steps_done = msg.state, msg.message, msg.steps_done
@@ -127,9 +190,8 @@ class DemoScript:
             if msg.state == PlannerStatus.WALKING and not self.current.accepted:
                 self.current.accepted = msg.message.split(" | ")[0]
 
-    def on_setpoint(self, msg: GaitSetpoint) -> None:
-        rec = self.current
-        if rec is None or self.state != PlannerStatus.WALKING:
+    def on_setpoint(self, rec: WalkRecord | None, walking: bool, msg: GaitSetpoint) -> None:
+        if rec is None or not walking:
             return  # before this walk was accepted: a late setpoint of the walk before
         if rec.path is None:  # the walk's IRF starts at its standstill's feet (footsteps.plan_footsteps)
             left, right = array_of(msg.left_foot.position), array_of(msg.right_foot.position)
@@ -166,41 +228,54 @@ class DemoScript:
             rec.zmp_on_plan.append(list(placed) if placed is not None else nan)
 
     @property
+    def sim_time_s(self) -> float:
+        """The stamp of the newest com_state (s of sim time; 0 before the first)."""
+        return self._stamp_s(self.last_state)
+
+    @property
     def realtime_factor(self) -> float:
         """Sim time over wall time since the robot's first state."""
-        if self.first_state is None or self.last_state[1] <= self.first_state[1]:
+        if self.first_state is None or self.last_state is None or self.last_state[1] <= self.first_state[1]:
             return math.nan
-        return (self.last_state[0] - self.first_state[0]) / (self.last_state[1] - self.first_state[1])
+        sim = self._stamp_s(self.last_state) - self._stamp_s(self.first_state)
+        return sim / (self.last_state[1] - self.first_state[1])
+
+    @staticmethod
+    def _stamp_s(kept: tuple[bytes, float] | None) -> float:
+        return seconds_of(deserialize_message(kept[0], ComState).header.stamp) if kept else 0.0
+
+    @property
+    def com_z(self) -> float:
+        """The pelvis height (m, ground truth) of the newest ground_truth/pelvis, for the log."""
+        if self.last_pelvis is None:
+            return math.nan
+        return deserialize_message(self.last_pelvis, Odometry).pose.pose.position.z
 
     def on_diagnostics(self, msg: DiagnosticArray) -> None:
         for s in msg.status:
             if s.name == "irf_planner: control cycle":
                 self.planner_cycle = {v.key: v.value for v in s.values}
 
-    def on_com(self, msg: ComState, which: str) -> None:
+    def on_com(self, rec: WalkRecord | None, walking: bool, msg: ComState, which: str) -> None:
+        t = seconds_of(msg.header.stamp)
         if which == "com_est":
-            self.last_state = (seconds_of(msg.header.stamp), time.perf_counter())
-            if self.first_state is None:
-                self.first_state = self.last_state
             # The cycle's F/T readings, as the estimator took them (one message, not two more topics
             # for this process to keep up with: it lost a quarter of its messages beside the robot).
             wrenches = {"left": wrench_array(msg.left_wrench), "right": wrench_array(msg.right_wrench)}
-            self.wrenches_by_stamp[_ms(self.last_state[0])] = wrenches
-        if self.current is not None and self.state == PlannerStatus.WALKING:
-            getattr(self.current, which)[seconds_of(msg.header.stamp)] = list(array_of(msg.position))
+            self.wrenches_by_stamp[_ms(t)] = wrenches
+        if rec is not None and walking:
+            getattr(rec, which)[t] = list(array_of(msg.position))
 
-    def on_zmp(self, msg: PointStamped) -> None:
-        self.last_zmp = [msg.point.x, msg.point.y]
-        self.zmp_by_stamp[_ms(seconds_of(msg.header.stamp))] = self.last_zmp
+    def on_zmp(self, rec: WalkRecord | None, walking: bool, msg: PointStamped) -> None:
+        self.zmp_by_stamp[_ms(seconds_of(msg.header.stamp))] = [msg.point.x, msg.point.y]
 
-    def on_pelvis(self, msg: Odometry) -> None:
+    def on_pelvis(self, rec: WalkRecord | None, walking: bool, msg: Odometry) -> None:
         """Ground truth, for judging the walk only: has the robot fallen?"""
         q = msg.pose.pose.orientation
         tilt = math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (q.x * q.x + q.y * q.y))))
-        self.com_z = msg.pose.pose.position.z
-        reason = fall_reason(self.com_z, tilt, self.config)
-        if self.current is not None and reason and not self.current.fell:
-            self.current.fell, self.current.fall_reason = True, reason
+        reason = fall_reason(msg.pose.pose.position.z, tilt, self.config)
+        if rec is not None and reason and not rec.fell:
+            rec.fell, rec.fall_reason = True, reason
 
 
 def walk_errors(rec: WalkRecord) -> dict[str, float]:
@@ -269,24 +344,21 @@ def run_demo(out: Path, timeout_per_walk_s: float = 240.0, bag: Path | None = No
     procs: dict[str, subprocess.Popen] = {}
     started = time.perf_counter()
     try:
-        script = DemoScript(context, load_config())
-        nodes = [script.node]
-        if bag is not None:
-            from irf_gait_ros.ros.recorder import BagRecorder
-
-            nodes.append(BagRecorder(bag, context=context))
+        recorder = BagRecorder(bag, context=context) if bag is not None else None
+        script = DemoScript(context, load_config(), recorder)
+        nodes = [script.node] + ([recorder] if recorder is not None else [])
         for node in nodes:
             executor.add_node(node)
         procs = _start_nodes(out / "logs")
         deadline = time.monotonic() + 90.0  # three processes start on two cores
-        while script.last_zmp is None and time.monotonic() < deadline:
+        while not script.robot_answered and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.01)
             for name, proc in procs.items():
                 if proc.poll() is not None:
                     raise IrfGaitError(
                         f"{name} ended at its start (exit {proc.returncode}): see {out / 'logs'}"
                     )
-        if script.last_zmp is None:
+        if not script.robot_answered:
             raise IrfGaitError(f"the robot did not answer in 90 s: see {out / 'logs'}")
         # The planner's process may see the robot before it has matched the script's publisher: a
         # turn_command sent before then is lost, and the walk never starts.
@@ -326,17 +398,18 @@ def run_demo(out: Path, timeout_per_walk_s: float = 240.0, bag: Path | None = No
                     next_line += 2.0
                     print(
                         f"[demo]   step {script.steps_done}/{command.steps}, "
-                        f"sim t {script.last_state[0]:.1f} s, "
+                        f"sim t {script.sim_time_s:.1f} s, "
                         f"realtime factor {script.realtime_factor:.2f}, COM height {script.com_z:.2f} m",
                         flush=True,
                     )
             rec = script.current
+            script.replay(("ground_truth/pelvis",))  # has it fallen?
             print(f"[demo]   accepted: {rec.accepted}", flush=True)
             print(f"[demo]   {'FELL, ' if rec.fell else ''}status: {script.message}", flush=True)
         end = time.monotonic() + 1.5  # the planner's next /diagnostics, with the last walk in it
         while time.monotonic() < end:
             executor.spin_once(timeout_sec=0.01)
-        summary = _summary(script, time.perf_counter() - started)
+        walked_s = time.perf_counter() - started
     finally:
         _stop_nodes(procs)
         for node in nodes:
@@ -344,6 +417,8 @@ def run_demo(out: Path, timeout_per_walk_s: float = 240.0, bag: Path | None = No
             node.destroy_node()
         executor.shutdown()
         rclpy.try_shutdown(context=context)
+    script.replay()
+    summary = _summary(script, walked_s)
     _write(out, script, summary)
     return summary
 
@@ -378,7 +453,7 @@ def _summary(script: DemoScript, wall_s: float) -> dict[str, Any]:
             "p99": _figure(cycle.get("compute p99 [ms]")),
             "max": _figure(cycle.get("compute max, all [ms]")),
         },
-        "sim_time_s": script.last_state[0],
+        "sim_time_s": script.sim_time_s,
         "realtime_factor": script.realtime_factor,
         "wall_s": wall_s,
     }

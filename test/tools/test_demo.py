@@ -5,7 +5,9 @@ import math
 import rclpy
 from geometry_msgs.msg import PointStamped
 from irf_gait_msgs.msg import ComState, GaitSetpoint, PlannerStatus
+from nav_msgs.msg import Odometry
 from rclpy.context import Context
+from rclpy.serialization import serialize_message
 
 from irf_gait_ros.config import load_config
 from irf_gait_ros.ros.common import stamp_of
@@ -45,16 +47,45 @@ def test_each_setpoint_is_paired_with_the_readings_of_its_state_whatever_order_t
         script.records.append(rec)
         script.state = PlannerStatus.WALKING
         for t in (1.004, 1.008, 1.012):  # the setpoints first, the readings after them
-            script.on_setpoint(_setpoint(t))
+            script.keep("gait_setpoint", serialize_message(_setpoint(t)))
         for t, x in ((1.004, 0.2), (1.000, 0.1)):  # none for 1.008
-            script.on_zmp(_zmp(t, x))
-            script.on_com(_state(t, 100.0 if t < 1.002 else 0.0, 300.0), "com_est")
+            script.keep("zmp_measured", serialize_message(_zmp(t, x)))
+            script.keep("com_state", serialize_message(_state(t, 100.0 if t < 1.002 else 0.0, 300.0)))
+        assert not rec.t  # kept raw while the robot walks
+        script.replay()
+        assert not script.kept and rec.t == [1.004, 1.008, 1.012]
         script.pair_readings(rec)
         assert [z[0] for z in rec.zmp_meas[:2]] == [0.1, 0.2]
         assert all(math.isnan(v) for v in rec.zmp_meas[2] + rec.zmp_on_plan[2])
         # 1.000: a quarter of the load on the left sole (y 0.1), the rest on the right (y -0.1)
         assert math.isclose(rec.zmp_on_plan[0][1], 0.25 * 0.1 - 0.75 * 0.1, abs_tol=1e-9)
         assert math.isclose(rec.zmp_on_plan[1][1], -0.1, abs_tol=1e-9)  # 1.004: the right alone
+        script.node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+def test_a_message_is_read_with_the_walk_it_came_in_and_whether_that_walk_was_under_way() -> None:
+    """A setpoint that came before its walk was accepted is the walk before's, late: left out. The
+    ground-truth pelvis is read at a walk's end (has it fallen?), the other topics stay kept."""
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        script = DemoScript(context, load_config())
+        rec = WalkRecord("walk")
+        script.records.append(rec)
+        script.state = PlannerStatus.IDLE
+        script.keep("gait_setpoint", serialize_message(_setpoint(1.000)))
+        pelvis = Odometry()
+        pelvis.pose.pose.position.z, pelvis.pose.pose.orientation.w = 0.3, 1.0  # lying on the floor
+        script.keep("ground_truth/pelvis", serialize_message(pelvis))
+        script.state = PlannerStatus.WALKING
+        script.keep("gait_setpoint", serialize_message(_setpoint(1.004)))
+        script.replay(("ground_truth/pelvis",))
+        assert rec.fell and rec.fall_reason and not rec.t and len(script.kept) == 2
+        assert math.isclose(script.com_z, 0.3)
+        script.replay()
+        assert rec.t == [1.004]
         script.node.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)
