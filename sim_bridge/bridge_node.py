@@ -40,7 +40,8 @@ one every ``control.preview_period_s``). In real time, a step whose newest comma
 for an earlier step: the controller is late or frozen) plays the newest preview at the step's time
 instead, and holds its last point past its end, as ros2_control's joint_trajectory_controller plays
 a trajectory by its own clock; ``/diagnostics`` counts the periods so played and the longest run
-of them. Lock-step never plays one: there every step has its command.
+of them. Lock-step never plays one, and does not subscribe to them: there every step has its
+command.
 
 A command is a joint-impedance command (sensor_msgs/JointState): per joint the target angle, velocity
 and feedforward torque, run by the simulated joint servos at every physics step. The bridge guards
@@ -63,6 +64,7 @@ import sys
 import time
 from collections import Counter
 
+import numpy as np
 from geometry_msgs.msg import PointStamped, WrenchStamped
 from irf_gait_msgs.msg import ComState
 from nav_msgs.msg import Odometry
@@ -222,7 +224,8 @@ class BridgeNode(Node):
         # the wall clock, and a planner whose commands were not yet matched (DDS discovery: once
         # 1.8 s after its first) walked a step of its plan in them, and the robot joined mid-step.
         self.pub_standby = self.create_publisher(Bool, "robot_standby", LATCHED)
-        self.create_subscription(JointTrajectory, "joint_trajectory", self.on_trajectory, NEWEST)
+        if self.mode == "realtime":  # lock-step never plays a preview: every step has its command
+            self.create_subscription(JointTrajectory, "joint_trajectory", self.on_trajectory, NEWEST)
         # The newest command's preview (real time): its start stamp (that of its command) and its
         # points, each within the joints' limits; periods played from one, and the longest run.
         self.preview: tuple[float, CommandPreview] | None = None
@@ -353,16 +356,22 @@ class BridgeNode(Node):
         unknown = [name for name in msg.name if name not in self.index]
         if unknown:
             return f"unknown joint {unknown[0]!r}"
-        positions, velocities, efforts = (
-            self.targets.copy(),
-            self.target_velocities.copy(),
-            self.efforts.copy(),
-        )
-        for k, name in enumerate(msg.name):
-            i = self.index[name]
-            positions[i] = msg.position[k]
-            velocities[i] = msg.velocity[k] if len(msg.velocity) else 0.0
-            efforts[i] = msg.effort[k] if len(msg.effort) else 0.0
+        if msg.name == self.names:  # every joint in the robot's order (a controller's command)
+            zeros = np.zeros(n)
+            positions = np.array(msg.position, float)
+            velocities = np.array(msg.velocity, float) if len(msg.velocity) else zeros
+            efforts = np.array(msg.effort, float) if len(msg.effort) else zeros.copy()
+        else:
+            positions, velocities, efforts = (
+                self.targets.copy(),
+                self.target_velocities.copy(),
+                self.efforts.copy(),
+            )
+            for k, name in enumerate(msg.name):
+                i = self.index[name]
+                positions[i] = msg.position[k]
+                velocities[i] = msg.velocity[k] if len(msg.velocity) else 0.0
+                efforts[i] = msg.effort[k] if len(msg.effort) else 0.0
         guarded, reason = self.limits.guard(JointCommand(positions, velocities, efforts))
         if guarded is None:
             return reason
