@@ -32,6 +32,7 @@ from nav_msgs.msg import Odometry
 from rclpy.context import Context
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
+from rclpy.qos import QoSProfile, QoSReliabilityPolicy
 from rclpy.serialization import deserialize_message
 
 from irf_gait_ros.config import Config, load_config
@@ -100,6 +101,11 @@ KEPT_RAW = {
 }
 
 
+# As deep as the bag recorder's queues: a raw message costs this process little, but it may be held
+# up for a moment (depth 10 lost 100 setpoints of the first walk in one run).
+KEEP_ALL_OF_A_BURST = QoSProfile(depth=100, reliability=QoSReliabilityPolicy.RELIABLE)
+
+
 @dataclass
 class Kept:
     """A message kept raw: its topic, the walk it came in (index into ``records``, -1: none yet),
@@ -130,7 +136,11 @@ class DemoScript:
                 recorder.tap(topic, lambda data, t=topic: self.keep(t, data))
             else:
                 self.node.create_subscription(
-                    message_type, topic, lambda data, t=topic: self.keep(t, data), RELIABLE, raw=True
+                    message_type,
+                    topic,
+                    lambda data, t=topic: self.keep(t, data),
+                    KEEP_ALL_OF_A_BURST,
+                    raw=True,
                 )
         self.records: list[WalkRecord] = []
         self.state, self.message, self.steps_done = PlannerStatus.IDLE, "", 0
