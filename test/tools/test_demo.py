@@ -1,7 +1,9 @@
 """The demo's script (``tools/demo.py``): what it makes of the messages, however late they come."""
 
 import math
+from collections.abc import Iterator
 
+import pytest
 import rclpy
 from geometry_msgs.msg import PointStamped
 from irf_gait_msgs.msg import ComState, GaitSetpoint, PlannerStatus
@@ -36,56 +38,57 @@ def _state(t_s: float, fz_left: float, fz_right: float) -> ComState:
     return msg
 
 
-def test_each_setpoint_is_paired_with_the_readings_of_its_state_whatever_order_they_come_in() -> None:
+@pytest.fixture
+def script() -> Iterator[DemoScript]:
+    """The demo's script on a context of its own, in its first walk (not yet under way)."""
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        made = DemoScript(context, load_config())
+        made.records.append(WalkRecord("walk"))
+        yield made
+        made.node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+def test_each_setpoint_is_paired_with_the_readings_of_its_state_whatever_order_they_come_in(
+    script: DemoScript,
+) -> None:
     """A setpoint is stamped as its command (its state's stamp plus one period): it goes with that
     state's ZMP and F/T readings, which may come after it; a reading that never came is NaN."""
-    context = Context()
-    rclpy.init(context=context)
-    try:
-        script = DemoScript(context, load_config())
-        rec = WalkRecord("walk")
-        script.records.append(rec)
-        script.state = PlannerStatus.WALKING
-        for t in (1.004, 1.008, 1.012):  # the setpoints first, the readings after them
-            script.keep("gait_setpoint", serialize_message(_setpoint(t)))
-        for t, x in ((1.004, 0.2), (1.000, 0.1)):  # none for 1.008
-            script.keep("zmp_measured", serialize_message(_zmp(t, x)))
-            script.keep("com_state", serialize_message(_state(t, 100.0 if t < 1.002 else 0.0, 300.0)))
-        assert not rec.t  # kept raw while the robot walks
-        script.replay()
-        assert not script.kept and rec.t == [1.004, 1.008, 1.012]
-        script.pair_readings(rec)
-        assert [z[0] for z in rec.zmp_meas[:2]] == [0.1, 0.2]
-        assert all(math.isnan(v) for v in rec.zmp_meas[2] + rec.zmp_on_plan[2])
-        # 1.000: a quarter of the load on the left sole (y 0.1), the rest on the right (y -0.1)
-        assert math.isclose(rec.zmp_on_plan[0][1], 0.25 * 0.1 - 0.75 * 0.1, abs_tol=1e-9)
-        assert math.isclose(rec.zmp_on_plan[1][1], -0.1, abs_tol=1e-9)  # 1.004: the right alone
-        script.node.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=context)
+    rec = script.records[0]
+    script.state = PlannerStatus.WALKING
+    for t in (1.004, 1.008, 1.012):  # the setpoints first, the readings after them
+        script.keep("gait_setpoint", serialize_message(_setpoint(t)))
+    for t, x in ((1.004, 0.2), (1.000, 0.1)):  # none for 1.008
+        script.keep("zmp_measured", serialize_message(_zmp(t, x)))
+        script.keep("com_state", serialize_message(_state(t, 100.0 if t < 1.002 else 0.0, 300.0)))
+    assert not rec.t  # kept raw while the robot walks
+    script.replay()
+    assert not script.kept and rec.t == [1.004, 1.008, 1.012]
+    script.pair_readings(rec)
+    assert [z[0] for z in rec.zmp_meas[:2]] == [0.1, 0.2]
+    assert all(math.isnan(v) for v in rec.zmp_meas[2] + rec.zmp_on_plan[2])
+    # 1.000: a quarter of the load on the left sole (y 0.1), the rest on the right (y -0.1)
+    assert math.isclose(rec.zmp_on_plan[0][1], 0.25 * 0.1 - 0.75 * 0.1, abs_tol=1e-9)
+    assert math.isclose(rec.zmp_on_plan[1][1], -0.1, abs_tol=1e-9)  # 1.004: the right alone
 
 
-def test_a_message_is_read_with_the_walk_it_came_in_and_whether_that_walk_was_under_way() -> None:
+def test_a_message_is_read_with_the_walk_it_came_in_and_whether_that_walk_was_under_way(
+    script: DemoScript,
+) -> None:
     """A setpoint that came before its walk was accepted is the walk before's, late: left out. The
     ground-truth pelvis is read at a walk's end (has it fallen?), the other topics stay kept."""
-    context = Context()
-    rclpy.init(context=context)
-    try:
-        script = DemoScript(context, load_config())
-        rec = WalkRecord("walk")
-        script.records.append(rec)
-        script.state = PlannerStatus.IDLE
-        script.keep("gait_setpoint", serialize_message(_setpoint(1.000)))
-        pelvis = Odometry()
-        pelvis.pose.pose.position.z, pelvis.pose.pose.orientation.w = 0.3, 1.0  # lying on the floor
-        script.keep("ground_truth/pelvis", serialize_message(pelvis))
-        script.state = PlannerStatus.WALKING
-        script.keep("gait_setpoint", serialize_message(_setpoint(1.004)))
-        script.replay(("ground_truth/pelvis",))
-        assert rec.fell and rec.fall_reason and not rec.t and len(script.kept) == 2
-        assert math.isclose(script.com_z, 0.3)
-        script.replay()
-        assert rec.t == [1.004]
-        script.node.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=context)
+    rec = script.records[0]
+    script.keep("gait_setpoint", serialize_message(_setpoint(1.000)))
+    pelvis = Odometry()
+    pelvis.pose.pose.position.z, pelvis.pose.pose.orientation.w = 0.3, 1.0  # lying on the floor
+    script.keep("ground_truth/pelvis", serialize_message(pelvis))
+    script.state = PlannerStatus.WALKING
+    script.keep("gait_setpoint", serialize_message(_setpoint(1.004)))
+    script.replay(("ground_truth/pelvis",))
+    assert rec.fell and rec.fall_reason and not rec.t and len(script.kept) == 2
+    assert math.isclose(script.com_z, 0.3)
+    script.replay()
+    assert rec.t == [1.004]
