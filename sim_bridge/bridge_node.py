@@ -147,6 +147,9 @@ class SentMessages:
         imu.header.frame_id = "pelvis"
         zmp.header.frame_id = true_com.header.frame_id = true_pelvis.header.frame_id = frame_id
         true_pelvis.child_frame_id = "pelvis"
+        # The simulator's COM state carries the pelvis's attitude and rate: the same two messages.
+        true_com.pelvis_orientation = true_pelvis.pose.pose.orientation
+        true_com.pelvis_angular_velocity = true_pelvis.twist.twist.angular
         return cls(JointState(name=list(names)), wrenches, imu, ClockMsg(), zmp, true_com, true_pelvis)
 
 
@@ -356,22 +359,17 @@ class BridgeNode(Node):
         unknown = [name for name in msg.name if name not in self.index]
         if unknown:
             return f"unknown joint {unknown[0]!r}"
-        if msg.name == self.names:  # every joint in the robot's order (a controller's command)
-            zeros = np.zeros(n)
-            positions = np.array(msg.position, float)
-            velocities = np.array(msg.velocity, float) if len(msg.velocity) else zeros
-            efforts = np.array(msg.effort, float) if len(msg.effort) else zeros.copy()
-        else:
-            positions, velocities, efforts = (
-                self.targets.copy(),
-                self.target_velocities.copy(),
-                self.efforts.copy(),
-            )
-            for k, name in enumerate(msg.name):
-                i = self.index[name]
-                positions[i] = msg.position[k]
-                velocities[i] = msg.velocity[k] if len(msg.velocity) else 0.0
-                efforts[i] = msg.effort[k] if len(msg.effort) else 0.0
+        # The named joints take the message's values (as arrays, not joint by joint), the rest keep
+        # theirs; a name given twice takes its last value.
+        named = [self.index[name] for name in msg.name]
+        positions, velocities, efforts = (
+            self.targets.copy(),
+            self.target_velocities.copy(),
+            self.efforts.copy(),
+        )
+        positions[named] = np.asarray(msg.position, float)
+        velocities[named] = np.asarray(msg.velocity, float) if len(msg.velocity) else 0.0
+        efforts[named] = np.asarray(msg.effort, float) if len(msg.effort) else 0.0
         guarded, reason = self.limits.guard(JointCommand(positions, velocities, efforts))
         if guarded is None:
             return reason
@@ -574,8 +572,6 @@ class BridgeNode(Node):
             com.header.stamp = stamp
             set_xyz(com.position, sample.com)
             set_xyz(com.velocity, sample.com_vel)
-            com.pelvis_orientation = pelvis.pose.pose.orientation
-            com.pelvis_angular_velocity = pelvis.twist.twist.angular
             self.pub_true_com.publish(com)
         if truth_pelvis:
             self.pub_true_pelvis.publish(pelvis)

@@ -396,19 +396,18 @@ class WalkSession:
             self.message = self._halt_message(planned.halting, planned.changes, planned.planner)
         return self.message
 
+    # What ``adopt`` sets besides the planner: saved as a walk in progress had it, and restored when
+    # the change is given up at its first cycle (``cycle``).
+    _ADOPTED_FLAGS = (
+        "message", "queued", "_queued_for", "_queued_footsteps", "_handing_over", "_stand_feet", "_halted",
+    )  # fmt: skip
+
     def _session_flags(self) -> tuple:
-        """What ``adopt`` sets besides the planner, as a walk in progress had it (``cycle`` restores
-        it when the change is given up at its first cycle)."""
-        return (
-            self.message, self.queued, self._queued_for, self._queued_footsteps, self._handing_over,
-            self._stand_feet, self._halted,
-        )  # fmt: skip
+        return tuple(getattr(self, name) for name in self._ADOPTED_FLAGS)
 
     def _restore_flags(self, flags: tuple) -> None:
-        (
-            self.message, self.queued, self._queued_for, self._queued_footsteps, self._handing_over,
-            self._stand_feet, self._halted,
-        ) = flags  # fmt: skip
+        for name, value in zip(self._ADOPTED_FLAGS, flags, strict=True):
+            setattr(self, name, value)
 
     @staticmethod
     def _walk_message(g: WalkRequest, request: WalkRequest) -> str:

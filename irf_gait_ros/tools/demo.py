@@ -355,8 +355,9 @@ def run_demo(out: Path, timeout_per_walk_s: float = 240.0, bag: Path | None = No
     started = time.perf_counter()
     try:
         recorder = BagRecorder(bag, context=context) if bag is not None else None
+        nodes = [recorder] if recorder is not None else []  # destroyed (the bag closed) whatever comes
         script = DemoScript(context, load_config(), recorder)
-        nodes = [script.node] + ([recorder] if recorder is not None else [])
+        nodes.append(script.node)
         for node in nodes:
             executor.add_node(node)
         procs = _start_nodes(out / "logs")
