@@ -31,7 +31,7 @@ $(STAMP_PKG): $(STAMP_MSGS) setup.py setup.cfg package.xml
 	$(PY) -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e .
 	@# Compile the control cycle's kernels once (irf_gait_ros/compiled.py, ~20 s), so that no node
 	@# started later pays it at its start.
-	$(PY) -c "import irf_gait_ros.control.leg_ik, irf_gait_ros.planning.mpc, irf_gait_ros.robot.dynamics"
+	$(PY) -c "import irf_gait_ros.control.leg_ik, irf_gait_ros.planning.mpc, irf_gait_ros.robot.dynamics, sim_bridge.sensors"
 	@touch $@
 
 lint: setup

@@ -75,6 +75,12 @@ class RobotSimulator:
         self._cop: FloatArray | None = None
         self._push: tuple[FloatArray, float, float] | None = None  # force (N, world), start, end (s)
         self._noise = np.random.default_rng(sim.noise_seed) if sim.sensor_noise else None
+        # Each reading's noise deviation, in the order the readings take them (``_sensors``): one
+        # draw of standard normals a period, scaled (the same numbers as a draw per reading).
+        ft = [sim.ft_force_noise_n] * 3 + [sim.ft_moment_noise_nm] * 3
+        joints = [sim.encoder_noise_rad, sim.joint_velocity_noise_radps, sim.joint_effort_noise_nm]
+        imu = [sim.imu_orientation_noise_rad, sim.gyro_noise_radps, sim.accelerometer_noise_mps2]
+        self._noise_scale = np.concatenate([np.repeat(joints, n), np.repeat(imu, 3), ft * len(SIDES)])
         self._imu_velocity: FloatArray | None = None  # the pelvis origin's velocity, last read
 
     def close(self) -> None:
@@ -255,19 +261,18 @@ class RobotSimulator:
         gyro = rotation.T @ omega_world
         efforts = self._torque_mean.copy()
         wrenches = {side: w.copy() for side, w in wrench_sole.items()}
-        rng, sim = self._noise, self.config.sim
-        if rng is not None:
+        if self._noise is not None:
+            noise = self._noise.standard_normal(self._noise_scale.size) * self._noise_scale
             n = len(joint_pos)
-            joint_pos = joint_pos + rng.normal(0.0, sim.encoder_noise_rad, n)
-            joint_vel = joint_vel + rng.normal(0.0, sim.joint_velocity_noise_radps, n)
-            efforts = efforts + rng.normal(0.0, sim.joint_effort_noise_nm, n)
-            rotation = rotation @ pin.exp3(rng.normal(0.0, sim.imu_orientation_noise_rad, 3))
-            gyro = gyro + rng.normal(0.0, sim.gyro_noise_radps, 3)
-            specific_force = specific_force + rng.normal(0.0, sim.accelerometer_noise_mps2, 3)
-            for side in SIDES:
-                wrenches[side] = wrenches[side] + np.concatenate(
-                    [rng.normal(0.0, sim.ft_force_noise_n, 3), rng.normal(0.0, sim.ft_moment_noise_nm, 3)]
-                )
+            joint_pos = joint_pos + noise[:n]
+            joint_vel = joint_vel + noise[n : 2 * n]
+            efforts = efforts + noise[2 * n : 3 * n]
+            imu = noise[3 * n : 3 * n + 9]
+            rotation = rotation @ pin.exp3(imu[:3])
+            gyro = gyro + imu[3:6]
+            specific_force = specific_force + imu[6:]
+            for k, side in enumerate(SIDES):
+                wrenches[side] = wrenches[side] + noise[3 * n + 9 + 6 * k : 3 * n + 15 + 6 * k]
         return SensorReadings(
             self.t, joint_pos, joint_vel, efforts, ImuReading(rotation, gyro, specific_force), wrenches
         )

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+from operator import itemgetter
 from pathlib import Path
 
 import numpy as np
@@ -161,7 +162,9 @@ class SimulatedRobot(RobotSimulator):
 
     def _servo(self) -> None:
         """One physics step's joint torques from the held command."""
-        q, qdot = np.array([st[:2] for st in self.client.getJointStates(self.robot, self.joints)]).T
+        states, n = self.client.getJointStates(self.robot, self.joints), len(self.joints)
+        q = np.fromiter(map(itemgetter(0), states), float, n)  # 2.4 us; an array of the pairs, 7
+        qdot = np.fromiter(map(itemgetter(1), states), float, n)
         applied = self.servo_torques(q, qdot)
         self.client.setJointMotorControlArray(
             self.robot, self.joints, pybullet.TORQUE_CONTROL, forces=applied.tolist()

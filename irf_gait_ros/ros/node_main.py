@@ -28,6 +28,7 @@ time: with the SingleThreadedExecutor the commands reached the bridge 2 periods 
 from __future__ import annotations
 
 import contextlib
+import faulthandler
 import gc
 import os
 import signal
@@ -100,6 +101,9 @@ def spin_main(make_node: Callable[[], Node | list[Node]], args: list[str] | None
     it must return soon after ``stop`` (a threading.Event) is set, as the generic loop does.
     """
     sys.setswitchinterval(SWITCH_INTERVAL_S)
+    # SIGUSR1 prints every thread's Python stack to stderr (a process that does not end on SIGINT
+    # says where it is: the tests send it before they kill one).
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     executor = EventsExecutor()
     STOP.clear()

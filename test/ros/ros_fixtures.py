@@ -66,17 +66,24 @@ def start_nodes(names: tuple[str, ...], log_dir: Path, mode: str = "lockstep") -
     return procs, logs
 
 
-def interrupt(procs: list[subprocess.Popen], names: list[str]) -> dict[str, int]:
-    """SIGINT every process (a user's Ctrl-C), then each one's exit code (killed past 15 s)."""
+def interrupt(procs: list[subprocess.Popen], logs: dict[str, Path]) -> dict[str, int]:
+    """SIGINT every process (a user's Ctrl-C), then each one's exit code. One still running past
+    15 s is asked for its threads' stacks (SIGUSR1, ``node_main``: into its log), killed, and
+    named in the failure with the end of its log."""
     for proc in procs:
         proc.send_signal(signal.SIGINT)
-    codes = {}
-    for name, proc in zip(names, procs, strict=True):
+    codes, hung = {}, []
+    for name, proc in zip(logs, procs, strict=True):
         try:
             codes[name] = proc.wait(timeout=15)
         except subprocess.TimeoutExpired:
+            proc.send_signal(signal.SIGUSR1)
+            time.sleep(2.0)
             proc.kill()
-            raise
+            proc.wait()
+            tail = logs[name].read_text()[-6000:]
+            hung.append(f"{name} still running 15 s after SIGINT; its log ends:\n{tail}")
+    assert not hung, "\n".join(hung)
     return codes
 
 

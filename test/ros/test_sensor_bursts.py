@@ -161,5 +161,5 @@ def test_bursts_of_bad_readings_mid_walk_never_stop_the_robot(tmp_path: Path, mo
             executor.remove_node(node)
             node.destroy_node()
     finally:
-        codes = interrupt(procs, list(logs))
+        codes = interrupt(procs, logs)
     assert_clean_exits(codes, logs)

@@ -45,7 +45,7 @@ def _stack(tmp_path: Path, layout: str = "robot stack", mode: str = "realtime"):
             executor.remove_node(probe)
             probe.destroy_node()
     finally:
-        codes = interrupt(procs, list(logs))
+        codes = interrupt(procs, logs)
     assert_clean_exits(codes, logs)
 
 
