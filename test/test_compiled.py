@@ -9,13 +9,17 @@ import pytest
 from numba.core.registry import CPUDispatcher
 
 import irf_gait_ros
+import sim_bridge
 from irf_gait_ros.planning.lip import _advance_rows
+
+PACKAGES = ((irf_gait_ros, "irf_gait_ros."), (sim_bridge, "sim_bridge."))  # the simulator's F/T arithmetic
 
 
 def _kernels() -> list[tuple[str, CPUDispatcher]]:
     found = []
-    for info in pkgutil.walk_packages(irf_gait_ros.__path__, "irf_gait_ros."):
-        if ".ros" in info.name or ".tools" in info.name:
+    infos = [info for package, prefix in PACKAGES for info in pkgutil.walk_packages(package.__path__, prefix)]
+    for info in infos:
+        if ".ros" in info.name or ".tools" in info.name or info.name.endswith("_node"):
             continue  # no kernels there, and the nodes need a ROS environment to import
         module = importlib.import_module(info.name)
         for name, value in vars(module).items():

@@ -29,7 +29,9 @@ RULES: dict[str, tuple[set[str], set[str]]] = {
     "errors": (set(), FOREIGN_TO_CORE | ROS),
     # numba's njit for the hot path's arithmetic (compiled.py): the core's own base, like errors.
     "compiled": (set(), FOREIGN_TO_CORE | ROS | {"pinocchio", "proxsuite"}),
-    "sim_bridge": ({"config", "errors", "robot", "ros", "sim_bridge"}, set()),
+    # The hardware stand-in: the robot's description and the messages, nothing of the controller
+    # (compiled: the F/T arithmetic's kernels, sensors.py).
+    "sim_bridge": ({"config", "errors", "compiled", "robot", "ros", "sim_bridge"}, set()),
 }
 
 

@@ -90,7 +90,8 @@ class _Prediction:
         self.transitions: list[LipTransition] = []
         cache: dict[float, LipTransition] = {}
         for h in horizon.h:
-            cache.setdefault(float(h), discretize(omega, float(h)))
+            if float(h) not in cache:  # two interval lengths (the first period, then the rest)
+                cache[float(h)] = discretize(omega, float(h))
             self.transitions.append(cache[float(h)])
         self.Phi = np.zeros((n, 3, 3))
         self.G = np.zeros((n, 3, n))
