@@ -77,14 +77,30 @@ def interrupt(procs: list[subprocess.Popen], logs: dict[str, Path]) -> dict[str,
         try:
             codes[name] = proc.wait(timeout=15)
         except subprocess.TimeoutExpired:
+            native = _native_stacks(proc.pid)
             proc.send_signal(signal.SIGUSR1)
             time.sleep(2.0)
             proc.kill()
             proc.wait()
             tail = logs[name].read_text()[-6000:]
-            hung.append(f"{name} still running 15 s after SIGINT; its log ends:\n{tail}")
+            hung.append(f"{name} still running 15 s after SIGINT; its log ends:\n{tail}\n{native}")
     assert not hung, "\n".join(hung)
     return codes
+
+
+def _native_stacks(pid: int) -> str:
+    """Every thread's stack of process ``pid``, the C/C++ frames included (py-spy), or why not: where
+    a process hangs inside the middleware, its Python stack stops at the call into it."""
+    spy = BIN / "py-spy"
+    if not spy.exists():
+        return "(no py-spy for the native stacks)"
+    try:
+        done = subprocess.run(
+            [str(spy), "dump", "--native", "--pid", str(pid)], capture_output=True, text=True, timeout=30
+        )
+    except subprocess.TimeoutExpired:
+        return "(py-spy dump timed out)"
+    return f"native stacks (py-spy):\n{(done.stdout + done.stderr)[-12000:]}"
 
 
 def assert_clean_exits(codes: dict[str, int], logs: dict[str, Path]) -> None:
