@@ -20,6 +20,7 @@ Divergent component (Eq 11 corrected, see the method notes): ``x_u = c + cdot / 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -78,8 +79,11 @@ def continuous_matrices(omega: float) -> tuple[FloatArray, FloatArray, FloatArra
     return A, B, E
 
 
+@lru_cache(maxsize=64)
 def discretize(omega: float, h: float) -> LipTransition:
-    """Exact zero-order-hold discretisation over ``h`` seconds via the augmented matrix exponential."""
+    """Exact zero-order-hold discretisation over ``h`` seconds via the augmented matrix exponential.
+    Made once per ``(omega, h)`` (a planner is built for every walk and change; the matrix
+    exponential was most of its construction) and shared: read-only."""
     A, B, E = continuous_matrices(omega)
     M = np.zeros((5, 5))
     M[:3, :3], M[:3, 3], M[:3, 4] = A, B, E

@@ -254,6 +254,19 @@ class _AxisTerms:
         return com, com_vel, s0[2] + self.Gp @ u
 
 
+# The condensed LIP of each (omega, horizon, weights): the same for every walk of a configuration,
+# so made once per process and shared, read-only, by every MPC built on it (a planner is built for
+# every walk and every change of one; the matrices were a third of its construction).
+_TERMS: dict[tuple, _AxisTerms] = {}
+
+
+def _axis_terms(omega: float, horizon: Horizon, weights: Weights) -> _AxisTerms:
+    key = (float(omega), horizon.h.tobytes(), horizon.t.tobytes(), weights)
+    if key not in _TERMS:
+        _TERMS[key] = _AxisTerms(omega, horizon, weights)
+    return _TERMS[key]
+
+
 _READY, _NOT_FINITE, _EMPTY_REGION = 0, 1, 2
 
 
@@ -303,7 +316,7 @@ class AxisMpc:
         self, omega: float, horizon: Horizon, weights: Weights, eps_abs: float, max_iter: int, name: str
     ) -> None:
         self.omega, self.horizon, self.name = omega, horizon, name
-        self.terms = _AxisTerms(omega, horizon, weights)
+        self.terms = _axis_terms(omega, horizon, weights)
         self._settings = (eps_abs, max_iter)
         self._build_qp()
         # Each solve's gradient, ZMP bounds and stability right-hand side (``_axis_qp_vectors``).
@@ -381,7 +394,7 @@ class WorldMpc:
     ) -> None:
         self.omega, self.horizon, self.K = omega, horizon, rows_per_sample
         n = horizon.h.size
-        self.terms = _AxisTerms(omega, horizon, weights)
+        self.terms = _axis_terms(omega, horizon, weights)
         self.H = np.zeros((2 * n, 2 * n))
         self.H[:n, :n] = self.terms.H
         self.H[n:, n:] = self.terms.H
