@@ -163,7 +163,7 @@ class SimulatedRobot(RobotSimulator):
     def _servo(self) -> None:
         """One physics step's joint torques from the held command."""
         states, n = self.client.getJointStates(self.robot, self.joints), len(self.joints)
-        q = np.fromiter(map(itemgetter(0), states), float, n)  # 2.4 us; an array of the pairs, 7
+        q = np.fromiter(map(itemgetter(0), states), float, n)  # 2.4 us for both; 7 us via an array of pairs
         qdot = np.fromiter(map(itemgetter(1), states), float, n)
         applied = self.servo_torques(q, qdot)
         self.client.setJointMotorControlArray(

@@ -87,12 +87,8 @@ class _Prediction:
 
     def __init__(self, omega: float, horizon: Horizon) -> None:
         n = horizon.h.size
-        self.transitions: list[LipTransition] = []
-        cache: dict[float, LipTransition] = {}
-        for h in horizon.h:
-            if float(h) not in cache:  # two interval lengths (the first period, then the rest)
-                cache[float(h)] = discretize(omega, float(h))
-            self.transitions.append(cache[float(h)])
+        # Two interval lengths (the first period, then the rest): ``discretize`` makes each once.
+        self.transitions: list[LipTransition] = [discretize(omega, float(h)) for h in horizon.h]
         self.Phi = np.zeros((n, 3, 3))
         self.G = np.zeros((n, 3, n))
         self.Psi = np.zeros((n, 3, n))

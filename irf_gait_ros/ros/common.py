@@ -22,6 +22,9 @@ RELIABLE = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE)
 # The newest state only: a node that fell behind (a loaded machine, in real time) takes the latest
 # reading instead of working off a backlog of stale ones; in lock-step nothing is ever dropped.
 NEWEST = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE)
+# A recorder's subscriptions (the bag's, the demo's raw ones): deep enough that a moment's hold-up
+# of the recording process loses nothing (depth 10 lost 100 setpoints of the demo's first walk).
+RECORDING = QoSProfile(depth=100, reliability=QoSReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(
     depth=10, reliability=QoSReliabilityPolicy.RELIABLE, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL
 )

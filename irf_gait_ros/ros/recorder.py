@@ -17,10 +17,10 @@ from pathlib import Path
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, QoSReliabilityPolicy
 from rosbags.rosbag2 import StoragePlugin, Writer
 
 from irf_gait_ros.ros.bag_types import check_new_bag_folder, typestore_with_our_messages
+from irf_gait_ros.ros.common import RECORDING
 
 DISCOVERY_PERIOD_S = 0.5
 SKIPPED = ("/rosout", "/parameter_events")  # node plumbing, not the robot's data
@@ -71,9 +71,8 @@ class BagRecorder(Node):
                 continue
             self.connections[topic] = connection
             self.counts[topic] = 0
-            qos = QoSProfile(depth=100, reliability=QoSReliabilityPolicy.RELIABLE)
             self.create_subscription(
-                message_class, topic, lambda data, t=topic: self.on_message(t, data), qos, raw=True
+                message_class, topic, lambda data, t=topic: self.on_message(t, data), RECORDING, raw=True
             )
 
     def tap(self, topic: str, callback: Callable[[bytes], None]) -> None:

@@ -32,7 +32,6 @@ from nav_msgs.msg import Odometry
 from rclpy.context import Context
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, QoSReliabilityPolicy
 from rclpy.serialization import deserialize_message
 
 from irf_gait_ros.config import Config, load_config
@@ -41,7 +40,7 @@ from irf_gait_ros.errors import IrfGaitError
 from irf_gait_ros.planning.azr import foot_rectangle
 from irf_gait_ros.planning.irf_frame import ReferencePath
 from irf_gait_ros.robot.description import SIDES
-from irf_gait_ros.ros.common import LATCHED, RELIABLE, array_of, seconds_of, wrench_array, yaw_of
+from irf_gait_ros.ros.common import LATCHED, RECORDING, RELIABLE, array_of, seconds_of, wrench_array, yaw_of
 from irf_gait_ros.ros.recorder import BagRecorder
 from irf_gait_ros.tools.metrics import fall_reason, to_irf_batch, zmp_errors
 
@@ -101,11 +100,6 @@ KEPT_RAW = {
 }
 
 
-# As deep as the bag recorder's queues: a raw message costs this process little, but it may be held
-# up for a moment (depth 10 lost 100 setpoints of the first walk in one run).
-KEEP_ALL_OF_A_BURST = QoSProfile(depth=100, reliability=QoSReliabilityPolicy.RELIABLE)
-
-
 @dataclass
 class Kept:
     """A message kept raw: its topic, the walk it came in (index into ``records``, -1: none yet),
@@ -139,7 +133,7 @@ class DemoScript:
                     message_type,
                     topic,
                     lambda data, t=topic: self.keep(t, data),
-                    KEEP_ALL_OF_A_BURST,
+                    RECORDING,
                     raw=True,
                 )
         self.records: list[WalkRecord] = []

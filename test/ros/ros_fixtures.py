@@ -68,8 +68,9 @@ def start_nodes(names: tuple[str, ...], log_dir: Path, mode: str = "lockstep") -
 
 def interrupt(procs: list[subprocess.Popen], logs: dict[str, Path]) -> dict[str, int]:
     """SIGINT every process (a user's Ctrl-C), then each one's exit code. One still running past
-    15 s is asked for its threads' stacks (SIGUSR1, ``node_main``: into its log), killed, and
-    named in the failure with the end of its log."""
+    15 s has its native stacks taken (py-spy) and is asked for its Python ones (SIGUSR1,
+    ``node_main``: into its log), is killed, and is named in the failure with both and the end of
+    its log."""
     for proc in procs:
         proc.send_signal(signal.SIGINT)
     codes, hung = {}, []
