@@ -18,8 +18,11 @@ mirror image of a right turn.
 from __future__ import annotations
 
 import bisect
+import copy
 import dataclasses
+import functools
 import math
+import operator
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -75,9 +78,46 @@ class Foothold:
     fwd_m: float = 0.0
     left_m: float = 0.0
 
+    def __reduce__(self) -> tuple:
+        # Its fields as a tuple: half the time of a dataclass's default pickle (a walk in transit
+        # carries every foothold since its start: ``FootstepPlan.in_transit``).
+        return Foothold, _FOOTHOLD_FIELDS(self)
+
     def beside(self, other: Foothold) -> bool:
         """The two feet of one body pose (side by side in its frame), not one ahead of the other."""
         return abs(self.progress - other.progress) <= 1e-9 and abs(self.phi - other.phi) <= 1e-9
+
+
+@dataclass(frozen=True)
+class _Rows:
+    """An array's rows from ``first`` on, for a pickle (``FootstepPlan.in_transit``)."""
+
+    rows: int
+    first: int
+    tail: np.ndarray
+
+    @classmethod
+    def of(cls, array: np.ndarray, first: int) -> _Rows:
+        return cls(array.shape[0], first, array[first:])
+
+    def array(self) -> np.ndarray:
+        out = np.zeros((self.rows, *self.tail.shape[1:]), self.tail.dtype)
+        out[self.first :] = self.tail
+        return out
+
+
+def _rows_of_dataclass(value: object, first: int) -> object:
+    """A dataclass of per-sample arrays (momentum.py's shift) with each as its rows from ``first``."""
+    arrays = {f.name: _Rows.of(getattr(value, f.name), first) for f in dataclasses.fields(value)}
+    return dataclasses.replace(value, **arrays)
+
+
+def _arrays_of_dataclass(value: object) -> object:
+    arrays = {f.name: getattr(value, f.name).array() for f in dataclasses.fields(value)}
+    return dataclasses.replace(value, **arrays)
+
+
+_FOOTHOLD_FIELDS = operator.attrgetter(*(f.name for f in dataclasses.fields(Foothold)))
 
 
 def irf_of(progress: Scalars, phi: Scalars, fwd: Scalars, left: Scalars) -> tuple[Scalars, Scalars]:
@@ -99,6 +139,9 @@ class Swing:
     from_index: int
     to_index: int
     group: int = 0  # swings planned by one command share a group (and a reference speed)
+
+    def __reduce__(self) -> tuple:
+        return Swing, (self.side, self.t_start, self.t_end, self.from_index, self.to_index, self.group)
 
 
 @dataclass
@@ -128,9 +171,84 @@ class FootstepPlan:
     # The legs' ZMP shift along the plan and the configuration it was made with (momentum.py): each
     # planner of these footsteps (a walk is checked ahead by one, then walked by another) reads it.
     _leg_momentum: tuple[object, object] | None = field(default=None, repr=False)
+    # A changed walk's: the plan it changes had this one (``_leg_momentum``), the same before this
+    # sample; momentum.py computes the rest only.
+    _momentum_before: tuple[tuple[object, object], int] | None = field(default=None, repr=False)
     # The AZR's key frames (time, footholds whose box it is): ``step_shift`` moves a foothold's
     # share of the box along them.
     box_keys: list[tuple[float, tuple[int, ...]]] = field(default_factory=list, repr=False)
+    # The AZR boxes fitted per foothold (``("foot", i)``) and pair (``("pair" | "middle", i, j)``):
+    # a change of the walk (``replan_footsteps``) takes those of the footholds it keeps.
+    _boxes: dict[tuple, tuple[FloatArray, FloatArray]] = field(default_factory=dict, repr=False)
+    # The double supports' moving boxes, fitted again per support polygon (``_fill_boxes``), by
+    # what they are made of: the next change takes those its window shares.
+    _refits: dict[tuple, tuple[FloatArray, FloatArray]] = field(default_factory=dict, repr=False)
+    # Per-sample arrays the planners of this plan derive from it (the MPC's tail integrals), by
+    # what they are: made once for the plan (a walk is checked ahead by one planner and walked by
+    # another, in another process too).
+    _derived: dict[tuple, np.ndarray] = field(default_factory=dict, repr=False)
+    # The timeline's rows before this sample are not held (zeros): the plan came from another
+    # process without them (``in_transit``), or was changed from one that did (``_assemble``).
+    _rows_from: int = field(default=0, repr=False)
+
+    # The per-sample arrays a copy in transit carries from ``_rows_from`` on only.
+    _PER_SAMPLE = ("support", "zmp_lo", "zmp_hi", "zmp_ref", "vel_ref", "kappa_ref")
+
+    def made_once(self, key: tuple, make: Callable[[], np.ndarray]) -> np.ndarray:
+        """The per-sample array ``key`` derived from this plan, made by ``make`` the first time."""
+        if key not in self._derived:
+            self._derived[key] = make()
+        return self._derived[key]
+
+    def in_transit(self, rows_from: int) -> FootstepPlan:
+        """A copy of this plan to send to another process (the planning worker, and its answer
+        back) whose pickle carries the timeline from sample ``rows_from`` on only, and the boxes and
+        swing splines of the footholds still on the ground there: a walk's past grows with its age
+        (5 MB after a minute), and what plans from the copy reads from ``rows_read_from`` of its
+        present on. Unpickled, the rows before it are zeros. The plan itself is not changed."""
+        twin = copy.copy(self)
+        twin._rows_from = max(min(int(rows_from), self.support.size), self._rows_from)
+        t_from = twin._rows_from * self.dt - 1e-9
+        gone = {i for i, f in enumerate(self.footholds) if f.t_end < t_from}
+        twin._boxes = {key: box for key, box in self._boxes.items() if gone.isdisjoint(key[1:])}
+        twin._splines = {key: spline for key, spline in self._splines.items() if key[1] not in gone}
+        return twin
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        cut = state.get("_rows_from", 0)
+        if cut:
+            for name in self._PER_SAMPLE:
+                state[name] = _Rows.of(state[name], cut)
+            if state["_feet"] is not None:
+                state["_feet"] = {
+                    side: tuple(_Rows.of(a, cut) for a in arrays) for side, arrays in state["_feet"].items()
+                }
+            state["_derived"] = {key: _Rows.of(a, cut) for key, a in state["_derived"].items()}
+            if state["_leg_momentum"] is not None:
+                config, shift = state["_leg_momentum"]
+                state["_leg_momentum"] = (config, _rows_of_dataclass(shift, cut))
+            if state["_momentum_before"] is not None:
+                (config, shift), first = state["_momentum_before"]
+                state["_momentum_before"] = ((config, _rows_of_dataclass(shift, cut)), first)
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        if state.get("_rows_from", 0):
+            for name in self._PER_SAMPLE:
+                state[name] = state[name].array()
+            if state["_feet"] is not None:
+                state["_feet"] = {
+                    side: tuple(a.array() for a in arrays) for side, arrays in state["_feet"].items()
+                }
+            state["_derived"] = {key: a.array() for key, a in state["_derived"].items()}
+            if state["_leg_momentum"] is not None:
+                config, shift = state["_leg_momentum"]
+                state["_leg_momentum"] = (config, _arrays_of_dataclass(shift))
+            if state["_momentum_before"] is not None:
+                (config, shift), first = state["_momentum_before"]
+                state["_momentum_before"] = ((config, _arrays_of_dataclass(shift)), first)
+        self.__dict__.update(state)
 
     @property
     def samples(self) -> int:
@@ -147,10 +265,12 @@ class FootstepPlan:
 
     def support_polygon(self, t: float) -> FloatArray:
         """World support polygon (counter-clockwise vertices) at time ``t``."""
+        return self._polygon_of(self.on_ground(t))
+
+    def _polygon_of(self, footholds: list[Foothold]) -> FloatArray:
         sole = self.config.robot
         corners = [
-            foot_rectangle((f.x, f.y), f.yaw, sole.foot_length_m, sole.foot_width_m)
-            for f in self.on_ground(t)
+            foot_rectangle((f.x, f.y), f.yaw, sole.foot_length_m, sole.foot_width_m) for f in footholds
         ]
         return convex_polygon(np.concatenate(corners))
 
@@ -231,31 +351,44 @@ class FootstepPlan:
         position, yaw, _ = self._trajectories()[side]
         return position, yaw
 
-    def _foot_trajectory(self, side: str) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Positions (n, 3), yaws (n,) and heading offsets ``phi`` (n,) of foot ``side``."""
-        t = np.arange(self.support.size) * self.dt
-        position, yaw, phi = np.zeros((t.size, 3)), np.zeros(t.size), np.zeros(t.size)
+    def _foot_trajectory(
+        self, side: str, first: int = 0, before: tuple[FloatArray, FloatArray, FloatArray] | None = None
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Positions (n, 3), yaws (n,) and heading offsets ``phi`` (n,) of foot ``side``: from
+        sample ``first`` on, and before it ``before``'s (the walk this one changes, the same there)."""
+        t = np.arange(first, self.support.size) * self.dt
+        n = self.support.size
+        position, yaw, phi = np.zeros((n, 3)), np.zeros(n), np.zeros(n)
+        if before is not None:
+            position[:first], yaw[:first], phi[:first] = (a[:first] for a in before)
+        t_from = first * self.dt - 1e-9
         # Each foothold from its start (``t + 1e-9 >= t_start``) until the next one's: slices of the
         # sorted timeline, so a walk of any length costs one pass.
         held = sorted((f for f in self.footholds if f.side == side), key=lambda f: f.t_start)
-        firsts = [int(np.searchsorted(t, f.t_start - 1e-9, side="left")) for f in held] + [t.size]
-        for f, first, until in zip(held, firsts[:-1], firsts[1:], strict=True):
-            position[first:until, :2] = (f.x, f.y)
-            yaw[first:until] = f.yaw
-            phi[first:until] = f.phi
+        starts = np.fromiter((f.t_start for f in held), float, len(held)) - 1e-9
+        firsts = [*np.searchsorted(t, starts, side="left").tolist(), t.size]
+        for f, start, until in zip(held, firsts[:-1], firsts[1:], strict=True):
+            if until > start:
+                rows = slice(first + start, first + until)
+                position[rows, :2] = (f.x, f.y)
+                yaw[rows] = f.yaw
+                phi[rows] = f.phi
         for swing in self.swings:
+            if swing.side != side or swing.t_end < t_from:
+                continue
             # The samples strictly inside the swing (t_start < t < t_end).
             inside = slice(
                 int(np.searchsorted(t, swing.t_start, side="right")),
                 int(np.searchsorted(t, swing.t_end, side="left")),
             )
-            if swing.side != side or inside.stop <= inside.start:
+            if inside.stop <= inside.start:
                 continue
             xy, z, yaws, phis = self._swing_pose(swing, t[inside] - swing.t_start)
-            position[inside, :2] = xy
-            position[inside, 2] = z
-            yaw[inside] = yaws
-            phi[inside] = phis
+            rows = slice(first + inside.start, first + inside.stop)
+            position[rows, :2] = xy
+            position[rows, 2] = z
+            yaw[rows] = yaws
+            phi[rows] = phis
         return position, yaw, phi
 
 
@@ -394,6 +527,7 @@ def _soles_apart_m(config: Config, a: tuple[FloatArray, float], b: tuple[FloatAr
     return min(float(np.min(np.max(pb @ A.T - ca, axis=1))), float(np.min(np.max(pa @ B.T - cb, axis=1))))
 
 
+@functools.lru_cache(maxsize=256)  # a walk's every change asks again (3 ms a time)
 def arc_half_width_m(config: Config, kappa: float, step_m: float, phi: float = 0.0) -> float:
     """Half the distance between the soles (m) on an arc of curvature ``kappa`` (1/m) at steps of
     ``step_m`` (m): the hip width's (Eq 20), or wider where that would bring them nearer than
@@ -426,6 +560,7 @@ def arc_half_width_m(config: Config, kappa: float, step_m: float, phi: float = 0
     return _widened_half_m(config, clear, f"on an arc of curvature {kappa:g} 1/m", 100)
 
 
+@functools.lru_cache(maxsize=256)
 def in_place_half_width_m(config: Config, turn_rad: float) -> float:
     """Half the distance between the soles (m) while turning in place by ``turn_rad`` per step.
 
@@ -511,6 +646,7 @@ def replan_footsteps(
     t_now: float,
     request: WalkRequest,
     first_lift_s: float | None = None,
+    keep_until_s: float | None = None,
 ) -> FootstepPlan:
     """The same walk until the next step, then the steps of ``request`` (Fig. 3's piecewise radii).
 
@@ -520,6 +656,11 @@ def replan_footsteps(
     coordinates of the past (and of the current state) do not change. ``first_lift_s`` (s after
     ``t_now``) resumes a walk that was halted with its feet apart (``halt_footsteps``): the COM,
     at rest between them, has that long to shift onto the stance foot before the first lift-off.
+
+    ``keep_until_s`` (s, at most ``t_now``: the present of the walk being changed) keeps ``plan``'s
+    timeline before it as it is and recomputes only what follows, and only the footholds and boxes
+    the change moves: a change then costs what the steps ahead cost, not what the walk's age does
+    (``_assemble``). From there on the plan is the one a whole rebuild gives (``None``: rebuild).
     """
     config = plan.config
     if not same_kind(plan.request, request):
@@ -553,18 +694,21 @@ def replan_footsteps(
     if starts[0] != 0.0:  # the first segment always starts at 0
         starts.insert(0, 0.0)
         kappas.insert(0, plan.path.kappas[0])
-    path = ReferencePath.build(starts, kappas, plan.path.origin, plan.path.heading0)
-    return _assemble(request, config, path, placements, kept, t_next, side, None)
+    path = ReferencePath.build(starts, kappas, plan.path.origin, plan.path.heading0, extends=plan.path)
+    base = None if keep_until_s is None else (plan, keep_until_s)
+    return _assemble(request, config, path, placements, kept, t_next, side, None, base)
 
 
-def halt_footsteps(plan: FootstepPlan, t_now: float, more_steps: int = 0) -> FootstepPlan:
+def halt_footsteps(
+    plan: FootstepPlan, t_now: float, more_steps: int = 0, keep_until_s: float | None = None
+) -> FootstepPlan:
     """The walk ended at a double support: the swing in progress (if any) and ``more_steps`` of the
     plan's next swings land where they were going, no further step is taken, and the feet stay where
     they are, apart, for the final double support (``end_duration_s``). Before the first lift-off
     (and ``more_steps`` 0) it ends at once, from the standstill. What has started by ``t_now`` is
     unchanged, so a planner continuing from the current one (``continue_from``) goes on smoothly.
     Whether the robot can stop there (its capture point over the last foot) is the MPC's to say:
-    the session tries ``more_steps`` 0, then 1, ..."""
+    the session tries ``more_steps`` 0, then 1, ... ``keep_until_s``: as ``replan_footsteps``'s."""
     config = plan.config
     dt = config.mpc.control_period_s
     started = sum(1 for sw in plan.swings if sw.t_start <= t_now + 1e-9)
@@ -577,7 +721,9 @@ def halt_footsteps(plan: FootstepPlan, t_now: float, more_steps: int = 0) -> Foo
     last_landing = max(kept[-1].t_end if kept else 0.0, t_now)
     # No step is added, so the side of a first new swing does not matter.
     side = plan.swings[0].side
-    return _assemble(request, config, plan.path, placements, kept, _snap(last_landing + ds_t, dt), side, None)
+    base = None if keep_until_s is None else (plan, keep_until_s)
+    t_end = _snap(last_landing + ds_t, dt)
+    return _assemble(request, config, plan.path, placements, kept, t_end, side, None, base)
 
 
 def _placement(f: Foothold) -> Placement:
@@ -598,8 +744,16 @@ def _assemble(
     t_first_lift: float,
     first_side: str,
     pad_s: float | None,
+    base: tuple[FootstepPlan, float] | None = None,
 ) -> FootstepPlan:
-    """Add ``request.steps`` steps (the last one closing the feet) after the kept ones."""
+    """Add ``request.steps`` steps (the last one closing the feet) after the kept ones.
+
+    ``base``: the plan this one changes and the time (s) before which its timeline is kept. The
+    footholds it shares (the same placement, on the part of the path that did not change) keep their
+    fitted AZR boxes, swing splines and poses; the timeline, the feet's trajectories and the legs'
+    momentum are computed from a few samples before that time on (what the control cycle may still
+    read) and copied before it. Every value from there on is the one a whole rebuild computes
+    (``test_footsteps``), for a cost that does not grow with the walk's age."""
     mpc = config.mpc
     dt = mpc.control_period_s
     ds_t = request.step_duration_s * config.gait.double_support_ratio
@@ -627,8 +781,23 @@ def _assemble(
         t = _snap(t_land + ds_t, dt)
     duration = _snap(t - ds_t + config.gait.end_duration_s, dt)
     ends = [min(e, duration) for e in ends]
+    previous = base[0] if base is not None else None
+    same_until = -math.inf if previous is None else _same_path_until(previous.path, path)
+    reach = 0.5 * math.hypot(config.robot.foot_length_m, config.robot.foot_width_m)
+    reused: set[int] = set()  # footholds (and their AZR boxes) as ``previous`` has them
     footholds = []
-    for (side, progress, phi, fwd, left), t_start, t_end in zip(placements, starts, ends, strict=True):
+    for i, (placement, t_start, t_end) in enumerate(zip(placements, starts, ends, strict=True)):
+        old = previous.footholds[i] if previous is not None and i < len(previous.footholds) else None
+        if (
+            old is not None
+            and _placement(old) == placement
+            and max(old.progress, old.y_irf + reach) < same_until - 1e-9
+        ):
+            same_time = old.t_start == t_start and old.t_end == t_end
+            footholds.append(old if same_time else dataclasses.replace(old, t_start=t_start, t_end=t_end))
+            reused.add(i)
+            continue
+        side, progress, phi, fwd, left = placement
         x_irf, y_irf = (float(v) for v in irf_of(progress, phi, fwd, left))
         xy = path.to_world(x_irf, y_irf)
         yaw = float(path.heading(progress)) - phi
@@ -654,8 +823,59 @@ def _assemble(
         vel_ref=np.zeros((n, 2)),
         kappa_ref=np.zeros(n),
     )
-    _fill_timeline(plan)
+    if previous is None:
+        _fill_timeline(plan)
+        return plan
+    # What the control cycle reads starts at its present (``continue_from`` takes the walk at a
+    # later cycle); a few samples before it, for the reads one interval back (``momentum_over``).
+    # The legs' momentum there smooths the timeline and the feet over ``smoothing_reach_samples``
+    # before it: those are made from there (the past of a walk changed before its first step is in
+    # another IRF than the plan it changes).
+    first = min(max(round(base[1] / dt) - KEEP_MARGIN_SAMPLES, 0), previous.support.size, n)
+    first_timeline = max(first - smoothing_reach_samples(config), 0)
+    plan._rows_from = min(previous._rows_from, first_timeline)
+    _fill_timeline(plan, previous, reused, first_timeline)
+    kept_keys = {(sw.from_index, sw.to_index) for sw in kept}
+    plan._splines.update({key: spline for key, spline in previous._splines.items() if key in kept_keys})
+    before = previous._trajectories()
+    plan._feet = {
+        side: plan._foot_trajectory(side, first_timeline, before[side]) for side in ("left", "right")
+    }
+    if previous._leg_momentum is not None:
+        plan._momentum_before = (previous._leg_momentum, first)
     return plan
+
+
+# Samples before a change's present that it recomputes too (``_assemble``): the cycle reads one
+# horizon interval (10 periods) back at most.
+KEEP_MARGIN_SAMPLES = 16
+
+
+def rows_read_from(config: Config, k: int) -> int:
+    """The first timeline sample that planning from sample ``k`` on reads (a change, a halt:
+    ``_assemble``; the control cycle reads less far back)."""
+    return max(k - KEEP_MARGIN_SAMPLES - smoothing_reach_samples(config), 0)
+
+
+def smoothing_reach_samples(config: Config) -> int:
+    """How many samples before a sample the legs' momentum there reads (``momentum.py``): the reference
+    COM smooths the ZMP reference over ``1 / omega`` (gaussian_filter1d's default reach, 4 sigma),
+    and two differences follow (with a margin)."""
+    sigma = 1.0 / (config.robot.omega * config.mpc.control_period_s)
+    return int(4.0 * sigma + 0.5) + 4
+
+
+def _same_path_until(old: ReferencePath, new: ReferencePath) -> float:
+    """The arc length (m) up to which the two paths are the same (inf: the same path)."""
+    if not (np.array_equal(old.origin, new.origin) and old.heading0 == new.heading0):
+        return -math.inf
+    count = min(old.starts.size, new.starts.size)
+    for i in range(count):
+        if old.starts[i] != new.starts[i] or old.kappas[i] != new.kappas[i]:
+            return float(min(old.starts[i], new.starts[i])) if i > 0 else -math.inf
+    if old.starts.size == new.starts.size:
+        return math.inf
+    return float((old if old.starts.size > count else new).starts[count])
 
 
 def _new_placements(
@@ -725,8 +945,16 @@ def _in_place_turns(request: WalkRequest, placements: list[Placement], first: st
     return out
 
 
-def _fill_timeline(plan: FootstepPlan) -> None:
-    """Per control cycle: support, the AZR box in the IRF (fitted to the world polygon), references."""
+def _fill_timeline(
+    plan: FootstepPlan,
+    previous: FootstepPlan | None = None,
+    reused: set[int] | frozenset[int] = frozenset(),
+    first: int = 0,
+) -> None:
+    """Per control cycle: support, the AZR box in the IRF (fitted to the world polygon), references.
+
+    From sample ``first`` on (before it: ``previous``'s timeline), the boxes of the footholds in
+    ``reused`` taken from ``previous`` (``_assemble``)."""
     config, path = plan.config, plan.path
     robot, margin = config.robot, config.mpc.zmp_margin_m
     # Nominal boxes start inside the soles by the margin (exact for a straight walk); the fit then
@@ -734,6 +962,22 @@ def _fill_timeline(plan: FootstepPlan) -> None:
     half = np.array([robot.foot_width_m / 2, robot.foot_length_m / 2]) - margin
     forward_extra = config.mpc.zmp_margin_forward_m - margin
     rect = {}
+
+    Box = tuple[FloatArray, FloatArray]
+
+    def cached(key: tuple, make: Callable[[], Box]) -> Box:
+        """The box ``key`` (kind, footholds...): ``previous``'s when its footholds are ``reused``."""
+        box = plan._boxes.get(key)
+        if box is None:
+            box = previous._boxes.get(key) if previous is not None and set(key[1:]) <= reused else None
+            plan._boxes[key] = box = box if box is not None else make()
+        return box
+
+    def corners(i: int) -> FloatArray:
+        if i not in rect:
+            f = plan.footholds[i]
+            rect[i] = foot_rectangle((f.x, f.y), f.yaw, robot.foot_length_m, robot.foot_width_m)
+        return rect[i]
 
     def turned(i: int) -> float:
         """The sole's yaw from the IRF's axes at its centre (rad): 0 on the paper's walks, +-pi/2
@@ -758,11 +1002,12 @@ def _fill_timeline(plan: FootstepPlan) -> None:
         return _inscribed_half(robot.foot_length_m / 2, robot.foot_width_m / 2, c, s) - margin
 
     def foot_box(i: int) -> tuple[FloatArray, FloatArray]:
+        return cached(("foot", i), lambda: fit_foot_box(i))
+
+    def fit_foot_box(i: int) -> tuple[FloatArray, FloatArray]:
         f = plan.footholds[i]
-        corners = foot_rectangle((f.x, f.y), f.yaw, robot.foot_length_m, robot.foot_width_m)
-        rect[i] = corners
         c = np.array([f.x_irf, f.y_irf])
-        lo, hi = fit_irf_box(path, c - half_of(i), c + half_of(i), halfplanes(corners), margin)
+        lo, hi = fit_irf_box(path, c - half_of(i), c + half_of(i), halfplanes(corners(i)), margin)
         # Toe and heel keep a larger margin than the sides (on a sole along the axes: a turned
         # one's box touches only its sides).
         if not aligned(i):
@@ -772,35 +1017,52 @@ def _fill_timeline(plan: FootstepPlan) -> None:
 
     def pair_box(i: int, j: int) -> tuple[FloatArray, FloatArray]:
         """Box spanning two side-by-side footholds (start and end of the walk), fitted to their hull."""
-        a, b = plan.footholds[i], plan.footholds[j]
-        lo = np.minimum(np.array([a.x_irf, a.y_irf]) - half_of(i), np.array([b.x_irf, b.y_irf]) - half_of(j))
-        hi = np.maximum(np.array([a.x_irf, a.y_irf]) + half_of(i), np.array([b.x_irf, b.y_irf]) + half_of(j))
-        foot_box(i), foot_box(j)
-        return fit_irf_box(
-            path, lo, hi, halfplanes(convex_polygon(np.concatenate([rect[i], rect[j]]))), margin
-        )
+
+        def fit() -> tuple[FloatArray, FloatArray]:
+            a, b = plan.footholds[i], plan.footholds[j]
+            ca, cb = np.array([a.x_irf, a.y_irf]), np.array([b.x_irf, b.y_irf])
+            lo = np.minimum(ca - half_of(i), cb - half_of(j))
+            hi = np.maximum(ca + half_of(i), cb + half_of(j))
+            hull = halfplanes(convex_polygon(np.concatenate([corners(i), corners(j)])))
+            return fit_irf_box(path, lo, hi, hull, margin)
+
+        return cached(("pair", i, j), fit)
 
     def middle_box(i: int, j: int) -> tuple[FloatArray, FloatArray]:
         """A foot-sized box about the midpoint of two footholds one ahead of the other (a halted
         walk), fitted to their hull: a box spanning both would be a sliver of the diagonal hull."""
-        a, b = plan.footholds[i], plan.footholds[j]
-        centre = 0.5 * np.array([a.x_irf + b.x_irf, a.y_irf + b.y_irf])
-        foot_box(i), foot_box(j)
-        hull = halfplanes(convex_polygon(np.concatenate([rect[i], rect[j]])))
-        return fit_irf_box(path, centre - half_of(i), centre + half_of(i), hull, margin)
 
-    boxes = {i: foot_box(i) for i in range(len(plan.footholds))}
+        def fit() -> tuple[FloatArray, FloatArray]:
+            a, b = plan.footholds[i], plan.footholds[j]
+            centre = 0.5 * np.array([a.x_irf + b.x_irf, a.y_irf + b.y_irf])
+            hull = halfplanes(convex_polygon(np.concatenate([corners(i), corners(j)])))
+            return fit_irf_box(path, centre - half_of(i), centre + half_of(i), hull, margin)
+
+        return cached(("middle", i, j), fit)
+
+    # Every new foothold's box is fitted (a walk whose box the margin does not fit is refused up
+    # front), once: a change keeps those of the footholds it keeps, and fits the rest when a key
+    # frame its timeline reaches needs them.
+    for i in range(len(plan.footholds)):
+        if i not in reused:
+            foot_box(i)
+    makers = {"foot": foot_box, "pair": pair_box, "middle": middle_box}
+
+    def box_of(key: tuple) -> Box:
+        return makers[key[0]](*key[1:])
+
     # Key frames (time, box, support): the box moves linearly between them (Minkowski interpolation,
-    # which stays inside the hull of the two feet), then each interpolated box is checked again.
+    # which stays inside the hull of the two feet), then each interpolated box is checked again. A
+    # key frame names its box (``box_of``), fitted when the timeline reaches it.
     ds_t = plan.request.step_duration_s * config.gait.double_support_ratio
     # The standstill's box: over both soles side by side, or about their middle when the robot stands
     # with one ahead of the other (a walk after a halt that starts afresh).
-    start_box = pair_box(0, 1) if plan.footholds[0].beside(plan.footholds[1]) else middle_box(0, 1)
+    start_box = ("pair", 0, 1) if plan.footholds[0].beside(plan.footholds[1]) else ("middle", 0, 1)
     if not plan.swings:  # halted before the first lift-off: the standstill's double support
-        _fill_boxes(plan, [(0.0, start_box, (0, 1))], margin)
+        _fill_boxes(plan, [(0.0, start_box, (0, 1))], box_of, margin, first, previous)
         return
     first_stance = plan.swings[0].from_index ^ 1  # the foothold that is not lifted first (0 <-> 1)
-    keys: list[tuple[float, tuple[FloatArray, FloatArray], tuple[int, ...]]] = [
+    keys: list[tuple[float, tuple, tuple[int, ...]]] = [
         (0.0, start_box, (0, 1)),
         (plan.swings[0].t_start - ds_t, start_box, (0, 1)),
     ]
@@ -811,8 +1073,8 @@ def _fill_timeline(plan: FootstepPlan) -> None:
         middle for the standstill."""
         partner = max(i for i in range(landed) if plan.footholds[i].side != plan.footholds[landed].side)
         feet = (landed, partner)
-        middle = (t_landed + config.gait.end_duration_s / 2, middle_box(landed, partner), feet)
-        return [(t_landed, boxes[landed], feet), middle]
+        middle = (t_landed + config.gait.end_duration_s / 2, ("middle", landed, partner), feet)
+        return [(t_landed, ("foot", landed), feet), middle]
 
     stance = first_stance
     previous_end = None
@@ -823,8 +1085,8 @@ def _fill_timeline(plan: FootstepPlan) -> None:
             # before the lift-off, as a walk from a standstill does.
             pause = halt_keys(stance, previous_end + ds_t)
             keys += [*pause, (swing.t_start - ds_t, pause[-1][1], pause[-1][2])]
-        keys.append((swing.t_start, boxes[stance], (stance,)))
-        keys.append((swing.t_end, boxes[stance], (stance,)))
+        keys.append((swing.t_start, ("foot", stance), (stance,)))
+        keys.append((swing.t_end, ("foot", stance), (stance,)))
         stance, previous_end = swing.to_index, swing.t_end
     last = plan.swings[-1].to_index
     partner = max(
@@ -834,21 +1096,31 @@ def _fill_timeline(plan: FootstepPlan) -> None:
     if not plan.footholds[last].beside(plan.footholds[partner]):
         keys += halt_keys(last, t_landed)
     else:
-        keys.append((t_landed, pair_box(last, partner), (last, partner)))
-    _fill_boxes(plan, keys, margin)
-    # Reference forward speed: per command (group of swings), its advance over its duration.
-    t_grid = np.arange(plan.support.size) * plan.dt
-    for group in sorted({sw.group for sw in plan.swings}):
-        members = [sw for sw in plan.swings if sw.group == group]
-        later = [sw for sw in plan.swings if sw.group > group]
+        keys.append((t_landed, ("pair", last, partner), (last, partner)))
+    _fill_boxes(plan, keys, box_of, margin, first, previous)
+    # Reference forward speed: per command (group of swings, in order), its advance over its
+    # duration; the later command's where two meet.
+    t_grid = np.arange(first, plan.support.size) * plan.dt
+    groups: dict[int, list[Swing]] = {}
+    for sw in plan.swings:
+        groups.setdefault(sw.group, []).append(sw)
+    ordered = [groups[g] for g in sorted(groups)]
+    reached = np.maximum.accumulate(np.fromiter((f.progress for f in plan.footholds), float))
+    window = plan.vel_ref[first:]
+    for g, members in enumerate(ordered):
+        later = ordered[g + 1][0] if g + 1 < len(ordered) else None
         t0 = members[0].t_start
         # Until the next command's first lift-off, or the end of this one's double support when
         # the walk stood still in between (halted, then resumed).
-        t1 = min(later[0].t_start, members[-1].t_end + ds_t) if later else members[-1].t_end
-        y0 = max(plan.footholds[i].progress for i in range(members[0].to_index))
+        t1 = min(later.t_start, members[-1].t_end + ds_t) if later else members[-1].t_end
+        if t_grid.size == 0 or t1 + 1e-9 < t_grid[0]:
+            continue
+        y0 = reached[members[0].to_index - 1]
         y1 = plan.footholds[members[-1].to_index].progress
         span = (t_grid >= t0 - 1e-9) & (t_grid <= t1 + 1e-9)
-        plan.vel_ref[span, 1] = (y1 - y0) / (t1 - t0)
+        window[span, 1] = (y1 - y0) / (t1 - t0)
+    if previous is not None:
+        plan.vel_ref[:first] = previous.vel_ref[:first]
 
 
 def _inscribed_half(length_half: float, width_half: float, c: float, s: float) -> FloatArray:
@@ -863,6 +1135,19 @@ def _inscribed_half(length_half: float, width_half: float, c: float, s: float) -
     return np.array([scale * width_half, scale * length_half])
 
 
+def _path_key(path: ReferencePath, lo: FloatArray, hi: FloatArray) -> tuple:
+    """What the fit of the boxes ``[lo, hi]`` reads of ``path``: the segments over their arc
+    lengths, and where those start in the world."""
+    first, last = (int(i) for i in path.segment(np.array([lo[:, 1].min(), hi[:, 1].max()])))
+    rows = slice(first, last + 1)
+    return (
+        path.starts[rows].tobytes(),
+        path.kappas[rows].tobytes(),
+        path.seg_origin[rows].tobytes(),
+        path.seg_heading[rows].tobytes(),
+    )
+
+
 def _contacts_per_sample(plan: FootstepPlan, t_grid: FloatArray) -> list[list[Foothold]]:
     """``plan.on_ground(t)`` at every time of ``t_grid`` (sorted), in one pass over the footholds:
     each foothold is entered in the samples of its contact, in the footholds' order, so the lists
@@ -870,7 +1155,12 @@ def _contacts_per_sample(plan: FootstepPlan, t_grid: FloatArray) -> list[list[Fo
     quadratic: 28 s for a 1,000-step walk)."""
     eps = 1e-9
     contacts: list[list[Foothold]] = [[] for _ in range(t_grid.size)]
+    if t_grid.size == 0:
+        return contacts
+    t_first = float(t_grid[0])
     for f in plan.footholds:
+        if f.t_end + eps < t_first:
+            continue  # off the ground before the grid starts
         first = int(np.searchsorted(t_grid, f.t_start - eps, side="left"))
         last = int(np.searchsorted(t_grid, f.t_end + eps, side="right"))
         for i in range(first, last):
@@ -880,20 +1170,36 @@ def _contacts_per_sample(plan: FootstepPlan, t_grid: FloatArray) -> list[list[Fo
 
 def _fill_boxes(
     plan: FootstepPlan,
-    keys: list[tuple[float, tuple[FloatArray, FloatArray], tuple[int, ...]]],
+    keys: list[tuple[float, tuple, tuple[int, ...]]],
+    box_of: Callable[[tuple], tuple[FloatArray, FloatArray]],
     margin: float,
+    first: int = 0,
+    previous: FootstepPlan | None = None,
 ) -> None:
-    """Support, AZR box and reference ZMP per control cycle from the key frames (time, box, feet):
+    """Support, AZR box and reference ZMP per control cycle from the key frames (time, the box's
+    name for ``box_of``, feet):
     between two key frames the box moves linearly, and past the last it stays. Over the whole grid
     at once (a loop per sample took 0.5 s of a 104-step walk's 1.2 s of planning, the robot standing
-    meanwhile); the same values as sample by sample."""
+    meanwhile); the same values as sample by sample. From sample ``first`` on; before it,
+    ``previous``'s (a walk changed from there on: ``_assemble``)."""
     path, dt = plan.path, plan.dt
-    n = plan.support.size
-    t_grid = np.arange(n) * dt
     plan.box_keys = [(float(k[0]), tuple(k[2])) for k in keys]
+    if previous is not None:
+        for name in ("support", "zmp_lo", "zmp_hi", "zmp_ref", "kappa_ref"):
+            getattr(plan, name)[:first] = getattr(previous, name)[:first]
+    support, zmp_lo, zmp_hi = plan.support[first:], plan.zmp_lo[first:], plan.zmp_hi[first:]
+    n = support.size
+    t_grid = np.arange(first, first + n) * dt
+    if n == 0:
+        return
+    # The key frames from the last one at or before the grid's start (the earlier ones no sample
+    # of the grid lies between).
+    start = max(bisect.bisect_right([k[0] for k in keys], float(t_grid[0]) + 1e-9) - 1, 0)
+    keys = keys[start:]
     key_t = np.array([k[0] for k in keys])
-    key_lo = np.array([k[1][0] for k in keys], float).reshape(len(keys), -1)
-    key_hi = np.array([k[1][1] for k in keys], float).reshape(len(keys), -1)
+    boxes = [box_of(k[1]) for k in keys]
+    key_lo = np.array([box[0] for box in boxes], float).reshape(len(keys), -1)
+    key_hi = np.array([box[1] for box in boxes], float).reshape(len(keys), -1)
     contacts = _contacts_per_sample(plan, t_grid)
     j = np.searchsorted(key_t, t_grid + 1e-9, side="right") - 1
     past = j >= len(keys) - 1
@@ -903,25 +1209,34 @@ def _fill_boxes(
     with np.errstate(divide="ignore", invalid="ignore"):
         lam = np.where(t1 <= t0, 0.0, np.minimum(np.maximum((t_grid - t0) / (t1 - t0), 0.0), 1.0))
     lam = lam[:, None]
-    plan.zmp_lo[:] = (1 - lam) * key_lo[j0] + lam * key_lo[j1]
-    plan.zmp_hi[:] = (1 - lam) * key_hi[j0] + lam * key_hi[j1]
-    plan.zmp_lo[past], plan.zmp_hi[past] = key_lo[-1], key_hi[-1]
+    zmp_lo[:] = (1 - lam) * key_lo[j0] + lam * key_lo[j1]
+    zmp_hi[:] = (1 - lam) * key_hi[j0] + lam * key_hi[j1]
+    zmp_lo[past], zmp_hi[past] = key_lo[-1], key_hi[-1]
     moving = ~past & (np.any(key_lo[j0] != key_lo[j1], axis=1) | np.any(key_hi[j0] != key_hi[j1], axis=1))
     walking = t_grid <= plan.duration_s
     count = np.fromiter((len(c) for c in contacts), int, n)
     left = np.fromiter((len(c) == 1 and c[0].side == "left" for c in contacts), bool, n)
     single = walking & (count == 1)
-    plan.support[:] = SUPPORT_DOUBLE
-    plan.support[single & left] = SUPPORT_LEFT
-    plan.support[single & ~left] = SUPPORT_RIGHT
+    support[:] = SUPPORT_DOUBLE
+    support[single & left] = SUPPORT_LEFT
+    support[single & ~left] = SUPPORT_RIGHT
     # Moving boxes in double support are fitted again, in one batch per support polygon.
     refit: dict[tuple, list[int]] = {}
     for i in np.flatnonzero(moving & walking & (count > 1)):
         refit.setdefault(tuple((f.x, f.y, f.yaw) for f in contacts[i]), []).append(int(i))
-    for samples in refit.values():
-        polygon = halfplanes(plan.support_polygon(float(t_grid[samples[0]])))
-        plan.zmp_lo[samples], plan.zmp_hi[samples] = fit_irf_boxes(
-            path, plan.zmp_lo[samples], plan.zmp_hi[samples], polygon, margin
+    known = previous._refits if previous is not None else {}
+    for feet, samples in refit.items():
+        key = (
+            feet,
+            zmp_lo[samples].tobytes(),
+            zmp_hi[samples].tobytes(),
+            _path_key(path, zmp_lo[samples], zmp_hi[samples]),
         )
-    plan.zmp_ref[:] = 0.5 * (plan.zmp_lo + plan.zmp_hi)
-    plan.kappa_ref[:] = path.kappa(plan.zmp_ref[:, 1])
+        fitted = known.get(key)
+        if fitted is None:
+            polygon = halfplanes(plan._polygon_of(contacts[samples[0]]))
+            fitted = fit_irf_boxes(path, zmp_lo[samples], zmp_hi[samples], polygon, margin)
+        plan._refits[key] = fitted
+        zmp_lo[samples], zmp_hi[samples] = fitted
+    plan.zmp_ref[first:] = 0.5 * (zmp_lo + zmp_hi)
+    plan.kappa_ref[first:] = path.kappa(plan.zmp_ref[first:, 1])

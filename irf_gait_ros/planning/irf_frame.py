@@ -109,7 +109,11 @@ class ReferencePath:
         kappas: ArrayLike,
         origin: ArrayLike = (0.0, 0.0),
         heading0: float = 0.0,
+        extends: ReferencePath | None = None,
     ) -> ReferencePath:
+        """The path of these segments from ``origin`` and ``heading0``. ``extends``: a path from
+        the same start whose first segments these are (a walk changed from its next step on): their
+        world starts are taken from it, not chained again (a long walk's path has hundreds)."""
         starts_a = np.asarray(starts, dtype=float).reshape(-1)
         kappas_a = np.asarray(kappas, dtype=float).reshape(-1)
         if starts_a.size == 0 or starts_a.size != kappas_a.size or starts_a[0] != 0.0:
@@ -121,7 +125,18 @@ class ReferencePath:
         seg_origin = np.zeros((starts_a.size, 2))
         seg_heading = np.zeros(starts_a.size)
         point, heading = np.asarray(origin, dtype=float).copy(), float(heading0)
-        for i in range(starts_a.size):
+        first = 0
+        if (
+            extends is not None
+            and np.array_equal(extends.origin, point)
+            and extends.heading0 == float(heading0)
+        ):
+            count = min(extends.starts.size, starts_a.size)
+            same = (extends.starts[:count] == starts_a[:count]) & (extends.kappas[:count] == kappas_a[:count])
+            first = max(int(np.argmin(same)) if not same.all() else count, 1) - 1
+            seg_origin[:first], seg_heading[:first] = extends.seg_origin[:first], extends.seg_heading[:first]
+            point, heading = extends.seg_origin[first].copy(), float(extends.seg_heading[first])
+        for i in range(first, starts_a.size):
             seg_origin[i], seg_heading[i] = point, heading
             if i + 1 < starts_a.size:
                 length = starts_a[i + 1] - starts_a[i]

@@ -122,10 +122,14 @@ class PlanModel(ABC):
         steps = setup.horizon.control_steps
         self._interval_periods = np.diff(np.concatenate([[0], steps])).astype(np.intp)  # periods per interval
         self._per_period = 1.0 / self._interval_periods
-        self._momentum_sums = {
-            frame: np.concatenate([np.zeros((1, 2)), np.cumsum(values, axis=0)])
-            for frame, values in (("irf", self.momentum.irf), ("world", self.momentum.world))
-        }
+        # Prefix sums from the first sample the plan holds (``FootstepPlan._rows_from``: a plan that
+        # came from another process holds its timeline from what planning from its present reads).
+        first = self.footsteps._rows_from
+        self._momentum_sums = {}
+        for frame, values in (("irf", self.momentum.irf), ("world", self.momentum.world)):
+            sums = np.zeros((values.shape[0] + 1, 2))
+            np.cumsum(values[first:], axis=0, out=sums[first + 1 :])
+            self._momentum_sums[frame] = sums
 
     def momentum_over(self, idx: NDArray[np.intp], frame: str) -> FloatArray:
         """The legs' shift averaged over each horizon interval (N, 2): it changes within the 40 ms
@@ -141,6 +145,26 @@ class PlanModel(ABC):
         count = (ends - starts)[:, None]
         mean = (sums[ends] - sums[starts]) / np.maximum(count, 1)
         return np.where(count > 0, mean, values[starts])
+
+    def prepare(self) -> None:
+        """Make now what the first cycle would (the tail integrals, the timeline's rows): a walk
+        made beside the control cycle (``PlannerInTransit``) does not slow that cycle down."""
+        self._tails()
+
+    @abstractmethod
+    def _tails(self) -> FloatArray:
+        """Per cycle of the timeline, the tail integrals of (lateral, forward) or (X, Y) (n, 2),
+        made once."""
+
+    def held_tail_integrals(self, values: FloatArray) -> FloatArray:
+        """``tail_integrals`` of the rows the plan holds (``FootstepPlan._rows_from`` on), zeros
+        before them (nobody reads them)."""
+        first = self.footsteps._rows_from
+        if first == 0:
+            return self.tail_integrals(values)
+        out = np.zeros(np.shape(values))
+        out[first:] = self.tail_integrals(np.asarray(values)[first:])
+        return out
 
     def tail_integrals(self, values: FloatArray) -> FloatArray:
         """Eq 14's anticipative tail of ``values`` (timeline, (n,) or (n, 2)) for every cycle ``k``
@@ -249,23 +273,39 @@ class _IrfAxesModel(PlanModel):
     def remember(self, solutions: list[MpcSolution], state_irf: FloatArray) -> None:
         """The cycle's solution, for models that linearize about it (nothing to keep in Eq 6)."""
 
+    def memory(self) -> object:
+        """What ``remember`` kept (None: nothing), for a copy of this walk made elsewhere
+        (``PlannerInTransit``) to linearize where this one would."""
+        return None
+
+    def recall(self, memory: object) -> None:
+        """Take ``memory`` (another model's of the same walk: ``memory``)."""
+
     # Whether the shifts need the legs' shift in the world (irf_full bends it into the IRF).
     uses_world_legs = False
+
+    def prepare(self) -> None:
+        super().prepare()
+        self._timeline_rows(np.zeros(1, np.intp))
 
     def _tails(self) -> FloatArray:
         """Per cycle of the timeline, the tail integrals of (lateral, forward) (n, 2), made once."""
         if self._tail_values is None:
             fs, legs = self.footsteps, self.momentum.irf
             lateral = fs.zmp_ref[:, 0] + self.tail_drift() + legs[:, 0]
-            self._tail_values = self.tail_integrals(np.stack([lateral, fs.zmp_ref[:, 1] + legs[:, 1]], 1))
+            values = np.stack([lateral, fs.zmp_ref[:, 1] + legs[:, 1]], 1)
+            key = ("tails", self.name, self.setup.config)
+            self._tail_values = fs.made_once(key, lambda: self.held_tail_integrals(values))
         return self._tail_values
 
     def _timeline_rows(self, idx: NDArray[np.intp]) -> FloatArray:
         """The plan's reference ZMP, box corners and reference velocity at the timeline indices
         ``idx``: (N, 8) rows ``[ref x, y, lo x, y, hi x, y, vel x, y]`` (one gather, not four)."""
-        if self._timeline is None:
-            fs = self.footsteps
-            self._timeline = np.concatenate([fs.zmp_ref, fs.zmp_lo, fs.zmp_hi, fs.vel_ref], axis=1)
+        if self._timeline is None:  # from the first row the plan holds (``_rows_from``)
+            fs, first = self.footsteps, self.footsteps._rows_from
+            self._timeline = np.zeros((fs.support.size, 8))
+            held = [a[first:] for a in (fs.zmp_ref, fs.zmp_lo, fs.zmp_hi, fs.vel_ref)]
+            np.concatenate(held, axis=1, out=self._timeline[first:])
         return self._timeline[idx]
 
     def solve(
@@ -502,6 +542,12 @@ class IrfFullModel(IrfModel):
         self._previous = (previous[0], previous[1])
         self._at_intervals = None
 
+    def memory(self) -> object:
+        return self._previous
+
+    def recall(self, memory: object) -> None:
+        self._previous, self._at_intervals = memory, None
+
     def _previous_at_intervals(self, state_irf: FloatArray) -> tuple[FloatArray, FloatArray]:
         """The last solution's (c, cdot, p) of each axis at this cycle's interval starts (N, 3);
         on the first cycle, the state held."""
@@ -579,6 +625,13 @@ class WorldModel(PlanModel):
         self._tail_values: FloatArray | None = None
         self._prepare()
 
+    def _tails(self) -> FloatArray:
+        if self._tail_values is None:
+            values = self.zmp_ref_world + self.momentum.world
+            key = ("tails", self.name, self.setup.config)
+            self._tail_values = self.footsteps.made_once(key, lambda: self.held_tail_integrals(values))
+        return self._tail_values
+
     def _prepare(self) -> None:
         """The ZMP region of every cycle as a rotated box (two two-sided rows: along and across the
         heading), and the world references.
@@ -615,7 +668,7 @@ class WorldModel(PlanModel):
         self, idx: NDArray[np.intp], k: int, state_irf: FloatArray, state_world: FloatArray
     ) -> list[MpcSolution]:
         if self._tail_values is None:
-            self._tail_values = self.tail_integrals(self.zmp_ref_world + self.momentum.world)
+            self._tails()
         tail_value = self._tail_values[k]
         ref, normals = self.zmp_ref_world[idx], self.normals[idx]
         lower, upper = self.lower[idx], self.upper[idx]

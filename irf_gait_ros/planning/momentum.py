@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 from scipy.ndimage import gaussian_filter1d
 
 from irf_gait_ros.config import Config
-from irf_gait_ros.planning.footsteps import FootstepPlan
+from irf_gait_ros.planning.footsteps import FootstepPlan, smoothing_reach_samples
 
 FloatArray = NDArray[np.float64]
 
@@ -62,26 +62,42 @@ class MomentumShift:
 def leg_momentum_shift(footsteps: FootstepPlan, config: Config) -> MomentumShift:
     """The legs' ZMP shift ``d`` along the plan (see the module docstring), made once per plan and
     configuration (0.15 s for a 104-step walk) and read-only after."""
+    # (by equality: a plan that came from another process carries its own copy of the config)
     cached = footsteps._leg_momentum
-    if cached is not None and cached[0] is config:
+    if cached is not None and (cached[0] is config or cached[0] == config):
         return cached[1]
-    shift = _leg_momentum_shift(footsteps, config)
+    before, footsteps._momentum_before = footsteps._momentum_before, None
+    if before is not None and (before[0][0] is config or before[0][0] == config):
+        # A changed walk (``replan_footsteps``): the plan it changes is the same before ``first``.
+        (_, earlier), first = before
+        later = _leg_momentum_shift(footsteps, config, first)
+        shift = MomentumShift(
+            np.concatenate([earlier.world[:first], later.world]),
+            np.concatenate([earlier.irf[:first], later.irf]),
+        )
+    else:
+        shift = _leg_momentum_shift(footsteps, config)
     footsteps._leg_momentum = (config, shift)
     return shift
 
 
-def _leg_momentum_shift(footsteps: FootstepPlan, config: Config) -> MomentumShift:
-    n, dt = footsteps.support.size, footsteps.dt
+def _leg_momentum_shift(footsteps: FootstepPlan, config: Config, first: int = 0) -> MomentumShift:
+    """The shift from sample ``first`` on: computed from as many samples before it as the smoothing
+    and the two differences reach (so the same values as from the start), not from the start."""
+    dt = footsteps.dt
     robot, sim = config.robot, config.sim
     path = footsteps.path
+    sigma = 1.0 / (robot.omega * dt)
+    start = max(first - smoothing_reach_samples(config), 0)
+    n = footsteps.support.size - start
     # The reference COM: on the path, at the arc length of the ZMP reference (the footholds'
     # staircase) smoothed over the LIP's own time constant 1/omega, as the COM rounds it. It is tied
     # to the footholds, so a plan changed mid-walk gets the same as a plan made whole.
-    arc = gaussian_filter1d(footsteps.zmp_ref[:, 1], 1.0 / (robot.omega * dt), mode="nearest")
+    arc = gaussian_filter1d(footsteps.zmp_ref[start:, 1], sigma, mode="nearest")
     path_heading = path.heading(arc)
     # The legs hang about the body, which faces the path heading less the walk angle (0 on the
     # paper's walks; sideways, backward and in place it is not the path's).
-    heading = path_heading - footsteps.body_offsets()
+    heading = path_heading - footsteps.body_offsets()[start:]
     com = np.zeros((n, 3))
     com[:, :2] = path.to_world(np.zeros(n), arc)
     com[:, 2] = robot.com_height_m
@@ -89,7 +105,7 @@ def _leg_momentum_shift(footsteps: FootstepPlan, config: Config) -> MomentumShif
     segment = 0.5 * (sim.thigh_length_m + sim.shank_length_m)
     points, masses = [], []
     for sign, side in ((-1.0, "left"), (1.0, "right")):
-        sole, _ = footsteps.foot_trajectory(side)
+        sole = footsteps.foot_trajectory(side)[0][start:]
         hip = com + sign * 0.5 * robot.hip_width_m * right
         hip[:, 2] = config.mpc.hip_height_m
         ankle = sole + np.array([0.0, 0.0, sim.ankle_height_m])
@@ -112,4 +128,5 @@ def _leg_momentum_shift(footsteps: FootstepPlan, config: Config) -> MomentumShif
     path_right = np.stack([np.sin(path_heading), -np.cos(path_heading)], axis=1)
     lateral = np.sum(shift_world * path_right, axis=1)
     along = np.sum(shift_world * forward, axis=1)
-    return MomentumShift(shift_world, np.stack([lateral, along], axis=1))
+    keep = first - start
+    return MomentumShift(shift_world[keep:], np.stack([lateral, along], axis=1)[keep:])

@@ -297,6 +297,51 @@ class TurningWalkPlanner:
         return log
 
 
+@dataclass(frozen=True)
+class PlannerInTransit:
+    """A walk as another process needs it to plan from it, or to walk it (the planning worker and
+    its answer, ``planning/worker.py``): its plan (``FootstepPlan.in_transit``: the timeline from
+    what planning from its present reads), its cycle count and state, and its moved footholds. The
+    model is made again where it arrives (0.5-1 ms for ``irf``) instead of pickled (its per-sample
+    arrays and QPs weigh as much as the whole plan): what ``continue_from`` takes of a walk, a
+    planner ``restore`` makes has as well."""
+
+    config: Config
+    request: WalkRequest
+    footsteps: FootstepPlan
+    k: int
+    fallbacks: int
+    state_irf: FloatArray
+    state_world: FloatArray
+    moved: dict
+    memory: object  # the model's linearization point (``PlanModel.memory``)
+
+    @classmethod
+    def of(cls, planner: TurningWalkPlanner, footsteps: FootstepPlan) -> PlannerInTransit:
+        """``planner`` with ``footsteps``, its own plan in transit."""
+        impl = planner.impl
+        return cls(
+            planner.config,
+            planner.request,
+            footsteps,
+            planner.k,
+            planner.fallbacks,
+            impl.state_irf.copy(),
+            impl.state_world.copy(),
+            dict(impl.shifts.moved),
+            impl.memory(),
+        )
+
+    def restore(self) -> TurningWalkPlanner:
+        planner = TurningWalkPlanner(self.config, self.request, self.footsteps)
+        planner.k, planner.fallbacks = self.k, self.fallbacks
+        planner.impl.state_irf, planner.impl.state_world = self.state_irf.copy(), self.state_world.copy()
+        planner.impl.shifts.moved.update(self.moved)
+        planner.impl.recall(self.memory)
+        planner.impl.prepare()
+        return planner
+
+
 def _finite_com(com: FloatArray, vel: FloatArray) -> tuple[FloatArray, FloatArray]:
     com, vel = np.asarray(com, float)[:2], np.asarray(vel, float)[:2]
     if not (np.all(np.isfinite(com)) and np.all(np.isfinite(vel))):

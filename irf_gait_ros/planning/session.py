@@ -298,10 +298,12 @@ class WalkSession:
         base = (base or live.snapshot()) if walking else None
         try:
             if base is not None:
-                footsteps = replan_footsteps(base.footsteps, base.t + lead_s, request)
+                footsteps = replan_footsteps(base.footsteps, base.t + lead_s, request, keep_until_s=base.t)
             elif resume is not None:
                 start = self.config.gait.start_duration_s
-                footsteps = replan_footsteps(resume.footsteps, resume.t, request, first_lift_s=start)
+                footsteps = replan_footsteps(
+                    resume.footsteps, resume.t, request, first_lift_s=start, keep_until_s=resume.t
+                )
             else:
                 origin = tuple(self._origin)
                 footsteps = plan_footsteps(request, self.config, origin, self._heading, stand=stand)
@@ -564,7 +566,7 @@ class WalkSession:
         foot (the MPC finds no ZMP inside the support that captures it), one more step, and so on.
         None when the walk's own end comes first, or no stop holds."""
         for more in range(HALT_MAX_MORE_STEPS + 1):
-            footsteps = halt_footsteps(previous.footsteps, t, more)
+            footsteps = halt_footsteps(previous.footsteps, t, more, keep_until_s=previous.t)
             if len(footsteps.swings) >= len(previous.footsteps.swings):
                 return None  # the walk's own end comes first: let it finish
             planner = TurningWalkPlanner(self.config, footsteps.request, footsteps)

@@ -13,7 +13,10 @@ comes too late for its step and the caller plans it again or rejects it (``ros/p
 The worker gets a copy of the session as it is (the walk in progress replaced by the caller's
 snapshot of it, taken in the cycle's thread) and plans from it; the walk it changes and the halted
 walk it resumes are sent back as marks, not copies, and mapped back to the caller's own objects,
-so that ``WalkSession.adopt`` still finds out whether the walk changed meanwhile. Requests and
+so that ``WalkSession.adopt`` still finds out whether the walk changed meanwhile. The walks go
+both ways as ``PlannerInTransit``: the plan from what planning from its present reads on (a
+minute's walk sent whole was 5.5 MB, 6-10 ms of pickling in the caller's process each way), the
+cycle count and the state; their models are made again on arrival. Requests and
 answers are pickles on the worker's stdin and stdout, written and read by threads of the caller's
 (a pipe holds 64 kB: the caller's thread must not wait for a worker that runs last). The worker
 exits when its stdin closes: when the caller closes it, or dies.
@@ -33,7 +36,8 @@ from concurrent.futures import Future
 from typing import BinaryIO
 
 from irf_gait_ros.errors import StalePlanError
-from irf_gait_ros.planning.planner import TurningWalkPlanner
+from irf_gait_ros.planning.footsteps import rows_read_from
+from irf_gait_ros.planning.planner import PlannerInTransit, TurningWalkPlanner
 from irf_gait_ros.planning.request import WalkRequest
 from irf_gait_ros.planning.session import CloseFeet, Halt, PlannedWalk, WalkSession
 
@@ -71,7 +75,34 @@ def _plan(session: WalkSession, request: WalkRequest | CloseFeet | Halt, lead_s:
         planned = session.plan(request, base, lead_s)
     changes = planned.changes is not None and planned.changes is session.planner
     resumes = planned.resume is not None and planned.resume is session.halted_walk
-    return _Planned(dataclasses.replace(planned, changes=None, resume=None), changes, resumes)
+    footsteps = planned.footsteps.in_transit(planned.footsteps._rows_from)
+    walk = planned.planner
+    own = (
+        footsteps
+        if walk.footsteps is planned.footsteps
+        else walk.footsteps.in_transit(walk.footsteps._rows_from)
+    )
+    sent = dataclasses.replace(
+        planned, footsteps=footsteps, planner=PlannerInTransit.of(walk, own), changes=None, resume=None
+    )
+    return _Planned(sent, changes, resumes)
+
+
+def _in_transit(planner: TurningWalkPlanner | None) -> PlannerInTransit | None:
+    """A walk to plan from, with what planning from its present reads of its plan."""
+    if planner is None:
+        return None
+    rows = rows_read_from(planner.config, planner.k)
+    return PlannerInTransit.of(planner, planner.footsteps.in_transit(rows))
+
+
+def _arrived(session: WalkSession) -> WalkSession:
+    """The caller's session in the worker: its walks made planners again."""
+    for name in ("planner", "_resume"):
+        walk = getattr(session, name)
+        if isinstance(walk, PlannerInTransit):
+            setattr(session, name, walk.restore())
+    return session
 
 
 def serve(requests: BinaryIO | None = None, answers: BinaryIO | None = None) -> None:
@@ -89,7 +120,7 @@ def serve(requests: BinaryIO | None = None, answers: BinaryIO | None = None) -> 
         except EOFError:
             return
         try:
-            answer, error = _plan(session, request, lead_s), None
+            answer, error = _plan(_arrived(session), request, lead_s), None
         except Exception as exc:  # the caller's to handle: a refusal, or a failure
             answer, error = None, exc
         pickle.dump((ident, answer, error), answers)
@@ -107,6 +138,7 @@ class PlanningWorker:
         self._ids = itertools.count(1)
         self._lock = threading.Lock()
         self.ready = threading.Event()
+        self.sent_bytes = 0  # the size of the last request's pickle (a walk in transit: its present)
 
     def start(self) -> None:
         """Start the process now (an interpreter and the planner's imports: 1-2 s at the lowest
@@ -137,6 +169,7 @@ class PlanningWorker:
         caller's own."""
         self.start()
         sent = session.for_planning(base)
+        sent.planner, sent._resume = _in_transit(sent.planner), _in_transit(sent._resume)
         future: Future = Future()
         ident = next(self._ids)
         with self._lock:
@@ -147,7 +180,9 @@ class PlanningWorker:
     def _write(self, proc: subprocess.Popen, outbox: queue.Queue) -> None:
         while (item := outbox.get()) is not None:
             try:
-                pickle.dump(item, proc.stdin)
+                data = pickle.dumps(item)
+                self.sent_bytes = len(data)
+                proc.stdin.write(data)
                 proc.stdin.flush()
             except (BrokenPipeError, OSError, ValueError):
                 return  # the worker is gone: _read fails what waits
@@ -167,14 +202,25 @@ class PlanningWorker:
                 future, live, resume = pending.pop(ident)
             if error is not None:
                 future.set_exception(error)
-            else:
+                continue
+            try:  # the walk planned, made a planner again here (beside the control cycle)
+                walk = answer.planned.planner.restore()
+                footsteps = (
+                    walk.footsteps
+                    if answer.planned.footsteps is answer.planned.planner.footsteps
+                    else answer.planned.footsteps
+                )
                 future.set_result(
                     dataclasses.replace(
                         answer.planned,
+                        planner=walk,
+                        footsteps=footsteps,
                         changes=live if answer.changes_walk_in_progress else None,
                         resume=resume if answer.resumes_halted_walk else None,
                     )
                 )
+            except Exception as exc:  # the caller's to handle, as a refusal is
+                future.set_exception(exc)
         with self._lock:  # the worker ended (closed, or killed): what waited for it is not coming
             left = list(pending.values())
             pending.clear()

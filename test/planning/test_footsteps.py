@@ -2,6 +2,7 @@
 
 import itertools
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -17,8 +18,19 @@ from irf_gait_ros.planning.azr import (
     halfplanes,
     signed_distance_inside,
 )
-from irf_gait_ros.planning.footsteps import MAX_TURN_PER_STEP_RAD, SUPPORT_DOUBLE, plan_footsteps
+from irf_gait_ros.planning.footsteps import (
+    KEEP_MARGIN_SAMPLES,
+    MAX_TURN_PER_STEP_RAD,
+    SUPPORT_DOUBLE,
+    FootstepPlan,
+    halt_footsteps,
+    plan_footsteps,
+    replan_footsteps,
+    rows_read_from,
+)
+from irf_gait_ros.planning.momentum import leg_momentum_shift
 from irf_gait_ros.planning.request import WalkRequest
+from irf_gait_ros.planning.twist import Twist, twist_request
 
 CONFIG = load_config()
 W = CONFIG.robot.hip_width_m
@@ -154,3 +166,108 @@ def test_boxes_fitted_in_one_batch_are_the_boxes_fitted_one_by_one() -> None:
         assert np.min(signed_distance_inside(*polygon, edge)) >= margin - 1e-6
     with pytest.raises(InvalidRequestError, match="too small"):
         fit_irf_boxes(plan.path, lo, hi, polygon, 0.2)  # a margin wider than the feet
+
+
+# ----- a change planned from the walk's present on (replan_footsteps' keep_until_s) -------------
+def _twist_walk(vx: float, vy: float, wz: float, steps: int = 4) -> FootstepPlan:
+    plan = plan_footsteps(twist_request(Twist(vx, vy, wz), CONFIG, steps), CONFIG)
+    leg_momentum_shift(plan, CONFIG)  # as the walk in progress has them: made by its planner
+    plan.foot_trajectory("left")
+    return plan
+
+
+def _same_from(rebuilt: FootstepPlan, kept: FootstepPlan, t_now: float) -> None:
+    """``kept`` (planned from ``t_now`` on) is ``rebuilt`` (planned whole) wherever the walk reads."""
+    first = max(round(t_now / CONFIG.mpc.control_period_s) - KEEP_MARGIN_SAMPLES, 0)
+    assert kept.footholds == rebuilt.footholds and kept.swings == rebuilt.swings
+    assert kept.box_keys == rebuilt.box_keys and kept.duration_s == rebuilt.duration_s
+    for name in ("support", "zmp_lo", "zmp_hi", "zmp_ref", "vel_ref", "kappa_ref"):
+        assert np.array_equal(getattr(kept, name)[first:], getattr(rebuilt, name)[first:]), name
+    for side in ("left", "right"):
+        for a, b in zip(kept._trajectories()[side], rebuilt._trajectories()[side], strict=True):
+            assert np.array_equal(a[first:], b[first:]), side
+    a, b = leg_momentum_shift(kept, CONFIG), leg_momentum_shift(rebuilt, CONFIG)
+    assert np.array_equal(a.irf[first:], b.irf[first:]) and np.array_equal(a.world[first:], b.world[first:])
+
+
+@pytest.mark.parametrize(
+    ("walk", "changes"),
+    [
+        ((0.3, 0.0, 0.2), [(0.25, 0.0, -0.45), (0.3, 0.0, 0.0), (0.2, 0.0, 0.3)]),  # arcs both ways, straight
+        ((0.3, 0.0, 0.0), [(0.1, 0.0, 0.2), (0.3, 0.0, 0.0)]),
+        ((-0.15, 0.0, 0.0), [(-0.1, 0.0, 0.2), (-0.15, 0.0, -0.1)]),  # backward
+        ((0.0, 0.1, 0.0), [(0.0, 0.08, 0.0), (0.0, 0.1, 0.0)]),  # sideways
+        ((0.2, 0.05, -0.3), [(0.2, 0.05, 0.1)]),  # a mix
+    ],
+)
+@pytest.mark.parametrize("t_first", [0.3, 1.05, 1.3, 1.52])  # standing, lift-off, single and double support
+def test_a_change_plans_from_its_present_on_what_a_rebuild_plans(walk, changes, t_first: float) -> None:
+    """A change keeps the walk's timeline before its present and recomputes only what follows (the
+    boxes of the footholds it keeps, their splines and poses are the walk's own): from a few samples
+    before its present on, the same plan to the bit as one rebuilt whole, for every kind of walk,
+    at every phase of a step, for a chain of changes, and for a halt after them."""
+    plan, t_now = _twist_walk(*walk), t_first
+    for change in changes:
+        request = twist_request(Twist(*change), CONFIG, 4)
+        rebuilt = replan_footsteps(plan, t_now + 0.004, request)
+        kept = replan_footsteps(plan, t_now + 0.004, request, keep_until_s=t_now)
+        _same_from(rebuilt, kept, t_now)
+        plan, t_now = kept, t_now + 0.62
+    for more in (0, 1):
+        _same_from(
+            halt_footsteps(plan, t_now, more), halt_footsteps(plan, t_now, more, keep_until_s=t_now), t_now
+        )
+
+
+def test_a_change_fits_the_boxes_of_the_steps_ahead_only(monkeypatch) -> None:
+    """What a change of a long walk computes does not grow with the walk's age: it fits the AZR
+    boxes of its new footholds (and the double supports between them), not every foothold's since
+    the start (a whole rebuild fitted them all: 233 ms a change after a minute's walk)."""
+    import irf_gait_ros.planning.footsteps as footsteps
+
+    fits = []
+
+    def counted(path, lo, hi, polygon, margin):
+        fits.append(np.reshape(lo, (-1, 2)).shape[0])
+        return fit_irf_boxes(path, lo, hi, polygon, margin)
+
+    plan, t_now = _twist_walk(0.3, 0.0, 0.2), 1.3
+    counts = []
+    for i in range(30):
+        request = twist_request(Twist(0.3, 0.0, 0.2 if i % 2 else 0.1), CONFIG, 4)
+        monkeypatch.setattr(footsteps, "fit_irf_boxes", counted)
+        fits.clear()
+        plan = replan_footsteps(plan, t_now + 0.004, request, keep_until_s=t_now)
+        monkeypatch.undo()
+        counts.append(len(fits))
+        t_now += 0.6
+    assert len(plan.footholds) > 30
+    assert max(counts[5:]) <= max(counts[:5]), counts  # as many at the 30th change as at the first
+    rebuilt = replan_footsteps(plan, t_now + 0.004, request)  # and a rebuild fits every foothold
+    assert len(rebuilt._boxes) > max(counts) + 20
+
+
+def test_a_plan_in_transit_carries_its_present_and_comes_back_with_zeros_before() -> None:
+    """``in_transit``: the pickle of a walk carries the rows from what planning from its present
+    reads on, whatever the walk's age (not the walk since its start), and unpickled it is the plan
+    there, zeros before."""
+    plan, t_now = _twist_walk(0.3, 0.0, 0.2), 1.3
+    sizes = {}
+    for i in range(40):
+        request = twist_request(Twist(0.3, 0.0, 0.2 if i % 2 else 0.1), CONFIG, 4)
+        plan = replan_footsteps(plan, t_now + 0.004, request, keep_until_s=t_now)
+        leg_momentum_shift(plan, CONFIG)
+        t_now += 0.6
+        rows = rows_read_from(CONFIG, round(t_now / CONFIG.mpc.control_period_s))
+        if i in (4, 39):
+            sizes[i] = (len(pickle.dumps(plan)), len(pickle.dumps(plan.in_transit(rows))))
+    assert sizes[39][0] > 2 * sizes[4][0]  # the walk grows...
+    assert sizes[39][1] < 1.2 * sizes[4][1]  # ...what is sent does not (its footholds a little)
+    back = pickle.loads(pickle.dumps(plan.in_transit(rows)))
+    assert back._rows_from == rows and back.footholds == plan.footholds and back.swings == plan.swings
+    for name in ("support", "zmp_lo", "zmp_hi", "zmp_ref", "vel_ref", "kappa_ref"):
+        a, b = getattr(back, name), getattr(plan, name)
+        assert np.array_equal(a[rows:], b[rows:]) and not np.any(a[:rows]), name
+    momentum = leg_momentum_shift(back, CONFIG).irf
+    assert np.array_equal(momentum[rows:], leg_momentum_shift(plan, CONFIG).irf[rows:])
+    assert plan._rows_from == 0  # the plan itself is whole

@@ -11,6 +11,7 @@ from irf_gait_ros.config import load_config
 from irf_gait_ros.errors import RequestError, StalePlanError
 from irf_gait_ros.planning.planner import TurningWalkPlanner
 from irf_gait_ros.planning.session import DONE, CloseFeet, Halt, WalkSession, command_request
+from irf_gait_ros.planning.twist import Twist, twist_request
 from irf_gait_ros.planning.worker import PlanningWorker
 
 CONFIG = load_config()
@@ -207,3 +208,30 @@ def test_the_worker_of_a_real_time_caller_plans_on_the_normal_scheduler_at_nice_
     if "no SCHED_FIFO" in out.stdout:
         pytest.skip("this user may not use SCHED_FIFO")
     assert out.stdout.split() == ["True", "19"], out.stdout
+
+
+def test_a_cmd_vel_walk_changed_every_step_in_the_worker_walks_as_here_and_sends_its_present_only(
+    worker: PlanningWorker,
+) -> None:
+    """A velocity command changed at every step for 24 steps, each change planned in the worker
+    from a snapshot (as the planner node does) and the same changes planned here: the walks agree
+    to the QP's tolerance, and what goes to the worker per change stays the same size while the walk
+    grows (the plan from what planning from the walk's present reads, not the walk since its start)."""
+    commands = [Twist(0.3, 0.0, 0.2), Twist(0.25, 0.0, -0.1), Twist(0.3, 0.0, 0.0)]
+    here, there = WalkSession(CONFIG), WalkSession(CONFIG)
+    for session in (here, there):
+        session.request(twist_request(commands[0], CONFIG, 4))
+    sizes, worst = [], 0.0
+    for step in range(24):
+        for _ in range(150):
+            a, b = here.cycle(), there.cycle()
+            worst = max(worst, float(np.abs(a.com - b.com).max()))
+        change = twist_request(commands[(step + 1) % len(commands)], CONFIG, 4)
+        planned_here = here.plan(change, here.planner.snapshot(), 0.004)
+        planned_there = worker.plan(there, there.planner.snapshot(), change, 0.004).result(timeout=60)
+        sizes.append(worker.sent_bytes)
+        assert there.adopt(planned_there) == here.adopt(planned_here)
+    assert worst < 1e-6, worst
+    assert len(there.planner.footsteps.footholds) > 24
+    assert max(sizes[-5:]) < 1.2 * min(sizes[:5]), sizes
+    assert there.planner.footsteps._rows_from > 0 and here.planner.footsteps._rows_from == 0
