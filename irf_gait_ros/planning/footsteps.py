@@ -200,15 +200,18 @@ class FootstepPlan:
             self._derived[key] = make()
         return self._derived[key]
 
-    def in_transit(self, rows_from: int) -> FootstepPlan:
+    def in_transit(self, rows_from: int, present: int | None = None) -> FootstepPlan:
         """A copy of this plan to send to another process (the planning worker, and its answer
         back) whose pickle carries the timeline from sample ``rows_from`` on only, and the boxes and
-        swing splines of the footholds still on the ground there: a walk's past grows with its age
-        (5 MB after a minute), and what plans from the copy reads from ``rows_read_from`` of its
-        present on. Unpickled, the rows before it are zeros. The plan itself is not changed."""
+        swing splines of the footholds still on the ground at sample ``present`` (by default
+        ``rows_from``): a walk's past grows with its age (5 MB after a minute). What a change reads
+        of the walk it changes is its footholds, boxes and splines (its own timeline it makes from
+        its present on: ``_assemble``), so a walk sent to be changed carries no rows; a plan sent
+        back to be walked carries them from ``rows_read_from`` of its present on. Unpickled, the rows
+        before ``rows_from`` are zeros. The plan itself is not changed."""
         twin = copy.copy(self)
         twin._rows_from = max(min(int(rows_from), self.support.size), self._rows_from)
-        t_from = twin._rows_from * self.dt - 1e-9
+        t_from = (twin._rows_from if present is None else present) * self.dt - 1e-9
         gone = {i for i, f in enumerate(self.footholds) if f.t_end < t_from}
         twin._boxes = {key: box for key, box in self._boxes.items() if gone.isdisjoint(key[1:])}
         twin._splines = {key: spline for key, spline in self._splines.items() if key[1] not in gone}

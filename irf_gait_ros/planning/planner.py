@@ -332,13 +332,16 @@ class PlannerInTransit:
             impl.memory(),
         )
 
-    def restore(self) -> TurningWalkPlanner:
+    def restore(self, walked: bool = True) -> TurningWalkPlanner:
+        """The walk as a planner of this process; ``walked``: with what its first cycle makes
+        made now (``PlanModel.prepare``), as a walk to be taken over by a control cycle is."""
         planner = TurningWalkPlanner(self.config, self.request, self.footsteps)
         planner.k, planner.fallbacks = self.k, self.fallbacks
         planner.impl.state_irf, planner.impl.state_world = self.state_irf.copy(), self.state_world.copy()
         planner.impl.shifts.moved.update(self.moved)
         planner.impl.recall(self.memory)
-        planner.impl.prepare()
+        if walked:
+            planner.impl.prepare()
         return planner
 
 

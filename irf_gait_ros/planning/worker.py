@@ -89,19 +89,23 @@ def _plan(session: WalkSession, request: WalkRequest | CloseFeet | Halt, lead_s:
 
 
 def _in_transit(planner: TurningWalkPlanner | None) -> PlannerInTransit | None:
-    """A walk to plan from, with what planning from its present reads of its plan."""
+    """A walk to plan from: its footholds and state, and the boxes and splines of the footholds
+    on the ground from what planning from its present reads, without its timeline (a change makes
+    its own from there: ``FootstepPlan.in_transit``)."""
     if planner is None:
         return None
-    rows = rows_read_from(planner.config, planner.k)
-    return PlannerInTransit.of(planner, planner.footsteps.in_transit(rows))
+    fs = planner.footsteps
+    present = rows_read_from(planner.config, planner.k)
+    return PlannerInTransit.of(planner, fs.in_transit(fs.support.size, present))
 
 
 def _arrived(session: WalkSession) -> WalkSession:
-    """The caller's session in the worker: its walks made planners again."""
+    """The caller's session in the worker: its walks made planners again (planned from, not
+    walked: their first cycle's caches are not made)."""
     for name in ("planner", "_resume"):
         walk = getattr(session, name)
         if isinstance(walk, PlannerInTransit):
-            setattr(session, name, walk.restore())
+            setattr(session, name, walk.restore(walked=False))
     return session
 
 

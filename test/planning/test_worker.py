@@ -215,8 +215,8 @@ def test_a_cmd_vel_walk_changed_every_step_in_the_worker_walks_as_here_and_sends
 ) -> None:
     """A velocity command changed at every step for 24 steps, each change planned in the worker
     from a snapshot (as the planner node does) and the same changes planned here: the walks agree
-    to the QP's tolerance, and what goes to the worker per change stays the same size while the walk
-    grows (the plan from what planning from the walk's present reads, not the walk since its start)."""
+    to the QP's tolerance, and what goes to the worker per change is the walk's footholds and state,
+    not its timeline (a change makes its own from the walk's present on)."""
     commands = [Twist(0.3, 0.0, 0.2), Twist(0.25, 0.0, -0.1), Twist(0.3, 0.0, 0.0)]
     here, there = WalkSession(CONFIG), WalkSession(CONFIG)
     for session in (here, there):
@@ -233,5 +233,6 @@ def test_a_cmd_vel_walk_changed_every_step_in_the_worker_walks_as_here_and_sends
         assert there.adopt(planned_there) == here.adopt(planned_here)
     assert worst < 1e-6, worst
     assert len(there.planner.footsteps.footholds) > 24
-    assert max(sizes[-5:]) < 1.2 * min(sizes[:5]), sizes
+    # Per step walked, a foothold and a swing more (some 0.7 kB), not the timeline's 150 rows (30 kB).
+    assert (sizes[-1] - sizes[4]) / (len(sizes) - 5) < 1000, sizes
     assert there.planner.footsteps._rows_from > 0 and here.planner.footsteps._rows_from == 0
