@@ -18,7 +18,6 @@ mirror image of a right turn.
 from __future__ import annotations
 
 import bisect
-import copy
 import dataclasses
 import functools
 import math
@@ -90,19 +89,29 @@ class Foothold:
 
 @dataclass(frozen=True)
 class _Rows:
-    """An array's rows from ``first`` on, for a pickle (``FootstepPlan.in_transit``)."""
+    """An array's rows from ``first`` on, for a pickle (``FootstepPlan.in_transit``): the rows up
+    to the last one that differs from the array's last row, and how many rows there are in all
+    (a plan's padding past the walk's end, standing still, is half its rows ahead: the same row)."""
 
     rows: int
     first: int
-    tail: np.ndarray
+    held: np.ndarray  # rows ``first`` .. ``first + len(held) - 1``; the last one repeats to the end
 
     @classmethod
     def of(cls, array: np.ndarray, first: int) -> _Rows:
-        return cls(array.shape[0], first, array[first:])
+        tail = array[first:]
+        if tail.shape[0] == 0:
+            return cls(array.shape[0], first, tail)
+        differs = np.flatnonzero(np.any((tail != tail[-1]).reshape(tail.shape[0], -1), axis=1))
+        last = int(differs[-1]) + 1 if differs.size else 0
+        return cls(array.shape[0], first, tail[: last + 1].copy())
 
     def array(self) -> np.ndarray:
-        out = np.zeros((self.rows, *self.tail.shape[1:]), self.tail.dtype)
-        out[self.first :] = self.tail
+        out = np.zeros((self.rows, *self.held.shape[1:]), self.held.dtype)
+        count = self.held.shape[0]
+        out[self.first : self.first + count] = self.held
+        if count:
+            out[self.first + count :] = self.held[-1]
         return out
 
 
@@ -209,7 +218,9 @@ class FootstepPlan:
         its present on: ``_assemble``), so a walk sent to be changed carries no rows; a plan sent
         back to be walked carries them from ``rows_read_from`` of its present on. Unpickled, the rows
         before ``rows_from`` are zeros. The plan itself is not changed."""
-        twin = copy.copy(self)
+        # A shallow copy (not copy.copy: that goes through __getstate__, which cuts the rows).
+        twin = object.__new__(FootstepPlan)
+        twin.__dict__.update(self.__dict__)
         twin._rows_from = max(min(int(rows_from), self.support.size), self._rows_from)
         t_from = (twin._rows_from if present is None else present) * self.dt - 1e-9
         gone = {i for i, f in enumerate(self.footholds) if f.t_end < t_from}
