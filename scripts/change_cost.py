@@ -17,7 +17,6 @@ age shows there). The last line, ``RESULT {...}``, is the figures as JSON.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import pickle
 import time
@@ -58,11 +57,7 @@ def main() -> int:
         _, there, asked, lead = pickle.loads(request)
         answer = pickle.dumps((1, worker._plan(worker._arrived(there), asked, lead), None))
         t3 = time.perf_counter()  # the reader thread
-        planned = pickle.loads(answer)[1].planned
-        walk = planned.planner.restore()
-        planned = dataclasses.replace(
-            planned, planner=walk, footsteps=walk.footsteps, changes=session.planner
-        )
+        planned = worker._received(pickle.loads(answer)[1], session.planner, None)
         t4 = time.perf_counter()  # the control thread: ChangeBeside.take, then the next cycle
         session.adopt(planned)
         t5 = time.perf_counter()

@@ -115,6 +115,16 @@ class _Rows:
         return out
 
 
+def _common_start(a: list, b: list) -> int:
+    """How many of the first items of ``a`` and ``b`` are the same."""
+    count = 0
+    for x, y in zip(a, b, strict=False):
+        if x is not y and x != y:
+            break
+        count += 1
+    return count
+
+
 def _rows_of_dataclass(value: object, first: int) -> object:
     """A dataclass of per-sample arrays (momentum.py's shift) with each as its rows from ``first``."""
     arrays = {f.name: _Rows.of(getattr(value, f.name), first) for f in dataclasses.fields(value)}
@@ -199,6 +209,9 @@ class FootstepPlan:
     # The timeline's rows before this sample are not held (zeros): the plan came from another
     # process without them (``in_transit``), or was changed from one that did (``_assemble``).
     _rows_from: int = field(default=0, repr=False)
+    # Set on a copy in transit (``shares``): how many of its first footholds, swings and AZR key
+    # frames are those of the walk it was planned from; its pickle carries the rest (``join``).
+    _shared: tuple[int, int, int] | None = field(default=None, repr=False)
 
     # The per-sample arrays a copy in transit carries from ``_rows_from`` on only.
     _PER_SAMPLE = ("support", "zmp_lo", "zmp_hi", "zmp_ref", "vel_ref", "kappa_ref")
@@ -228,8 +241,35 @@ class FootstepPlan:
         twin._splines = {key: spline for key, spline in self._splines.items() if key[1] not in gone}
         return twin
 
+    def shares(self, base: FootstepPlan) -> FootstepPlan:
+        """This copy in transit (``in_transit``) without, in its pickle, the footholds, swings and
+        key frames it has from the start in common with ``base``, the plan of the walk it changes
+        (every one since the walk started: a minute's walk has a hundred), which the process it goes
+        to has: ``join`` there puts them back from its own."""
+        self._shared = (
+            _common_start(self.footholds, base.footholds),
+            _common_start(self.swings, base.swings),
+            _common_start(self.box_keys, base.box_keys),
+        )
+        return self
+
+    def join(self, base: FootstepPlan) -> None:
+        """Put back what ``shares`` left out of the pickle, from ``base`` (this process's plan of
+        the walk that was changed)."""
+        if self._shared is not None:
+            footholds, swings, keys = self._shared
+            self.footholds = base.footholds[:footholds] + self.footholds
+            self.swings = base.swings[:swings] + self.swings
+            self.box_keys = base.box_keys[:keys] + self.box_keys
+            self._shared = None
+
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
+        if state.get("_shared") is not None:
+            footholds, swings, keys = state["_shared"]
+            state["footholds"] = state["footholds"][footholds:]
+            state["swings"] = state["swings"][swings:]
+            state["box_keys"] = state["box_keys"][keys:]
         cut = state.get("_rows_from", 0)
         if cut:
             for name in self._PER_SAMPLE:

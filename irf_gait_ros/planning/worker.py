@@ -36,7 +36,7 @@ from concurrent.futures import Future
 from typing import BinaryIO
 
 from irf_gait_ros.errors import StalePlanError
-from irf_gait_ros.planning.footsteps import rows_read_from
+from irf_gait_ros.planning.footsteps import FootstepPlan, rows_read_from
 from irf_gait_ros.planning.planner import PlannerInTransit, TurningWalkPlanner
 from irf_gait_ros.planning.request import WalkRequest
 from irf_gait_ros.planning.session import CloseFeet, Halt, PlannedWalk, WalkSession
@@ -75,17 +75,42 @@ def _plan(session: WalkSession, request: WalkRequest | CloseFeet | Halt, lead_s:
         planned = session.plan(request, base, lead_s)
     changes = planned.changes is not None and planned.changes is session.planner
     resumes = planned.resume is not None and planned.resume is session.halted_walk
-    footsteps = planned.footsteps.in_transit(planned.footsteps._rows_from)
+    # Sent back without what the caller has of the walk it changes or resumes (``shares``).
+    origin = session.planner if changes else session.halted_walk if resumes else None
+
+    def in_transit(fs: FootstepPlan) -> FootstepPlan:
+        twin = fs.in_transit(fs._rows_from)
+        return twin.shares(origin.footsteps) if origin is not None else twin
+
+    footsteps = in_transit(planned.footsteps)
     walk = planned.planner
-    own = (
-        footsteps
-        if walk.footsteps is planned.footsteps
-        else walk.footsteps.in_transit(walk.footsteps._rows_from)
-    )
+    own = footsteps if walk.footsteps is planned.footsteps else in_transit(walk.footsteps)
     sent = dataclasses.replace(
         planned, footsteps=footsteps, planner=PlannerInTransit.of(walk, own), changes=None, resume=None
     )
     return _Planned(sent, changes, resumes)
+
+
+def _received(
+    answer: _Planned, live: TurningWalkPlanner | None, resume: TurningWalkPlanner | None
+) -> PlannedWalk:
+    """In the caller: the worker's answer as a PlannedWalk of the caller's own walks (``live``, the
+    walk in progress it was planned from, ``resume``, the halted walk), its plan whole again
+    (``FootstepPlan.join``) and its planner made (``PlannerInTransit.restore``)."""
+    planned = answer.planned
+    origin = live if answer.changes_walk_in_progress else resume if answer.resumes_halted_walk else None
+    for footsteps in {id(fs): fs for fs in (planned.footsteps, planned.planner.footsteps)}.values():
+        if footsteps._shared is not None:
+            footsteps.join(origin.footsteps)
+    walk = planned.planner.restore()
+    same = planned.footsteps is planned.planner.footsteps
+    return dataclasses.replace(
+        planned,
+        planner=walk,
+        footsteps=walk.footsteps if same else planned.footsteps,
+        changes=live if answer.changes_walk_in_progress else None,
+        resume=resume if answer.resumes_halted_walk else None,
+    )
 
 
 def _in_transit(planner: TurningWalkPlanner | None) -> PlannerInTransit | None:
@@ -208,21 +233,7 @@ class PlanningWorker:
                 future.set_exception(error)
                 continue
             try:  # the walk planned, made a planner again here (beside the control cycle)
-                walk = answer.planned.planner.restore()
-                footsteps = (
-                    walk.footsteps
-                    if answer.planned.footsteps is answer.planned.planner.footsteps
-                    else answer.planned.footsteps
-                )
-                future.set_result(
-                    dataclasses.replace(
-                        answer.planned,
-                        planner=walk,
-                        footsteps=footsteps,
-                        changes=live if answer.changes_walk_in_progress else None,
-                        resume=resume if answer.resumes_halted_walk else None,
-                    )
-                )
+                future.set_result(_received(answer, live, resume))
             except Exception as exc:  # the caller's to handle, as a refusal is
                 future.set_exception(exc)
         with self._lock:  # the worker ended (closed, or killed): what waited for it is not coming
