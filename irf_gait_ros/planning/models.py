@@ -146,6 +146,16 @@ class PlanModel(ABC):
         mean = (sums[ends] - sums[starts]) / np.maximum(count, 1)
         return np.where(count > 0, mean, values[starts])
 
+    def memory(self) -> object:
+        """What the model keeps from one cycle for the next (None: nothing; ``irf_full`` its
+        linearization point), for a copy of this walk made elsewhere (``PlannerInTransit``) to
+        plan where this one would."""
+        return None
+
+    def recall(self, memory: object) -> None:
+        """Take ``memory`` (another model's of the same walk: ``memory``); nothing here."""
+        return None
+
     def prepare(self) -> None:
         """Make now what the first cycle would (the tail integrals, the timeline's rows): a walk
         made beside the control cycle (``PlannerInTransit``) does not slow that cycle down."""
@@ -272,14 +282,6 @@ class _IrfAxesModel(PlanModel):
 
     def remember(self, solutions: list[MpcSolution], state_irf: FloatArray) -> None:
         """The cycle's solution, for models that linearize about it (nothing to keep in Eq 6)."""
-
-    def memory(self) -> object:
-        """What ``remember`` kept (None: nothing), for a copy of this walk made elsewhere
-        (``PlannerInTransit``) to linearize where this one would."""
-        return None
-
-    def recall(self, memory: object) -> None:
-        """Take ``memory`` (another model's of the same walk: ``memory``)."""
 
     # Whether the shifts need the legs' shift in the world (irf_full bends it into the IRF).
     uses_world_legs = False
@@ -667,9 +669,7 @@ class WorldModel(PlanModel):
     def solve(
         self, idx: NDArray[np.intp], k: int, state_irf: FloatArray, state_world: FloatArray
     ) -> list[MpcSolution]:
-        if self._tail_values is None:
-            self._tails()
-        tail_value = self._tail_values[k]
+        tail_value = self._tails()[k]
         ref, normals = self.zmp_ref_world[idx], self.normals[idx]
         lower, upper = self.lower[idx], self.upper[idx]
         if self.shifts:

@@ -7,9 +7,10 @@ import pickle
 import numpy as np
 import pytest
 
-from irf_gait_ros.config import load_config
+from irf_gait_ros.config import MODEL_NAMES, load_config
 from irf_gait_ros.errors import RequestError, StalePlanError
-from irf_gait_ros.planning.planner import TurningWalkPlanner
+from irf_gait_ros.planning.footsteps import rows_read_from
+from irf_gait_ros.planning.planner import PlannerInTransit, TurningWalkPlanner
 from irf_gait_ros.planning.session import DONE, CloseFeet, Halt, WalkSession, command_request
 from irf_gait_ros.planning.twist import Twist, twist_request
 from irf_gait_ros.planning.worker import PlanningWorker
@@ -236,3 +237,22 @@ def test_a_cmd_vel_walk_changed_every_step_in_the_worker_walks_as_here_and_sends
     # Per step walked, a foothold and a swing more (some 0.7 kB), not the timeline's 150 rows (30 kB).
     assert (sizes[-1] - sizes[4]) / (len(sizes) - 5) < 1000, sizes
     assert there.planner.footsteps._rows_from > 0 and here.planner.footsteps._rows_from == 0
+
+
+@pytest.mark.parametrize("model", MODEL_NAMES)
+def test_every_model_walks_on_after_a_trip_in_transit_as_after_one_whole(model: str) -> None:
+    """A walk of each model carried as ``PlannerInTransit`` (its plan from its present's reach on,
+    its model made again) walks on as the same walk pickled whole does (both start their QPs cold:
+    the ``world`` model's coupled QP then lands 1e-4 m from the warm original, the others within 1e-6)."""
+    session = _walking(250, command_request(CONFIG, 8, 0.3, 0.6, 1.2, 1, model))
+    original: TurningWalkPlanner = session.planner
+    rows = rows_read_from(CONFIG, original.k)
+    sent = PlannerInTransit.of(original, original.footsteps.in_transit(rows))
+    twin = pickle.loads(pickle.dumps(sent)).restore()
+    whole = pickle.loads(pickle.dumps(original.snapshot()))
+    assert twin.footsteps._rows_from == rows and twin.k == whole.k == original.k
+    worst = 0.0
+    for _ in range(300):
+        a, b = whole.cycle(), twin.cycle()
+        worst = max(worst, np.abs(a.zmp - b.zmp).max(), np.abs(a.com - b.com).max())
+    assert worst < 1e-9, worst
