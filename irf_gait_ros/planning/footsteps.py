@@ -78,8 +78,11 @@ class Foothold:
     left_m: float = 0.0
 
     def __reduce__(self) -> tuple:
-        # Its fields as a tuple: half the time of a dataclass's default pickle (a walk in transit
-        # carries every foothold since its start: ``FootstepPlan.in_transit``).
+        # Its fields as a tuple: a quarter less time to pickle than a dataclass's default, which the
+        # caller pays for every request to the planning worker (a walk in transit lists every
+        # foothold since its start); unpickling is a third slower, the worker's side (the answers
+        # carry their new footholds only: ``FootstepPlan.shares``). Measured on 100 footholds and
+        # swings: 0.38 against 0.50 ms to pickle, 0.79 against 0.59 ms to unpickle.
         return Foothold, _FOOTHOLD_FIELDS(self)
 
     def beside(self, other: Foothold) -> bool:
