@@ -86,6 +86,13 @@ def build_parser() -> argparse.ArgumentParser:
     demo = sub.add_parser("demo", help="the ROS 2 demo: planner and bridge nodes, a scripted walk")
     demo.add_argument("--out", type=Path, required=True)
     demo.add_argument("--bag", type=Path, help="also record every topic into this new rosbag2 folder (MCAP)")
+    demo.add_argument(
+        "--layout",
+        choices=("stack", "three-processes"),
+        default="stack",
+        help="stack: the bridge, then the estimator and planner composed in one process (irf_robot_stack);"
+        " three-processes: each node in its own (default stack)",
+    )
     sim = sub.add_parser("sim", help="closed-loop walk of the simulated robot in PyBullet")
     _add_gait_flags(sim)
     _add_loop_flags(sim)
@@ -568,7 +575,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         from irf_gait_ros.ros.bag_types import check_new_bag_folder
 
         check_new_bag_folder(args.bag)
-    summary = run_demo(args.out, bag=args.bag)
+    summary = run_demo(args.out, bag=args.bag, layout=args.layout)
     print(
         f"demo: {summary['steps_total']} steps, {summary['falls']} falls, realtime factor "
         f"{summary['realtime_factor']:.2f}; wrote {args.out / 'summary.md'}, summary.json and demo.png"

@@ -1,13 +1,18 @@
-"""`make demo` / `irf-gait demo`: the three nodes as three processes, a scripted walk sent over topics.
+"""`make demo` / `irf-gait demo`: the robot's three nodes over ROS 2, a scripted walk sent over topics.
 
 The sequence (a right turn at 2 km/h on r_c = 0.67 m, a straight walk, a left turn at 1 km/h on
 r_c = 1.06 m) is published as TurnCommands by a script node that waits for each walk's DONE; the
-PyBullet bridge (the hardware), the state estimator and the planner run in lock-step on sim time,
-each in its own process as a robot runs them (``irf_sim_bridge``, ``irf_state_estimator``,
-``irf_planner``; their logs go to ``<out>/logs``). The script and the bag recorder run in this process
-on rclpy's EventsExecutor: in one process with a SingleThreadedExecutor the demo ran at a realtime
-factor of 0.34. Each walk starts where the estimator puts the robot (re-anchoring). At the end:
-plots, summary.md and summary.json under the output folder.
+PyBullet bridge (the hardware), the state estimator and the planner run in lock-step on sim time
+(their logs go to ``<out>/logs``). Two layouts (``--layout``): ``stack`` (the default), the bridge
+in its process and the estimator and planner composed in another (``irf_robot_stack``: the same
+two nodes, the estimate handed to the planner in the process, as a component container does, and
+still published on ``com_state``); ``three-processes``, each node in its own. In lock-step the
+three nodes' chain is sequential, so the second layout only adds a DDS hop and a process to wake
+each period: 15-25 % of the realtime factor on this machine (``docs/results.md``). The script and
+the bag recorder run in this process on rclpy's EventsExecutor: in one process with a
+SingleThreadedExecutor the demo ran at a realtime factor of 0.34. Each walk starts where the
+estimator puts the robot (re-anchoring). At the end: plots, summary.md and summary.json under the
+output folder.
 """
 
 from __future__ import annotations
@@ -298,18 +303,19 @@ def walk_errors(rec: WalkRecord) -> dict[str, float]:
     return {**on_plan, **{f"world_{k}": v for k, v in world.items()}, "estimator_com_err_rms_m": estimator}
 
 
-NODES = (
-    ("irf_sim_bridge", []),
-    ("irf_state_estimator", []),
-    ("irf_planner", ["--ros-args", "-p", "use_sim_time:=true"]),
-)
+SIM_TIME = ["--ros-args", "-p", "use_sim_time:=true"]
+# The processes of each layout: (console script, its arguments).
+LAYOUTS = {
+    "stack": (("irf_sim_bridge", []), ("irf_robot_stack", SIM_TIME)),
+    "three-processes": (("irf_sim_bridge", []), ("irf_state_estimator", []), ("irf_planner", SIM_TIME)),
+}
 
 
-def _start_nodes(logs: Path) -> dict[str, subprocess.Popen]:
-    """The robot's three nodes, each in its own process (the console scripts beside this Python)."""
+def _start_nodes(logs: Path, layout: str) -> dict[str, subprocess.Popen]:
+    """The processes of ``layout`` (the console scripts beside this Python)."""
     logs.mkdir(parents=True, exist_ok=True)
     procs = {}
-    for name, args in NODES:
+    for name, args in LAYOUTS[layout]:
         with open(logs / f"{name}.log", "w") as log:
             beside = Path(sys.executable).parent / name  # the venv's; else the PATH's (a workspace)
             found = str(beside) if beside.exists() else shutil.which(name)
@@ -338,8 +344,13 @@ def _stop_nodes(procs: dict[str, subprocess.Popen]) -> None:
 RESEND_S = 10.0
 
 
-def run_demo(out: Path, timeout_per_walk_s: float = 240.0, bag: Path | None = None) -> dict[str, Any]:
-    """The scripted walks; with ``bag``, every topic is also recorded there (rosbag2, MCAP)."""
+def run_demo(
+    out: Path, timeout_per_walk_s: float = 240.0, bag: Path | None = None, layout: str = "stack"
+) -> dict[str, Any]:
+    """The scripted walks on the processes of ``layout`` (``LAYOUTS``); with ``bag``, every topic is
+    also recorded there (rosbag2, MCAP)."""
+    if layout not in LAYOUTS:
+        raise IrfGaitError(f"--layout takes {', '.join(LAYOUTS)}; got {layout!r}")
     out.mkdir(parents=True, exist_ok=True)
     context = Context()
     rclpy.init(context=context)
@@ -354,7 +365,7 @@ def run_demo(out: Path, timeout_per_walk_s: float = 240.0, bag: Path | None = No
         nodes.append(script.node)
         for node in nodes:
             executor.add_node(node)
-        procs = _start_nodes(out / "logs")
+        procs = _start_nodes(out / "logs", layout)
         deadline = time.monotonic() + 90.0  # three processes start on two cores
         while not script.robot_answered and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.01)
@@ -423,7 +434,7 @@ def run_demo(out: Path, timeout_per_walk_s: float = 240.0, bag: Path | None = No
         executor.shutdown()
         rclpy.try_shutdown(context=context)
     script.replay()
-    summary = _summary(script, walked_s)
+    summary = _summary(script, walked_s) | {"layout": layout}
     _write(out, script, summary)
     return summary
 
@@ -494,7 +505,8 @@ def _write(out: Path, script: DemoScript, summary: dict[str, Any]) -> None:
         "",
         f"Planner cycle: p50 {c['p50']:.2f} ms, p99 {c['p99']:.2f} ms, max {c['max']:.2f} ms; "
         f"sim time {summary['sim_time_s']:.1f} s in {summary['wall_s']:.1f} s wall "
-        f"(realtime factor {summary['realtime_factor']:.2f}); falls: {summary['falls']}.",
+        f"(realtime factor {summary['realtime_factor']:.2f}); falls: {summary['falls']}; "
+        f"layout: {summary['layout']} (`--layout`).",
         "",
         "ZMP errors: measured minus planned, in the IRF, as `irf-gait sim` takes them: the F/T ZMP",
         "(com_state's wrenches) placed on the planned footholds (gait_setpoint), over the setpoints whose",
