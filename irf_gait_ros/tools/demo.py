@@ -4,15 +4,15 @@ The sequence (a right turn at 2 km/h on r_c = 0.67 m, a straight walk, a left tu
 r_c = 1.06 m) is published as TurnCommands by a script node that waits for each walk's DONE; the
 PyBullet bridge (the hardware), the state estimator and the planner run in lock-step on sim time
 (their logs go to ``<out>/logs``). Two layouts (``--layout``): ``stack`` (the default), the bridge
-in its process and the estimator and planner composed in another (``irf_robot_stack``: the same
-two nodes, the estimate handed to the planner in the process, as a component container does, and
-still published on ``com_state``); ``three-processes``, each node in its own. In lock-step the
-three nodes' chain is sequential, so the second layout only adds a DDS hop and a process to wake
-each period: 15-25 % of the realtime factor on this machine (``docs/results.md``). The script and
-the bag recorder run in this process on rclpy's EventsExecutor: in one process with a
-SingleThreadedExecutor the demo ran at a realtime factor of 0.34. Each walk starts where the
-estimator puts the robot (re-anchoring). At the end: plots, summary.md and summary.json under the
-output folder.
+in its process and the estimator and planner composed in another (``irf_robot_stack``: the same two
+nodes, the estimate handed to the planner in the process, as a component container does, and still
+published on ``com_state``); ``three-processes``, each node in its own. In lock-step the three
+nodes' chain is sequential, so the three-process layout only adds a DDS hop and a process to wake
+each period: a fifth of the realtime factor on this machine without the bag, less with it, where
+both cores are full (``docs/results.md``). The script and the bag recorder run in this process on
+rclpy's EventsExecutor: in one process with a SingleThreadedExecutor the demo ran at a realtime
+factor of 0.34. Each walk starts where the estimator puts the robot (re-anchoring). At the end:
+plots, summary.md and summary.json under the output folder.
 """
 
 from __future__ import annotations
