@@ -474,6 +474,11 @@ class BridgeNode(Node):
             deadline += period
 
     def resend(self) -> None:
+        """Lock-step, waiting for a command: the last state again. Not while standing by, whose
+        timer steps and publishes a new state every period: a re-send there (the timer held up past
+        ``resend_period_s`` on a loaded host) put two states of one stamp in the stream."""
+        if self.standby:
+            return
         if time.monotonic() - self.last_publish_wall > self.resend_period_s:
             self.publish(self.sample)
 
