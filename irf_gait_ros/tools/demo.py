@@ -366,7 +366,7 @@ def run_demo(
         for node in nodes:
             executor.add_node(node)
         procs = _start_nodes(out / "logs", layout)
-        deadline = time.monotonic() + 90.0  # three processes start on two cores
+        deadline = time.monotonic() + 90.0  # the robot's processes start on two cores
         while not script.robot_answered and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.01)
             for name, proc in procs.items():
