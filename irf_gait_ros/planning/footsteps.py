@@ -215,6 +215,10 @@ class FootstepPlan:
     # Set on a copy in transit (``shares``): how many of its first footholds, swings and AZR key
     # frames are those of the walk it was planned from; its pickle carries the rest (``join``).
     _shared: tuple[int, int, int] | None = field(default=None, repr=False)
+    # Set on a plan that came back from the planning worker (``planning/worker.py``): which worker
+    # and which of its answers it is, so that a change of it names it to that worker instead of
+    # sending it (the worker keeps the plans it answered). Never pickled.
+    kept_as: tuple[int, int] | None = field(default=None, repr=False, compare=False)
 
     # The per-sample arrays a copy in transit carries from ``_rows_from`` on only.
     _PER_SAMPLE = ("support", "zmp_lo", "zmp_hi", "zmp_ref", "vel_ref", "kappa_ref")
@@ -268,6 +272,7 @@ class FootstepPlan:
 
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
+        state["kept_as"] = None  # a name for the process that holds it, not for the one it goes to
         if state.get("_shared") is not None:
             footholds, swings, keys = state["_shared"]
             state["footholds"] = state["footholds"][footholds:]

@@ -33,6 +33,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -56,13 +57,11 @@ class Horizon:
 
     @classmethod
     def build(cls, control_period_s: float, sample_s: float, samples: int) -> Horizon:
-        h = np.full(samples, sample_s)
-        h[0] = control_period_s
-        t = np.concatenate([[0.0], np.cumsum(h)])
-        steps = np.rint(t[1:] / control_period_s).astype(np.intp)
-        if not np.allclose(steps * control_period_s, t[1:], atol=1e-9):
-            raise InvalidRequestError("horizon_sample_s must be a whole number of control periods")
-        return cls(h, t, steps)
+        """The horizon of ``samples`` intervals (the first ``control_period_s``, the rest
+        ``sample_s``, s). Computed once per three values (a planner is made for every walk and
+        every change, in the planner node too: 0.1-0.2 ms there); each call gets its own arrays."""
+        h, t, steps = _horizon_arrays(float(control_period_s), float(sample_s), int(samples))
+        return cls(h.copy(), t.copy(), steps.copy())
 
     @property
     def length_s(self) -> float:
@@ -122,11 +121,28 @@ def _stability_terms(omega: float, horizon: Horizon) -> tuple[FloatArray, float,
     return coef, float(1.0 - e[-1]), w_d
 
 
+@lru_cache(maxsize=16)
+def _horizon_arrays(control_period_s: float, sample_s: float, samples: int) -> tuple[np.ndarray, ...]:
+    h = np.full(samples, sample_s)
+    h[0] = control_period_s
+    t = np.concatenate([[0.0], np.cumsum(h)])
+    steps = np.rint(t[1:] / control_period_s).astype(np.intp)
+    if not np.allclose(steps * control_period_s, t[1:], atol=1e-9):
+        raise InvalidRequestError("horizon_sample_s must be a whole number of control periods")
+    return h, t, steps
+
+
 def tail_weights(omega: float, horizon_s: float, dt: float, count: int) -> FloatArray:
     """Weights of ``omega int_{T_H}^inf e^{-omega tau} f(tau) dtau`` for ``f`` on a grid of step ``dt``.
 
-    ``f`` is held over each grid interval; the last value is held to infinity.
+    ``f`` is held over each grid interval; the last value is held to infinity. Computed once per
+    four values, as ``Horizon.build``; each call gets its own array.
     """
+    return _tail_weights(float(omega), float(horizon_s), float(dt), int(count)).copy()
+
+
+@lru_cache(maxsize=16)
+def _tail_weights(omega: float, horizon_s: float, dt: float, count: int) -> FloatArray:
     edges = np.exp(-omega * (horizon_s + dt * np.arange(count + 1)))
     w = edges[:-1] - edges[1:]
     w[-1] = edges[-2]
@@ -159,13 +175,17 @@ def _without_qp(mpc: object) -> dict:
     return state
 
 
+_WARM = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+_COLD = proxqp.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS  # a new QP's first solve
+
+
 def _enable_warm_start(qp: proxqp.dense.QP) -> None:
     """Solve once cold, then warm-start every later solve from the previous result.
 
     proxsuite 0.8 crashes when WARM_START_WITH_PREVIOUS_RESULT is asked for before any result exists.
     """
     qp.solve()
-    qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+    qp.settings.initial_guess = _WARM
 
 
 _SOLVED = proxqp.QPSolverOutput.PROXQP_SOLVED  # looked up once: the enum's attribute chain costs 1.5 us
@@ -174,9 +194,18 @@ _SOLVED = proxqp.QPSolverOutput.PROXQP_SOLVED  # looked up once: the enum's attr
 def _solve(qp: proxqp.dense.QP, what: str) -> tuple[FloatArray, float, int]:
     start = time.perf_counter()
     qp.solve()
+    info = qp.results.info
+    if info.status != _SOLVED and qp.settings.initial_guess == _WARM:
+        # Warm-started from the previous result, proxsuite can end a feasible QP as infeasible: the
+        # closing steps of a turn in place, on one host (an AMD EPYC), PRIMAL_INFEASIBLE after 8
+        # iterations where a linear program (scipy) finds it feasible and a cold start solves it in
+        # 41. So a failed warm solve is solved again cold, once, before it counts as a failure.
+        qp.settings.initial_guess = _COLD
+        qp.solve()
+        qp.settings.initial_guess = _WARM
+        info = qp.results.info
     elapsed = time.perf_counter() - start
     results = qp.results
-    info = results.info
     if info.status != _SOLVED:
         name = str(info.status).rsplit(".", 1)[-1]
         raise InfeasibleError(

@@ -16,7 +16,10 @@ walk it resumes are sent back as marks, not copies, and mapped back to the calle
 so that ``WalkSession.adopt`` still finds out whether the walk changed meanwhile. The walks go
 both ways as ``PlannerInTransit``: the plan from what planning from its present reads on (a
 minute's walk sent whole was 5.5 MB, 6-10 ms of pickling in the caller's process each way), the
-cycle count and the state; their models are made again on arrival. Requests and
+cycle count and the state; their models are made again on arrival. The worker keeps the plans
+it answered: a walk in progress that came from it is named (``_Kept``), not sent, and made there
+from its own copy as it would have arrived (its pickle's 0.5-1 ms in the caller's process, each
+change); the caller tells it, with each request, which it may let go. Requests and
 answers are pickles on the worker's stdin and stdout, written and read by threads of the caller's
 (a pipe holds 64 kB: the caller's thread must not wait for a worker that runs last). The worker
 exits when its stdin closes: when the caller closes it, or dies.
@@ -32,6 +35,7 @@ import queue
 import subprocess
 import sys
 import threading
+from collections.abc import Callable
 from concurrent.futures import Future
 from typing import BinaryIO
 
@@ -54,6 +58,20 @@ WORKER_COMMAND = (
 
 
 @dataclasses.dataclass(frozen=True)
+class _Kept:
+    """A walk's plan that the worker answered (request ``ident``), named instead of sent: the
+    worker makes of its own copy what ``FootstepPlan.in_transit(rows_from, present)`` would have
+    carried (``_resolved``)."""
+
+    ident: int
+    rows_from: int
+    present: int
+
+
+_INSTANCES = itertools.count(1)
+
+
+@dataclasses.dataclass(frozen=True)
 class _Planned:
     """A worker's answer: the planned walk without the walks it refers to, and which they were."""
 
@@ -62,9 +80,11 @@ class _Planned:
     resumes_halted_walk: bool
 
 
-def _plan(session: WalkSession, request: WalkRequest | CloseFeet | Halt, lead_s: float) -> _Planned:
+def _plan(
+    session: WalkSession, request: WalkRequest | CloseFeet | Halt, lead_s: float
+) -> tuple[_Planned, FootstepPlan]:
     """In the worker: ``session.plan`` (``plan_close``, ``plan_halt``) from the session's walk in
-    progress (the caller's snapshot)."""
+    progress (the caller's snapshot); the answer, and the plan of the walk it sends back (to keep)."""
     base = session.planner if session.walking else None
     if isinstance(request, CloseFeet | Halt):
         plan = session.plan_close if isinstance(request, CloseFeet) else session.plan_halt
@@ -88,21 +108,26 @@ def _plan(session: WalkSession, request: WalkRequest | CloseFeet | Halt, lead_s:
     sent = dataclasses.replace(
         planned, footsteps=footsteps, planner=PlannerInTransit.of(walk, own), changes=None, resume=None
     )
-    return _Planned(sent, changes, resumes)
+    return _Planned(sent, changes, resumes), walk.footsteps
 
 
 def _received(
-    answer: _Planned, live: TurningWalkPlanner | None, resume: TurningWalkPlanner | None
+    answer: _Planned,
+    live: TurningWalkPlanner | None,
+    resume: TurningWalkPlanner | None,
+    kept_as: tuple[int, int] | None = None,
 ) -> PlannedWalk:
     """In the caller: the worker's answer as a PlannedWalk of the caller's own walks (``live``, the
     walk in progress it was planned from, ``resume``, the halted walk), its plan whole again
-    (``FootstepPlan.join``) and its planner made (``PlannerInTransit.restore``)."""
+    (``FootstepPlan.join``) and its planner made (``PlannerInTransit.restore``), whose plan is the
+    one the worker keeps as ``kept_as`` (its name there, for the next change)."""
     planned = answer.planned
     origin = live if answer.changes_walk_in_progress else resume if answer.resumes_halted_walk else None
     for footsteps in {id(fs): fs for fs in (planned.footsteps, planned.planner.footsteps)}.values():
         if footsteps._shared is not None:
             footsteps.join(origin.footsteps)
     walk = planned.planner.restore()
+    walk.footsteps.kept_as = kept_as
     same = planned.footsteps is planned.planner.footsteps
     return dataclasses.replace(
         planned,
@@ -113,43 +138,71 @@ def _received(
     )
 
 
-def _in_transit(planner: TurningWalkPlanner | None) -> PlannerInTransit | None:
+def _in_transit(
+    planner: TurningWalkPlanner | None, kept: Callable[[FootstepPlan], int | None] | None = None
+) -> PlannerInTransit | None:
     """A walk to plan from: its footholds and state, and the boxes and splines of the footholds
     on the ground from what planning from its present reads, without its timeline (a change makes
-    its own from there: ``FootstepPlan.in_transit``)."""
+    its own from there: ``FootstepPlan.in_transit``); its plan named (``_Kept``) when ``kept``
+    gives the worker's answer that holds it."""
     if planner is None:
         return None
     fs = planner.footsteps
-    present = rows_read_from(planner.config, planner.k)
-    return PlannerInTransit.of(planner, fs.in_transit(fs.support.size, present))
+    rows, present = fs.support.size, rows_read_from(planner.config, planner.k)
+    ident = kept(fs) if kept is not None else None
+    sent = fs.in_transit(rows, present) if ident is None else _Kept(ident, rows, present)
+    return PlannerInTransit.of(planner, sent)
 
 
-def _arrived(session: WalkSession) -> WalkSession:
+def _resolved(walk: PlannerInTransit, kept: dict[int, FootstepPlan]) -> PlannerInTransit:
+    """In the worker: a walk whose plan was named (``_Kept``) with the plan the caller would have
+    sent, made from the worker's own through a pickle, as it would have arrived."""
+    name = walk.footsteps
+    if not isinstance(name, _Kept):
+        return walk
+    if name.ident not in kept:
+        raise RuntimeError(f"the planning worker no longer holds the plan of its answer {name.ident}")
+    twin = kept[name.ident].in_transit(name.rows_from, name.present)
+    return dataclasses.replace(walk, footsteps=pickle.loads(pickle.dumps(twin)))
+
+
+def _arrived(session: WalkSession, kept: dict[int, FootstepPlan] | None = None) -> WalkSession:
     """The caller's session in the worker: its walks made planners again (planned from, not
-    walked: their first cycle's caches are not made)."""
+    walked: their first cycle's caches are not made), their plans named taken from ``kept``."""
     for name in ("planner", "_resume"):
         walk = getattr(session, name)
         if isinstance(walk, PlannerInTransit):
-            setattr(session, name, walk.restore(walked=False))
+            setattr(session, name, _resolved(walk, kept or {}).restore(walked=False))
     return session
 
 
+def _let_go(kept: dict[int, FootstepPlan], seen: int, keep: frozenset[int]) -> None:
+    """The plans of the answers up to ``seen`` (those the caller had read) but ``keep``: what the
+    worker lets go at a request, and what the caller then no longer names (``PlanningWorker``)."""
+    for ident in [i for i in kept if i <= seen and i not in keep]:
+        del kept[ident]
+
+
 def serve(requests: BinaryIO | None = None, answers: BinaryIO | None = None) -> None:
-    """The worker's loop: ``(id, session, request, lead_s)`` in, ``(id, answer, error)`` out (the
-    answer a ``_Planned``, or None with the exception that refused it); ``(0, None, None)`` first,
-    once it is ready. Ends at the end of its input."""
+    """The worker's loop: ``(id, session, request, lead_s, seen, keep)`` in, ``(id, answer,
+    error)`` out (the answer a ``_Planned``, or None with the exception that refused it);
+    ``(0, None, None)`` first, once it is ready. The plan of each answer is kept under its id until
+    a request lets it go (``_let_go``). Ends at the end of its input."""
     requests = requests or sys.stdin.buffer
     answers = answers or sys.stdout.buffer
     sys.stdout = sys.stderr  # the answers' stream is the protocol's alone
     pickle.dump((0, None, None), answers)
     answers.flush()
+    kept: dict[int, FootstepPlan] = {}
     while True:
         try:
-            ident, session, request, lead_s = pickle.load(requests)
+            ident, session, request, lead_s, seen, keep = pickle.load(requests)
         except EOFError:
             return
+        _let_go(kept, seen, keep)
         try:
-            answer, error = _plan(_arrived(session), request, lead_s), None
+            answer, plan = _plan(_arrived(session, kept), request, lead_s)
+            kept[ident], error = plan, None
         except Exception as exc:  # the caller's to handle: a refusal, or a failure
             answer, error = None, exc
         pickle.dump((ident, answer, error), answers)
@@ -160,8 +213,13 @@ class PlanningWorker:
     """One worker process, started at the first ``start`` and kept for the node's life (a new one
     when it died)."""
 
-    def __init__(self) -> None:
+    def __init__(self, name_kept: bool = True) -> None:
         self._proc: subprocess.Popen | None = None
+        # The worker's answers whose plans it holds (``serve``), as this side knows it: the walks
+        # that came from them are named, not sent (``name_kept``; off, every walk is sent).
+        self._instance, self._name_kept = next(_INSTANCES), name_kept
+        self._held: set[int] = set()
+        self._seen = 0  # the last answer read
         self._outbox: queue.Queue = queue.Queue()
         self._pending: dict[int, tuple[Future, TurningWalkPlanner | None, TurningWalkPlanner | None]] = {}
         self._ids = itertools.count(1)
@@ -176,8 +234,10 @@ class PlanningWorker:
             return
         self.ready.clear()
         # Each process its own queue and its own plans awaited: the reader of one that died fails
-        # only what was sent to it.
+        # only what was sent to it. A new one holds no plan.
         self._outbox, self._pending = queue.Queue(), {}
+        with self._lock:
+            self._held, self._seen = set(), 0
         proc = subprocess.Popen(
             [sys.executable, "-c", WORKER_COMMAND], stdin=subprocess.PIPE, stdout=subprocess.PIPE
         )
@@ -198,13 +258,26 @@ class PlanningWorker:
         caller's own."""
         self.start()
         sent = session.for_planning(base)
-        sent.planner, sent._resume = _in_transit(sent.planner), _in_transit(sent._resume)
         future: Future = Future()
         ident = next(self._ids)
         with self._lock:
+            # What the worker lets go at this request, this side forgets too (``_let_go``): all it
+            # had answered (and this side had read) but the plans of the walks this side holds.
+            walks = (base, session.planner, session.halted_walk)
+            keep = frozenset(i for w in walks if w is not None and (i := self._kept(w.footsteps)) is not None)
+            self._held = {i for i in self._held if i > self._seen or i in keep}
+            sent.planner, sent._resume = (_in_transit(w, self._kept) for w in (sent.planner, sent._resume))
             self._pending[ident] = (future, session.planner, session.halted_walk)
-        self._outbox.put((ident, sent, request, lead_s))
+            seen = self._seen
+        self._outbox.put((ident, sent, request, lead_s, seen, keep))
         return future
+
+    def _kept(self, footsteps: FootstepPlan) -> int | None:
+        """The answer of this worker whose plan ``footsteps`` is, while the worker holds it."""
+        name = footsteps.kept_as
+        if not self._name_kept or name is None or name[0] != self._instance or name[1] not in self._held:
+            return None
+        return name[1]
 
     def _write(self, proc: subprocess.Popen, outbox: queue.Queue) -> None:
         while (item := outbox.get()) is not None:
@@ -229,11 +302,14 @@ class PlanningWorker:
                 continue
             with self._lock:
                 future, live, resume = pending.pop(ident)
+                self._seen = ident
+                if error is None:
+                    self._held.add(ident)
             if error is not None:
                 future.set_exception(error)
                 continue
             try:  # the walk planned, made a planner again here (beside the control cycle)
-                future.set_result(_received(answer, live, resume))
+                future.set_result(_received(answer, live, resume, (self._instance, ident)))
             except Exception as exc:  # the caller's to handle, as a refusal is
                 future.set_exception(exc)
         with self._lock:  # the worker ended (closed, or killed): what waited for it is not coming

@@ -256,3 +256,52 @@ def test_every_model_walks_on_after_a_trip_in_transit_as_after_one_whole(model: 
         a, b = whole.cycle(), twin.cycle()
         worst = max(worst, np.abs(a.zmp - b.zmp).max(), np.abs(a.com - b.com).max())
     assert worst < 1e-9, worst
+
+
+def test_a_walk_that_came_from_the_worker_is_named_not_sent_and_plans_the_same_changes() -> None:
+    """A walk the worker answered is named to it at its next change (it keeps the plans it
+    answered, and lets go those the caller no longer holds): the changes and the walks are the
+    same to the bit as with every walk sent whole, and a request weighs a few kB, not the walk's
+    footholds since its start. Velocity commands of every kind (arcs, backward, sideways, a turn in
+    place, a stop), changed at several phases of a step, and a halt among them."""
+    commands = [
+        Twist(0.3, 0.0, 0.2),
+        Twist(0.25, 0.0, -0.15),
+        Twist(0.3, 0.0, 0.0),
+        Twist(0.2, 0.05, -0.2),
+        Twist(0.28, 0.0, 0.1),
+    ]
+    workers = PlanningWorker(), PlanningWorker(name_kept=False)
+    sessions = WalkSession(CONFIG), WalkSession(CONFIG)
+    try:
+        for session in sessions:
+            session.request(twist_request(commands[0], CONFIG, 4))
+        sizes: list[tuple[int, int]] = []
+        for step in range(14):
+            for _ in range(110 + 17 * (step % 3)):  # changes at several phases of the step
+                a, b = (s.cycle() for s in sessions)
+                assert np.array_equal(a.com, b.com) and a.walking == b.walking
+            if step == 9:
+                request = Halt("stop service")
+                assert all(s.plan_halt_needed() for s in sessions)
+            else:
+                request = twist_request(commands[(step + 1) % len(commands)], CONFIG, 4)
+            planned = [
+                w.plan(s, s.planner.snapshot(), request, 0.004).result(timeout=60)
+                for w, s in zip(workers, sessions, strict=True)
+            ]
+            sizes.append((workers[0].sent_bytes, workers[1].sent_bytes))
+            assert sessions[0].adopt(planned[0]) == sessions[1].adopt(planned[1])
+            assert sessions[0].planner.footsteps.footholds == sessions[1].planner.footsteps.footholds
+            if step == 9:
+                break
+        while any(s.walking for s in sessions):
+            a, b = (s.cycle() for s in sessions)
+            assert np.array_equal(a.com, b.com) and a.walking == b.walking
+        assert sessions[0].state == sessions[1].state == DONE
+        assert sessions[0].steps_done == sessions[1].steps_done
+    finally:
+        for w in workers:
+            w.close()
+    named, whole = zip(*sizes[1:], strict=True)  # the first change's walk was planned here: sent
+    assert max(named) < 8000 < min(whole), sizes
