@@ -328,10 +328,10 @@ def test_cmd_vel_drives_every_kind_of_walk_and_changes_it_without_a_stop(system)
     mark, heights_before = len(probe.status), len(probe.com_heights)
     windows = []
     for command in phases:
-        start = robot_time()
+        start, said = robot_time(), len(probe.status)
         while robot_time() < start + hold_s:
             send(command)
-        windows.append((start + hold_s / 2, robot_time(), command))
+        windows.append((start + hold_s / 2, robot_time(), command, said))
     # Then no command at all: past cmd_vel_timeout_s the feet close and the walk ends (a zero
     # command does the same: the CLI's schedules end so).
     assert _wait_state(system, PlannerStatus.DONE, mark, 120.0), probe.status[-3:]
@@ -345,7 +345,9 @@ def test_cmd_vel_drives_every_kind_of_walk_and_changes_it_without_a_stop(system)
     stamps = np.array(sorted(set(probe.truths) & set(probe.imus)))
     xy = np.array([probe.truths[t][:2] for t in stamps])
     yaw = np.unwrap([_yaw(probe.imus[t]) for t in stamps])
-    for t0, t1, command in windows:
+    for t0, t1, command, said in windows:
+        # What the planner said while the command held (a change refused or late shows here).
+        messages = list(dict.fromkeys(m for _, m in probe.status[said:]))
         inside = (stamps >= t0) & (stamps <= t1)
         velocity = np.diff(xy[inside], axis=0) / np.diff(stamps[inside])[:, None]
         c, s = np.cos(yaw[inside][:-1]), np.sin(yaw[inside][:-1])
@@ -359,7 +361,7 @@ def test_cmd_vel_drives_every_kind_of_walk_and_changes_it_without_a_stop(system)
             (body[1], command[1], 0.05),
             (wz, command[2], 0.12),
         ):
-            assert abs(measured - asked) <= max(0.3 * abs(asked), floor), (command, body, wz)
+            assert abs(measured - asked) <= max(0.3 * abs(asked), floor), (command, body, wz, messages)
 
 
 MUJOCO = [Parameter("engine", Parameter.Type.STRING, "mujoco")]
