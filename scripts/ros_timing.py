@@ -63,6 +63,10 @@ class Probe(Node):
         self.walk = ActionClient(self, Walk, "walk")
         self.spinner: EventsExecutor | None = None
 
+    def destroy_node(self) -> None:
+        self.walk.destroy()  # rclpy's destroy_node leaves it to a garbage collection (PlannerNode's)
+        super().destroy_node()
+
     def on_setpoint(self, msg: GaitSetpoint) -> None:
         self.stamps.append(seconds_of(msg.header.stamp))
 

@@ -930,6 +930,11 @@ class PlannerNode(Node):
 
     def destroy_node(self) -> None:
         self.change.close()
+        # rclpy's destroy_node leaves the node's waitables (the action server) to the garbage
+        # collector, which finalized one after its context had shut down: Fast DDS then waits for
+        # the participant's stopped event thread forever (rcl_action_server_fini, a test suite hung).
+        if self.walk_server in self.waitables:  # not destroyed already
+            self.walk_server.destroy()
         super().destroy_node()
 
 

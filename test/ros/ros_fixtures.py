@@ -13,6 +13,7 @@ from pathlib import Path
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.action import ActionClient, ActionServer
 from rclpy.context import Context
 from rclpy.executors import Executor
 from rclpy.experimental import EventsExecutor
@@ -33,8 +34,21 @@ def ros_context() -> Iterator[tuple[Context, Executor]]:
     try:
         yield context, executor
     finally:
+        destroy_nodes(executor)  # those a failed test left
         executor.shutdown()
         rclpy.try_shutdown(context=context)
+
+
+def destroy_nodes(executor: Executor, nodes: tuple[Node, ...] | None = None) -> None:
+    """``nodes`` (default: all of the executor's) taken off ``executor`` and destroyed, their action
+    clients and servers first: rclpy's ``destroy_node`` leaves those to the garbage collector, and
+    one finalized after its context had shut down hung the suite (``PlannerNode.destroy_node``)."""
+    for node in list(executor.get_nodes()) if nodes is None else nodes:
+        executor.remove_node(node)
+        for waitable in list(node.waitables):
+            if isinstance(waitable, ActionClient | ActionServer):
+                waitable.destroy()
+        node.destroy_node()
 
 
 def spin_until(executor: Executor, done: Callable[[], bool], timeout_s: float) -> bool:

@@ -99,6 +99,23 @@ def test_parameters_are_validated_when_set() -> None:
             node.destroy_node()
 
 
+def test_the_planner_node_destroys_its_walk_action_server_with_itself() -> None:
+    """rclpy's ``destroy_node`` leaves a node's action servers to the garbage collector; one
+    finalized after its context had shut down hung the whole suite (Fast DDS waited for the stopped
+    participant's event thread): the planner destroys its own, and a second destroy is harmless."""
+    from rclpy.action import ActionServer
+    from ros_fixtures import ros_context
+
+    from irf_gait_ros.ros.planner_node import PlannerNode
+
+    with ros_context() as (context, _executor):
+        node = PlannerNode(context=context)
+        assert any(isinstance(w, ActionServer) for w in node.waitables)
+        node.destroy_node()
+        assert not any(isinstance(w, ActionServer) for w in node.waitables)
+        node.destroy_node()
+
+
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
 def test_the_bridge_alone_publishes_its_sensors_from_its_start(mode: str) -> None:
     """Started with no controller, the bridge sets the robot down in its default posture and

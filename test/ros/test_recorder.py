@@ -11,7 +11,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rclpy.action import ActionClient, ActionServer
 from rclpy.node import Node
-from ros_fixtures import ros_context, spin_until
+from ros_fixtures import destroy_nodes, ros_context, spin_until
 from rosbags.highlevel import AnyReader
 
 from irf_gait_ros.ros.bag_types import typestore_with_our_messages
@@ -29,9 +29,7 @@ def test_a_bag_of_the_running_nodes_reads_back_with_its_topics_types_and_counts(
         for node in (*nodes, recorder):
             executor.add_node(node)
         spin_until(executor, lambda: recorder.counts.get("/com_state", 0) >= 300, 60.0)
-        for node in (recorder, *nodes):
-            executor.remove_node(node)
-            node.destroy_node()
+        destroy_nodes(executor, (recorder, *nodes))
     assert (bag / "metadata.yaml").is_file() and list(bag.glob("*.mcap"))
     with AnyReader([bag], default_typestore=typestore_with_our_messages()) as reader:
         types = {c.topic: c.msgtype for c in reader.connections}
@@ -107,9 +105,7 @@ def test_an_actions_feedback_is_recorded_and_reads_back(tmp_path: Path) -> None:
         done = sent.result().get_result_async()
         assert spin_until(executor, done.done, 10.0)
         spin_until(executor, lambda: recorder.counts.get("/walk/_action/feedback", 0) >= 5, 5.0)
-        for node in (recorder, client_node, server_node):
-            executor.remove_node(node)
-            node.destroy_node()
+        destroy_nodes(executor, (recorder, client_node, server_node))
     with AnyReader([bag], default_typestore=typestore_with_our_messages()) as reader:
         feedback = [
             reader.deserialize(raw, c.msgtype)
