@@ -64,7 +64,8 @@ def main() -> int:
         request = pickle.dumps((i + 1, sent, change, session.planner.dt, i, frozenset({i})))
         t2 = time.perf_counter()  # the worker
         ident, there, asked, lead, seen, keep = pickle.loads(request)
-        worker._let_go(kept, seen, keep)
+        for gone in worker._let_go(kept, seen, keep):
+            del kept[gone]
         planned_there, kept[ident] = worker._plan(worker._arrived(there, kept), asked, lead)
         answer = pickle.dumps((ident, planned_there, None))
         t3 = time.perf_counter()  # the reader thread

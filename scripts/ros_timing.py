@@ -39,7 +39,7 @@ from rclpy.action import ActionClient
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 
-from irf_gait_ros.ros.common import RELIABLE, seconds_of
+from irf_gait_ros.ros.common import RELIABLE, destroy_action_endpoints, seconds_of
 from irf_gait_ros.ros.diagnostics import histogram_percentile
 
 BIN = Path(sys.executable).parent
@@ -64,7 +64,7 @@ class Probe(Node):
         self.spinner: EventsExecutor | None = None
 
     def destroy_node(self) -> None:
-        self.walk.destroy()  # rclpy's destroy_node leaves it to a garbage collection (PlannerNode's)
+        destroy_action_endpoints(self)  # its walk client
         super().destroy_node()
 
     def on_setpoint(self, msg: GaitSetpoint) -> None:

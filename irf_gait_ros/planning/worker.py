@@ -35,7 +35,7 @@ import queue
 import subprocess
 import sys
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from concurrent.futures import Future
 from typing import BinaryIO
 
@@ -176,11 +176,11 @@ def _arrived(session: WalkSession, kept: dict[int, FootstepPlan] | None = None) 
     return session
 
 
-def _let_go(kept: dict[int, FootstepPlan], seen: int, keep: frozenset[int]) -> None:
-    """The plans of the answers up to ``seen`` (those the caller had read) but ``keep``: what the
-    worker lets go at a request, and what the caller then no longer names (``PlanningWorker``)."""
-    for ident in [i for i in kept if i <= seen and i not in keep]:
-        del kept[ident]
+def _let_go(held: Iterable[int], seen: int, keep: frozenset[int]) -> list[int]:
+    """Of the answers ``held``, those up to ``seen`` (the caller had read them) but ``keep``: the
+    plans the worker lets go at a request, and by the same rule the names the caller then no
+    longer uses (``PlanningWorker``)."""
+    return [i for i in held if i <= seen and i not in keep]
 
 
 def serve(requests: BinaryIO | None = None, answers: BinaryIO | None = None) -> None:
@@ -199,7 +199,8 @@ def serve(requests: BinaryIO | None = None, answers: BinaryIO | None = None) -> 
             ident, session, request, lead_s, seen, keep = pickle.load(requests)
         except EOFError:
             return
-        _let_go(kept, seen, keep)
+        for gone in _let_go(kept, seen, keep):
+            del kept[gone]
         try:
             answer, plan = _plan(_arrived(session, kept), request, lead_s)
             kept[ident], error = plan, None
@@ -265,7 +266,7 @@ class PlanningWorker:
             # had answered (and this side had read) but the plans of the walks this side holds.
             walks = (base, session.planner, session.halted_walk)
             keep = frozenset(i for w in walks if w is not None and (i := self._kept(w.footsteps)) is not None)
-            self._held = {i for i in self._held if i > self._seen or i in keep}
+            self._held.difference_update(_let_go(self._held, self._seen, keep))
             sent.planner, sent._resume = (_in_transit(w, self._kept) for w in (sent.planner, sent._resume))
             self._pending[ident] = (future, session.planner, session.halted_walk)
             seen = self._seen

@@ -9,6 +9,8 @@ import pinocchio as pin
 from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import Point, Pose, Quaternion, Vector3, Wrench
 from numpy.typing import NDArray
+from rclpy.action import ActionClient, ActionServer
+from rclpy.node import Node
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 from sensor_msgs.msg import Imu
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -28,6 +30,16 @@ RECORDING = QoSProfile(depth=100, reliability=QoSReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(
     depth=10, reliability=QoSReliabilityPolicy.RELIABLE, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL
 )
+
+
+def destroy_action_endpoints(node: Node) -> None:
+    """Destroy ``node``'s action servers and clients (call it before ``destroy_node``; twice is
+    harmless). rclpy's ``destroy_node`` leaves them to the garbage collector, and one finalized
+    after its context had shut down made Fast DDS wait for the participant's stopped event thread
+    forever (``rcl_action_server_fini``: a test suite hung)."""
+    for waitable in list(node.waitables):
+        if isinstance(waitable, ActionClient | ActionServer):
+            waitable.destroy()
 
 
 def stamp_of(seconds: float) -> Time:

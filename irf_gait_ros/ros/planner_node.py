@@ -80,6 +80,7 @@ from irf_gait_ros.ros.common import (
     NEWEST,
     RELIABLE,
     array_of,
+    destroy_action_endpoints,
     pelvis_of,
     pose_arrays,
     seconds_of,
@@ -930,11 +931,7 @@ class PlannerNode(Node):
 
     def destroy_node(self) -> None:
         self.change.close()
-        # rclpy's destroy_node leaves the node's waitables (the action server) to the garbage
-        # collector, which finalized one after its context had shut down: Fast DDS then waits for
-        # the participant's stopped event thread forever (rcl_action_server_fini, a test suite hung).
-        if self.walk_server in self.waitables:  # not destroyed already
-            self.walk_server.destroy()
+        destroy_action_endpoints(self)  # the walk server
         super().destroy_node()
 
 

@@ -13,13 +13,12 @@ from pathlib import Path
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.action import ActionClient, ActionServer
 from rclpy.context import Context
 from rclpy.executors import Executor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 
-from irf_gait_ros.ros.common import RELIABLE
+from irf_gait_ros.ros.common import RELIABLE, destroy_action_endpoints
 
 
 @contextmanager
@@ -41,13 +40,11 @@ def ros_context() -> Iterator[tuple[Context, Executor]]:
 
 def destroy_nodes(executor: Executor, nodes: tuple[Node, ...] | None = None) -> None:
     """``nodes`` (default: all of the executor's) taken off ``executor`` and destroyed, their action
-    clients and servers first: rclpy's ``destroy_node`` leaves those to the garbage collector, and
-    one finalized after its context had shut down hung the suite (``PlannerNode.destroy_node``)."""
+    clients and servers first (``destroy_action_endpoints``: a test's own are not left to the
+    garbage collector)."""
     for node in list(executor.get_nodes()) if nodes is None else nodes:
         executor.remove_node(node)
-        for waitable in list(node.waitables):
-            if isinstance(waitable, ActionClient | ActionServer):
-                waitable.destroy()
+        destroy_action_endpoints(node)
         node.destroy_node()
 
 

@@ -102,7 +102,8 @@ def test_parameters_are_validated_when_set() -> None:
 def test_the_planner_node_destroys_its_walk_action_server_with_itself() -> None:
     """rclpy's ``destroy_node`` leaves a node's action servers to the garbage collector; one
     finalized after its context had shut down hung the whole suite (Fast DDS waited for the stopped
-    participant's event thread): the planner destroys its own, and a second destroy is harmless."""
+    participant's event thread): the planner destroys its own (``destroy_action_endpoints``), and a
+    second destroy is harmless."""
     from rclpy.action import ActionServer
     from ros_fixtures import ros_context
 
