@@ -24,16 +24,17 @@ from irf_gait_ros.ros.common import RELIABLE, destroy_action_endpoints
 @contextmanager
 def ros_context() -> Iterator[tuple[Context, Executor]]:
     """A private rclpy Context with rclpy's EventsExecutor bound to it (the nodes' own, ``node_main``);
-    torn down on exit. The SingleThreadedExecutor rebuilds its wait set at every spin: a probe beside
-    real-time processes took 12-33 % of a core with it for two 250 Hz topics, and the nodes in one
-    process with it walked at a third of the speed (the cmd_vel test: 116 s, 43 s with this one)."""
+    torn down on exit, the nodes still on the executor destroyed first (``destroy_nodes``). The
+    SingleThreadedExecutor rebuilds its wait set at every spin: a probe beside real-time processes
+    took 12-33 % of a core with it for two 250 Hz topics, and the nodes in one process with it
+    walked at a third of the speed (the cmd_vel test: 116 s, 43 s with this one)."""
     context = Context()
     rclpy.init(context=context)
     executor = EventsExecutor(context=context)
     try:
         yield context, executor
     finally:
-        destroy_nodes(executor)  # those a failed test left
+        destroy_nodes(executor)
         executor.shutdown()
         rclpy.try_shutdown(context=context)
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 from irf_gait_msgs.msg import ComState
 from rclpy.node import Node
-from ros_fixtures import destroy_nodes, ros_context, spin_until
+from ros_fixtures import ros_context, spin_until
 from sensor_msgs.msg import JointState
 
 from irf_gait_ros.config import load_config
@@ -78,4 +78,3 @@ def test_bad_commands_sent_straight_to_the_bridge_leave_the_robot_standing() -> 
         assert np.allclose(bridge.targets, stand.positions)  # the last valid command is held
         spin_until(executor, lambda: False, 0.5)
         assert min(heights[-200:]) > CONFIG.robot.com_height_m - 0.02  # still standing
-        destroy_nodes(executor, (bridge, probe))

@@ -10,7 +10,7 @@ import pytest
 from builtin_interfaces.msg import Time
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from ros_fixtures import destroy_nodes, ros_context, spin_until
+from ros_fixtures import ros_context, spin_until
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
@@ -115,7 +115,6 @@ def test_the_bridge_plays_the_preview_while_no_command_comes(mode: str) -> None:
             assert np.allclose(bent, 0.05)
         else:  # lock-step: time waits for the next command; nothing is played
             assert bridge.preview_periods == 0 and np.allclose(bent, 0.0)
-        destroy_nodes(executor, (bridge, probe))
 
 
 def spin_until_flag(done, timeout_s: float) -> bool:

@@ -10,7 +10,7 @@ import rclpy
 from geometry_msgs.msg import PoseStamped
 from irf_gait_msgs.msg import ComState, PlannerStatus
 from nav_msgs.msg import Path
-from ros_fixtures import destroy_nodes, ros_context, spin_until
+from ros_fixtures import ros_context, spin_until
 
 from irf_gait_ros.ros.common import LATCHED, RELIABLE
 from irf_gait_ros.ros.estimator_node import EstimatorNode
@@ -52,7 +52,6 @@ def test_an_s_curve_on_follow_path_is_walked_to_done() -> None:
         assert spin_until(executor, lambda: any(s == PlannerStatus.DONE for s, _ in status[mark:]), 120.0), (
             status[-3:]
         )
-        destroy_nodes(executor, (*nodes, probe))
     walking = next(m for s, m in status[mark:] if s == PlannerStatus.WALKING)
     assert "along a path" in walking
     trace = np.array(com)

@@ -9,7 +9,7 @@ from irf_gait_msgs.msg import ComState, GaitSetpoint, PlannerStatus, TurnCommand
 from nav_msgs.msg import Path
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from ros_fixtures import destroy_nodes, ros_context, spin_until
+from ros_fixtures import ros_context, spin_until
 from sensor_msgs.msg import Imu, JointState
 from visualization_msgs.msg import MarkerArray
 
@@ -122,7 +122,6 @@ def system(request):
             executor.add_node(node)
         assert spin_until(executor, lambda: probe.status and probe.zmp > 0, 20.0)
         yield {"context": context, "executor": executor, "bridge": bridge, "planner": planner, "probe": probe}
-        destroy_nodes(executor)
 
 
 def _wait_state(system, state: int, mark: int, timeout_s: float) -> bool:
@@ -456,7 +455,6 @@ def test_a_walk_asked_for_before_the_robot_is_up_starts_when_it_takes_the_comman
         gaps = np.diff(np.array(probe.setpoints))
         assert len(gaps) > 1000 and np.all(np.abs(gaps - 0.004) < 1e-6), "a state the planner did not command"
         assert min(probe.com_heights) > 0.75
-        destroy_nodes(executor)
 
 
 def test_a_walk_held_for_a_robot_that_takes_no_command_is_rejected_with_the_reason(monkeypatch) -> None:
@@ -476,4 +474,3 @@ def test_a_walk_held_for_a_robot_that_takes_no_command_is_rejected_with_the_reas
         assert "the robot took no command in 1 s" in probe.status[-1][1]
         assert deaf.standby and not planner.session.walking
         assert PlannerStatus.WALKING not in probe.states_since(mark)
-        destroy_nodes(executor)

@@ -5,7 +5,7 @@ import numpy as np
 from irf_gait_msgs.msg import GaitSetpoint, PlannerStatus, TurnCommand
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from ros_fixtures import destroy_nodes, ros_context, spin_until
+from ros_fixtures import ros_context, spin_until
 
 from irf_gait_ros.config import load_config
 from irf_gait_ros.planning.session import command_request
@@ -45,7 +45,6 @@ def test_ros_lockstep_and_in_process_loop_give_the_same_setpoints() -> None:
         assert spin_until(executor, up, 20.0)
         commands.publish(TurnCommand(**TURN, model="irf"))
         assert spin_until(executor, lambda: len(setpoints) >= CYCLES, 120.0), len(setpoints)
-        destroy_nodes(executor, (bridge, estimator, planner, probe))
     over_ros = (
         np.array([[m.zmp_irf.x, m.zmp_irf.y] for m in setpoints[:CYCLES]]),
         np.array([[m.com.x, m.com.y] for m in setpoints[:CYCLES]]),

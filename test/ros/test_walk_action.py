@@ -10,7 +10,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from irf_gait_msgs.action import Walk
 from irf_gait_msgs.msg import ComState, PlannerStatus
 from rclpy.action import ActionClient
-from ros_fixtures import destroy_nodes, ros_context, spin_until
+from ros_fixtures import ros_context, spin_until
 from std_srvs.srv import Trigger
 
 from irf_gait_ros.ros.common import LATCHED, RELIABLE
@@ -63,7 +63,6 @@ def system():
         assert spin_until(executor, lambda: bool(client.com_z) and planner.robot_standby is False, 30.0)
         assert spin_until(executor, lambda: planner.have_state, 5.0)
         yield executor, client
-        destroy_nodes(executor)
 
 
 def test_walk_goal_gives_feedback_every_step_and_succeeds(system) -> None:
