@@ -92,7 +92,7 @@ def test_the_processes_walk_a_turn_and_stop_cleanly_on_sigint(
                 )
                 answered = lambda: any("changed" in m or "rejected" in m for m in messages)  # noqa: E731
                 assert spin_until(executor, answered, 10.0), messages[-3:]
-            assert spin_until(executor, lambda: PlannerStatus.DONE in status[mark:], 180.0), status[-3:]
+            assert spin_until(executor, lambda: PlannerStatus.DONE in status[mark:], 180.0), messages[-3:]
             assert PlannerStatus.WALKING in status[mark:]
             # The estimator's contact weights: always a foot down (in real time both feet
             # were seen unloaded for 1-2 states of a walk, in 3 of 5 runs: not asserted there).
