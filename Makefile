@@ -43,7 +43,7 @@ test: lint
 
 demo: setup
 	rm -rf out/demo/bag
-	ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-$$(( RANDOM % 100 + 1 ))} $(VENV)/bin/irf-gait demo --out out/demo --bag out/demo/bag
+	ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-$$(( RANDOM % 100 + 1 ))} $(VENV)/bin/irf-gait demo --mode realtime --out out/demo --bag out/demo/bag
 
 clean:
 	rm -rf $(VENV) out build *.egg-info

@@ -93,6 +93,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="stack: the bridge, then the estimator and planner composed in one process (irf_robot_stack);"
         " three-processes: each node in its own (default stack)",
     )
+    demo.add_argument(
+        "--mode",
+        choices=("lockstep", "realtime"),
+        default="lockstep",
+        help="the bridge's: lockstep (it waits for each command: the walks' figures whatever the load) or"
+        " realtime (its steady 4 ms clock, as hardware; make demo's) (default lockstep)",
+    )
     sim = sub.add_parser("sim", help="closed-loop walk of the simulated robot in PyBullet")
     _add_gait_flags(sim)
     _add_loop_flags(sim)
@@ -575,7 +582,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         from irf_gait_ros.ros.bag_types import check_new_bag_folder
 
         check_new_bag_folder(args.bag)
-    summary = run_demo(args.out, bag=args.bag, layout=args.layout)
+    summary = run_demo(args.out, bag=args.bag, layout=args.layout, mode=args.mode)
     print(
         f"demo: {summary['steps_total']} steps, {summary['falls']} falls, realtime factor "
         f"{summary['realtime_factor']:.2f}; wrote {args.out / 'summary.md'}, summary.json and demo.png"

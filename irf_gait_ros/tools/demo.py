@@ -2,17 +2,24 @@
 
 The sequence (a right turn at 2 km/h on r_c = 0.67 m, a straight walk, a left turn at 1 km/h on
 r_c = 1.06 m) is published as TurnCommands by a script node that waits for each walk's DONE; the
-PyBullet bridge (the hardware), the state estimator and the planner run in lock-step on sim time
-(their logs go to ``<out>/logs``). Two layouts (``--layout``): ``stack`` (the default), the bridge
-in its process and the estimator and planner composed in another (``irf_robot_stack``: the same two
-nodes, the estimate handed to the planner in the process, as a component container does, and still
-published on ``com_state``); ``three-processes``, each node in its own. In lock-step the three
-nodes' chain is sequential, so the three-process layout only adds a DDS hop and a process to wake
-each period: a fifth of the realtime factor on this machine without the bag, less with it, where
-both cores are full (``docs/results.md``). The script and the bag recorder run in this process on
-rclpy's EventsExecutor: in one process with a SingleThreadedExecutor the demo ran at a realtime
-factor of 0.34. Each walk starts where the estimator puts the robot (re-anchoring). At the end:
-plots, summary.md and summary.json under the output folder.
+PyBullet bridge (the hardware), the state estimator and the planner run as processes (their logs
+go to ``<out>/logs``).
+
+Two modes (``--mode``, the bridge's): ``lockstep`` (the default of ``irf-gait demo``), the bridge
+waits for each command and owns the clock, so the walks' figures do not depend on the machine's
+load and the realtime factor is what the chain computes in a period (0.6-1.2 on two cores with the
+bag); ``realtime`` (``make demo``), the bridge steps on its steady 4 ms clock as hardware does, the
+world does not wait, and the summary says whether the robot's loop and the commands kept the
+period (the bridge's /diagnostics: periods on time, missed deadlines, command lag).
+
+Two layouts (``--layout``): ``stack`` (the default), the bridge in its process and the estimator
+and planner composed in another (``irf_robot_stack``: the same two nodes, the estimate handed to
+the planner in the process, as a component container does, and still published on
+``com_state``); ``three-processes``, each node in its own: in lock-step the chain is sequential,
+so a process of its own for the estimator only adds a DDS hop (``docs/results.md``). The script
+and the bag recorder run in this process on rclpy's EventsExecutor. Each walk starts where the
+estimator puts the robot (re-anchoring). At the end: plots, summary.md and summary.json under the
+output folder.
 """
 
 from __future__ import annotations
@@ -152,6 +159,7 @@ class DemoScript:
         self.period_ms = _ms(config.mpc.control_period_s)
         self.last_pelvis: bytes | None = None  # the newest ground_truth/pelvis, read for the log
         self.planner_cycle: dict[str, str] = {}  # the planner's /diagnostics: its control cycle
+        self.robot_loop: dict[str, str] = {}  # the bridge's: its hardware loop
         # The first and the newest com_state with their wall time (perf_counter): the realtime factor.
         self.first_state: tuple[bytes, float] | None = None
         self.last_state: tuple[bytes, float] | None = None
@@ -238,16 +246,21 @@ class DemoScript:
 
     @property
     def sim_time_s(self) -> float:
-        """The stamp of the newest com_state (s of sim time; 0 before the first)."""
-        return self._stamp_s(self.last_state)
+        """The robot's time (s) from its first com_state to its newest (0 before the first): sim
+        time in lock-step, the hardware loop's clock in real time."""
+        return self._stamp_s(self.last_state) - self.first_stamp_s
+
+    @property
+    def first_stamp_s(self) -> float:
+        """The stamp (s) of the robot's first com_state (0 before it): the demo's plots start there."""
+        return self._stamp_s(self.first_state)
 
     @property
     def realtime_factor(self) -> float:
         """Sim time over wall time since the robot's first state."""
         if self.first_state is None or self.last_state is None or self.last_state[1] <= self.first_state[1]:
             return math.nan
-        sim = self._stamp_s(self.last_state) - self._stamp_s(self.first_state)
-        return sim / (self.last_state[1] - self.first_state[1])
+        return self.sim_time_s / (self.last_state[1] - self.first_state[1])
 
     @staticmethod
     def _stamp_s(kept: tuple[bytes, float] | None) -> float:
@@ -264,6 +277,8 @@ class DemoScript:
         for s in msg.status:
             if s.name == "irf_planner: control cycle":
                 self.planner_cycle = {v.key: v.value for v in s.values}
+            elif s.name == "irf_sim_bridge: hardware loop":
+                self.robot_loop = {v.key: v.value for v in s.values}
 
     def on_com(self, rec: WalkRecord | None, walking: bool, msg: ComState, which: str) -> None:
         t = seconds_of(msg.header.stamp)
@@ -303,19 +318,30 @@ def walk_errors(rec: WalkRecord) -> dict[str, float]:
     return {**on_plan, **{f"world_{k}": v for k, v in world.items()}, "estimator_com_err_rms_m": estimator}
 
 
-SIM_TIME = ["--ros-args", "-p", "use_sim_time:=true"]
-# The processes of each layout: (console script, its arguments).
+# The processes of each layout: the console scripts, the bridge first.
 LAYOUTS = {
-    "stack": (("irf_sim_bridge", []), ("irf_robot_stack", SIM_TIME)),
-    "three-processes": (("irf_sim_bridge", []), ("irf_state_estimator", []), ("irf_planner", SIM_TIME)),
+    "stack": ("irf_sim_bridge", "irf_robot_stack"),
+    "three-processes": ("irf_sim_bridge", "irf_state_estimator", "irf_planner"),
 }
+MODES = ("lockstep", "realtime")
 
 
-def _start_nodes(logs: Path, layout: str) -> dict[str, subprocess.Popen]:
-    """The processes of ``layout`` (the console scripts beside this Python)."""
+def _node_arguments(name: str, mode: str) -> list[str]:
+    """A process's ROS arguments in ``mode``: the bridge is told its mode; in lock-step the planner
+    runs on the bridge's ``/clock``, in real time on the machine's, as the hardware's stamps are."""
+    if name == "irf_sim_bridge":
+        return ["--ros-args", "-p", f"mode:={mode}"] if mode != "lockstep" else []
+    if name in ("irf_planner", "irf_robot_stack") and mode == "lockstep":
+        return ["--ros-args", "-p", "use_sim_time:=true"]
+    return []
+
+
+def _start_nodes(logs: Path, layout: str, mode: str = "lockstep") -> dict[str, subprocess.Popen]:
+    """The processes of ``layout`` in ``mode`` (the console scripts beside this Python)."""
     logs.mkdir(parents=True, exist_ok=True)
     procs = {}
-    for name, args in LAYOUTS[layout]:
+    for name in LAYOUTS[layout]:
+        args = _node_arguments(name, mode)
         with open(logs / f"{name}.log", "w") as log:
             beside = Path(sys.executable).parent / name  # the venv's; else the PATH's (a workspace)
             found = str(beside) if beside.exists() else shutil.which(name)
@@ -345,12 +371,18 @@ RESEND_S = 10.0
 
 
 def run_demo(
-    out: Path, timeout_per_walk_s: float = 240.0, bag: Path | None = None, layout: str = "stack"
+    out: Path,
+    timeout_per_walk_s: float = 240.0,
+    bag: Path | None = None,
+    layout: str = "stack",
+    mode: str = "lockstep",
 ) -> dict[str, Any]:
-    """The scripted walks on the processes of ``layout`` (``LAYOUTS``); with ``bag``, every topic is
-    also recorded there (rosbag2, MCAP)."""
+    """The scripted walks on the processes of ``layout`` (``LAYOUTS``), the bridge in ``mode``
+    (``MODES``); with ``bag``, every topic is also recorded there (rosbag2, MCAP)."""
     if layout not in LAYOUTS:
         raise IrfGaitError(f"--layout takes {', '.join(LAYOUTS)}; got {layout!r}")
+    if mode not in MODES:
+        raise IrfGaitError(f"--mode takes {', '.join(MODES)}; got {mode!r}")
     out.mkdir(parents=True, exist_ok=True)
     context = Context()
     rclpy.init(context=context)
@@ -365,7 +397,7 @@ def run_demo(
         nodes.append(script.node)
         for node in nodes:
             executor.add_node(node)
-        procs = _start_nodes(out / "logs", layout)
+        procs = _start_nodes(out / "logs", layout, mode)
         deadline = time.monotonic() + 90.0  # the robot's processes start on two cores
         while not script.robot_answered and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.01)
@@ -414,7 +446,7 @@ def run_demo(
                     next_line += 2.0
                     print(
                         f"[demo]   step {script.steps_done}/{command.steps}, "
-                        f"sim t {script.sim_time_s:.1f} s, "
+                        f"robot time {script.sim_time_s:.1f} s, "
                         f"realtime factor {script.realtime_factor:.2f}, COM height {script.com_z:.2f} m",
                         flush=True,
                     )
@@ -434,13 +466,13 @@ def run_demo(
         executor.shutdown()
         rclpy.try_shutdown(context=context)
     script.replay()
-    summary = _summary(script, walked_s) | {"layout": layout}
+    summary = _summary(script, walked_s) | {"layout": layout, "mode": mode}
     _write(out, script, summary)
     return summary
 
 
 def _summary(script: DemoScript, wall_s: float) -> dict[str, Any]:
-    walks, cycle = [], script.planner_cycle
+    walks, cycle, loop = [], script.planner_cycle, script.robot_loop
     for rec in script.records:
         script.pair_readings(rec)
         walks.append(
@@ -468,6 +500,16 @@ def _summary(script: DemoScript, wall_s: float) -> dict[str, Any]:
             "p50": _figure(cycle.get("compute p50 [ms]")),
             "p99": _figure(cycle.get("compute p99 [ms]")),
             "max": _figure(cycle.get("compute max, all [ms]")),
+        },
+        # the bridge's /diagnostics over the whole run: in real time, did the robot's loop and the
+        # commands keep the 4 ms period (lock-step waits for every command: lag 0)
+        "robot_loop": {
+            "periods_within_0.5ms_percent": _figure(loop.get("period within 0.5 ms, all [%]")),
+            "missed_deadlines": _figure(loop.get("missed deadlines")),
+            "world_paused_s": _figure(loop.get("world paused [s]")),
+            "command_lag_p50_ms": _figure(loop.get("command lag p50, all [ms]")),
+            "command_lag_p99_ms": _figure(loop.get("command lag p99, all [ms]")),
+            "command_lag_max_ms": _figure(loop.get("command lag max, all [ms]")),
         },
         "sim_time_s": script.sim_time_s,
         "realtime_factor": script.realtime_factor,
@@ -500,13 +542,17 @@ def _write(out: Path, script: DemoScript, summary: dict[str, Any]) -> None:
             f"{w['zmp_err_forward_rms_m'] * 100:.2f} | {w['world_zmp_err_lateral_rms_m'] * 100:.2f} / "
             f"{w['world_zmp_err_forward_rms_m'] * 100:.2f} | {w['estimator_com_err_rms_m'] * 1000:.1f} |"
         )
-    c = summary["planner_cycle_ms"]
+    c, loop = summary["planner_cycle_ms"], summary["robot_loop"]
     lines += [
         "",
         f"Planner cycle: p50 {c['p50']:.2f} ms, p99 {c['p99']:.2f} ms, max {c['max']:.2f} ms; "
-        f"sim time {summary['sim_time_s']:.1f} s in {summary['wall_s']:.1f} s wall "
+        f"robot time {summary['sim_time_s']:.1f} s in {summary['wall_s']:.1f} s wall "
         f"(realtime factor {summary['realtime_factor']:.2f}); falls: {summary['falls']}; "
-        f"layout: {summary['layout']} (`--layout`).",
+        f"layout: {summary['layout']} (`--layout`), mode: {summary['mode']} (`--mode`).",
+        f"The robot's loop (the bridge): {loop['periods_within_0.5ms_percent']:.2f} % of its periods within "
+        f"0.5 ms of 4 ms, {loop['missed_deadlines']:.0f} deadlines missed, world paused "
+        f"{loop['world_paused_s']:.2f} s; command lag p50 / p99 / max {loop['command_lag_p50_ms']:.0f} / "
+        f"{loop['command_lag_p99_ms']:.0f} / {loop['command_lag_max_ms']:.0f} ms.",
         "",
         "ZMP errors: measured minus planned, in the IRF, as `irf-gait sim` takes them: the F/T ZMP",
         "(com_state's wrenches) placed on the planned footholds (gait_setpoint), over the setpoints whose",
@@ -529,7 +575,7 @@ def _write(out: Path, script: DemoScript, summary: dict[str, Any]) -> None:
         top.plot(
             meas[:, 0], meas[:, 1], ".", color=colour, ms=1.2, alpha=0.5, label=f"{i + 1}. measured ZMP (F/T)"
         )
-        t = np.array(rec.t)
+        t = np.array(rec.t) - script.first_stamp_s
         lateral = (np.array(rec.zmp_on_plan) - ref) if len(rec.zmp_on_plan) == len(ref) else meas - ref
         a = np.array(rec.alpha)
         rms = w["zmp_err_lateral_rms_m"] * 100
@@ -543,7 +589,7 @@ def _write(out: Path, script: DemoScript, summary: dict[str, Any]) -> None:
     top.set_ylabel("world y [m]")
     top.set_title("the three walks: footprints, planned and measured ZMP")
     top.legend(fontsize=7, loc="best")
-    lat.set_xlabel("sim t [s]")
+    lat.set_xlabel("robot time since its first state [s]")
     lat.set_ylabel("measured - planned ZMP, lateral [cm]")
     lat.set_title("lateral ZMP error (the F/T ZMP on the planned footholds)")
     lat.legend(fontsize=7)

@@ -13,7 +13,7 @@ from rclpy.serialization import serialize_message
 
 from irf_gait_ros.config import load_config
 from irf_gait_ros.ros.common import stamp_of
-from irf_gait_ros.tools.demo import DemoScript, WalkRecord
+from irf_gait_ros.tools.demo import LAYOUTS, DemoScript, WalkRecord, _node_arguments
 
 
 def _setpoint(t_s: float) -> GaitSetpoint:
@@ -92,3 +92,29 @@ def test_a_message_is_read_with_the_walk_it_came_in_and_whether_that_walk_was_un
     assert math.isclose(script.com_z, 0.3)
     script.replay()
     assert rec.t == [1.004]
+
+
+@pytest.mark.parametrize("layout", sorted(LAYOUTS))
+def test_in_real_time_the_bridge_is_told_so_and_the_robot_runs_on_the_machines_clock(layout: str) -> None:
+    """Lock-step: the bridge as it starts, the planner on its ``/clock``. Real time: the bridge on
+    its steady loop and no node on ``/clock`` (the real-time bridge publishes none: a planner on sim
+    time would wait at time 0 forever)."""
+    lockstep = {name: _node_arguments(name, "lockstep") for name in LAYOUTS[layout]}
+    realtime = {name: _node_arguments(name, "realtime") for name in LAYOUTS[layout]}
+    assert lockstep["irf_sim_bridge"] == [] and realtime["irf_sim_bridge"] == [
+        "--ros-args",
+        "-p",
+        "mode:=realtime",
+    ]
+    planner = "irf_robot_stack" if layout == "stack" else "irf_planner"
+    assert "use_sim_time:=true" in lockstep[planner]
+    assert not any("use_sim_time" in arg for args in realtime.values() for arg in args)
+
+
+def test_the_robot_time_counts_from_its_first_state(script: DemoScript) -> None:
+    """In real time the stamps are the machine's clock (1.8e9 s): the robot time and the realtime
+    factor count from the first com_state, in either mode."""
+    for t in (1.8e9, 1.8e9 + 2.0):
+        script.keep("com_state", bytes(serialize_message(_state(t, 250.0, 250.0))))
+    assert script.sim_time_s == pytest.approx(2.0, abs=1e-6)
+    assert script.first_stamp_s == pytest.approx(1.8e9)
