@@ -21,6 +21,7 @@ import bisect
 import dataclasses
 import functools
 import math
+import mmap
 import operator
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -90,6 +91,27 @@ class Foothold:
         return abs(self.progress - other.progress) <= 1e-9 and abs(self.phi - other.phi) <= 1e-9
 
 
+# Above this size a timeline's zeros are pages the kernel maps on first touch (``timeline_zeros``).
+LAZY_ZEROS_BYTES = 1 << 18
+
+
+def timeline_zeros(shape: tuple[int, ...], dtype: np.dtype | type = np.float64) -> np.ndarray:
+    """Zeros of ``shape`` for a walk's per-sample array of which only the rows from some sample on
+    are written and read (a plan from another process: ``_Rows``, ``FootstepPlan._rows_from``).
+
+    A walk's timeline is as long as the walk is old (a 4-minute ``cmd_vel`` walk: 60,000 rows), and
+    a change made every such array again: ``np.zeros`` takes them from the heap, where they are
+    cleared whole (memset), so a change cost 2.4 ms in the planner node after a minute and 4.6 after
+    four. An anonymous mapping (``mmap``) is zeros the kernel gives page by page as they are first
+    touched: the rows before the ones held cost nothing, whatever the walk's age."""
+    nbytes = int(np.prod(shape)) * np.dtype(dtype).itemsize
+    if nbytes < LAZY_ZEROS_BYTES:
+        return np.zeros(shape, dtype)
+    return np.frombuffer(mmap.mmap(-1, nbytes, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS), dtype).reshape(
+        shape
+    )
+
+
 @dataclass(frozen=True)
 class _Rows:
     """An array's rows from ``first`` on, for a pickle (``FootstepPlan.in_transit``): the rows up
@@ -110,7 +132,7 @@ class _Rows:
         return cls(array.shape[0], first, tail[: last + 1].copy())
 
     def array(self) -> np.ndarray:
-        out = np.zeros((self.rows, *self.held.shape[1:]), self.held.dtype)
+        out = timeline_zeros((self.rows, *self.held.shape[1:]), self.held.dtype)
         count = self.held.shape[0]
         out[self.first : self.first + count] = self.held
         if count:
@@ -266,9 +288,17 @@ class FootstepPlan:
         if self._shared is not None:
             footholds, swings, keys = self._shared
             self.footholds = base.footholds[:footholds] + self.footholds
+            ends = [sw.t_end for sw in self.swings]
             self.swings = base.swings[:swings] + self.swings
             self.box_keys = base.box_keys[:keys] + self.box_keys
             self._shared = None
+            # The swings' ends too (``swings_ended``, at the first cycle: as many as the walk's
+            # steps), when the shared ones are still first in time (one swing at a time: always).
+            known = base._swing_ends
+            if known is not None and len(known) >= swings:
+                ends = sorted(ends)
+                if not (swings and ends) or known[swings - 1] <= ends[0]:
+                    self._swing_ends = known[:swings] + ends
 
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
@@ -278,6 +308,7 @@ class FootstepPlan:
             state["footholds"] = state["footholds"][footholds:]
             state["swings"] = state["swings"][swings:]
             state["box_keys"] = state["box_keys"][keys:]
+            state["_swing_ends"] = None  # made again by ``join``, from the shared swings' own
         cut = state.get("_rows_from", 0)
         if cut:
             for name in self._PER_SAMPLE:

@@ -18,6 +18,7 @@ in m, m/s, m.
 
 from __future__ import annotations
 
+import functools
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
@@ -29,7 +30,7 @@ from scipy.signal import fftconvolve
 
 from irf_gait_ros.compiled import kernel
 from irf_gait_ros.config import Config
-from irf_gait_ros.planning.footsteps import FootstepPlan
+from irf_gait_ros.planning.footsteps import FootstepPlan, timeline_zeros
 from irf_gait_ros.planning.lip import LipTransition, centrifugal_shift
 from irf_gait_ros.planning.momentum import MomentumShift, leg_momentum_shift
 from irf_gait_ros.planning.mpc import AxisMpc, Horizon, MpcSolution, Weights, WorldMpc
@@ -127,7 +128,7 @@ class PlanModel(ABC):
         first = self.footsteps._rows_from
         self._momentum_sums = {}
         for frame, values in (("irf", self.momentum.irf), ("world", self.momentum.world)):
-            sums = np.zeros((values.shape[0] + 1, 2))
+            sums = timeline_zeros((values.shape[0] + 1, 2))
             np.cumsum(values[first:], axis=0, out=sums[first + 1 :])
             self._momentum_sums[frame] = sums
 
@@ -172,7 +173,7 @@ class PlanModel(ABC):
         first = self.footsteps._rows_from
         if first == 0:
             return self.tail_integrals(values)
-        out = np.zeros(np.shape(values))
+        out = timeline_zeros(np.shape(values))
         out[first:] = self.tail_integrals(np.asarray(values)[first:])
         return out
 
@@ -293,19 +294,23 @@ class _IrfAxesModel(PlanModel):
     def _tails(self) -> FloatArray:
         """Per cycle of the timeline, the tail integrals of (lateral, forward) (n, 2), made once."""
         if self._tail_values is None:
-            fs, legs = self.footsteps, self.momentum.irf
-            lateral = fs.zmp_ref[:, 0] + self.tail_drift() + legs[:, 0]
-            values = np.stack([lateral, fs.zmp_ref[:, 1] + legs[:, 1]], 1)
+            # Made once per plan: a plan from the planning worker comes with them, and the values
+            # over the whole timeline (a walk's age long) are not made again for nothing.
             key = ("tails", self.name, self.setup.config)
-            self._tail_values = fs.made_once(key, lambda: self.held_tail_integrals(values))
+            self._tail_values = self.footsteps.made_once(key, self._make_tails)
         return self._tail_values
+
+    def _make_tails(self) -> FloatArray:
+        fs, legs = self.footsteps, self.momentum.irf
+        lateral = fs.zmp_ref[:, 0] + self.tail_drift() + legs[:, 0]
+        return self.held_tail_integrals(np.stack([lateral, fs.zmp_ref[:, 1] + legs[:, 1]], 1))
 
     def _timeline_rows(self, idx: NDArray[np.intp]) -> FloatArray:
         """The plan's reference ZMP, box corners and reference velocity at the timeline indices
         ``idx``: (N, 8) rows ``[ref x, y, lo x, y, hi x, y, vel x, y]`` (one gather, not four)."""
         if self._timeline is None:  # from the first row the plan holds (``_rows_from``)
             fs, first = self.footsteps, self.footsteps._rows_from
-            self._timeline = np.zeros((fs.support.size, 8))
+            self._timeline = timeline_zeros((fs.support.size, 8))
             held = [a[first:] for a in (fs.zmp_ref, fs.zmp_lo, fs.zmp_hi, fs.vel_ref)]
             np.concatenate(held, axis=1, out=self._timeline[first:])
         return self._timeline[idx]
@@ -400,10 +405,12 @@ class IrfModel(_IrfAxesModel):
 
     name = "irf"
 
-    def __init__(self, setup: ModelSetup) -> None:
-        super().__init__(setup)
+    @functools.cached_property
+    def shift_ref(self) -> FloatArray:
+        """Eq 7's shift (m) along the plan at the reference speed, for the anticipative tail: made
+        when the tail is (``_tails``), not with every planner of a plan that already has it."""
         fs = self.footsteps
-        self.shift_ref = centrifugal_shift(fs.vel_ref[:, 1], fs.kappa_ref, setup.omega)
+        return centrifugal_shift(fs.vel_ref[:, 1], fs.kappa_ref, self.setup.omega)
 
     def lateral_drift(self, forward_state: FloatArray, forward: MpcSolution | None) -> FloatArray:
         omega, kappa = self.setup.omega, self.path.kappa

@@ -24,6 +24,7 @@ brings the COM back to them. Pure numpy, no ROS.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -64,12 +65,25 @@ class FootholdShifts:
         self.tail_weights = np.asarray(tail_weights, float)
         self.tail_start = int(tail_start)
         self.moved: dict[int, MovedFoothold] = {}
-        keys = plan.box_keys
-        self._key_t = np.array([t for t, _ in keys])
-        self._key_feet = [feet for _, feet in keys]
         self._shares: dict[int, FloatArray] = {}  # foothold -> its share at each key frame
-        self._swing_in = {sw.to_index: sw for sw in plan.swings}
-        self._swing_out = {sw.from_index: sw for sw in plan.swings}
+
+    # Made at the first move (every planner of a walk has its shifts; few walks move a foothold):
+    # they are as long as the walk is old.
+    @functools.cached_property
+    def _key_t(self) -> FloatArray:
+        return np.array([t for t, _ in self.plan.box_keys])
+
+    @functools.cached_property
+    def _key_feet(self) -> list[tuple[int, ...]]:
+        return [feet for _, feet in self.plan.box_keys]
+
+    @functools.cached_property
+    def _swing_in(self) -> dict[int, Swing]:
+        return {sw.to_index: sw for sw in self.plan.swings}
+
+    @functools.cached_property
+    def _swing_out(self) -> dict[int, Swing]:
+        return {sw.from_index: sw for sw in self.plan.swings}
 
     def __bool__(self) -> bool:
         return bool(self.moved)

@@ -27,6 +27,7 @@ from irf_gait_ros.planning.footsteps import (
     plan_footsteps,
     replan_footsteps,
     rows_read_from,
+    timeline_zeros,
 )
 from irf_gait_ros.planning.momentum import leg_momentum_shift
 from irf_gait_ros.planning.request import WalkRequest
@@ -271,3 +272,14 @@ def test_a_plan_in_transit_carries_its_present_and_comes_back_with_zeros_before(
     momentum = leg_momentum_shift(back, CONFIG).irf
     assert np.array_equal(momentum[rows:], leg_momentum_shift(plan, CONFIG).irf[rows:])
     assert plan._rows_from == 0  # the plan itself is whole
+
+
+@pytest.mark.parametrize("rows", [10, 100_000])
+def test_timeline_zeros_are_writable_zeros_of_any_length(rows: int) -> None:
+    """Short or a long walk's (mapped lazily), the same zeros: written where asked only."""
+    out = timeline_zeros((rows, 2))
+    assert out.shape == (rows, 2) and out.dtype == np.float64 and out.flags.writeable
+    assert not out.any()
+    out[rows // 2 :] = 1.5
+    assert not out[: rows // 2].any() and np.all(out[rows // 2 :] == 1.5)
+    assert timeline_zeros((rows,), np.int8).dtype == np.int8

@@ -239,6 +239,32 @@ def test_a_cmd_vel_walk_changed_every_step_in_the_worker_walks_as_here_and_sends
     assert there.planner.footsteps._rows_from > 0 and here.planner.footsteps._rows_from == 0
 
 
+def test_a_change_from_the_worker_makes_nothing_of_the_walks_past_in_the_caller(
+    worker: PlanningWorker,
+) -> None:
+    """What the caller makes of an answer (its planner, its first cycle) is what the rows from its
+    present on need, not the walk's age: the tail integrals come with the plan (Eq 7's shift over
+    the whole timeline is not made), the footholds' shifts are made at a first move only, the
+    swings' ends are those of the walk changed plus the new ones, and the rows before the present
+    are zeros the caller never wrote (``timeline_zeros``)."""
+    session = WalkSession(CONFIG)
+    session.request(twist_request(Twist(0.3, 0.0, 0.2), CONFIG, 4))
+    for step in range(8):
+        for _ in range(150):
+            session.cycle()
+        change = twist_request(Twist(0.25 + 0.05 * (step % 2), 0.0, 0.15), CONFIG, 4)
+        session.adopt(worker.plan(session, session.planner.snapshot(), change, 0.004).result(timeout=60))
+        impl, fs = session.planner.impl, session.planner.footsteps
+        assert "shift_ref" not in vars(impl)
+        assert not {"_key_t", "_swing_in", "_swing_out"} & set(vars(impl.shifts))
+        session.cycle()
+        assert fs._swing_ends == sorted(sw.t_end for sw in fs.swings)
+        first = fs._rows_from  # 0 while the walk is younger than what planning reads before it
+        assert not fs.zmp_ref[:first].any() and not impl._timeline[:first].any()
+        assert np.array_equal(impl._timeline[first:, :2], fs.zmp_ref[first:])
+    assert session.planner.footsteps._rows_from > 0
+
+
 @pytest.mark.parametrize("model", MODEL_NAMES)
 def test_every_model_walks_on_after_a_trip_in_transit_as_after_one_whole(model: str) -> None:
     """A walk of each model carried as ``PlannerInTransit`` (its plan from its present's reach on,
