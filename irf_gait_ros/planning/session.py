@@ -64,6 +64,10 @@ class PlannedWalk:
     changes_at_s: float  # its first new lift-off: it must be adopted before (a change)
     then: WalkRequest | None = None  # a walk of another kind, started where this one stops
     then_footsteps: tuple[FootstepPlan, ...] = ()  # its footsteps from there (handover_footsteps)
+    # The same walk from the stance of an earlier landing (``early_at_s``), tried there first: the
+    # walk of another kind takes over a step before the feet close (``WalkSession._hand_over``).
+    early_at_s: float = math.inf
+    early_footsteps: tuple[FootstepPlan, ...] = ()
     closing: str = ""  # the reason the walk closes its feet (``CloseFeet``), when it does
     halting: str = ""  # the reason the walk halts (``Halt``), when it does
 
@@ -159,15 +163,31 @@ def middle_yaw(a: Foothold, b: Foothold) -> float:
 HANDOVER_LONGER_DOUBLE_SUPPORTS = (2.0, 4.0)
 
 
+def stance_at(fs: FootstepPlan, t: float) -> tuple[Foothold, Foothold, SoleTargets, FloatArray]:
+    """``last_stance`` at the landing at ``t`` (s) of ``fs``: the foothold just landed, the other
+    foot's, their soles and their midpoint; IrfGaitError when ``t`` is not in a double support."""
+    on = fs.on_ground(t)
+    if len(on) != 2 or on[0].side == on[1].side:
+        raise IrfGaitError(f"no double support at {t:.3f} s to hand over from")
+    last, partner = sorted(on, key=lambda f: f.t_start, reverse=True)
+    soles = {f.side: (np.array([f.x, f.y, 0.0]), f.yaw) for f in (last, partner)}
+    return last, partner, soles, 0.5 * (np.array([last.x, last.y]) + np.array([partner.x, partner.y]))
+
+
 def handover_footsteps(
-    config: Config, closing: FootstepPlan, request: WalkRequest, double_supports: float = 1.0
+    config: Config,
+    closing: FootstepPlan,
+    request: WalkRequest,
+    double_supports: float = 1.0,
+    at_s: float | None = None,
 ) -> list[FootstepPlan]:
-    """The footsteps of ``request`` from the feet ``closing`` brings together, its first lift-off
+    """The footsteps of ``request`` from the feet ``closing`` brings together (or, given ``at_s``,
+    from its stance at that landing: one foot ahead of the other), its first lift-off
     ``double_supports`` double supports after: the walk that takes over without a stop
     (``WalkSession._hand_over``), one per foot that may go first. Forward, backward and on arcs
     either may (the one the COM's motion allows is found when the walk takes over); sideways and in
     place the leading foot must (the other would step into it)."""
-    last, partner, stand, origin = last_stance(closing)
+    last, partner, stand, origin = last_stance(closing) if at_s is None else stance_at(closing, at_s)
     heading = middle_yaw(last, partner)
     ds_t = request.step_duration_s * config.gait.double_support_ratio * double_supports
     natural = leading_side(request)
@@ -224,6 +244,8 @@ class WalkSession:
         # Where a walk took over without a stop: (its planner, the torso yaw offset, samples to fade).
         self._yaw_carry: tuple[TurningWalkPlanner, float | None, int] | None = None
         self._queued_footsteps: list[FootstepPlan] | None = None
+        # The queued walk from an earlier landing's stance: (that landing's time, its footsteps).
+        self._early: tuple[float, list[FootstepPlan]] | None = None
 
     @property
     def walking(self) -> bool:
@@ -240,6 +262,7 @@ class WalkSession:
         given, and without the walks kept for this session's own cycles (each would be sent whole)."""
         sent = copy.copy(self)
         sent._before_change, sent._yaw_carry, sent._queued_footsteps = None, None, None
+        sent._early = None
         if walk_in_progress is not None:
             sent.planner = walk_in_progress
         return sent
@@ -342,7 +365,34 @@ class WalkSession:
             ahead = tuple(handover_footsteps(self.config, planned.footsteps, request))
         except IrfGaitError as exc:
             raise RequestError(f"the walk after the feet close cannot be planned: {exc}") from None
-        return dataclasses.replace(planned, then=request, then_footsteps=ahead)
+        planned = dataclasses.replace(planned, then=request, then_footsteps=ahead)
+        return self._with_early_handover(planned, base.t + lead_s)
+
+    def _with_early_handover(self, planned: PlannedWalk, after_s: float) -> PlannedWalk:
+        """``planned`` (a walk closing its feet for ``planned.then``) with ``then`` planned also
+        from the stance of its first landing after ``after_s`` (s), when that is not its last: the
+        walk of another kind tries to take over there, a step before the feet close (a change of
+        walk angle, a reversal, out of a turn in place: followed within a step). Where it cannot
+        (no plan from that stance, or no MPC solution when the robot gets there), the walk closes
+        its feet and hands over then, as before."""
+        if planned.then is None:
+            return planned
+        landings = [sw.t_end for sw in planned.footsteps.swings if sw.t_end > after_s + 1e-9]
+        if len(landings) < 2:
+            return planned
+        early: list[FootstepPlan] = []
+        # One double support before the first lift-off, or the longer ones the closed handover
+        # tries too (out of a turn in place into an arc: carried after four, not one or two).
+        for double_supports in (1.0, *HANDOVER_LONGER_DOUBLE_SUPPORTS):
+            try:
+                early += handover_footsteps(
+                    self.config, planned.footsteps, planned.then, double_supports, at_s=landings[0]
+                )
+            except IrfGaitError:
+                break
+        if not early:
+            return planned
+        return dataclasses.replace(planned, early_at_s=landings[0], early_footsteps=tuple(early))
 
     @staticmethod
     def _closing(plan: Callable[[int], object]) -> object:
@@ -377,6 +427,9 @@ class WalkSession:
         self.queued = planned.then
         self._queued_for, self._queued_footsteps = planned.then, list(planned.then_footsteps) or None
         self._handing_over = planned.then is not None
+        now = self.planner.t if walking else -math.inf
+        early = planned.early_footsteps and now < planned.early_at_s - 1e-9
+        self._early = (planned.early_at_s, list(planned.early_footsteps)) if early else None
         self._stand_feet = None
         self.planner = planned.planner
         self.state = WALKING
@@ -401,7 +454,8 @@ class WalkSession:
     # What ``adopt`` sets besides the planner: saved as a walk in progress had it, and restored when
     # the change is given up at its first cycle (``cycle``).
     _ADOPTED_FLAGS = (
-        "message", "queued", "_queued_for", "_queued_footsteps", "_handing_over", "_stand_feet", "_halted",
+        "message", "queued", "_queued_for", "_queued_footsteps", "_handing_over", "_early", "_stand_feet",
+        "_halted",
     )  # fmt: skip
 
     def _session_flags(self) -> tuple:
@@ -493,8 +547,10 @@ class WalkSession:
         def plan(steps: int) -> PlannedWalk:
             return self.plan(dataclasses.replace(walk, steps=steps + least - 1), live, lead_s)
 
-        # The walk after it waits for the feet to close (``queued``, ``_start_queued``).
-        return dataclasses.replace(self._closing(plan), closing=close.reason, then=close.then)
+        # The walk after it waits for the feet to close (``queued``, ``_start_queued``), or takes
+        # over a landing earlier (``_with_early_handover``).
+        planned = dataclasses.replace(self._closing(plan), closing=close.reason, then=close.then)
+        return self._with_early_handover(planned, live.t + lead_s)
 
     def needs_closing_plan(self, close: CloseFeet) -> bool:
         """Whether closing the feet needs a walk planned (``plan_close``): not when the walk's last
@@ -615,7 +671,11 @@ class WalkSession:
         self.steps_done = self._steps_earlier + fs.swings_ended(out.t) - self._steps_before
         message = out.fallback and f"MPC fallback to the previous solution: {out.fallback}"
         landed = out.t >= fs.swings[-1].t_end - 1e-9 if fs.swings else False
-        if self.queued is not None and self._handing_over and not planner.done and landed:
+        early = self._early
+        if early is not None and self.queued is not None and not planner.done and out.t >= early[0] - 1e-9:
+            self._early = None  # tried once, at that landing
+            message = self._hand_over(planner, early[1]) or message
+        elif self.queued is not None and self._handing_over and not planner.done and landed:
             message = self._hand_over(planner) or message
         if planner.done:
             self._finish(fs)
@@ -643,22 +703,42 @@ class WalkSession:
         self._last_yaw = yaw
         return yaw
 
-    def _hand_over(self, live: TurningWalkPlanner) -> str:
+    def _hand_over(self, live: TurningWalkPlanner, early: list[FootstepPlan] | None = None) -> str:
         """The walk closing its feet for a walk of another kind has landed its last step: that walk
         starts now from those feet, one double support before its first lift-off, with the COM and
         ZMP where they are (``continue_across``): no stop in between. Its footsteps were planned
         with the closing step (``handover_footsteps``, beside the control cycle in real time); here
         only its planner is built and its first moments checked. When it cannot be carried from
         this state (no MPC solution), the walk in progress comes to rest and the new one starts
-        from the standstill (``_start_queued``)."""
+        from the standstill (``_start_queued``). Given ``early`` (the walk planned from the stance
+        of a landing before the last: ``_with_early_handover``), it is tried at that landing; when it
+        cannot be carried the walk goes on closing its feet, and hands over at their close."""
         request = self.queued
+        if early is not None:
+            planner = self._first_carried(live, early)
+        else:
+            planner = self._closed_hand_over(live, request)
+        if planner is None:
+            return ""  # not from here: the walk closes its feet, or comes to rest and starts again
+        self.queued = None
+        self._steps_earlier = self.steps_done
+        self._steps_before = 0
+        self.planner = planner
+        first_lift = planner.footsteps.swings[0].t_start if planner.footsteps.swings else planner.dt
+        self._yaw_carry = (planner, None, max(1, round(first_lift / planner.dt)))
+        self.message = f"changed without stopping: {self._walk_message(planner.footsteps.request, request)}"
+        return ""
+
+    def _closed_hand_over(self, live: TurningWalkPlanner, request: WalkRequest) -> TurningWalkPlanner | None:
+        """The planner of ``request`` taking over ``live`` where its feet closed (``_hand_over``):
+        one double support before its first lift-off, or two or four; None when none is carried."""
         self._handing_over = False  # tried once per walk: after that it comes to rest first
         plans = self._queued_footsteps if self._queued_for is request else None
         if plans is None:
             try:
                 plans = handover_footsteps(self.config, live.footsteps, request)
             except IrfGaitError:
-                return ""
+                return None
         planner = self._first_carried(live, plans)
         for double_supports in HANDOVER_LONGER_DOUBLE_SUPPORTS:
             if planner is not None:
@@ -668,16 +748,7 @@ class WalkSession:
             except IrfGaitError:
                 break
             planner = self._first_carried(live, longer)
-        if planner is None:
-            return ""  # not from here: the walk comes to rest, and the next one starts from there
-        self.queued = None
-        self._steps_earlier = self.steps_done
-        self._steps_before = 0
-        self.planner = planner
-        first_lift = planner.footsteps.swings[0].t_start if planner.footsteps.swings else planner.dt
-        self._yaw_carry = (planner, None, max(1, round(first_lift / planner.dt)))
-        self.message = f"changed without stopping: {self._walk_message(planner.footsteps.request, request)}"
-        return ""
+        return planner
 
     def _first_carried(
         self, live: TurningWalkPlanner, plans: list[FootstepPlan]

@@ -292,3 +292,48 @@ def test_a_walk_of_another_kind_takes_over_as_the_feet_close_without_a_stop(firs
     assert np.max(np.linalg.norm(np.diff(coms, axis=0), axis=1)) < 0.01
     assert np.max(np.abs(np.diff(yaws))) < 0.01
     assert states.count(DONE) <= 1 and DONE not in states[:-1]  # no stop in between
+
+
+@pytest.mark.parametrize(
+    ("first", "then"),
+    [
+        ((0.3, 0.0, 0.0), (0.0, 0.1, 0.0)),  # forward, then sideways
+        ((0.2, 0.0, 0.0), (-0.15, 0.0, 0.0)),  # a reversal
+        ((0.0, 0.15, 0.0), (-0.15, 0.0, 0.0)),  # the square's corner
+        ((0.15, 0.0, 0.1), (0.0, 0.0, -0.4)),  # nav2's approach, then a turn in place
+    ],
+)
+@pytest.mark.parametrize("cycles", [560, 640])  # asked mid-swing, and late in a swing
+def test_a_walk_of_another_kind_takes_over_at_the_next_landing_with_one_foot_ahead(
+    first, then, cycles
+) -> None:
+    """A change of walk angle, a reversal, into a turn in place: the new walk takes over at the
+    landing of the swing under way (one foot ahead of the other), not a closing step later, when
+    its first moments are carried; the setpoints go on without a jump and without a stop."""
+    from irf_gait_ros.planning.twist import Twist, twist_request
+
+    session = WalkSession(CONFIG)
+    session.request(twist_request(Twist(*first), CONFIG, 10))
+    for _ in range(cycles):
+        session.cycle()
+    live = session.planner
+    landing = next(sw.t_end for sw in live.footsteps.swings if sw.t_end > live.t + live.dt + 1e-9)
+    session.request(twist_request(Twist(*then), CONFIG, 6))
+    closing = session.planner
+    assert session.queued is not None
+    coms = []
+    while session.planner is closing and session.walking:
+        coms.append(session.cycle().com[:2])
+    assert session.queued is None and session.walking, session.message
+    assert "changed without stopping" in session.message
+    assert closing.t == pytest.approx(landing, abs=1e-9)  # at the landing under way, not at the close
+    left, right = (closing.footsteps.foot_state(side, closing.t)[0][:2] for side in ("left", "right"))
+    yaw = closing.footsteps.body_offset_at(closing.k)
+    heading = closing.heading() - yaw
+    ahead = abs(float(np.dot(left - right, [math.cos(heading), math.sin(heading)])))
+    sideways = abs(float(np.dot(left - right, [-math.sin(heading), math.cos(heading)])))
+    assert ahead > 0.04 or abs(sideways - CONFIG.robot.hip_width_m) > 0.02  # not the feet closed
+    while session.walking:
+        coms.append(session.cycle().com[:2])
+    assert np.max(np.linalg.norm(np.diff(np.array(coms), axis=0), axis=1)) < 0.01
+    assert session.state == DONE

@@ -303,24 +303,31 @@ def test_a_walk_that_came_from_the_worker_is_named_not_sent_and_plans_the_same_c
         for session in sessions:
             session.request(twist_request(commands[0], CONFIG, 4))
         sizes: list[tuple[int, int]] = []
-        for step in range(14):
+        for step in range(20):
             for _ in range(110 + 17 * (step % 3)):  # changes at several phases of the step
                 a, b = (s.cycle() for s in sessions)
                 assert np.array_equal(a.com, b.com) and a.walking == b.walking
-            if step == 9:
+            needed = [s.plan_halt_needed() for s in sessions]
+            assert needed[0] == needed[1]
+            halting = step >= 9 and needed[0]  # not while a walk closes its feet anyway
+            if halting:
                 request = Halt("stop service")
-                assert all(s.plan_halt_needed() for s in sessions)
             else:
                 request = twist_request(commands[(step + 1) % len(commands)], CONFIG, 4)
             planned = [
                 w.plan(s, s.planner.snapshot(), request, 0.004).result(timeout=60)
                 for w, s in zip(workers, sessions, strict=True)
             ]
-            sizes.append((workers[0].sent_bytes, workers[1].sent_bytes))
+            # A walk that came from the worker is named; one made here (the first, and a walk of
+            # another kind taken over at a landing, built in the cycle) is sent.
+            if sessions[0].planner.footsteps.kept_as is not None:
+                sizes.append((workers[0].sent_bytes, workers[1].sent_bytes))
             assert sessions[0].adopt(planned[0]) == sessions[1].adopt(planned[1])
             assert sessions[0].planner.footsteps.footholds == sessions[1].planner.footsteps.footholds
-            if step == 9:
+            if halting:
                 break
+        else:
+            raise AssertionError("no step to halt at")
         while any(s.walking for s in sessions):
             a, b = (s.cycle() for s in sessions)
             assert np.array_equal(a.com, b.com) and a.walking == b.walking
@@ -329,5 +336,5 @@ def test_a_walk_that_came_from_the_worker_is_named_not_sent_and_plans_the_same_c
     finally:
         for w in workers:
             w.close()
-    named, whole = zip(*sizes[1:], strict=True)  # the first change's walk was planned here: sent
-    assert max(named) < 8000 < min(whole), sizes
+    named, whole = zip(*sizes, strict=True)
+    assert len(named) >= 8 and max(named) < 8000 < min(whole), sizes
