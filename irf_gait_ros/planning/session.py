@@ -375,7 +375,11 @@ class WalkSession:
         walk angle, a reversal, out of a turn in place: followed within a step). Where it cannot
         (no plan from that stance, or no MPC solution when the robot gets there), the walk closes
         its feet and hands over then, as before."""
-        if planned.then is None:
+        # Not into or out of a turn in place: its stances are feet turned apart, and taken over at a
+        # landing mid-turn the new walk reached its velocity later than from the closed feet at
+        # some moments of the step (an arc into a turn in place asked early in a swing: 3.4-3.6
+        # steps against 1.4-1.6; docs/results.md).
+        if planned.then is None or planned.then.in_place or planned.footsteps.request.in_place:
             return planned
         landings = [sw.t_end for sw in planned.footsteps.swings if sw.t_end > after_s + 1e-9]
         if len(landings) < 2:

@@ -300,16 +300,17 @@ def test_a_walk_of_another_kind_takes_over_as_the_feet_close_without_a_stop(firs
         ((0.3, 0.0, 0.0), (0.0, 0.1, 0.0)),  # forward, then sideways
         ((0.2, 0.0, 0.0), (-0.15, 0.0, 0.0)),  # a reversal
         ((0.0, 0.15, 0.0), (-0.15, 0.0, 0.0)),  # the square's corner
-        ((0.15, 0.0, 0.1), (0.0, 0.0, -0.4)),  # nav2's approach, then a turn in place
+        ((-0.15, 0.0, 0.0), (0.0, -0.1, 0.0)),  # backward, then sideways
     ],
 )
 def test_a_walk_of_another_kind_takes_over_at_the_next_landing_where_it_is_carried(first, then) -> None:
-    """A change of walk angle, a reversal, into a turn in place, asked at ten moments of a step: the
+    """A change of walk angle or a reversal, asked at ten moments of a step: the
     new walk takes over at the landing of the swing under way (one foot ahead of the other, or
     sideways beside it), not a closing step later, where its first moments are carried there; where
     not, at the closed feet. Either way without a stop, and the setpoints go on without a jump.
-    Measured (docs/results.md): at every moment for three of the four; forward to sideways asked in
-    the first third of a swing closes the feet first (half the moments of single support)."""
+    Measured (docs/results.md): forward to sideways asked in the first third of a swing closes the
+    feet first (half the moments of single support). Into or out of a turn in place the walk closes
+    its feet first (``_with_early_handover``)."""
     from irf_gait_ros.planning.twist import Twist, twist_request
 
     at_landing, single_support = 0, 0
