@@ -147,7 +147,11 @@ def last_stance(fs: FootstepPlan) -> tuple[Foothold, Foothold, SoleTargets, Floa
     """Where ``fs`` leaves the robot standing: its last foothold and the other foot's last, their
     soles (world centre and yaw) and their midpoint (world, m)."""
     last = fs.footholds[-1]
-    partner = next(f for f in reversed(fs.footholds) if f.side != last.side)
+    return _stance(last, next(f for f in reversed(fs.footholds) if f.side != last.side))
+
+
+def _stance(last: Foothold, partner: Foothold) -> tuple[Foothold, Foothold, SoleTargets, FloatArray]:
+    """Two footholds as ``last_stance`` gives them: with their soles and their midpoint."""
     soles = {f.side: (np.array([f.x, f.y, 0.0]), f.yaw) for f in (last, partner)}
     return last, partner, soles, 0.5 * (np.array([last.x, last.y]) + np.array([partner.x, partner.y]))
 
@@ -169,9 +173,7 @@ def stance_at(fs: FootstepPlan, t: float) -> tuple[Foothold, Foothold, SoleTarge
     on = fs.on_ground(t)
     if len(on) != 2 or on[0].side == on[1].side:
         raise IrfGaitError(f"no double support at {t:.3f} s to hand over from")
-    last, partner = sorted(on, key=lambda f: f.t_start, reverse=True)
-    soles = {f.side: (np.array([f.x, f.y, 0.0]), f.yaw) for f in (last, partner)}
-    return last, partner, soles, 0.5 * (np.array([last.x, last.y]) + np.array([partner.x, partner.y]))
+    return _stance(*sorted(on, key=lambda f: f.t_start, reverse=True))
 
 
 def handover_footsteps(
@@ -371,8 +373,8 @@ class WalkSession:
     def _with_early_handover(self, planned: PlannedWalk, after_s: float) -> PlannedWalk:
         """``planned`` (a walk closing its feet for ``planned.then``) with ``then`` planned also
         from the stance of its first landing after ``after_s`` (s), when that is not its last: the
-        walk of another kind tries to take over there, a step before the feet close (a change of
-        walk angle, a reversal, out of a turn in place: followed within a step). Where it cannot
+        walk of another walk angle (a reversal too) tries to take over there, a step before the feet
+        close. Where it cannot
         (no plan from that stance, or no MPC solution when the robot gets there), the walk closes
         its feet and hands over then, as before."""
         # Not into or out of a turn in place: its stances are feet turned apart, and taken over at a
@@ -386,7 +388,7 @@ class WalkSession:
             return planned
         early: list[FootstepPlan] = []
         # One double support before the first lift-off, or the longer ones the closed handover
-        # tries too (out of a turn in place into an arc: carried after four, not one or two).
+        # tries too.
         for double_supports in (1.0, *HANDOVER_LONGER_DOUBLE_SUPPORTS):
             try:
                 early += handover_footsteps(
@@ -551,10 +553,9 @@ class WalkSession:
         def plan(steps: int) -> PlannedWalk:
             return self.plan(dataclasses.replace(walk, steps=steps + least - 1), live, lead_s)
 
-        # The walk after it waits for the feet to close (``queued``, ``_start_queued``), or takes
-        # over a landing earlier (``_with_early_handover``).
-        planned = dataclasses.replace(self._closing(plan), closing=close.reason, then=close.then)
-        return self._with_early_handover(planned, live.t + lead_s)
+        # The walk after it waits for the feet to close (``queued``, ``_start_queued``): only a
+        # turn in place closes for one, which ``_with_early_handover`` leaves to its closed feet.
+        return dataclasses.replace(self._closing(plan), closing=close.reason, then=close.then)
 
     def needs_closing_plan(self, close: CloseFeet) -> bool:
         """Whether closing the feet needs a walk planned (``plan_close``): not when the walk's last
