@@ -81,3 +81,15 @@ control:
   # 2.06 cm RMS. Without the leak its offsets wind up and the forward error reaches 2.8 cm.
   foot_damping_rad_per_nms: 0.0
   foot_damping_leak_s: 0.05
+  # Contact-aware feet (control/foot_force.py; after Kajita et al. 2010, Sec. III.E): each cycle each
+  # sole's height target moves at A times its measured normal force's error against the share of the
+  # feet's total the commanded ZMP gives it, times the share it is not to carry, and leaks back to
+  # the plan's height in T. A landing foot short of a lower floor is lowered until it carries its
+  # share; a foot loaded early, and the trailing foot before lift-off, are lifted off their load.
+  # 3e-4 m/(N s), 0.1 s: on the 1 cm step down, step up and 2-degree slope the ZMP errors fall by a
+  # fifth to a third and the step down's DCM error from 15 to 3 cm; on the flat floor they cost
+  # 0.1 cm forward. 5e-4 and 1e-3 made the touch-downs chatter; a 1 s leak held less of the floor
+  # (docs/results.md, "Contact-aware feet"). 3 cm: three times the steps of config/terrain/.
+  foot_force_admittance_m_per_ns: 0.0003
+  foot_force_leak_s: 0.1
+  foot_force_max_offset_m: 0.03

@@ -271,6 +271,17 @@ class ControlConfig:
             0.0, 10.0, "s", "the ankle offset of an unloaded foot returns in", lo_open=True, read_only=True
         )
     )
+    foot_force_admittance_m_per_ns: float = field(
+        metadata=_num(0.0, 0.1, "m/(N s)", "sole height rate per N of load error (0: off)", read_only=True)
+    )
+    foot_force_leak_s: float = field(
+        metadata=_num(
+            0.0, 10.0, "s", "the sole height offset returns to the plan's in", lo_open=True, read_only=True
+        )
+    )
+    foot_force_max_offset_m: float = field(
+        metadata=_num(0.0, 0.1, "m", "largest difference of the soles' height offsets", read_only=True)
+    )
     stabilizer_sole_margin_m: float = field(
         metadata=_num(0.0, 0.05, "m", "the commanded CoP stays this far inside each sole", read_only=True)
     )

@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from irf_gait_ros.config import Config
+from irf_gait_ros.control.foot_force import FootForceControl
 from irf_gait_ros.control.on_plan import point_on_plan
 from irf_gait_ros.control.preview import PreviewMaker
 from irf_gait_ros.control.stabilizer import DcmStabilizer, StabilizerOutput, dcm
@@ -118,6 +119,7 @@ class GaitController:
         self.com_feedback_gain = config.control.com_feedback_gain
         self.stabilizer = DcmStabilizer(config)
         self.step_adjuster = StepAdjuster(config)
+        self.foot_force = FootForceControl(config)
         self._standing: tuple[tuple, WholeBodyCommand] | None = None
         self.previews = PreviewMaker(config, self.whole_body)
 
@@ -182,7 +184,7 @@ class GaitController:
             planned.com,
             out.zmp,
             planned.yaw,
-            planned.soles,
+            self.foot_force.soles(planned.soles),
             stance_side(out.support),
             out.com_vel,
             elapsed_s=periods * self.config.mpc.control_period_s,
@@ -194,6 +196,7 @@ class GaitController:
         start = time.perf_counter()
         if prepared.pending is None:
             self.stabilizer.reset()
+            self.foot_force.reset()
             # The foot damping's ankle offsets of the walk fade out (foot_damping_leak_s).
             command = self.whole_body.release(self.standing_command())
             split = prepared.split._replace(feedback_s=time.perf_counter() - start)
@@ -213,6 +216,10 @@ class GaitController:
         damping = self.stabilizer.enabled and self.config.control.foot_damping_rad_per_nms > 0.0
         cop_errors = self._cop_errors(m, planned, stabilized) if damping else None
         command = self.whole_body.finish(prepared.pending, m.pelvis, m.com_velocity, force, cop_errors)
+        if self.foot_force.enabled and m.sole_wrenches is not None:
+            # The next cycle's sole targets (this one's IK is solved): one cycle behind the sensors.
+            fz = {side: float(m.sole_wrenches[side][2]) for side in stabilized.shares}
+            self.foot_force.update(stabilized.shares, fz)
         step = None
         if placed is not None and self.session.planner is not None:
             # The next cycle's MPC and swing plan on the foothold chosen here.
@@ -259,7 +266,7 @@ class GaitController:
         """The cycle's command and the plan's commands ahead (``control/preview.py``), for the
         hardware to play while no newer command comes. Made after the command is sent: it is not
         on the path from a state to its command."""
-        return self.previews.preview(self.session, cycle.command)
+        return self.previews.preview(self.session, cycle.command, self.foot_force.soles)
 
     def _feed_back(self, measurement: Measurement) -> None:
         """Start the MPC from the measured COM state placed on the planned footholds."""

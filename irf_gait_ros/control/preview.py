@@ -14,6 +14,8 @@ its end: a controller late by tens of milliseconds no longer leaves the robot on
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import pinocchio as pin
 
@@ -22,7 +24,7 @@ from irf_gait_ros.control.leg_ik import AnalyticIk
 from irf_gait_ros.control.whole_body import WholeBodyCommand, WholeBodyController
 from irf_gait_ros.planning.footsteps import stance_side
 from irf_gait_ros.planning.session import WalkSession
-from irf_gait_ros.robot.dynamics import InverseDynamics
+from irf_gait_ros.robot.dynamics import InverseDynamics, SoleTargets
 from irf_gait_ros.robot.interface import CommandPreview, JointCommand
 
 # The preview's IK stops at 0.1 mm of COM error (one quasi-Newton step, mostly, from the last
@@ -50,9 +52,16 @@ class PreviewMaker:
         for solver in self.solvers:
             solver.restart()
 
-    def preview(self, session: WalkSession, command: WholeBodyCommand) -> CommandPreview:
+    def preview(
+        self,
+        session: WalkSession,
+        command: WholeBodyCommand,
+        moved: Callable[[SoleTargets], SoleTargets] | None = None,
+    ) -> CommandPreview:
         """``command`` (this cycle's, at offset 0) followed by the plan's commands ahead (offsets
-        from it, s); the command alone while standing or before the first MPC solution."""
+        from it, s); the command alone while standing or before the first MPC solution. ``moved``:
+        the sole targets as the command's were (the contact-aware feet's offsets, held over the
+        preview: no newer force reading will come while it plays)."""
         planner = session.planner
         ahead = planner.plan_ahead(self.horizon_s) if planner is not None and session.walking else None
         if ahead is None or ahead[4].size == 0:
@@ -64,7 +73,7 @@ class PreviewMaker:
         limits, v_index = self.whole_body.limits, self.dynamics.v_index
         for j in range(index.size):
             i = int(index[j])
-            soles = planner.soles_at(i)
+            soles = planner.soles_at(i) if moved is None else moved(planner.soles_at(i))
             target = np.array([com[j, 0], com[j, 1], robot.com_height_m])
             result = self.solvers[min(j, len(self.solvers) - 1)].solve(target, float(heading[j]), soles)
             t = (i - k) * self.dt
