@@ -91,6 +91,9 @@ class GaitConfig:
     double_support_ratio: float = field(metadata=_num(0.05, 0.6, "", "double-support share of a step"))
     swing_height_m: float = field(metadata=_num(0.0, 0.3, "m", "swing-foot apex height"))
     start_duration_s: float = field(metadata=_num(0.2, 10.0, "s", "initial double support"))
+    twist_start_duration_s: float = field(
+        metadata=_num(0.2, 10.0, "s", "initial double support of a velocity command's walk")
+    )
     end_duration_s: float = field(metadata=_num(0.2, 10.0, "s", "final double support"))
     # The velocity commands it walks (cmd_vel, --twist): planning/twist.py saturates to these.
     max_forward_mps: float = field(metadata=_num(0.0, 2.0, "m/s", "fastest forward command", lo_open=True))

@@ -568,7 +568,7 @@ def plan_footsteps(
         placements = [(side, 0.0, phi, 0.0, -_SIDE_SIGN[side] * half) for side in (first, other)]
     else:
         placements = [_placement_of(side, *stand[side], path) for side in (first, other)]
-    lift = config.gait.start_duration_s if first_lift_s is None else first_lift_s
+    lift = request.start_s(config.gait) if first_lift_s is None else first_lift_s
     t_first_lift = _snap(lift, config.mpc.control_period_s)
     return _assemble(request, config, path, placements, [], t_first_lift, first, pad_s)
 
@@ -728,7 +728,7 @@ def _path_footsteps(
     except InvalidRequestError as exc:
         raise InvalidRequestError(f"the path's tightest turn: {exc}") from None
     other = "left" if side == "right" else "right"
-    t_first_lift = _snap(config.gait.start_duration_s, config.mpc.control_period_s)
+    t_first_lift = _snap(walk.start_s(config.gait), config.mpc.control_period_s)
     half = config.robot.hip_width_m / 2
     placements = [(s, 0.0, 0.0, 0.0, -_SIDE_SIGN[s] * half) for s in (side, other)]
     return _assemble(walk, config, smooth.reference, placements, [], t_first_lift, side, pad_s)

@@ -42,6 +42,9 @@ class WalkRequest:
     # A turn in place that ends: the body's final yaw from the path heading (rad, + counter-clockwise),
     # which its last two steps reach (the velocity command integrated up to its stop), or None.
     in_place_end_rad: float | None = None
+    # The double support of a walk from standing before its first lift-off (s), or None for
+    # ``gait.start_duration_s``: a velocity command's walk starts sooner (``gait.twist_start_duration_s``).
+    start_duration_s: float | None = None
 
     @classmethod
     def from_defaults(cls, gait: GaitConfig, **changes: Any) -> WalkRequest:
@@ -60,8 +63,12 @@ class WalkRequest:
 
     def replace(self, **changes: Any) -> WalkRequest:
         new = WalkRequest.from_defaults(self, **changes)  # type: ignore[arg-type]
-        kept = ("path", "walk_angle_rad", "turn_in_place_rad", "in_place_end_rad")
+        kept = ("path", "walk_angle_rad", "turn_in_place_rad", "in_place_end_rad", "start_duration_s")
         return dataclasses.replace(new, **{name: getattr(self, name) for name in kept})
+
+    def start_s(self, gait: GaitConfig) -> float:
+        """The double support before the first lift-off of this walk from standing (s)."""
+        return gait.start_duration_s if self.start_duration_s is None else self.start_duration_s
 
     @property
     def in_place(self) -> bool:

@@ -325,7 +325,7 @@ class WalkSession:
             if base is not None:
                 footsteps = replan_footsteps(base.footsteps, base.t + lead_s, request, keep_until_s=base.t)
             elif resume is not None:
-                start = self.config.gait.start_duration_s
+                start = request.start_s(self.config.gait)
                 footsteps = replan_footsteps(
                     resume.footsteps, resume.t, request, first_lift_s=start, keep_until_s=resume.t
                 )
@@ -512,7 +512,7 @@ class WalkSession:
         ahead = (
             LOOKAHEAD_MIDWALK_S
             if midwalk
-            else self.config.gait.start_duration_s + LOOKAHEAD_STEPS * request.step_duration_s
+            else request.start_s(self.config.gait) + LOOKAHEAD_STEPS * request.step_duration_s
         )
         return _checked_ahead(fresh, ahead)
 

@@ -108,7 +108,9 @@ def twist_request(twist: Twist, config: Config, steps: int, model: str = "irf") 
     if speed < STILL_MPS:
         # The r -> 0 limit: the path is a point, the body turns wz T per step about it.
         request = WalkRequest.from_defaults(gait, steps=steps, radius_m=math.inf, model=model)
-        return dataclasses.replace(request, turn_in_place_rad=twist.wz * period)
+        return dataclasses.replace(
+            request, turn_in_place_rad=twist.wz * period, start_duration_s=gait.twist_start_duration_s
+        )
     radius = math.inf if abs(twist.wz) < STILL_RADPS else speed / abs(twist.wz)
     request = WalkRequest.from_defaults(
         gait,
@@ -118,7 +120,9 @@ def twist_request(twist: Twist, config: Config, steps: int, model: str = "irf") 
         direction="left" if twist.wz > 0 else "right",
         model=model,
     )
-    return dataclasses.replace(request, walk_angle_rad=math.atan2(twist.vy, twist.vx))
+    return dataclasses.replace(
+        request, walk_angle_rad=math.atan2(twist.vy, twist.vx), start_duration_s=gait.twist_start_duration_s
+    )
 
 
 # What a new velocity command does to the walk (``command_action``): the planner node's cmd_vel and

@@ -309,7 +309,7 @@ def test_a_walk_that_came_from_the_worker_is_named_not_sent_and_plans_the_same_c
                 assert np.array_equal(a.com, b.com) and a.walking == b.walking
             needed = [s.plan_halt_needed() for s in sessions]
             assert needed[0] == needed[1]
-            halting = step >= 9 and needed[0]  # not while a walk closes its feet anyway
+            halting = step >= 12 and needed[0]  # not while a walk closes its feet anyway
             if halting:
                 request = Halt("stop service")
             else:
