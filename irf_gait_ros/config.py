@@ -283,7 +283,7 @@ class ControlConfig:
         )
     )
     foot_force_max_offset_m: float = field(
-        metadata=_num(0.0, 0.1, "m", "largest difference of the soles' height offsets", read_only=True)
+        metadata=_num(0.0, 0.1, "m", "largest height offset of either sole", read_only=True)
     )
     stabilizer_sole_margin_m: float = field(
         metadata=_num(0.0, 0.05, "m", "the commanded CoP stays this far inside each sole", read_only=True)
