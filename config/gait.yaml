@@ -12,7 +12,8 @@ gait:
   double_support_ratio: 0.2
   swing_height_m: 0.05         # not in the paper: apex of the swing foot above the ground
   start_duration_s: 1.0        # standstill in double support before the first step
-  # A velocity command's walk from standing (cmd_vel, --twist) lifts its first foot sooner: a robot
+  # A velocity command's walk from rest (cmd_vel, --twist; not from feet a walk left apart or
+  # halted, which keep start_duration_s) lifts its first foot sooner: a robot
   # driven by nav2 or a joystick is to follow the command within a step. 0.6 s, one step of
   # 0.6 s: the square of docs/twists/ lagged 2.47 steps on its first side after 1.0 s, and the
   # ZMP still crosses to the first stance foot in the MPC's horizon (docs/results.md).

@@ -318,6 +318,11 @@ class WalkSession:
             return self._plan_after_stop(live, request, base, lead_s)
         resume = None if walking else self._resume
         stand = self._stand_feet
+        # A velocity command's walk starts sooner from rest (``request.start_s``); from feet another
+        # walk has just left (halted, or closed to change its kind) the whole standstill's double
+        # support comes first, as the walk's motion may still be in them.
+        after_walk = resume is not None or stand is not None
+        start = self.config.gait.start_duration_s if after_walk else request.start_s(self.config.gait)
         if resume is not None and not same_kind(resume.footsteps.request, request):
             resume, stand = None, self._stand_soles  # afresh, from the feet where they are
         base = (base or live.snapshot()) if walking else None
@@ -325,14 +330,15 @@ class WalkSession:
             if base is not None:
                 footsteps = replan_footsteps(base.footsteps, base.t + lead_s, request, keep_until_s=base.t)
             elif resume is not None:
-                start = request.start_s(self.config.gait)
                 footsteps = replan_footsteps(
                     resume.footsteps, resume.t, request, first_lift_s=start, keep_until_s=resume.t
                 )
             else:
                 origin = tuple(self._origin)
-                footsteps = plan_footsteps(request, self.config, origin, self._heading, stand=stand)
-            planner = self._checked_planner(request, footsteps, base if base is not None else resume)
+                footsteps = plan_footsteps(
+                    request, self.config, origin, self._heading, stand=stand, first_lift_s=start
+                )
+            planner = self._checked_planner(request, footsteps, base if base is not None else resume, start)
         except RequestError:
             raise
         except IrfGaitError as exc:
@@ -498,9 +504,12 @@ class WalkSession:
         request: WalkRequest,
         footsteps: FootstepPlan,
         previous: TurningWalkPlanner | None = None,
+        start_s: float | None = None,
     ) -> TurningWalkPlanner:
         """A planner on ``footsteps`` continuing from ``previous`` (a snapshot of the walk in
-        progress, or the halted walk it resumes), checked a few steps ahead."""
+        progress, or the halted walk it resumes), checked a few steps ahead; ``start_s``: the
+        double support before the first lift-off of a walk from a standstill (by default
+        ``gait.start_duration_s``)."""
 
         def fresh() -> TurningWalkPlanner:
             planner = TurningWalkPlanner(self.config, footsteps.request, footsteps)
@@ -509,11 +518,8 @@ class WalkSession:
             return planner
 
         midwalk = previous is not None and previous is not self._resume
-        ahead = (
-            LOOKAHEAD_MIDWALK_S
-            if midwalk
-            else request.start_s(self.config.gait) + LOOKAHEAD_STEPS * request.step_duration_s
-        )
+        start = self.config.gait.start_duration_s if start_s is None else start_s
+        ahead = LOOKAHEAD_MIDWALK_S if midwalk else start + LOOKAHEAD_STEPS * request.step_duration_s
         return _checked_ahead(fresh, ahead)
 
     def close_feet(

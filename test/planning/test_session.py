@@ -340,3 +340,29 @@ def test_a_walk_of_another_kind_takes_over_at_the_next_landing_where_it_is_carri
             assert np.max(np.linalg.norm(np.diff(np.array(coms), axis=0), axis=1)) < 0.01
             assert session.state == DONE
     assert single_support >= 7 and at_landing >= single_support / 2, (at_landing, single_support)
+
+
+def test_a_velocity_commands_walk_from_rest_lifts_its_first_foot_sooner() -> None:
+    """From rest, a velocity command's walk lifts its first foot after ``gait.twist_start_duration_s``
+    (a robot driven by cmd_vel follows within a step), the paper's walks after
+    ``gait.start_duration_s``; both are planned from the moment they are asked."""
+    from irf_gait_ros.planning.twist import Twist, twist_request
+
+    gait = CONFIG.gait
+    assert gait.twist_start_duration_s < gait.start_duration_s
+    for request, start in (
+        (twist_request(Twist(0.2, 0.0, 0.0), CONFIG, 4), gait.twist_start_duration_s),
+        (twist_request(Twist(0.0, 0.1, 0.0), CONFIG, 4), gait.twist_start_duration_s),
+        (twist_request(Twist(0.0, 0.0, 0.4), CONFIG, 4), gait.twist_start_duration_s),
+        (WalkRequest.from_defaults(gait, steps=4), gait.start_duration_s),
+    ):
+        session = WalkSession(CONFIG)
+        session.request(request)
+        first = min(sw.t_start for sw in session.planner.footsteps.swings)
+        assert first == pytest.approx(start, abs=CONFIG.mpc.control_period_s)
+        lifted = None
+        for k in range(int(1.5 / CONFIG.mpc.control_period_s)):
+            out = session.cycle().output
+            if lifted is None and out is not None and out.support != 0:
+                lifted = k * CONFIG.mpc.control_period_s
+        assert lifted == pytest.approx(start, abs=2 * CONFIG.mpc.control_period_s), (request, lifted)

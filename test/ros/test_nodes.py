@@ -296,10 +296,12 @@ def _yaw(q: tuple) -> float:
 def test_cmd_vel_drives_every_kind_of_walk_and_changes_it_without_a_stop(system) -> None:
     """nav2's cmd_vel at 20 Hz through six commands (forward, left, right, backward, in place, an
     arc forward: each axis both ways, changes of walk angle, a reversal, into and out of a turn in
-    place), each held 4 s of the robot's time, then silence: nothing falls, the walk never stands
+    place), each held 5 s of the robot's time, then silence: nothing falls, the walk never stands
     still between them, and over the
     second half of each the robot's body-frame velocity (ground truth COM, the IMU's yaw) is the
-    command's. The window is not a whole number of steps
+    command's. Out of a turn in place the new walk reaches its velocity 3.0-3.9 steps after its
+    command (docs/results.md), a step more where the MPC carries no handover at the first step it
+    is tried: up to 2.9 s, hence 5 s. The window is not a whole number of steps
     (the sway does not cancel), hence the 30 % or 5 cm/s (0.12 rad/s) tolerance; `irf-gait sim
     --twist` measures the tracking over whole steps (README)."""
     probe, executor = system["probe"], system["executor"]
@@ -311,7 +313,7 @@ def test_cmd_vel_drives_every_kind_of_walk_and_changes_it_without_a_stop(system)
         (0.0, 0.0, 0.4),
         (0.2, 0.0, -0.3),
     ]
-    hold_s = 4.0
+    hold_s = 5.0
 
     def robot_time() -> float:
         return max(probe.truths) if probe.truths else 0.0
