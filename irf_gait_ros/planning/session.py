@@ -503,13 +503,12 @@ class WalkSession:
         self,
         request: WalkRequest,
         footsteps: FootstepPlan,
-        previous: TurningWalkPlanner | None = None,
-        start_s: float | None = None,
+        previous: TurningWalkPlanner | None,
+        start_s: float,
     ) -> TurningWalkPlanner:
         """A planner on ``footsteps`` continuing from ``previous`` (a snapshot of the walk in
         progress, or the halted walk it resumes), checked a few steps ahead; ``start_s``: the
-        double support before the first lift-off of a walk from a standstill (by default
-        ``gait.start_duration_s``)."""
+        double support before the first lift-off of a walk from a standstill."""
 
         def fresh() -> TurningWalkPlanner:
             planner = TurningWalkPlanner(self.config, footsteps.request, footsteps)
@@ -518,8 +517,7 @@ class WalkSession:
             return planner
 
         midwalk = previous is not None and previous is not self._resume
-        start = self.config.gait.start_duration_s if start_s is None else start_s
-        ahead = LOOKAHEAD_MIDWALK_S if midwalk else start + LOOKAHEAD_STEPS * request.step_duration_s
+        ahead = LOOKAHEAD_MIDWALK_S if midwalk else start_s + LOOKAHEAD_STEPS * request.step_duration_s
         return _checked_ahead(fresh, ahead)
 
     def close_feet(

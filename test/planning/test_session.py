@@ -11,6 +11,7 @@ from irf_gait_ros.planning.azr import halfplanes, signed_distance_inside
 from irf_gait_ros.planning.footsteps import plan_footsteps, replan_footsteps
 from irf_gait_ros.planning.request import WalkRequest
 from irf_gait_ros.planning.session import DONE, FAULT, IDLE, WALKING, WalkSession, command_request
+from irf_gait_ros.planning.twist import Twist, twist_request
 
 CONFIG = load_config()
 TURN = command_request(CONFIG, steps=4, step_length=0.33, step_duration=0.6, radius=0.67, direction=-1)
@@ -269,8 +270,6 @@ def test_a_change_with_a_lead_starts_at_the_first_lift_off_that_far_ahead(lead_s
     ],
 )
 def test_a_walk_of_another_kind_takes_over_as_the_feet_close_without_a_stop(first, then) -> None:
-    from irf_gait_ros.planning.twist import Twist, twist_request
-
     session = WalkSession(CONFIG)
     session.request(twist_request(Twist(*first), CONFIG, 10))
     for _ in range(700):
@@ -311,8 +310,6 @@ def test_a_walk_of_another_kind_takes_over_at_the_next_landing_where_it_is_carri
     Measured (docs/results.md): forward to sideways asked in the first third of a swing closes the
     feet first (half the moments of single support). Into or out of a turn in place the walk closes
     its feet first (``_with_early_handover``)."""
-    from irf_gait_ros.planning.twist import Twist, twist_request
-
     at_landing, single_support = 0, 0
     for cycles in range(450, 750, 30):
         session = WalkSession(CONFIG)
@@ -346,8 +343,6 @@ def test_a_velocity_commands_walk_from_rest_lifts_its_first_foot_sooner() -> Non
     """From rest, a velocity command's walk lifts its first foot after ``gait.twist_start_duration_s``
     (a robot driven by cmd_vel follows within a step), the paper's walks after
     ``gait.start_duration_s``; both are planned from the moment they are asked."""
-    from irf_gait_ros.planning.twist import Twist, twist_request
-
     gait = CONFIG.gait
     assert gait.twist_start_duration_s < gait.start_duration_s
     for request, start in (
