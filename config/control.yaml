@@ -52,19 +52,23 @@ control:
   # The commanded centre of pressure of each foot is clipped this far inside its sole.
   stabilizer_sole_margin_m: 0.01
   # Step adjustment (control/step_adjuster.py; Khadiv et al. 2016's DCM offset): in single support
-  # the swing foot's foothold moves, in the IRF, by the measured DCM error (against the plan's)
-  # beyond the deadband, grown to touch-down by exp(omega tau), and the plan's own COM state follows
-  # the robot by the error so stepped. The MPC plans on the moved foothold (planning/step_shift.py);
-  # later footholds are the commanded walk's. Off: measured, it buys margin only sideways on the
-  # straight walk (30-38 N s outward against 20) and costs it elsewhere (the 0.67 m turn's outward
-  # 11 against 15, forward 22 against 57 N s; docs/results.md, "Pushes"). The deadband is what
-  # the ankles take, about the sole's lateral half-width less the MPC's margin (0.07 - 0.015 m).
+  # the swing foot's foothold moves, in the IRF, by the DCM error (against the plan's) predicted at
+  # touch-down (Eq 5, the ZMP held where the stabilizer holds it) beyond the deadband; once the foot
+  # is down the plan's own COM state follows the robot by the share of the error so stepped. The MPC
+  # plans on the moved foothold (planning/step_shift.py); later footholds are the commanded walk's.
+  # Off by default: measured (docs/results.md, "Pushes"), it buys margin sideways (the 0.67 m
+  # turn's outward and inward) and costs it forward (29 against >= 50 N s). The deadband is what the
+  # ankles take, about the sole's lateral half-width less the MPC's margin (0.07 - 0.015 m).
   # Reach: the legs are 0.76 m hip to ankle, the ankles 0.66 m below the hips, so a foot reaches
   # 0.37 m from below its hip with the knee straight; 0.25 m outward and 0.2 m ahead of a 0.33 m
   # step leave the knee bent. Back, a step can shrink to nothing (0.3 m). Inward the swing foot
   # passes the stance foot 1 cm from it (standing: 0.15 m apart, 0.14 m wide soles): derived from
   # the plan, not configured. In the swing's last 40 ms (one MPC sample) the foot lands where it is
-  # going; it is redirected at most 4 m/s (a 20 cm move in the last 0.1 s of a swing).
+  # going; it is redirected at most 4 m/s (a 20 cm move in the last 0.1 s of a swing), each change a
+  # cubic from where the foot is. The DCM error is observed (Eq 5 from the measured ZMP, corrected
+  # toward the estimate's over 25 ms: about six cycles, so a one-cycle jump of the estimate moves it
+  # by a seventh and a push, which the model does not know, is followed within 0.05 s; no other
+  # time constant was measured).
   step_adjustment: false
   step_adjust_deadband_m: 0.05
   step_adjust_max_outward_m: 0.25
@@ -72,6 +76,7 @@ control:
   step_adjust_max_backward_m: 0.3
   step_adjust_freeze_s: 0.04
   step_adjust_max_rate_mps: 4.0
+  step_adjust_dcm_time_constant_s: 0.025
   # Foot damping (Kajita 2010; lipm_walking_controller's foot damping control), in single support:
   # the stance ankle's target angle moves at A times the torque error of its CoP (commanded minus
   # measured by the F/T sensor, times the normal force), and leaks back with foot_damping_leak_s.

@@ -309,6 +309,9 @@ class ControlConfig:
     step_adjust_max_rate_mps: float = field(
         metadata=_num(0.0, 20.0, "m/s", "fastest change of the foothold", lo_open=True, read_only=True)
     )
+    step_adjust_dcm_time_constant_s: float = field(
+        metadata=_num(0.0, 1.0, "s", "the observed DCM error follows the estimate's", read_only=True)
+    )
 
 
 @dataclass(frozen=True)

@@ -26,10 +26,10 @@ from numpy.typing import NDArray
 
 from irf_gait_ros.config import Config
 from irf_gait_ros.control.foot_force import FootForceControl
-from irf_gait_ros.control.on_plan import point_on_plan
+from irf_gait_ros.control.on_plan import point_on_plan, zmp_on_plan
 from irf_gait_ros.control.preview import PreviewMaker
 from irf_gait_ros.control.stabilizer import DcmStabilizer, StabilizerOutput, dcm
-from irf_gait_ros.control.step_adjuster import StepAdjuster, StepDecision
+from irf_gait_ros.control.step_adjuster import FeetReading, StepAdjuster, StepDecision
 from irf_gait_ros.control.whole_body import PendingCommand, WholeBodyCommand, WholeBodyController
 from irf_gait_ros.errors import ConfigError
 from irf_gait_ros.planning.footsteps import stance_side
@@ -223,10 +223,28 @@ class GaitController:
         step = None
         if placed is not None and self.session.planner is not None:
             # The next cycle's MPC and swing plan on the foothold chosen here.
-            step = self.step_adjuster.update(self.session.planner, placed, (out.com, out.com_vel), out.alpha)
+            step = self.step_adjuster.update(
+                self.session.planner,
+                placed,
+                (out.com, out.com_vel),
+                out.alpha,
+                self._feet(m, planned, stabilized),
+            )
         ready = prepared.split
         split = CycleSplit(ready.plan_s, ready.ik_s, ready.feedforward_s, time.perf_counter() - start)
         return ControlCycle(command, planned, stabilized, split, step)
+
+    @staticmethod
+    def _feet(m: Measurement, planned: SessionCycle, stabilized: StabilizerOutput) -> FeetReading:
+        """What the soles say to the step adjuster: the ZMP measured and commanded, off the plan's."""
+        zmp_plan = np.asarray(planned.output.zmp, float)[:2]
+        wrenches = m.sole_wrenches
+        measured = zmp_on_plan(wrenches, planned.soles) if wrenches is not None else None
+        return FeetReading(
+            measured - zmp_plan if measured is not None else None,
+            np.asarray(stabilized.zmp_cmd, float)[:2] - zmp_plan,
+            {side: float(w[2]) for side, w in wrenches.items()} if wrenches is not None else None,
+        )
 
     @staticmethod
     def _cop_errors(

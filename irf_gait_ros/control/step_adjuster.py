@@ -3,25 +3,41 @@
 The DCM offset method (Khadiv, Herzog, Moosavian and Righetti, "Step timing adjustment: a step
 toward generating robust gaits", Humanoids 2016, and their "Walking control based on step timing
 adaptation", 2020). With the LIP's DCM ``xi = c + cdot / omega`` (m; ``omega = sqrt(g / h)``, Eq 5)
-and the ZMP held at ``p`` over the stance foot, ``xi(t) = p + (xi(t0) - p) exp(omega (t - t0))``. At
-touch-down, ``tau`` seconds from now, the DCM error against the plan's has grown to
+the error against the plan's DCM obeys ``e' = omega (e - d)``, ``d`` the ZMP's offset from the
+plan's (m). With the stabilizer holding ``d`` where it holds it now, at touch-down, ``tau``
+seconds from now, the error has grown to
 
-    e(T) = exp(omega tau) (xi_measured - xi_planned)              (m),
+    e(T) = d + (e - d) exp(omega tau)                                  (m),
 
-and a foothold moved by ``e(T)`` keeps the DCM's offset from it the plan's: the walk after it
-is the planned one, shifted. It is chosen in the IRF, where a turn is straight: ``x`` across the
-path (positive to the right), ``y`` along it; the limits are the leg's reach outward and along the
-walk and the stance foot inward (``control.step_adjust_*``, ``config/control.yaml``).
+and a foothold moved by ``e(T)`` keeps the DCM's offset from it the plan's: the walk after it is
+the planned one, shifted. It is chosen in the IRF, where a turn is straight: ``x`` across the path
+(positive to the right), ``y`` along it; the limits are the leg's reach outward and along the walk
+and the stance foot inward (``control.step_adjust_*``, ``config/control.yaml``). What the next
+stance's ankles take needs no step: only the part of ``e(T)`` beyond ``step_adjust_deadband_m`` is
+stepped out (per axis, continuous at the band's edge).
 
-What the ankles can take needs no step: the stabilizer moves the ZMP within the stance sole, and
-only the error beyond ``step_adjust_deadband_m`` is stepped out (the stepped part is the error
-less the deadband, per axis, so the foothold moves continuously). In the swing's last
-``step_adjust_freeze_s`` the foothold holds (the foot must land where it is going), and it changes
-at most ``step_adjust_max_rate_mps``. The MPC plans on the moved foothold from the next cycle on
-(``planning/step_shift.py``); footholds after it are the commanded walk's.
+Three things make it work on a robot that is not its model (each measured, ``docs/results.md``,
+"Pushes"):
 
-A turn in place has no path to be straight along (its IRF is a point), so its footholds are not
-moved; neither are a walk's last two, on which the standstill after it is built.
+* The error is **observed**, not read: the estimate's DCM jumps 10-30 cm for a few cycles where a
+  foot lands, bounces or rolls, and grown by up to ``exp(omega tau)`` = 5 such a jump sent the foot
+  tens of cm the wrong way. The observer predicts the error a cycle on from the ZMP the F/T
+  sensors measure (Eq 5) and corrects it toward the estimate's over
+  ``step_adjust_dcm_time_constant_s``.
+* The plan follows the robot **once**, at the first cycle of the double support after a moved
+  step: its COM state moves toward the measured one by the share of the error the step took (the
+  foothold's offset over the error, per axis). Re-anchored every cycle, the plan's COM moved with
+  the estimate's noise, the whole-body control moved the robot with it, and the estimate then
+  moved again: the walk shook itself down in two steps with a 2 cm deadband.
+* The foot goes where it is sent **smoothly**: each change retargets the swing from the foot's
+  position and velocity (``planning/step_shift.py``); in the swing's last
+  ``step_adjust_freeze_s``, or once the swing foot carries load (down early), the foothold holds.
+  It changes at most ``step_adjust_max_rate_mps``.
+
+The MPC plans on the moved foothold from the next cycle on (``planning/step_shift.py``); footholds
+after it are the commanded walk's. A turn in place has no path to be straight along (its IRF is a
+point), so its footholds are not moved; neither are a walk's last two, on which the standstill
+after it is built.
 """
 
 from __future__ import annotations
@@ -29,6 +45,7 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -37,9 +54,20 @@ from irf_gait_ros.config import Config
 from irf_gait_ros.errors import InvalidRequestError
 from irf_gait_ros.planning.footsteps import SOLE_CLEARANCE_M, Swing
 from irf_gait_ros.planning.planner import TurningWalkPlanner
+from irf_gait_ros.robot.interface import CONTACT_FZ_N
 
 FloatArray = NDArray[np.float64]
 _OUTWARD = {"left": -1.0, "right": 1.0}  # IRF x (right) of a foot's outward direction
+
+
+class FeetReading(NamedTuple):
+    """What the soles say in one cycle (world, m; N): the measured ZMP placed on the plan minus
+    the planned one (None: not measured), the stabilizer's commanded ZMP minus the planned one,
+    and each sole's normal force (None: not measured)."""
+
+    zmp_measured_shift: FloatArray | None
+    zmp_commanded_shift: FloatArray
+    sole_fz: dict[str, float] | None
 
 
 @dataclass(frozen=True)
@@ -76,6 +104,11 @@ class StepAdjuster:
         self.max_step_change = c.step_adjust_max_rate_mps * self.dt
         self.foot_width = config.robot.foot_width_m
         self._swings: tuple[object, list[float], list[Swing]] | None = None
+        self._stepping: int | None = None  # the moved foothold the swing under way lands on
+        self._dcm: FloatArray | None = None  # the DCM error, observed (world, m)
+        self._planner: TurningWalkPlanner | None = None  # the plan it is measured against
+        tau_dcm = c.step_adjust_dcm_time_constant_s
+        self.dcm_gain = 1.0 - math.exp(-self.dt / tau_dcm) if tau_dcm > 0.0 else 1.0
 
     def _swing_at(self, planner: TurningWalkPlanner, t: float) -> Swing | None:
         """The swing in progress at ``t`` (s), or None in double support."""
@@ -105,15 +138,17 @@ class StepAdjuster:
         measured: tuple[FloatArray, FloatArray],
         planned: tuple[FloatArray, FloatArray],
         heading: float,
+        feet: FeetReading | None = None,
     ) -> StepDecision | None:
         """Move the foothold of the swing in progress from the measured and the planned COM state
-        (each (position, velocity), world, m and m/s) at the plan's COM heading ``heading`` (rad).
+        (each (position, velocity), world, m and m/s) at the plan's COM heading ``heading`` (rad),
+        and what the feet say (None: the ZMP where the plan puts it, no foot down early).
 
-        The DCM error beyond the deadband is stepped out: the foothold moves by it grown to
-        touch-down, within the limits, and the plan's own COM state moves by the part of the error
-        so stepped (the plan follows the robot where it steps with it; the stabilizer keeps the
-        rest). None in double support, or when the walk's footholds are not to be moved (a turn in
-        place, the walk's last two)."""
+        The DCM error predicted at touch-down beyond the deadband is stepped out, within the
+        limits. Once the moved foot is down, the plan's own COM state follows the robot by the part
+        of the error so stepped (the plan follows the robot where it steps with it; the stabilizer
+        keeps the rest). None in double support, or when the walk's footholds are not to be moved
+        (a turn in place, the walk's last two)."""
         if not self.enabled:
             return None
         t = planner.t
@@ -121,39 +156,84 @@ class StepAdjuster:
         fs = planner.footsteps
         shifts = planner.impl.shifts
         shifts.forget_before(t)
+        feet = feet if feet is not None else FeetReading(None, np.zeros(2), None)
+        held = np.asarray(feet.zmp_commanded_shift, float)[:2]
+        shift = held if feet.zmp_measured_shift is None else np.asarray(feet.zmp_measured_shift, float)[:2]
+        com_error = np.asarray(measured[0], float)[:2] - np.asarray(planned[0], float)[:2]
+        vel_error = np.asarray(measured[1], float)[:2] - np.asarray(planned[1], float)[:2]
+        error = self._observe(planner, com_error + vel_error / self.omega, shift)  # world
+        c, s = math.cos(heading), math.sin(heading)
+        to_irf = np.array([[s, -c], [c, s]])  # world (x, y) -> IRF (x right, y along)
+        if swing is None or swing.to_index != self._stepping:
+            self._follow(planner, planned, to_irf, com_error)
         if swing is None or fs.request.in_place or swing.to_index >= len(fs.footholds) - 2:
             return None
         remaining = swing.t_end - t
         before = shifts.offset(swing.to_index)
         wanted, limited = before, False
-        if remaining > self.freeze_s:
-            c, s = math.cos(heading), math.sin(heading)
-            to_irf = np.array([[s, -c], [c, s]])  # world (x, y) -> IRF (x right, y along)
-            com_error = to_irf @ (np.asarray(measured[0], float)[:2] - np.asarray(planned[0], float)[:2])
-            vel_error = to_irf @ (np.asarray(measured[1], float)[:2] - np.asarray(planned[1], float)[:2])
-            error = com_error + vel_error / self.omega  # the DCM's, IRF
-            excess = _soft_threshold(error, self.deadband)
-            if np.any(excess):
-                growth = math.exp(self.omega * remaining)
-                asked = before + growth * excess
-                wanted = self._limited(planner, swing, asked)
-                limited = bool(np.any(np.abs(wanted - asked) > 1e-9))
-                wanted = before + np.clip(wanted - before, -self.max_step_change, self.max_step_change)
-                stepped = (wanted - before) / growth  # the DCM error this step takes (IRF, m)
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    share = np.where(np.abs(error) > 1e-12, np.clip(stepped / error, 0.0, 1.0), 0.0)
-                com = np.asarray(planned[0], float)[:2] + to_irf.T @ (share * com_error)
-                vel = np.asarray(planned[1], float)[:2] + to_irf.T @ (share * vel_error)
-                try:
-                    planner.reanchor_com(com, vel)
-                except InvalidRequestError:  # no IRF coordinates there (beyond a turn's centre)
-                    return None
-        moved = shifts.move(swing.to_index, wanted)
+        down = feet.sole_fz is not None and feet.sole_fz[swing.side] > CONTACT_FZ_N
+        if remaining > self.freeze_s and not down:
+            # Eq 5 for the DCM error, e' = omega (e - held) (m/s), from now to touch-down with the
+            # ZMP held off the plan's where the stabilizer holds it now (m):
+            # e(T) = held + (e - held) exp(omega tau).
+            ankles = to_irf @ held
+            at_touch_down = ankles + (to_irf @ error - ankles) * math.exp(self.omega * remaining)
+            asked = _soft_threshold(at_touch_down, self.deadband)
+            wanted = self._limited(planner, swing, asked)
+            limited = bool(np.any(np.abs(wanted - asked) > 1e-9))
+            wanted = before + np.clip(wanted - before, -self.max_step_change, self.max_step_change)
+        moved = shifts.move(swing.to_index, wanted, t)
+        self._stepping = swing.to_index if np.any(wanted) else None
         f = fs.footholds[swing.to_index]
         position = np.array([f.x, f.y]) + moved.offset_world
         return StepDecision(
             swing.to_index, swing.side, wanted, position, f.yaw + moved.yaw_change_rad, remaining, limited
         )
+
+    @property
+    def dcm_error_world(self) -> FloatArray | None:
+        """The observed DCM error, measured minus planned (world, m; None before the first)."""
+        return None if self._dcm is None else self._dcm.copy()
+
+    def _observe(
+        self, planner: TurningWalkPlanner, measured: FloatArray, zmp_shift: FloatArray
+    ) -> FloatArray:
+        """The DCM error (measured minus planned, world, m) filtered by its own dynamics, Eq 5's
+        ``e' = omega (e - (p_measured - p_planned))``: predicted a cycle on from the ZMP the F/T
+        sensors measure, corrected toward the estimator's by ``dcm_gain``. The estimate's DCM
+        jumps 10-30 cm for a cycle or two where a foot lands or rolls (the velocity of anchored
+        soles that still slide); the ZMP says where the DCM can go, and a push (a force the model
+        does not know) is followed within a few cycles."""
+        if self._dcm is None or self._planner is not planner:
+            self._planner, self._dcm = planner, measured.copy()
+            return self._dcm
+        predicted = self._dcm + self.omega * (self._dcm - zmp_shift) * self.dt
+        self._dcm = predicted + self.dcm_gain * (measured - predicted)
+        return self._dcm
+
+    def _follow(
+        self, planner: TurningWalkPlanner, planned: tuple[FloatArray, FloatArray], to_irf: FloatArray,
+        com_error: FloatArray,
+    ) -> None:  # fmt: skip
+        """Once a moved foot is down, the plan's own COM state follows the robot by the share of
+        its DCM error the step took: per IRF axis, the foothold's offset over the error then
+        (within 0..1), the COM by that share of its position error and the rest of the DCM's
+        through its velocity."""
+        stepping, self._stepping = self._stepping, None
+        if stepping is None or self._dcm is None:
+            return
+        offset, error = planner.impl.shifts.offset(stepping), to_irf @ self._dcm
+        with np.errstate(divide="ignore", invalid="ignore"):
+            share = np.where(np.abs(error) > 1e-12, np.clip(offset / error, 0.0, 1.0), 0.0)
+        taken = to_irf.T @ (share * error)  # world, m
+        com_shift = to_irf.T @ (share * (to_irf @ com_error))
+        com = np.asarray(planned[0], float)[:2] + com_shift
+        vel = np.asarray(planned[1], float)[:2] + self.omega * (taken - com_shift)
+        try:
+            planner.reanchor_com(com, vel)
+        except InvalidRequestError:  # no IRF coordinates there (beyond a turn's centre)
+            return
+        self._dcm = self._dcm - taken
 
     def _limited(self, planner: TurningWalkPlanner, swing: Swing, asked: FloatArray) -> FloatArray:
         """``asked`` (IRF offset, m) within the leg's reach and off the stance foot."""

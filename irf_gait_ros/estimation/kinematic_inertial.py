@@ -77,6 +77,7 @@ class KinematicInertialEstimator:
         self.anchors: dict[str, FloatArray] = {}
         self.base_position: FloatArray | None = None
         self.com_velocity: FloatArray | None = None
+        self.base_velocity_world = np.zeros(3)  # the last one the contacts gave (m/s)
         self.contacts = ContactDetector(self.settings.contact_on_n, self.settings.contact_off_n)
 
     def update(self, readings: SensorReadings) -> Estimate:
@@ -115,7 +116,7 @@ class KinematicInertialEstimator:
         v = np.zeros(model.nv)
         v[self.v_index] = readings.joint_velocities
         v[3:6] = rotation.T @ omega_world  # Pinocchio's free-flyer twist is in the base frame
-        v[:3] = self._base_velocity(weights, v)
+        v[:3] = self._base_velocity(weights, v, rotation)
         q[:3] = self.base_position
         com = pin.centerOfMass(model, data, q, v)
         raw = data.vcom[0].copy()
@@ -144,13 +145,16 @@ class KinematicInertialEstimator:
             weights,
         )
 
-    def _base_velocity(self, weights: dict[str, float], v: FloatArray) -> FloatArray:
+    def _base_velocity(self, weights: dict[str, float], v: FloatArray, base: FloatArray) -> FloatArray:
         """The pelvis's linear velocity (base frame) that keeps the weighted contact soles still:
         the least squares of ``sum_i w_i |J_i v|^2`` over the base's linear velocity. The columns of
         that velocity in every sole's Jacobian (world-aligned) are the same, the base's rotation
         ``R`` (a point fixed to the base moves by ``R v_base``), so it has a closed form: ``v_base =
         -R^T sum_i w_i J_i' v' / sum_i w_i``, ``J_i' v'`` the sole's velocity from the rest of ``v``
-        (numpy's lstsq of the stacked rows gave the same to the last bits, at 50 us a reading)."""
+        (numpy's lstsq of the stacked rows gave the same to the last bits, at 50 us a reading).
+        With no foot loaded (a bounce, a jump, a fall) the last velocity the contacts gave holds
+        (``base``: the IMU's rotation, world <- pelvis); it was taken as rest, which put the COM
+        velocity off by the body's whole speed for the cycles of a bounce."""
         world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         moved, total, rotation = np.zeros(3), 0.0, None
         for side, w in weights.items():
@@ -160,6 +164,7 @@ class KinematicInertialEstimator:
             rotation = J[:3, :3]
             moved += w * (J[:3, 3:] @ v[3:])
             total += w
-        if rotation is None:  # in the air (a jump, a fall): keep the last velocity's best guess, at rest
-            return np.zeros(3)
-        return -(rotation.T @ moved) / total
+        if rotation is None:
+            return base.T @ self.base_velocity_world
+        self.base_velocity_world = -moved / total
+        return rotation.T @ self.base_velocity_world

@@ -13,8 +13,14 @@ costs 80-140 ms, which a control cycle cannot spend. Here the offset is laid on 
   and reference ZMP by ``share_i d``, and the anticipative tail (Eq 14) by the tail's integral of
   it. In the IRF a turn is straight, so the moved box lies on the moved sole as the planned one
   lies on the planned sole (to the first order in ``d`` of the box fit's bend);
-* the feet: the swing into ``i`` goes to the moved foothold (the offset blended in over the swing by
-  a smoothstep of its phase), the foot stands there, and its next swing blends the offset out.
+* the feet: the swing into ``i`` goes to the moved foothold, the foot stands there, and its next
+  swing blends the offset out (a smoothstep of its phase). A foothold moved before its swing is
+  blended in by the same smoothstep; one moved during it is **retargeted**: from the foot's offset
+  and its rate at that moment, a cubic to the new offset at rest at touch-down (a smoothstep is
+  that cubic from rest at lift-off), so the swing foot's reference keeps its position and velocity
+  through every change. Scaling the smoothstep by the new offset instead jumped the foot by the
+  change times the smoothstep (most of it late in the swing: 1.4 cm in one 4 ms cycle), which the
+  leg passed on to the stance foot and to the estimate the next choice was made from.
   The moved foothold is the IRF point ``(x_i + d_x, y_i + d_y)`` in the world, its yaw the path's
   heading there (on an arc a foothold moved along the path turns with it, as the IRF says).
 
@@ -26,7 +32,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -39,18 +45,45 @@ FloatArray = NDArray[np.float64]
 @dataclass(frozen=True)
 class MovedFoothold:
     """Foothold ``index`` moved by ``offset_irf`` (IRF x right, y along the path, m): its world
-    offset (m) and yaw change (rad) where it stands."""
+    offset (m) and yaw change (rad) where it stands. ``retarget_t`` (s): when the swing into it
+    was last retargeted, with the foot's offset then (``retarget_from``: world dx, dy in m, yaw in
+    rad) and its rate (``retarget_rate``, per s); -inf: moved before its swing (from rest at
+    lift-off)."""
 
     index: int
     offset_irf: FloatArray
     offset_world: FloatArray
     yaw_change_rad: float
+    retarget_t: float = -math.inf
+    retarget_from: FloatArray = field(default_factory=lambda: np.zeros(3))
+    retarget_rate: FloatArray = field(default_factory=lambda: np.zeros(3))
+
+    @property
+    def target(self) -> FloatArray:
+        """Where the foot's offset ends (world dx, dy m, yaw rad)."""
+        return np.array([self.offset_world[0], self.offset_world[1], self.yaw_change_rad])
 
 
 def _smoothstep(s: FloatArray | float) -> FloatArray | float:
     """0 -> 1 with zero slope at both ends (the swing's lift-off and touch-down)."""
     s = np.clip(s, 0.0, 1.0)
     return s * s * (3.0 - 2.0 * s)
+
+
+def _cubic_to_rest(
+    t0: float, t1: float, start: FloatArray, rate: FloatArray, end: FloatArray, t: float
+) -> tuple[FloatArray, FloatArray]:
+    """The cubic Hermite from ``start`` at ``rate`` (per s) at ``t0`` to ``end`` at rest at ``t1``
+    (s), and its rate, at ``t`` (clamped to ``[t0, t1]``): scipy's ``CubicHermiteSpline`` written
+    out for its one segment, which runs every control cycle."""
+    span = t1 - t0
+    if span <= 0.0:
+        return end.copy(), np.zeros_like(end)
+    s = min(max((t - t0) / span, 0.0), 1.0)
+    h00, h10, h01 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, 3 * s**2 - 2 * s**3
+    d00, d10, d01 = 6 * s**2 - 6 * s, 3 * s**2 - 4 * s + 1, 6 * s - 6 * s**2
+    value = h00 * start + h10 * span * rate + h01 * end
+    return value, (d00 * start + d10 * span * rate + d01 * end) / span
 
 
 class FootholdShifts:
@@ -89,16 +122,26 @@ class FootholdShifts:
         return bool(self.moved)
 
     # ----- the offsets --------------------------------------------------------------------------
-    def move(self, index: int, offset_irf: FloatArray) -> MovedFoothold:
-        """Move foothold ``index`` by ``offset_irf`` from where the plan put it (IRF, m)."""
+    def move(self, index: int, offset_irf: FloatArray, t: float | None = None) -> MovedFoothold:
+        """Move foothold ``index`` by ``offset_irf`` from where the plan put it (IRF, m); at ``t``
+        (s) within the swing into it, that swing is retargeted from where its foot is then."""
         plan, path = self.plan, self.plan.path
         f = plan.footholds[index]
         d = np.asarray(offset_irf, float).reshape(2)
+        old = self.moved.get(index)
+        if old is not None and np.array_equal(old.offset_irf, d):
+            return old
         planned = path.to_world(f.x_irf, f.y_irf)
         moved = path.to_world(f.x_irf + d[0], f.y_irf + d[1])
         turn = float(path.heading(f.y_irf + d[1]) - path.heading(f.y_irf))
         entry = MovedFoothold(index, d, np.asarray(moved - planned, float).reshape(2), turn)
-        if not np.any(d):
+        swing = self._swing_in.get(index)
+        carried = False  # the foot carries some of the old offset (or is on its way to it)
+        if t is not None and swing is not None and swing.t_start < t < swing.t_end:
+            start, rate = self.foot_offset(index, t) if old is not None else (np.zeros(3), np.zeros(3))
+            entry = replace(entry, retarget_t=t, retarget_from=start, retarget_rate=rate)
+            carried = bool(np.any(start) or np.any(rate))
+        if not np.any(d) and not carried:
             self.moved.pop(index, None)
         else:
             self.moved[index] = entry
@@ -111,9 +154,7 @@ class FootholdShifts:
         f = self.plan.footholds[moved.index]
         target = self.plan.path.to_world(f.x_irf, f.y_irf) + moved.offset_world
         irf = self.plan.path.to_irf(target, f.y_irf)
-        entry = MovedFoothold(
-            moved.index, np.asarray(irf, float) - (f.x_irf, f.y_irf), moved.offset_world, moved.yaw_change_rad
-        )
+        entry = replace(moved, offset_irf=np.asarray(irf, float) - (f.x_irf, f.y_irf))  # its swing's too
         self.moved[moved.index] = entry
         return entry
 
@@ -197,6 +238,19 @@ class FootholdShifts:
             return 1.0 if t >= f.t_start - 1e-9 or swing_in is None else 0.0
         return 1.0 - self._blend(swing_out, t)
 
+    def foot_offset(self, index: int, t: float) -> tuple[FloatArray, FloatArray]:
+        """The offset the foot carries of moved foothold ``index`` at ``t`` (s; world dx, dy m, yaw
+        rad) and its rate (per s): in the swing into it, the cubic from its last retarget (or the
+        smoothstep from lift-off); else its ``foot_share`` of the offset."""
+        entry = self.moved[index]
+        swing = self._swing_in.get(index)
+        if swing is not None and t < swing.t_end:
+            start = max(entry.retarget_t, swing.t_start)
+            return _cubic_to_rest(
+                start, swing.t_end, entry.retarget_from, entry.retarget_rate, entry.target, t
+            )
+        return self.foot_share(index, t) * entry.target, np.zeros(3)
+
     def sole(self, side: str, k: int, planned: tuple[FloatArray, float]) -> tuple[FloatArray, float]:
         """The sole of ``side`` at timeline sample ``k``: the planned one (centre, yaw) with the
         offsets of the moved footholds it lands on, stands on or lifts from."""
@@ -205,11 +259,10 @@ class FootholdShifts:
             return position, yaw
         t = k * self.plan.dt
         position = np.array(position, float)
-        for index, entry in self.moved.items():
+        for index in self.moved:
             if self.plan.footholds[index].side != side:
                 continue
-            share = self.foot_share(index, t)
-            if share > 0.0:
-                position[:2] += share * entry.offset_world
-                yaw += share * entry.yaw_change_rad
+            offset, _ = self.foot_offset(index, t)
+            position[:2] += offset[:2]
+            yaw += float(offset[2])
         return position, yaw

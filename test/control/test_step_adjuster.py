@@ -1,6 +1,6 @@
-"""Step adjustment (control/step_adjuster.py): the DCM error beyond the deadband is stepped out,
-grown to touch-down, within the leg's reach and off the stance foot, and the plan follows the
-robot by the part it stepped."""
+"""Step adjustment (control/step_adjuster.py): the DCM error grown to touch-down beyond the
+deadband is stepped out, within the leg's reach and off the stance foot; the plan follows the robot
+by the part it stepped once the foot is down; the error is observed through its own dynamics."""
 
 import dataclasses
 import math
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from irf_gait_ros.config import load_config
-from irf_gait_ros.control.step_adjuster import StepAdjuster
+from irf_gait_ros.control.step_adjuster import FeetReading, StepAdjuster
 from irf_gait_ros.planning.planner import TurningWalkPlanner
 from irf_gait_ros.planning.request import WalkRequest
 
@@ -35,7 +35,11 @@ def _irf_axes(heading: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _decide(
-    planner: TurningWalkPlanner, dcm_error_irf, adjuster: StepAdjuster | None = None, cycles: int = 1
+    planner: TurningWalkPlanner,
+    dcm_error_irf,
+    adjuster: StepAdjuster | None = None,
+    cycles: int = 1,
+    feet: FeetReading | None = None,
 ):
     """Give the adjuster a measured COM off the plan's by ``dcm_error_irf`` (through its velocity)."""
     adjuster = adjuster or StepAdjuster(CONFIG)
@@ -45,7 +49,7 @@ def _decide(
         heading = planner.heading()
         right, along = _irf_axes(heading)
         error = dcm_error_irf[0] * right + dcm_error_irf[1] * along
-        decision = adjuster.update(planner, (com, vel + OMEGA * error), (com, vel), heading)
+        decision = adjuster.update(planner, (com, vel + OMEGA * error), (com, vel), heading, feet)
     return decision, adjuster
 
 
@@ -59,7 +63,7 @@ def test_an_error_outward_moves_the_swing_foot_out_by_its_growth_to_touch_down(r
     # One cycle: the DCM offset asked, redirected by no more than the rate limit allows...
     quick = dataclasses.replace(CONFIG, control=dataclasses.replace(control, step_adjust_max_rate_mps=1e3))
     remaining = swing.t_end - planner.t
-    asked = math.exp(OMEGA * remaining) * (0.07 - control.step_adjust_deadband_m)
+    asked = math.exp(OMEGA * remaining) * 0.07 - control.step_adjust_deadband_m  # the ZMP on the plan
     decision, _ = _decide(planner, error, StepAdjuster(quick))
     assert decision is not None and decision.index == swing.to_index and decision.side == swing.side
     assert decision.offset_irf[0] * outward == pytest.approx(min(asked, control.step_adjust_max_outward_m))
@@ -78,29 +82,78 @@ def test_an_error_outward_moves_the_swing_foot_out_by_its_growth_to_touch_down(r
     )
 
 
-def test_an_error_within_the_deadband_moves_nothing():
+def test_an_error_within_the_deadband_at_touch_down_moves_nothing():
     planner = _mid_swing()
     before = planner.com_world()
-    decision, _ = _decide(planner, np.array([0.8, -0.8]) * CONFIG.control.step_adjust_deadband_m)
+    swing = next(sw for sw in planner.footsteps.swings if sw.t_start < planner.t < sw.t_end)
+    growth = math.exp(OMEGA * (swing.t_end - planner.t))
+    decision, _ = _decide(planner, np.array([0.8, -0.8]) * CONFIG.control.step_adjust_deadband_m / growth)
     assert decision is not None and not decision.offset_irf.any()
     assert not planner.impl.shifts
     assert all(np.array_equal(a, b) for a, b in zip(planner.com_world(), before, strict=True))
 
 
-def test_the_plan_follows_the_robot_by_what_is_stepped():
-    """The plan's DCM moves toward the measured one by the error the step takes (the growth
-    undone), the deadband left to the stabilizer."""
+def test_the_plan_follows_the_robot_by_what_is_stepped_once_the_foot_is_down():
+    """While the foot swings the plan is the plan; at the first cycle of the double support after
+    it, its DCM moves toward the measured one by the foothold's offset (the error the step took),
+    the rest left to the stabilizer."""
     planner = _mid_swing()
     swing = next(sw for sw in planner.footsteps.swings if sw.t_start < planner.t < sw.t_end)
     outward = -1.0 if swing.side == "left" else 1.0
+    adjuster = StepAdjuster(CONFIG)
+    before = planner.com_world()
+    decision, _ = _decide(planner, np.array([outward * 0.06, 0.0]), adjuster)
+    assert decision.offset_irf[0] * outward > 0.0  # the rate limit: a first part of the move
+    assert all(np.array_equal(a, b) for a, b in zip(planner.com_world(), before, strict=True))
+    while planner.t < swing.t_end + 0.01:
+        planner.cycle()
     com, vel = planner.com_world()
-    decision, _ = _decide(planner, np.array([outward * 0.06, 0.0]))
+    assert _decide(planner, np.array([outward * 0.06, 0.0]), adjuster)[0] is None
     moved_com, moved_vel = planner.com_world()
     right, _ = _irf_axes(planner.heading())
     stepped = float((moved_com - com + (moved_vel - vel) / OMEGA) @ right)
-    remaining = swing.t_end - planner.t
-    assert stepped == pytest.approx(decision.offset_irf[0] * math.exp(-OMEGA * remaining), rel=1e-6)
-    assert 0.0 < stepped * outward < 0.06 - CONFIG.control.step_adjust_deadband_m + 1e-9
+    assert stepped == pytest.approx(decision.offset_irf[0], abs=2e-3)  # the heading turned a little
+    assert 0.0 < stepped * outward < 0.06
+
+
+def test_a_swing_foot_down_early_holds_its_foothold():
+    planner = _mid_swing()
+    swing = next(sw for sw in planner.footsteps.swings if sw.t_start < planner.t < sw.t_end)
+    outward = -1.0 if swing.side == "left" else 1.0
+    adjuster = StepAdjuster(CONFIG)
+    first, _ = _decide(planner, np.array([outward * 0.1, 0.0]), adjuster)
+    other = "left" if swing.side == "right" else "right"
+    down = FeetReading(None, np.zeros(2), {swing.side: 120.0, other: 380.0})
+    held, _ = _decide(planner, np.array([outward * 0.2, 0.1]), adjuster, feet=down)
+    assert np.array_equal(held.offset_irf, first.offset_irf)
+
+
+def test_what_the_ankles_hold_is_not_stepped():
+    """With the stabilizer's ZMP off the plan's by the DCM error, Eq 5 keeps the error where it
+    is to touch-down: the step takes only what exceeds the deadband, however long the swing."""
+    planner = _mid_swing()
+    swing = next(sw for sw in planner.footsteps.swings if sw.t_start < planner.t < sw.t_end)
+    outward = -1.0 if swing.side == "left" else 1.0
+    right, _ = _irf_axes(planner.heading())
+    quick = dataclasses.replace(
+        CONFIG, control=dataclasses.replace(CONFIG.control, step_adjust_max_rate_mps=1e3)
+    )
+    error = 0.08
+    feet = FeetReading(None, outward * error * right, None)
+    decision, _ = _decide(planner, np.array([outward * error, 0.0]), StepAdjuster(quick), feet=feet)
+    assert decision.offset_irf[0] * outward == pytest.approx(error - CONFIG.control.step_adjust_deadband_m)
+
+
+def test_a_one_cycle_jump_of_the_estimate_moves_the_observed_error_by_its_gain():
+    """The estimate's DCM jumps for a cycle where a foot lands or rolls; the DCM cannot, with the ZMP
+    where the sensors put it: the observed error moves by the observer's gain of the jump."""
+    planner = _mid_swing()
+    adjuster = StepAdjuster(CONFIG)
+    _decide(planner, np.zeros(2), adjuster)
+    _decide(planner, np.array([0.2, 0.0]), adjuster)
+    right, _ = _irf_axes(planner.heading())
+    assert float(adjuster.dcm_error_world @ right) == pytest.approx(adjuster.dcm_gain * 0.2, rel=1e-9)
+    assert 0.1 < adjuster.dcm_gain < 0.2  # 25 ms at 4 ms a cycle
 
 
 def test_inward_the_foot_stays_off_the_stance_foot_and_along_the_walk_within_reach():

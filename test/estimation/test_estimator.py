@@ -44,3 +44,23 @@ def test_walking_estimate_follows_the_truth() -> None:
     errors = closed_loop_errors(result)
     assert errors["estimator_com_err_rms_m"] < 0.005, errors
     assert errors["estimator_com_vel_err_rms_mps"] < 0.03, errors
+
+
+def test_with_no_foot_loaded_the_last_velocity_holds() -> None:
+    """A bounce (both feet unloaded for a cycle): the pelvis keeps the velocity the contacts gave
+    the cycle before, rather than stopping dead (which put the COM velocity off by the body's
+    whole speed)."""
+    from irf_gait_ros.robot.interface import ImuReading, SensorReadings
+
+    estimator = KinematicInertialEstimator(CONFIG)
+    rng = np.random.default_rng(5)
+    n = estimator.q_index.size
+    joints, rates = rng.uniform(-0.2, 0.2, n), rng.uniform(-1.0, 1.0, n)
+    imu = ImuReading(np.eye(3), np.zeros(3), np.array([0.0, 0.0, 9.81]))
+    loaded = {"left": np.array([0.0, 0.0, 250.0, 0.0, 0.0, 0.0]), "right": np.array([0, 0, 250.0, 0, 0, 0])}
+    unloaded = {side: np.zeros(6) for side in loaded}
+    walking = estimator.update(SensorReadings(0.0, joints, rates, np.zeros(n), imu, loaded))
+    assert np.linalg.norm(walking.base_velocity) > 0.05
+    bounced = estimator.update(SensorReadings(0.004, joints, rates, np.zeros(n), imu, unloaded))
+    assert not any(bounced.contact_weights.values())
+    assert np.allclose(bounced.base_velocity, walking.base_velocity, atol=1e-12)

@@ -123,3 +123,33 @@ def test_a_change_of_walk_keeps_the_footholds_moved_that_it_keeps():
     assert np.allclose(taken.impl.shifts.offset(index), MOVE, atol=0.005)
     k = planner.k + 60
     assert np.allclose(taken.soles_at(k)[swing.side][0], planner.soles_at(k)[swing.side][0], atol=1e-9)
+
+
+@pytest.mark.parametrize("first_phase", [0.2, 0.6])
+def test_a_foothold_moved_in_its_swing_retargets_the_foot_without_a_jump(first_phase: float):
+    """Moved twice during its swing, the foot's offset keeps its value and its rate through each
+    change (a cubic from where it is), and the foot lands on the last target at rest. Scaling the
+    lift-off's smoothstep by the new offset would have jumped it by the smoothstep of the change."""
+    planner = _planner()
+    fs, shifts = planner.footsteps, planner.impl.shifts
+    swing, index, _ = _landing(planner)
+    side = fs.footholds[index].side
+    t_first = swing.t_start + first_phase * (swing.t_end - swing.t_start)
+    t_second = 0.5 * (t_first + swing.t_end)
+    shifts.move(index, MOVE, t_first)
+    value, rate = shifts.foot_offset(index, t_first)
+    assert not value.any() and not rate.any()  # it starts from where the foot is: unmoved, at rest
+    before = shifts.foot_offset(index, t_second)
+    shifts.move(index, -0.5 * MOVE, t_second)
+    after = shifts.foot_offset(index, t_second)
+    assert np.allclose(before[0], after[0], atol=1e-12) and np.allclose(before[1], after[1], atol=1e-12)
+    assert np.linalg.norm(before[1][:2]) > 0.05  # it was on its way (m/s)
+    target = shifts.moved[index].offset_world
+    landed, at_rest = shifts.foot_offset(index, swing.t_end)
+    assert np.allclose(landed[:2], target, atol=1e-12) and np.allclose(at_rest, 0.0, atol=1e-12)
+    k_end = fs.index(swing.t_end)
+    assert np.allclose(planner.soles_at(k_end)[side][0][:2] - fs.foot_at(side, k_end)[0][:2], target)
+    # Per cycle the reference moves smoothly: nowhere near the 1-4 cm jump of the scaled smoothstep.
+    ks = range(fs.index(t_first), k_end + 1)
+    path = np.array([planner.soles_at(k)[side][0][:2] - fs.foot_at(side, k)[0][:2] for k in ks])
+    assert np.max(np.linalg.norm(np.diff(path, axis=0), axis=1)) < 0.006
