@@ -1,5 +1,6 @@
 """The simulated BHR-6: Table 1 figures, ankle F/T sensing against the contact points, and the IK."""
 
+import dataclasses
 import math
 import os
 import subprocess
@@ -184,8 +185,6 @@ def test_physics_in_its_own_process_gives_the_same_walk() -> None:
     """The pipelined loop (physics beside the controller) does the serial loop's work, in its order:
     the walks are the same to the last bit (proxsuite's baseline build answers a QP the same way
     wherever its buffers land, ``planning/qp_solver.py``), and so are two serial runs."""
-    import dataclasses
-
     from irf_gait_ros.tools.sim_run import run_sim
 
     request = _request(steps=2, step_duration_s=0.6, radius_m=0.67, model="irf")
@@ -210,6 +209,33 @@ def test_the_fast_turn_walks_on_after_the_issue_pushes(direction: str, impulse_n
     assert not result.fell and result.steps_completed == 12
     # The push did move the robot: its DCM left the plan by several centimetres.
     assert np.nanmax(np.linalg.norm(np.array(result.log.dcm_error), axis=1)) > 0.04
+
+
+@pytest.mark.parametrize(
+    ("radius_m", "direction", "impulse_ns"), [(0.67, "right", 26.25), (math.inf, "left", 22.5)]
+)
+def test_step_adjustment_walks_on_after_a_sideways_push_the_walk_without_it_falls_to(
+    radius_m: float, direction: str, impulse_ns: float
+) -> None:
+    """2 km/h, pushed 0.1 s from the middle of step 4's single support: the r 0.67 m right turn
+    26.25 N s inward, the straight walk 22.5 N s to the left (points of the bisections in
+    docs/results.md, "Pushes"). With the step adjusted it walks its 12 steps, having moved the
+    swing foot out by more than 5 cm; without, it falls."""
+    from irf_gait_ros.tools.disturbances import Push
+    from irf_gait_ros.tools.sim_run import run_sim
+
+    request = _request(
+        steps=12, step_length_m=0.33, step_duration_s=0.6, radius_m=radius_m, direction="right"
+    )
+    push = Push(impulse_ns, direction, step=4, duration_s=0.1)
+    results = {}
+    for on in (True, False):
+        config = dataclasses.replace(CONFIG, control=dataclasses.replace(CONFIG.control, step_adjustment=on))
+        results[on] = run_sim(config, request, push=push)
+    adjusted, plain = results[True], results[False]
+    assert not adjusted.fell and adjusted.steps_completed == 12
+    assert np.nanmax(np.abs(np.array(adjusted.log.step_offset_irf)[:, 0])) > 0.05
+    assert plain.fell
 
 
 def test_the_preview_carries_the_robot_through_a_hold_that_the_last_command_does_not() -> None:
