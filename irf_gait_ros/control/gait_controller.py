@@ -221,8 +221,8 @@ class GaitController:
             fz = {side: float(m.sole_wrenches[side][2]) for side in stabilized.shares}
             self.foot_force.update(stabilized.shares, fz)
         step = None
-        if placed is not None and self.session.planner is not None:
-            # The next cycle's MPC and swing plan on the foothold chosen here.
+        if placed is not None and self.session.planner is not None and self.step_adjuster.enabled:
+            # The next cycle's MPC and swing plan on the foothold chosen here (off: no feet read).
             step = self.step_adjuster.update(
                 self.session.planner,
                 placed,

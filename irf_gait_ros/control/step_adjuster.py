@@ -28,7 +28,7 @@ Three things make it work on a robot that is not its model (each measured, ``doc
   step: its COM state moves toward the measured one by the share of the error the step took (the
   foothold's offset over the error, per axis). Re-anchored every cycle, the plan's COM moved with
   the estimate's noise, the whole-body control moved the robot with it, and the estimate then
-  moved again: the walk shook itself down in two steps with a 2 cm deadband.
+  moved again: with a 2 cm deadband the unpushed walk fell in its third step.
 * The foot goes where it is sent **smoothly**: each change retargets the swing from the foot's
   position and velocity (``planning/step_shift.py``); in the swing's last
   ``step_adjust_freeze_s``, or once the swing foot carries load (down early), the foothold holds.
