@@ -16,7 +16,7 @@ and the stance foot inward (``control.step_adjust_*``, ``config/control.yaml``).
 stance's ankles take needs no step: only the part of ``e(T)`` beyond ``step_adjust_deadband_m`` is
 stepped out (per axis, continuous at the band's edge).
 
-Three things make it work on a robot that is not its model (each measured, ``docs/results.md``,
+Four things make it work on a robot that is not its model (each measured, ``docs/results.md``,
 "Pushes"):
 
 * The error is **observed**, not read: the estimate's DCM jumps 10-30 cm for a few cycles where a
@@ -33,6 +33,12 @@ Three things make it work on a robot that is not its model (each measured, ``doc
   position and velocity (``planning/step_shift.py``); in the swing's last
   ``step_adjust_freeze_s``, or once the swing foot carries load (down early), the foothold holds.
   It changes at most ``step_adjust_max_rate_mps``.
+
+* The plan is **held in its boxes**: a foothold moved far late in a swing leaves the plan's DCM
+  where the unmoved walk has it, and Eq 14 then asks of it what no ZMP in the moved boxes gives.
+  At the first QP without a solution the plan's DCM moves by Eq 14's weight of the move
+  (``FootholdShifts.anticipation``), and the QPs have solutions again (after a 45 N s push forward
+  on the r 0.67 m turn the planner ran 194 cycles on its last solution, and the robot fell).
 
 The MPC plans on the moved foothold from the next cycle on (``planning/step_shift.py``); footholds
 after it are the commanded walk's. A turn in place has no path to be straight along (its IRF is a
@@ -105,6 +111,10 @@ class StepAdjuster:
         self.foot_width = config.robot.foot_width_m
         self._swings: tuple[object, list[float], list[Swing]] | None = None
         self._stepping: int | None = None  # the moved foothold the swing under way lands on
+        # The move of that foothold the plan's DCM already carries (``_hold_plan``), and the plan's
+        # QP failures seen so far (``TurningWalkPlanner.fallbacks``).
+        self._carried: tuple[int, FloatArray] | None = None
+        self._fallbacks: tuple[TurningWalkPlanner | None, int] = (None, 0)
         self._dcm: FloatArray | None = None  # the DCM error, observed (world, m)
         self._planner: TurningWalkPlanner | None = None  # the plan it is measured against
         tau_dcm = c.step_adjust_dcm_time_constant_s
@@ -153,6 +163,9 @@ class StepAdjuster:
             return None
         t = planner.t
         swing = self._swing_at(planner, t)
+        seen_planner, seen = self._fallbacks
+        failed = seen_planner is planner and planner.fallbacks > seen  # this cycle's QP had no solution
+        self._fallbacks = (planner, planner.fallbacks)
         fs = planner.footsteps
         shifts = planner.impl.shifts
         shifts.forget_before(t)
@@ -184,6 +197,8 @@ class StepAdjuster:
             wanted = before + np.clip(wanted - before, -self.max_step_change, self.max_step_change)
         moved = shifts.move(swing.to_index, wanted, t)
         self._stepping = swing.to_index if np.any(wanted) else None
+        if failed and self._stepping is not None:
+            self._hold_plan(planner, swing.to_index, moved.offset_irf, to_irf)
         f = fs.footholds[swing.to_index]
         position = np.array([f.x, f.y]) + moved.offset_world
         return StepDecision(
@@ -222,7 +237,7 @@ class StepAdjuster:
         stepping, self._stepping = self._stepping, None
         if stepping is None or self._dcm is None:
             return
-        offset, error = planner.impl.shifts.offset(stepping), to_irf @ self._dcm
+        offset, error = self._not_carried(planner, stepping), to_irf @ self._dcm
         with np.errstate(divide="ignore", invalid="ignore"):
             share = np.where(np.abs(error) > 1e-12, np.clip(offset / error, 0.0, 1.0), 0.0)
         taken = to_irf.T @ (share * error)  # world, m
@@ -234,6 +249,37 @@ class StepAdjuster:
         except InvalidRequestError:  # no IRF coordinates there (beyond a turn's centre)
             return
         self._dcm = self._dcm - taken
+
+    def _not_carried(self, planner: TurningWalkPlanner, index: int) -> FloatArray:
+        """Foothold ``index``'s move (IRF, m) less what the plan's DCM already carries of it."""
+        offset = planner.impl.shifts.offset(index)
+        if self._carried is not None and self._carried[0] == index:
+            return offset - self._carried[1]
+        return offset
+
+    def _hold_plan(
+        self, planner: TurningWalkPlanner, index: int, offset: FloatArray, to_irf: FloatArray
+    ) -> None:
+        """The plan's QP had no solution with foothold ``index`` moved to ``offset`` (IRF, m): its
+        DCM is moved by Eq 14's weight of the move it does not carry yet
+        (``FootholdShifts.anticipation``), through its COM velocity, which the moved boxes can
+        hold. Its DCM was the unmoved walk's, the stability constraint asked of it what no ZMP in
+        the moved boxes gives, and the planner ran on its last solution until the foot was down
+        (194 cycles after a 45 N s push forward on the r 0.67 m turn). Only then: a plan's DCM
+        moved with every choice pulls the robot along through the whole-body control, and a
+        choice made at lift-off, where the estimate and the commanded ZMP jump, confirmed itself
+        (a 15 N s push forward then fell)."""
+        change = self._not_carried(planner, index)
+        weight = planner.impl.shifts.anticipation(index, planner.k, self.omega)
+        moved_world = to_irf.T @ (change * weight)
+        com, velocity = planner.com_world()
+        try:
+            planner.reanchor_com(com, velocity + self.omega * moved_world)
+        except InvalidRequestError:  # no IRF coordinates there (beyond a turn's centre)
+            return
+        self._carried = (index, np.array(offset, float))
+        if self._dcm is not None:
+            self._dcm = self._dcm - moved_world
 
     def _limited(self, planner: TurningWalkPlanner, swing: Swing, asked: FloatArray) -> FloatArray:
         """``asked`` (IRF offset, m) within the leg's reach and off the stance foot."""

@@ -191,7 +191,10 @@ class FootholdShifts:
     def share(self, index: int, samples: NDArray[np.intp]) -> FloatArray:
         """Foothold ``index``'s share of the AZR box at timeline ``samples``: the key frames' shares,
         interpolated as ``footsteps._fill_boxes`` interpolates their boxes."""
-        shares, key_t = self._shares_at_keys(index), self._key_t
+        return self._interpolated(self._shares_at_keys(index), samples)
+
+    def _interpolated(self, shares: FloatArray, samples: NDArray[np.intp]) -> FloatArray:
+        key_t = self._key_t
         t = np.asarray(samples, float) * self.plan.dt
         j = np.searchsorted(key_t, t + 1e-9, side="right") - 1
         last = key_t.size - 1
@@ -220,6 +223,21 @@ class FootholdShifts:
             move += self.share(index, idx)[:, None] * d
             tail += float(w @ self.share(index, tail_samples)) * d
         return move, tail
+
+    def anticipation(self, index: int, k: int, omega: float) -> float:
+        """Eq 14's weight of foothold ``index`` from timeline sample ``k`` on: ``omega int_0^inf
+        exp(-omega tau) s(t_k + tau) dtau``, ``s`` its share of the AZR (``omega`` in 1/s, the
+        integral over the horizon and the anticipative tail, per control period). Moving it by
+        ``d`` (m) moves the DCM of a plan that keeps its ZMP where it is in the boxes by this times
+        ``d``: the stability constraint's right-hand side moves so."""
+        shares = self._shares_at_keys(index)
+        if not np.any(shares):
+            return 0.0
+        dt = self.plan.dt
+        n = self.tail_start + self.tail_weights.size
+        samples = np.minimum(np.arange(k, k + n), self.plan.support.size - 1)
+        weights = np.exp(-omega * dt * np.arange(n)) * (1.0 - math.exp(-omega * dt))
+        return float(weights @ self._interpolated(shares, samples))
 
     # ----- the feet -----------------------------------------------------------------------------
     def _blend(self, swing: Swing | None, t: float) -> float:

@@ -194,3 +194,38 @@ def test_off_or_turning_in_place_or_closing_the_walk_it_moves_nothing():
     in_place = _mid_swing(radius_m=math.inf, turn_in_place_rad=0.2)
     assert in_place.footsteps.request.in_place
     assert _decide(in_place, np.array([0.3, 0.3]))[0] is None and not in_place.impl.shifts
+
+
+@pytest.mark.parametrize("axis", [0, 1])
+def test_a_move_the_plan_cannot_hold_moves_the_plans_dcm_by_its_eq14_weight(axis):
+    """Late in a swing a foothold moved to the limit leaves the plan's DCM where the unmoved walk
+    has it, and the stability constraint then asks what no ZMP in the moved boxes gives: left so,
+    every QP fails (the planner runs on its last solution). After the first failure the adjuster
+    moves the plan's DCM by Eq 14's weight of the move, and the QPs have solutions again."""
+    control = dataclasses.replace(CONFIG.control, step_adjust_max_rate_mps=1e3)
+    quick = dataclasses.replace(CONFIG, control=control)
+    planners = [_mid_swing(phase=0.7) for _ in range(2)]
+    swing = next(sw for sw in planners[0].footsteps.swings if sw.t_start < planners[0].t < sw.t_end)
+    error = np.zeros(2)
+    error[axis] = 0.3 * ((-1.0 if swing.side == "left" else 1.0) if axis == 0 else 1.0)
+    adjuster = StepAdjuster(quick)
+    held, _ = _decide(planners[0], error, adjuster)
+    assert abs(held.offset_irf[axis]) > 0.15 and held.limited
+    planners[1].impl.shifts.move(swing.to_index, held.offset_irf, planners[1].t)  # the move alone
+    for planner in planners:
+        planner.cycle()
+        assert planner.fallbacks == 1
+    planner = planners[0]
+    (com, vel), k = planner.com_world(), planner.k
+    weight = planner.impl.shifts.anticipation(swing.to_index, k, OMEGA)
+    assert 0.0 < weight < 1.0
+    _decide(planner, error, adjuster)
+    moved_com, moved_vel = planner.com_world()
+    right, along = _irf_axes(planner.heading())
+    moved = moved_com - com + (moved_vel - vel) / OMEGA
+    assert float(moved @ (right, along)[axis]) == pytest.approx(weight * held.offset_irf[axis], rel=0.02)
+    for plan in planners:
+        for _ in range(25):
+            plan.cycle()
+    assert planners[0].fallbacks == 1  # held
+    assert planners[1].fallbacks == 26  # not held: no QP solved since the move

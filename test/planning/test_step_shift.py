@@ -153,3 +153,23 @@ def test_a_foothold_moved_in_its_swing_retargets_the_foot_without_a_jump(first_p
     ks = range(fs.index(t_first), k_end + 1)
     path = np.array([planner.soles_at(k)[side][0][:2] - fs.foot_at(side, k)[0][:2] for k in ks])
     assert np.max(np.linalg.norm(np.diff(path, axis=0), axis=1)) < 0.006
+
+
+def test_a_footholds_eq14_weight_grows_to_its_landing_and_is_its_share_where_the_walk_ends():
+    """``anticipation``: omega int exp(-omega tau) share(t + tau) dtau, the part of a foothold's move
+    the DCM of a plan held in the moved boxes carries."""
+    planner = _planner()
+    plan, shifts, omega = planner.footsteps, planner.impl.shifts, CONFIG.robot.omega
+    last = len(plan.footholds) - 1
+    swing = next(sw for sw in plan.swings if sw.to_index == 4)
+    ks = [plan.index(t) for t in np.linspace(swing.t_start, swing.t_end, 6)]
+    weights = [shifts.anticipation(4, k, omega) for k in ks]
+    assert all(0.0 < w < 1.0 for w in weights) and np.all(np.diff(weights) > 0.0)
+    # At lift-off the weight is the share's, discounted by the DCM's growth to touch-down.
+    growth = math.exp(omega * (swing.t_end - swing.t_start))
+    assert weights[0] == pytest.approx(weights[-1] / growth, rel=0.05)
+    # Standing at the end, the last two footholds share the box: each carries half of the DCM.
+    end = plan.support.size - 1
+    assert shifts.anticipation(last, end, omega) == pytest.approx(0.5, abs=1e-6)
+    assert shifts.anticipation(last - 1, end, omega) == pytest.approx(0.5, abs=1e-6)
+    assert shifts.anticipation(0, plan.support.size - 1, omega) == 0.0
