@@ -48,6 +48,9 @@ def _flag(doc: str) -> dict[str, Any]:
 
 
 ENGINES = ("pybullet", "mujoco")
+# The simulated robot's clock (the bridge's ``mode``): lockstep waits for each command (it owns
+# /clock), realtime steps every 4 ms whatever comes, as hardware does.
+BRIDGE_MODES = ("lockstep", "realtime")
 
 
 def _choice(choices: tuple[str, ...], doc: str) -> dict[str, Any]:

@@ -39,6 +39,7 @@ from rclpy.action import ActionClient
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 
+from irf_gait_ros.config import BRIDGE_MODES, ENGINES
 from irf_gait_ros.ros.common import RELIABLE, destroy_action_endpoints, seconds_of
 from irf_gait_ros.ros.diagnostics import histogram_percentile
 
@@ -152,8 +153,8 @@ def gap_figures(stamps: list[float]) -> dict[str, float]:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
-    parser.add_argument("--engine", choices=("pybullet", "mujoco"), default="pybullet", help="the bridge's")
+    parser.add_argument("--mode", choices=BRIDGE_MODES, default="lockstep")
+    parser.add_argument("--engine", choices=ENGINES, default="pybullet", help="the bridge's")
     parser.add_argument("--walk-s", type=float, default=60.0, help="robot time walked while measured [s]")
     parser.add_argument("--load", type=int, default=0, help="busy processes meanwhile")
     parser.add_argument(

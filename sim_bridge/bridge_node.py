@@ -76,7 +76,7 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Bool
 from trajectory_msgs.msg import JointTrajectory
 
-from irf_gait_ros.config import ENGINES, default_config_dir, load_terrain
+from irf_gait_ros.config import BRIDGE_MODES, ENGINES, default_config_dir, load_terrain
 from irf_gait_ros.errors import ConfigError
 from irf_gait_ros.robot.description import SIDES, actuated_joint_names, sole_frame
 from irf_gait_ros.robot.interface import CommandPreview, JointCommand
@@ -109,7 +109,6 @@ from sim_bridge.engines import make_simulator
 from sim_bridge.hardware import SimSample
 
 SECTIONS = ("robot", "mpc", "sim")  # mpc: its control period is the bridge's step
-MODES = ("lockstep", "realtime")
 # Real-time loop: sleep (serving subscriptions) until this long before a deadline, then spin-wait.
 # Short: the wait is a core's time lost to the robot's other processes (0.4 ms was a tenth of one on
 # this 2-core machine), and a wake-up later than this still steps within 0.5 ms of the deadline.
@@ -164,8 +163,8 @@ class BridgeNode(Node):
             "lockstep",
             ParameterDescriptor(description="lockstep (owns /clock) or realtime", read_only=True),
         ).value
-        if self.mode not in MODES:
-            raise ConfigError(f"mode must be one of {', '.join(MODES)}, got {self.mode!r}")
+        if self.mode not in BRIDGE_MODES:
+            raise ConfigError(f"mode must be one of {', '.join(BRIDGE_MODES)}, got {self.mode!r}")
         # Lock-step: re-send the waiting state this often (wall time). A reading lost on the way
         # (the estimator keeps the newest of each; a stray packet on a sensor topic can push one
         # out) stalls the handshake until then. With 0.2 s, CI once saw the planner's 0.5 s

@@ -216,9 +216,11 @@ class GaitController:
         damping = self.stabilizer.enabled and self.config.control.foot_damping_rad_per_nms > 0.0
         cop_errors = self._cop_errors(m, planned, stabilized) if damping else None
         command = self.whole_body.finish(prepared.pending, m.pelvis, m.com_velocity, force, cop_errors)
-        if self.foot_force.enabled and m.sole_wrenches is not None:
+        # The soles' normal forces (N), read once for the parts that use them.
+        wrenches = m.sole_wrenches
+        fz = {side: float(w[2]) for side, w in wrenches.items()} if wrenches is not None else None
+        if self.foot_force.enabled and fz is not None:
             # The next cycle's sole targets (this one's IK is solved): one cycle behind the sensors.
-            fz = {side: float(m.sole_wrenches[side][2]) for side in stabilized.shares}
             self.foot_force.update(stabilized.shares, fz)
         step = None
         if placed is not None and self.session.planner is not None and self.step_adjuster.enabled:
@@ -228,22 +230,25 @@ class GaitController:
                 placed,
                 (out.com, out.com_vel),
                 out.alpha,
-                self._feet(m, planned, stabilized),
+                self._feet(m, planned, stabilized, fz),
             )
         ready = prepared.split
         split = CycleSplit(ready.plan_s, ready.ik_s, ready.feedforward_s, time.perf_counter() - start)
         return ControlCycle(command, planned, stabilized, split, step)
 
     @staticmethod
-    def _feet(m: Measurement, planned: SessionCycle, stabilized: StabilizerOutput) -> FeetReading:
-        """What the soles say to the step adjuster: the ZMP measured and commanded, off the plan's."""
+    def _feet(
+        m: Measurement, planned: SessionCycle, stabilized: StabilizerOutput, fz: dict[str, float] | None
+    ) -> FeetReading:
+        """What the soles say to the step adjuster: the ZMP measured and commanded, off the plan's,
+        and their normal forces ``fz`` (N)."""
         zmp_plan = np.asarray(planned.output.zmp, float)[:2]
         wrenches = m.sole_wrenches
         measured = zmp_on_plan(wrenches, planned.soles) if wrenches is not None else None
         return FeetReading(
             measured - zmp_plan if measured is not None else None,
             np.asarray(stabilized.zmp_cmd, float)[:2] - zmp_plan,
-            {side: float(w[2]) for side, w in wrenches.items()} if wrenches is not None else None,
+            fz,
         )
 
     @staticmethod

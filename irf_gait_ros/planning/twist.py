@@ -108,21 +108,19 @@ def twist_request(twist: Twist, config: Config, steps: int, model: str = "irf") 
     if speed < STILL_MPS:
         # The r -> 0 limit: the path is a point, the body turns wz T per step about it.
         request = WalkRequest.from_defaults(gait, steps=steps, radius_m=math.inf, model=model)
-        return dataclasses.replace(
-            request, turn_in_place_rad=twist.wz * period, start_duration_s=gait.twist_start_duration_s
+        walk = {"turn_in_place_rad": twist.wz * period}
+    else:
+        radius = math.inf if abs(twist.wz) < STILL_RADPS else speed / abs(twist.wz)
+        request = WalkRequest.from_defaults(
+            gait,
+            steps=steps,
+            step_length_m=speed * period,
+            radius_m=radius,
+            direction="left" if twist.wz > 0 else "right",
+            model=model,
         )
-    radius = math.inf if abs(twist.wz) < STILL_RADPS else speed / abs(twist.wz)
-    request = WalkRequest.from_defaults(
-        gait,
-        steps=steps,
-        step_length_m=speed * period,
-        radius_m=radius,
-        direction="left" if twist.wz > 0 else "right",
-        model=model,
-    )
-    return dataclasses.replace(
-        request, walk_angle_rad=math.atan2(twist.vy, twist.vx), start_duration_s=gait.twist_start_duration_s
-    )
+        walk = {"walk_angle_rad": math.atan2(twist.vy, twist.vx)}
+    return dataclasses.replace(request, start_duration_s=gait.twist_start_duration_s, **walk)
 
 
 # What a new velocity command does to the walk (``command_action``): the planner node's cmd_vel and

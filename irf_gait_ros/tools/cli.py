@@ -17,7 +17,15 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-from irf_gait_ros.config import ENGINES, MODEL_NAMES, Config, load_config, load_terrain, read_number_rows
+from irf_gait_ros.config import (
+    BRIDGE_MODES,
+    ENGINES,
+    MODEL_NAMES,
+    Config,
+    load_config,
+    load_terrain,
+    read_number_rows,
+)
 from irf_gait_ros.errors import ConfigError, IrfGaitError
 from irf_gait_ros.planning.request import WalkRequest
 from irf_gait_ros.planning.twist import Twist
@@ -95,7 +103,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     demo.add_argument(
         "--mode",
-        choices=("lockstep", "realtime"),
+        choices=BRIDGE_MODES,
         default="lockstep",
         help="the bridge's: lockstep (it waits for each command: the walks' figures whatever the load) or"
         " realtime (its steady 4 ms clock, as hardware; make demo's) (default lockstep)",

@@ -46,7 +46,7 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
-from irf_gait_ros.config import Config, load_config
+from irf_gait_ros.config import BRIDGE_MODES, Config, load_config
 from irf_gait_ros.control.on_plan import zmp_on_plan
 from irf_gait_ros.errors import IrfGaitError
 from irf_gait_ros.planning.azr import foot_rectangle
@@ -323,7 +323,6 @@ LAYOUTS = {
     "stack": ("irf_sim_bridge", "irf_robot_stack"),
     "three-processes": ("irf_sim_bridge", "irf_state_estimator", "irf_planner"),
 }
-MODES = ("lockstep", "realtime")
 
 
 def _node_arguments(name: str, mode: str) -> list[str]:
@@ -378,11 +377,11 @@ def run_demo(
     mode: str = "lockstep",
 ) -> dict[str, Any]:
     """The scripted walks on the processes of ``layout`` (``LAYOUTS``), the bridge in ``mode``
-    (``MODES``); with ``bag``, every topic is also recorded there (rosbag2, MCAP)."""
+    (``config.BRIDGE_MODES``); with ``bag``, every topic is also recorded there (rosbag2, MCAP)."""
     if layout not in LAYOUTS:
         raise IrfGaitError(f"--layout takes {', '.join(LAYOUTS)}; got {layout!r}")
-    if mode not in MODES:
-        raise IrfGaitError(f"--mode takes {', '.join(MODES)}; got {mode!r}")
+    if mode not in BRIDGE_MODES:
+        raise IrfGaitError(f"--mode takes {', '.join(BRIDGE_MODES)}; got {mode!r}")
     out.mkdir(parents=True, exist_ok=True)
     context = Context()
     rclpy.init(context=context)
