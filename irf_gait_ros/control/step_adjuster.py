@@ -26,7 +26,8 @@ Four things make it work on a robot that is not its model (each measured, ``docs
   ``step_adjust_dcm_time_constant_s``.
 * The plan follows the robot **once**, at the first cycle of the double support after a moved
   step: its COM state moves toward the measured one by the share of the error the step took (the
-  foothold's offset over the error, per axis). Re-anchored every cycle, the plan's COM moved with
+  foothold's offset over the error, per axis), as far as the moved boxes hold it (times the
+  foothold's Eq 14 weight from then on). Re-anchored every cycle, the plan's COM moved with
   the estimate's noise, the whole-body control moved the robot with it, and the estimate then
   moved again: with a 2 cm deadband the unpushed walk fell in its third step.
 * The foot goes where it is sent **smoothly**: each change retargets the swing from the foot's
@@ -231,15 +232,20 @@ class StepAdjuster:
         com_error: FloatArray,
     ) -> None:  # fmt: skip
         """Once a moved foot is down, the plan's own COM state follows the robot by the share of
-        its DCM error the step took: per IRF axis, the foothold's offset over the error then
-        (within 0..1), the COM by that share of its position error and the rest of the DCM's
-        through its velocity."""
+        its DCM error the step took, as far as the moved boxes hold it: per IRF axis, the
+        foothold's offset over the error then (within 0..1) times the foothold's Eq 14 weight from
+        now on (``FootholdShifts.anticipation``: the DCM a plan held in the moved boxes has), the
+        COM by that share of its position error and the rest of the DCM's through its velocity.
+        (By the whole offset, the plan's DCM was beyond what its boxes can hold: after a 21 N s
+        push outward on the r 0.67 m turn no lateral QP had a solution for 0.54 s from the
+        landing on.) What the plan does not take, the stabilizer and the next step do."""
         stepping, self._stepping = self._stepping, None
         if stepping is None or self._dcm is None:
             return
         offset, error = self._not_carried(planner, stepping), to_irf @ self._dcm
+        weight = planner.impl.shifts.anticipation(stepping, planner.k, self.omega)
         with np.errstate(divide="ignore", invalid="ignore"):
-            share = np.where(np.abs(error) > 1e-12, np.clip(offset / error, 0.0, 1.0), 0.0)
+            share = np.where(np.abs(error) > 1e-12, np.clip(offset / error, 0.0, 1.0), 0.0) * weight
         taken = to_irf.T @ (share * error)  # world, m
         com_shift = to_irf.T @ (share * (to_irf @ com_error))
         com = np.asarray(planned[0], float)[:2] + com_shift

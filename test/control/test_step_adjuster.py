@@ -95,8 +95,9 @@ def test_an_error_within_the_deadband_at_touch_down_moves_nothing():
 
 def test_the_plan_follows_the_robot_by_what_is_stepped_once_the_foot_is_down():
     """While the foot swings the plan is the plan; at the first cycle of the double support after
-    it, its DCM moves toward the measured one by the foothold's offset (the error the step took),
-    the rest left to the stabilizer."""
+    it, its DCM moves toward the measured one by the foothold's offset (the error the step took)
+    times the foothold's Eq 14 weight (what its moved boxes hold), the rest left to the
+    stabilizer."""
     planner = _mid_swing()
     swing = next(sw for sw in planner.footsteps.swings if sw.t_start < planner.t < sw.t_end)
     outward = -1.0 if swing.side == "left" else 1.0
@@ -108,11 +109,14 @@ def test_the_plan_follows_the_robot_by_what_is_stepped_once_the_foot_is_down():
     while planner.t < swing.t_end + 0.01:
         planner.cycle()
     com, vel = planner.com_world()
+    # As far as the moved boxes hold it: the foothold's Eq 14 weight from the double support on.
+    weight = planner.impl.shifts.anticipation(decision.index, planner.k, OMEGA)
+    assert 0.5 < weight < 1.0
     assert _decide(planner, np.array([outward * 0.06, 0.0]), adjuster)[0] is None
     moved_com, moved_vel = planner.com_world()
     right, _ = _irf_axes(planner.heading())
     stepped = float((moved_com - com + (moved_vel - vel) / OMEGA) @ right)
-    assert stepped == pytest.approx(decision.offset_irf[0], abs=2e-3)  # the heading turned a little
+    assert stepped == pytest.approx(weight * decision.offset_irf[0], abs=1e-3)  # the heading turned a little
     assert 0.0 < stepped * outward < 0.06
 
 
