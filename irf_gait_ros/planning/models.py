@@ -102,6 +102,7 @@ class PlanModel(ABC):
     """One planner model: its state, its solve over the horizon and its one-period integration."""
 
     name: str
+    recaptures = False  # its solve can move a DCM its boxes cannot hold to where they do
 
     def __init__(self, setup: ModelSetup) -> None:
         self.setup = setup
@@ -244,6 +245,8 @@ class PlanModel(ABC):
 class _IrfAxesModel(PlanModel):
     """Two decoupled IRF axes, each a 1-D box-constrained QP; subclasses give the lateral drift."""
 
+    recaptures = True  # ``solve(..., recapture=True)``
+
     def __init__(self, setup: ModelSetup) -> None:
         super().__init__(setup)
         mpc = setup.config.mpc
@@ -316,8 +319,20 @@ class _IrfAxesModel(PlanModel):
         return self._timeline[idx]
 
     def solve(
-        self, idx: NDArray[np.intp], k: int, state_irf: FloatArray, state_world: FloatArray
+        self,
+        idx: NDArray[np.intp],
+        k: int,
+        state_irf: FloatArray,
+        state_world: FloatArray,
+        recapture: bool = False,
     ) -> list[MpcSolution]:
+        """``recapture``: a lateral DCM Eq 14 has no solution for is first moved to where it has one
+        (``AxisMpc.capture_gap``), through its COM velocity, in ``state_irf`` and in this model's
+        own state: a step adjustment's moved boxes, and the centrifugal shift of a plan it slowed
+        (Eq 7), which the plan's lateral DCM does not follow. The forward DCM is the step
+        adjuster's to move (``StepAdjuster._hold_plan``, by Eq 14's weight of the move): moved
+        to the middle of its range here, the r 0.67 m turn's push forward survived 37.5 N s
+        against >= 60 (one bisection each)."""
         (lateral, forward), tail = self.axes, self._tails()[k]
         sy = state_irf[1]
         over = self.momentum_over(idx, "irf")
@@ -337,9 +352,14 @@ class _IrfAxesModel(PlanModel):
             hi[:, 1],
             float(tail[1]),
         )
+        shift_x = self.lateral_shift(state_irf, sol_y, over, over_world) + over[:, 0]
+        if recapture:
+            self._recapture(
+                state_irf, 0, lateral.capture_gap(state_irf[0], shift_x, lo[:, 0], hi[:, 0], float(tail[0]))
+            )
         sol_x = lateral.solve(
             state_irf[0],
-            self.lateral_shift(state_irf, sol_y, over, over_world) + over[:, 0],
+            shift_x,
             self._no_velocity,
             ref[:, 0],
             lo[:, 0],
@@ -348,6 +368,14 @@ class _IrfAxesModel(PlanModel):
         )
         self.remember([sol_x, sol_y], state_irf)
         return [sol_x, sol_y]
+
+    def _recapture(self, state_irf: FloatArray, axis: int, gap_m: float) -> None:
+        """Move axis ``axis``'s DCM by ``gap_m`` (m) through its COM velocity, in ``state_irf`` and in
+        the model's own state if that is another array."""
+        if gap_m == 0.0:
+            return
+        for state in {id(s): s for s in (state_irf, self.state_irf)}.values():
+            state[axis, 1] += self.setup.omega * gap_m
 
     def input_at(self, solutions: list[MpcSolution], j: int) -> FloatArray:
         return np.array([s.u[j] for s in solutions])

@@ -248,6 +248,9 @@ class _AxisTerms:
         gv, gp = 2.0 * self.Gv.T * self.Qv, 2.0 * self.Gp.T * self.Qp
         self.grad_map = np.hstack([gv @ self.Phiv + gp @ self.Phip, gv @ self.Psiv, -gv, -gp])
         self.stab_map = np.concatenate([[1.0, 1.0 / omega, -self.c_p0], -self.w_d])
+        # Eq 14's horizon part in the ZMP offsets q = Gp u (coef . u = reach . q): with each q_j in
+        # its box, the right-hand sides a solution can have lie between two sums (``capture_gap``).
+        self.reach = np.linalg.solve(self.Gp.T, self.coef)
         zero = np.zeros((n, n))
         self.traj_map = np.vstack(
             [
@@ -293,6 +296,11 @@ def _axis_terms(omega: float, horizon: Horizon, weights: Weights) -> _AxisTerms:
 
 
 _READY, _NOT_FINITE, _EMPTY_REGION = 0, 1, 2
+# Where ``AxisMpc.capture_gap`` puts a DCM that has no solution: this share of the range of DCMs
+# that have one in from its near end; 0.5, the middle, as far from both ends as the boxes allow (at
+# the end itself the solver meets a constraint it cannot leave; at 0.1, the r 0.67 m turn with step
+# adjustment took 28.1 N s outward, against 45.0 at 0.5, both axes recaptured; one bisection each).
+CAPTURE_MARGIN = 0.5
 
 
 @kernel("i8(f8[:, ::1], f8[::1], f8[:], f8[:], f8[:], f8[:], f8[:], f8[:], f8, f8[:, ::1])")
@@ -368,6 +376,25 @@ class AxisMpc:
         self.__dict__.update(state)
         self._build_qp()
         self._view_vectors()
+
+    def capture_gap(
+        self, state: FloatArray, shift: FloatArray, zmp_lo: FloatArray, zmp_hi: FloatArray, tail: float
+    ) -> float:
+        """How far the DCM ``x_u = c + cdot / omega`` (m) must move for Eq 14 to have a solution
+        with the ZMP in its boxes: 0 when it has one, else to ``CAPTURE_MARGIN`` of the way into
+        the range it has one for. Eq 14's horizon part is ``reach . q`` over the ZMP offsets
+        ``q_j = p_j - p0`` (``Gp u``), each within its box, so the right-hand sides it reaches lie
+        between the sums of ``reach_j`` times the box's near and far ends."""
+        t = self.terms
+        s0 = np.asarray(state, float)
+        rhs = t.stability_rhs(s0, np.asarray(shift, float), float(tail))
+        lo, hi = np.asarray(zmp_lo, float) - s0[2], np.asarray(zmp_hi, float) - s0[2]
+        low = float(np.minimum(t.reach * lo, t.reach * hi).sum())
+        high = float(np.maximum(t.reach * lo, t.reach * hi).sum())
+        if low - 1e-9 <= rhs <= high + 1e-9:
+            return 0.0
+        inset = CAPTURE_MARGIN * (high - low)
+        return float(np.clip(rhs, low + inset, high - inset) - rhs)
 
     def solve(
         self,

@@ -93,6 +93,7 @@ class TurningWalkPlanner:
         self._sample_times = self.horizon.t.tolist()
         self.k = 0
         self.fallbacks = 0
+        self.recaptured = 0  # solves whose DCM was moved to where the moved boxes hold it
         self.last_solution: tuple[int, list[MpcSolution]] | None = None  # (cycle, solutions)
         self._measured: tuple[FloatArray, FloatArray] | None = None
 
@@ -230,8 +231,16 @@ class TurningWalkPlanner:
         start = time.perf_counter()
         idx, now = self._horizon_indices()
         fallback = ""
+        state = self._solve_state()
         try:
-            solutions = self.impl.solve(idx, now, *self._solve_state())
+            try:
+                solutions = self.impl.solve(idx, now, *state)
+            except InfeasibleError:
+                # Footholds moved by step adjustment: the plan's DCM moved to where its boxes hold it.
+                if not (self.impl.shifts and self.impl.recaptures):
+                    raise
+                solutions = self.impl.solve(idx, now, *state, recapture=True)
+                self.recaptured += 1
             self.last_solution = (self.k, solutions)
             solve_s = sum(s.solve_time_s for s in solutions)
         except InfeasibleError as exc:

@@ -200,15 +200,17 @@ def test_off_or_turning_in_place_or_closing_the_walk_it_moves_nothing():
     assert _decide(in_place, np.array([0.3, 0.3]))[0] is None and not in_place.impl.shifts
 
 
-@pytest.mark.parametrize("axis", [0, 1])
-def test_a_move_the_plan_cannot_hold_moves_the_plans_dcm_by_its_eq14_weight(axis):
-    """Late in a swing a foothold moved to the limit leaves the plan's DCM where the unmoved walk
-    has it, and the stability constraint then asks what no ZMP in the moved boxes gives: left so,
-    every QP fails (the planner runs on its last solution). After the first failure the adjuster
-    moves the plan's DCM by Eq 14's weight of the move, and the QPs have solutions again."""
+@pytest.mark.parametrize("phase", [0.55, 0.7])
+def test_a_move_the_plan_cannot_hold_moves_the_plans_dcm_by_its_eq14_weight(phase):
+    """Late in a swing a foothold moved along the path to the limit leaves the plan's DCM where the
+    unmoved walk has it, and the stability constraint then asks what no ZMP in the moved boxes
+    gives: left so, every forward QP fails (the planner runs on its last solution). After the
+    first failure the adjuster moves the plan's DCM by Eq 14's weight of the move, and the QPs
+    have solutions again. (Across the path the planner moves the DCM itself: ``recaptured``.)"""
+    axis = 1
     control = dataclasses.replace(CONFIG.control, step_adjust_max_rate_mps=1e3)
     quick = dataclasses.replace(CONFIG, control=control)
-    planners = [_mid_swing(phase=0.7) for _ in range(2)]
+    planners = [_mid_swing(phase=phase) for _ in range(2)]
     swing = next(sw for sw in planners[0].footsteps.swings if sw.t_start < planners[0].t < sw.t_end)
     error = np.zeros(2)
     error[axis] = 0.3 * ((-1.0 if swing.side == "left" else 1.0) if axis == 0 else 1.0)

@@ -143,6 +143,48 @@ def test_infeasible_qp_raises_with_a_reason() -> None:
         axis.solve(np.zeros(3), zeros, zeros, zeros, zeros + 0.1, zeros - 0.1, 0.0)
 
 
+@pytest.mark.parametrize("velocity", [3.0, -3.0, 0.1, -0.1])
+def test_a_dcm_the_boxes_cannot_hold_is_moved_just_into_the_range_they_do(velocity: float) -> None:
+    """``capture_gap``: Eq 14's horizon part over ZMP offsets each within its box spans a range of
+    right-hand sides; a DCM outside it (the QP has no solution) moved by the gap has one; one
+    inside is not moved."""
+    mpc = CONFIG.mpc
+    horizon = Horizon.build(mpc.control_period_s, mpc.horizon_sample_s, mpc.horizon_samples)
+    omega = CONFIG.robot.omega
+    axis = AxisMpc(omega, horizon, Weights(1.0, 1e-4, 1.0), 1e-7, 200, "lateral")
+    zeros = np.zeros(horizon.h.size)
+    lo, hi = zeros - 0.05, zeros + 0.05
+    state = np.array([0.0, velocity, 0.0])
+    gap = axis.capture_gap(state, zeros, lo, hi, 0.0)
+    if abs(velocity) > 1.0:
+        with pytest.raises(InfeasibleError):
+            axis.solve(state, zeros, zeros, zeros, lo, hi, 0.0)
+        assert gap * velocity < 0.0
+        moved = state + np.array([0.0, omega * gap, 0.0])
+        solution = axis.solve(moved, zeros, zeros, zeros, lo, hi, 0.0)
+        assert np.all(solution.zmp >= lo - 1e-6) and np.all(solution.zmp <= hi + 1e-6)
+        assert axis.capture_gap(moved, zeros, lo, hi, 0.0) == 0.0
+    else:
+        assert gap == 0.0
+
+
+@pytest.mark.parametrize(
+    ("model", "offset"), [("irf", -0.25), ("irf", 0.25), ("irf_full", -0.25), ("lip", 0.25)]
+)
+def test_a_foothold_moved_sideways_late_in_its_swing_is_recaptured_not_fallen_back_on(model, offset) -> None:
+    """A foothold moved 25 cm across the path at 0.85 of its swing: the lateral QP from the plan's
+    DCM has no solution; the planner moves that DCM into the range the moved boxes hold and solves
+    every cycle after (before, it fell back on its last solution)."""
+    planner = TurningWalkPlanner(CONFIG, _request(model=model))
+    swing = planner.footsteps.swings[3]
+    while planner.t < swing.t_start + 0.85 * (swing.t_end - swing.t_start):
+        planner.cycle()
+    planner.impl.shifts.move(swing.to_index, np.array([offset, 0.0]), planner.t)
+    for _ in range(200):
+        planner.cycle()
+    assert planner.fallbacks == 0 and planner.recaptured >= 1
+
+
 def test_failed_qp_mid_walk_falls_back_to_the_shifted_previous_solution() -> None:
     planner = TurningWalkPlanner(CONFIG, _request(model="irf"))
     for _ in range(400):
