@@ -216,9 +216,10 @@ class GaitController:
         damping = self.stabilizer.enabled and self.config.control.foot_damping_rad_per_nms > 0.0
         cop_errors = self._cop_errors(m, planned, stabilized) if damping else None
         command = self.whole_body.finish(prepared.pending, m.pelvis, m.com_velocity, force, cop_errors)
-        # The soles' normal forces (N), read once for the parts that use them.
+        # The soles' normal forces (N), read once for the parts that use them (none: not read).
         wrenches = m.sole_wrenches
-        fz = {side: float(w[2]) for side, w in wrenches.items()} if wrenches is not None else None
+        used = self.foot_force.enabled or self.step_adjuster.enabled
+        fz = {side: float(w[2]) for side, w in wrenches.items()} if used and wrenches is not None else None
         if self.foot_force.enabled and fz is not None:
             # The next cycle's sole targets (this one's IK is solved): one cycle behind the sensors.
             self.foot_force.update(stabilized.shares, fz)

@@ -250,11 +250,7 @@ class StepAdjuster:
         com_shift = to_irf.T @ (share * (to_irf @ com_error))
         com = np.asarray(planned[0], float)[:2] + com_shift
         vel = np.asarray(planned[1], float)[:2] + self.omega * (taken - com_shift)
-        try:
-            planner.reanchor_com(com, vel)
-        except InvalidRequestError:  # no IRF coordinates there (beyond a turn's centre)
-            return
-        self._dcm = self._dcm - taken
+        self._move_plan(planner, com, vel, taken)
 
     def _not_carried(self, planner: TurningWalkPlanner, index: int) -> FloatArray:
         """Foothold ``index``'s move (IRF, m) less what the plan's DCM already carries of it."""
@@ -279,13 +275,22 @@ class StepAdjuster:
         weight = planner.impl.shifts.anticipation(index, planner.k, self.omega)
         moved_world = to_irf.T @ (change * weight)
         com, velocity = planner.com_world()
+        if self._move_plan(planner, com, velocity + self.omega * moved_world, moved_world):
+            self._carried = (index, np.array(offset, float))
+
+    def _move_plan(
+        self, planner: TurningWalkPlanner, com: FloatArray, velocity: FloatArray, dcm_moved: FloatArray
+    ) -> bool:
+        """The plan's own COM state put at ``com``, ``velocity`` (world, m and m/s), and the observed
+        DCM error less ``dcm_moved`` (world, m), what the plan's DCM moved by; False, the plan
+        unmoved, where the IRF has no coordinates (beyond a turn's centre)."""
         try:
-            planner.reanchor_com(com, velocity + self.omega * moved_world)
-        except InvalidRequestError:  # no IRF coordinates there (beyond a turn's centre)
-            return
-        self._carried = (index, np.array(offset, float))
+            planner.reanchor_com(com, velocity)
+        except InvalidRequestError:
+            return False
         if self._dcm is not None:
-            self._dcm = self._dcm - moved_world
+            self._dcm = self._dcm - dcm_moved
+        return True
 
     def _limited(self, planner: TurningWalkPlanner, swing: Swing, asked: FloatArray) -> FloatArray:
         """``asked`` (IRF offset, m) within the leg's reach and off the stance foot."""

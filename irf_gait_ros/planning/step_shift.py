@@ -38,6 +38,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from irf_gait_ros.planning.footsteps import FootstepPlan, Swing
+from irf_gait_ros.planning.mpc import tail_weights
 
 FloatArray = NDArray[np.float64]
 
@@ -227,17 +228,16 @@ class FootholdShifts:
     def anticipation(self, index: int, k: int, omega: float) -> float:
         """Eq 14's weight of foothold ``index`` from timeline sample ``k`` on: ``omega int_0^inf
         exp(-omega tau) s(t_k + tau) dtau``, ``s`` its share of the AZR (``omega`` in 1/s, the
-        integral over the horizon and the anticipative tail, per control period). Moving it by
+        integral over the horizon and the anticipative tail, per control period, the last share
+        held on: ``mpc.tail_weights`` from now). Moving it by
         ``d`` (m) moves the DCM of a plan that keeps its ZMP where it is in the boxes by this times
         ``d``: the stability constraint's right-hand side moves so."""
         shares = self._shares_at_keys(index)
         if not np.any(shares):
             return 0.0
-        dt = self.plan.dt
         n = self.tail_start + self.tail_weights.size
         samples = np.minimum(np.arange(k, k + n), self.plan.support.size - 1)
-        weights = np.exp(-omega * dt * np.arange(n)) * (1.0 - math.exp(-omega * dt))
-        return float(weights @ self._interpolated(shares, samples))
+        return float(tail_weights(omega, 0.0, self.plan.dt, n) @ self._interpolated(shares, samples))
 
     # ----- the feet -----------------------------------------------------------------------------
     def _blend(self, swing: Swing | None, t: float) -> float:
