@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -486,6 +487,46 @@ class Config:
     # The simulated floor (not a section of config/: a file given per run, ``--terrain``): the
     # simulator builds it, and the robot's own stack is not told of it.
     terrain: Terrain = Terrain()
+
+    # A Config is hashed and compared as a key of what is made once per plan and configuration
+    # (``FootstepPlan.made_once``, momentum.py), and pickled with every walk the planning worker
+    # sends back, three times in an answer (planning/worker.py): 45 us to unpickle each, and its
+    # hash (all its fields, each time) 30 us. So it pickles as the tuple of its values, and a
+    # process takes back the Config it already holds of those values (``_config_of``): one object
+    # for one configuration, which every ``is`` check then finds, its hash that of the tuple.
+    def _values(self) -> tuple:
+        values = self.__dict__.get("_values_cache")
+        if values is None:
+            sections = tuple(
+                tuple(getattr(section, f.name) for f in dataclasses.fields(section))
+                for section in (self.robot, self.gait, self.mpc, self.control, self.sim, self.estimation)
+            )
+            values = (*sections, self.terrain)
+            object.__setattr__(self, "_values_cache", values)  # not a field: not compared, not pickled
+        return values
+
+    def __hash__(self) -> int:
+        return hash(self._values())
+
+    def __reduce__(self) -> tuple:
+        values = self._values()
+        _INTERNED.setdefault(values, self)  # the one a pickle of these values comes back as, here
+        return _config_of, (values,)
+
+
+_INTERNED: weakref.WeakValueDictionary[tuple, Config] = weakref.WeakValueDictionary()
+
+
+def _config_of(values: tuple) -> Config:
+    """The Config of ``values`` (``Config._values``; unpickling): the one this process holds, if it
+    holds one, else a new one."""
+    config = _INTERNED.get(values)
+    if config is None:
+        *sections, terrain = values
+        classes = (RobotConfig, GaitConfig, MpcConfig, ControlConfig, SimConfig, EstimationConfig)
+        config = Config(*(cls(*fields) for cls, fields in zip(classes, sections, strict=True)), terrain)
+        _INTERNED[values] = config
+    return config
 
 
 SECTIONS: dict[str, type] = {

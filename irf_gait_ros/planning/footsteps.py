@@ -104,7 +104,7 @@ def timeline_zeros(shape: tuple[int, ...], dtype: np.dtype | type = np.float64) 
     cleared whole (memset), so a change cost 2.4 ms in the planner node after a minute and 4.6 after
     four. An anonymous mapping (``mmap``) is zeros the kernel gives page by page as they are first
     touched: the rows before the ones held cost nothing, whatever the walk's age."""
-    nbytes = int(np.prod(shape)) * np.dtype(dtype).itemsize
+    nbytes = math.prod(shape) * np.dtype(dtype).itemsize  # math's: np.prod costs 7 us a call
     if nbytes < LAZY_ZEROS_BYTES:
         return np.zeros(shape, dtype)
     return np.frombuffer(mmap.mmap(-1, nbytes, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS), dtype).reshape(
@@ -251,7 +251,7 @@ class FootstepPlan:
             self._derived[key] = make()
         return self._derived[key]
 
-    def in_transit(self, rows_from: int, present: int | None = None) -> FootstepPlan:
+    def in_transit(self, rows_from: int, present: int | None = None, caches: bool = True) -> FootstepPlan:
         """A copy of this plan to send to another process (the planning worker, and its answer
         back) whose pickle carries the timeline from sample ``rows_from`` on only, and the boxes and
         swing splines of the footholds still on the ground at sample ``present`` (by default
@@ -259,12 +259,19 @@ class FootstepPlan:
         of the walk it changes is its footholds, boxes and splines (its own timeline it makes from
         its present on: ``_assemble``), so a walk sent to be changed carries no rows; a plan sent
         back to be walked carries them from ``rows_read_from`` of its present on. Unpickled, the rows
-        before ``rows_from`` are zeros. The plan itself is not changed."""
+        before ``rows_from`` are zeros. ``caches`` False: without the boxes, refits and splines
+        at all, which only a change of the walk reads and makes again where they are missing (the
+        same, to the bit): a plan the planning worker sends back to be walked, whose next change it
+        plans from its own copy (``worker._Kept``); their unpickling was a third of the answer's.
+        The plan itself is not changed."""
         # A shallow copy (not copy.copy: that goes through __getstate__, which cuts the rows).
         twin = object.__new__(FootstepPlan)
         twin.__dict__.update(self.__dict__)
         twin._rows_from = max(min(int(rows_from), self.support.size), self._rows_from)
         t_from = (twin._rows_from if present is None else present) * self.dt - 1e-9
+        if not caches:
+            twin._boxes, twin._refits, twin._splines = {}, {}, {}
+            return twin
         gone = {i for i, f in enumerate(self.footholds) if f.t_end < t_from}
         twin._boxes = {key: box for key, box in self._boxes.items() if gone.isdisjoint(key[1:])}
         twin._splines = {key: spline for key, spline in self._splines.items() if key[1] not in gone}

@@ -108,6 +108,7 @@ class PlanModel(ABC):
         self.setup = setup
         self.footsteps = setup.footsteps
         self.path = setup.footsteps.path
+        self._solvers: object = None
         self.state_irf = np.zeros((2, 3))
         start = self.path.to_world(0.0, 0.0)
         self.state_world = np.zeros((2, 3))
@@ -147,6 +148,39 @@ class PlanModel(ABC):
         count = (ends - starts)[:, None]
         mean = (sums[ends] - sums[starts]) / np.maximum(count, 1)
         return np.where(count > 0, mean, values[starts])
+
+    # ----- the QPs -----------------------------------------------------------------------------
+    # Which QPs a model solves with: the IRF axes' (lip, irf, irf_full alike) or the world's.
+    solver_family = ""
+
+    @property
+    def solvers(self) -> object:
+        """This model's QPs, built at their first use (``_build_solvers``) unless taken from the
+        walk this one continues (``take_solvers``)."""
+        if self._solvers is None:
+            self._solvers = self._build_solvers()
+        return self._solvers
+
+    @abstractmethod
+    def _build_solvers(self) -> object:
+        """The QPs, built and factorized (0.15-0.2 ms an axis), their first solve cold."""
+
+    def solver_key(self) -> tuple:
+        """What this model's QPs are made of (their family, omega and the MPC settings: sizes,
+        weights, tolerances): two models of one key solve the same QPs."""
+        return (self.solver_family, self.setup.omega, self.setup.config.mpc)
+
+    def take_solvers(self, other: PlanModel) -> bool:
+        """Solve with ``other``'s QPs, warm from its last solution: a change of the walk takes over
+        the QPs of the walk it continues instead of building its own and solving its first cycle
+        cold (0.7 ms of the planner node's process, measured: ``scripts/change_cost.py``). The QPs
+        hold nothing of a walk but their last solution (every solve sets all its vectors), and
+        both walks are solved in one thread, the control cycle's. False (nothing taken) when
+        ``other`` has none built or they are of another make."""
+        if other._solvers is None or other.solver_key() != self.solver_key():
+            return False
+        self._solvers = other._solvers
+        return True
 
     def memory(self) -> object:
         """What the model keeps from one cycle for the next (None: nothing; ``irf_full`` its
@@ -247,16 +281,25 @@ class _IrfAxesModel(PlanModel):
 
     recaptures = True  # ``solve(..., recapture=True)``
 
+    solver_family = "irf_axes"
+
     def __init__(self, setup: ModelSetup) -> None:
         super().__init__(setup)
-        mpc = setup.config.mpc
-        self.axes = [
-            AxisMpc(setup.omega, setup.horizon, setup.weights, mpc.solver_eps_abs, mpc.solver_max_iter, name)
-            for name in ("lateral", "forward")
-        ]
         self._tail_values: FloatArray | None = None
         self._timeline: FloatArray | None = None
         self._no_velocity = np.zeros(setup.horizon.h.size)
+
+    @property
+    def axes(self) -> list[AxisMpc]:
+        """The (lateral, forward) axes' QPs."""
+        return self.solvers
+
+    def _build_solvers(self) -> list[AxisMpc]:
+        setup, mpc = self.setup, self.setup.config.mpc
+        return [
+            AxisMpc(setup.omega, setup.horizon, setup.weights, mpc.solver_eps_abs, mpc.solver_max_iter, name)
+            for name in ("lateral", "forward")
+        ]
 
     @abstractmethod
     def lateral_drift(self, forward_state: FloatArray, forward: MpcSolution | None) -> FloatArray:
@@ -653,14 +696,23 @@ class WorldModel(PlanModel):
 
     name = "world"
 
+    solver_family = "world"
+
     def __init__(self, setup: ModelSetup) -> None:
         super().__init__(setup)
-        mpc = setup.config.mpc
-        self.qp = WorldMpc(
-            setup.omega, setup.horizon, setup.weights, mpc.solver_eps_abs, mpc.solver_max_iter, _BOX_ROWS
-        )
         self._tail_values: FloatArray | None = None
         self._prepare()
+
+    @property
+    def qp(self) -> WorldMpc:
+        """The coupled 2-D QP."""
+        return self.solvers
+
+    def _build_solvers(self) -> WorldMpc:
+        setup, mpc = self.setup, self.setup.config.mpc
+        return WorldMpc(
+            setup.omega, setup.horizon, setup.weights, mpc.solver_eps_abs, mpc.solver_max_iter, _BOX_ROWS
+        )
 
     def _tails(self) -> FloatArray:
         if self._tail_values is None:

@@ -431,6 +431,8 @@ class WalkSession:
             if live.t + live.dt > planned.changes_at_s - 1e-9:
                 raise StalePlanError("the change was planned too late for the next step")
             planned.planner.continue_from(live)
+            # Its QPs are the walk's it takes over, warm: both are cycled in this thread only.
+            planned.planner.impl.take_solvers(live.impl)
             self._before_change = (live, self._session_flags())
         elif self.walking or self._resume is not planned.resume:
             raise StalePlanError("the walk changed while this walk was planned")

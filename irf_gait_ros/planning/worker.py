@@ -99,7 +99,8 @@ def _plan(
     origin = session.planner if changes else session.halted_walk if resumes else None
 
     def in_transit(fs: FootstepPlan) -> FootstepPlan:
-        twin = fs.in_transit(fs._rows_from)
+        # Its caches stay here: this worker plans the walk's next change from its own copy.
+        twin = fs.in_transit(fs._rows_from, caches=False)
         return twin.shares(origin.footsteps) if origin is not None else twin
 
     footsteps = in_transit(planned.footsteps)

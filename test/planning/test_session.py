@@ -186,8 +186,11 @@ def test_a_change_taken_over_too_near_its_first_new_step_gives_way_to_the_walk_i
     """A change checked from the walk as it was when asked for, taken over only a few cycles
     before its first new lift-off (planned beside a loaded control cycle), has no MPC solution
     from where the walk is now (the COM is on its way to the old step). Its first cycle gives it
-    up with the reason, and the walk in progress goes on exactly as if it had never been asked
-    for, to DONE; with more lead the same change is taken."""
+    up with the reason, and the walk in progress goes on as if it had never been asked for, to
+    DONE; with more lead the same change is taken. As if: the change solved its first cycle on
+    the walk's own QPs (``PlanModel.take_solvers``), whose next solve is warm-started from that
+    refused one, so the walk goes on to within the QPs' tolerance (measured: 4e-5 m), not to the
+    bit."""
     asked, never = _walking(cycles_in), _walking(cycles_in)
     planned = asked.plan(CHANGE)
     _walk_until_cycles_before((asked, never), planned.changes_at_s, 5)
@@ -199,7 +202,7 @@ def test_a_change_taken_over_too_near_its_first_new_step_gives_way_to_the_walk_i
     assert asked.message.startswith("walking")
     while never.walking:
         a, b = asked.cycle(), never.cycle()
-        assert np.allclose(a.com, b.com, atol=1e-12) and np.allclose(a.output.zmp, b.output.zmp, atol=1e-12)
+        assert np.allclose(a.com, b.com, atol=1e-4) and np.allclose(a.output.zmp, b.output.zmp, atol=1e-4)
     assert asked.state == DONE and asked.steps_done == never.steps_done == 8
 
     early = _walking(cycles_in)

@@ -336,5 +336,7 @@ def test_a_walk_that_came_from_the_worker_is_named_not_sent_and_plans_the_same_c
     finally:
         for w in workers:
             w.close()
+    # Named, a request is the walk's state and its plan's name; sent whole, its footholds and
+    # swings too (not its boxes and splines, which the worker's answers leave where they are made).
     named, whole = zip(*sizes, strict=True)
-    assert len(named) >= 8 and max(named) < 8000 < min(whole), sizes
+    assert len(named) >= 8 and max(named) < 4000 and max(named) < min(whole), sizes
