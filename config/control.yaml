@@ -98,3 +98,13 @@ control:
   foot_force_admittance_m_per_ns: 0.0003
   foot_force_leak_s: 0.1
   foot_force_max_offset_m: 0.03
+  # Touch-downs on contact (control/touchdown.py; with step adjustment, its timing part): a swing sole
+  # loaded with touchdown_force_n between touchdown_window_s and touchdown_min_lead_s before its
+  # landing ends the swing where it is: its foothold moves there and the walk's timeline moves on to
+  # the double support (later steps come that much sooner). The unpushed walk's soles meet the floor
+  # 24-28 ms early (the stance leg sags, the soft contact): ended there too, every step was 25 ms
+  # short and pushes fell that step adjustment alone took (docs/results.md, "Pushes"). 100 N: well
+  # above the unpushed impact's first cycle (30-60 N); 0.15 s: a quarter of the swing at 0.6 s steps.
+  touchdown_force_n: 100.0
+  touchdown_window_s: 0.15
+  touchdown_min_lead_s: 0.045

@@ -289,6 +289,15 @@ class ControlConfig:
     foot_force_max_offset_m: float = field(
         metadata=_num(0.0, 0.1, "m", "largest height offset of either sole", read_only=True)
     )
+    touchdown_force_n: float = field(
+        metadata=_num(0.0, 1e4, "N", "a swing sole's load that ends its swing early (0: off)", read_only=True)
+    )
+    touchdown_window_s: float = field(
+        metadata=_num(0.0, 0.5, "s", "how early before its landing a contact ends a swing", read_only=True)
+    )
+    touchdown_min_lead_s: float = field(
+        metadata=_num(0.0, 0.5, "s", "a contact this near its landing ends no swing", read_only=True)
+    )
     stabilizer_sole_margin_m: float = field(
         metadata=_num(0.0, 0.05, "m", "the commanded CoP stays this far inside each sole", read_only=True)
     )

@@ -70,6 +70,13 @@ class FootForceControl:
             self.offsets_m[side] = min(max(offset, -bound), bound)
         return self.offsets_m
 
+    def carry(self, side: str, offset_m: float) -> None:
+        """Add ``offset_m`` (m, + up) to a sole's offset, bounded: a sole target that jumped in the
+        plan (a swing ended at its contact, ``touchdown.py``) stays where it was, and leaks to the
+        plan's in ``foot_force_leak_s``."""
+        bound = self.max_offset_m
+        self.offsets_m[side] = min(max(self.offsets_m[side] + offset_m, -bound), bound)
+
     def soles(self, soles: SoleTargets) -> SoleTargets:
         """The sole targets raised (or lowered) by their offsets."""
         if not any(self.offsets_m.values()):

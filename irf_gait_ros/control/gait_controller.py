@@ -30,6 +30,7 @@ from irf_gait_ros.control.on_plan import point_on_plan, zmp_on_plan
 from irf_gait_ros.control.preview import PreviewMaker
 from irf_gait_ros.control.stabilizer import DcmStabilizer, StabilizerOutput, dcm
 from irf_gait_ros.control.step_adjuster import FeetReading, StepAdjuster, StepDecision
+from irf_gait_ros.control.touchdown import TouchdownTiming
 from irf_gait_ros.control.whole_body import PendingCommand, WholeBodyCommand, WholeBodyController
 from irf_gait_ros.errors import ConfigError
 from irf_gait_ros.planning.footsteps import stance_side
@@ -120,6 +121,7 @@ class GaitController:
         self.stabilizer = DcmStabilizer(config)
         self.step_adjuster = StepAdjuster(config)
         self.foot_force = FootForceControl(config)
+        self.touchdown = TouchdownTiming(config)
         self._standing: tuple[tuple, WholeBodyCommand] | None = None
         self.previews = PreviewMaker(config, self.whole_body)
 
@@ -218,7 +220,7 @@ class GaitController:
         command = self.whole_body.finish(prepared.pending, m.pelvis, m.com_velocity, force, cop_errors)
         # The soles' normal forces (N), read once for the parts that use them (none: not read).
         wrenches = m.sole_wrenches
-        used = self.foot_force.enabled or self.step_adjuster.enabled
+        used = self.foot_force.enabled or self.step_adjuster.enabled or self.touchdown.enabled
         fz = {side: float(w[2]) for side, w in wrenches.items()} if used and wrenches is not None else None
         if self.foot_force.enabled and fz is not None:
             # The next cycle's sole targets (this one's IK is solved): one cycle behind the sensors.
@@ -233,6 +235,14 @@ class GaitController:
                 out.alpha,
                 self._feet(m, planned, stabilized, fz),
             )
+        planner = self.session.planner
+        if self.touchdown.enabled and fz is not None and planner is not None and not planner.done:
+            # An early contact ends the swing where the foot is: the next cycle plans from there.
+            landed = self.touchdown.update(planner, fz, planned.soles)
+            if landed is not None and self.foot_force.enabled:
+                # The landed sole's target stays at its height; the plan's comes in with the leak.
+                height = planner.soles_at(planner.k)[landed.side][0][2]
+                self.foot_force.carry(landed.side, float(planned.soles[landed.side][0][2] - height))
         ready = prepared.split
         split = CycleSplit(ready.plan_s, ready.ik_s, ready.feedforward_s, time.perf_counter() - start)
         return ControlCycle(command, planned, stabilized, split, step)

@@ -175,6 +175,16 @@ class TurningWalkPlanner:
         com, vel = _finite_com(com_world, com_vel_world)
         self.impl.state_irf, self.impl.state_world = self.impl.with_com(com, vel)
 
+    def skip(self, samples: int) -> int:
+        """Move the walk's timeline on by ``samples`` control periods without moving its state:
+        what is left of the step under way is that much shorter, and every later step comes that
+        much sooner (step-time adaptation: ``control/step_adjuster.py``). The COM state is in path
+        coordinates (arc length, offset), which do not depend on the time, so it stands where it
+        is, on the shortened timeline. Returns the periods skipped (not past the walk's end)."""
+        n = max(0, min(int(samples), self.footsteps.samples - 1 - self.k))
+        self.k += n
+        return n
+
     def _solve_state(self) -> tuple[FloatArray, FloatArray]:
         """(IRF, world) states the QP starts from: the planner's own, or with the measured COM."""
         if self._measured is None:
@@ -211,13 +221,24 @@ class TurningWalkPlanner:
         n = self.footsteps.support.size
         return np.minimum(self.k + self.horizon.control_steps, n - 1), min(self.k, n - 1)
 
-    def feasible(self) -> str:
+    def feasible(self, recapture: bool = False) -> str:
         """ "" when this cycle's QP has a solution from the current state, else the reason; the
-        walk's state and cycle count are left as they are (a check before taking a new plan)."""
+        walk's state and cycle count are left as they are (a check before taking a new plan).
+        ``recapture``: as ``cycle`` solves it, with the lateral DCM moved to where the boxes of
+        moved footholds hold it."""
+        state_irf, state_world = self.impl.state_irf, self.impl.state_world
         try:
-            self.impl.solve(*self._horizon_indices(), self.impl.state_irf, self.impl.state_world)
+            self.impl.solve(*self._horizon_indices(), state_irf, state_world)
         except InfeasibleError as exc:
-            return str(exc)
+            if not (recapture and self.impl.shifts and self.impl.recaptures):
+                return str(exc)
+            kept = state_irf.copy()
+            try:
+                self.impl.solve(*self._horizon_indices(), kept.copy(), state_world.copy(), recapture=True)
+            except InfeasibleError as again:
+                return str(again)
+            finally:  # the recapture moves the model's own state too
+                self.impl.state_irf = kept
         return ""
 
     def cycle(self, periods: int = 1) -> CycleOutput:
