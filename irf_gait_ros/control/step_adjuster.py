@@ -97,6 +97,26 @@ def _soft_threshold(value: FloatArray, deadband: float) -> FloatArray:
     return np.sign(value) * np.maximum(np.abs(value) - deadband, 0.0)
 
 
+class SwingClock:
+    """The swing in progress at a time of a walk (``at``): its swings sorted by lift-off once per
+    plan, not every cycle (a long walk has hundreds)."""
+
+    def __init__(self) -> None:
+        self._swings: tuple[object, list[float], list[Swing]] | None = None
+
+    def at(self, planner: TurningWalkPlanner, t: float) -> Swing | None:
+        """The swing in progress at ``t`` (s), or None in double support."""
+        fs = planner.footsteps
+        if self._swings is None or self._swings[0] is not fs:
+            swings = sorted(fs.swings, key=lambda sw: sw.t_start)
+            self._swings = (fs, [sw.t_start for sw in swings], swings)
+        _, starts, swings = self._swings
+        i = bisect.bisect_right(starts, t) - 1
+        if i < 0 or not swings[i].t_start < t < swings[i].t_end:
+            return None
+        return swings[i]
+
+
 class StepAdjuster:
     """Chooses the foothold of the swing in progress each cycle (``update``)."""
 
@@ -110,7 +130,7 @@ class StepAdjuster:
         self.max_backward, self.freeze_s = c.step_adjust_max_backward_m, c.step_adjust_freeze_s
         self.max_step_change = c.step_adjust_max_rate_mps * self.dt
         self.foot_width = config.robot.foot_width_m
-        self._swings: tuple[object, list[float], list[Swing]] | None = None
+        self._swing_at = SwingClock().at
         self._stepping: int | None = None  # the moved foothold the swing under way lands on
         # The move of that foothold the plan's DCM already carries (``_hold_plan``), and the plan's
         # QP failures seen so far (``TurningWalkPlanner.fallbacks``).
@@ -120,18 +140,6 @@ class StepAdjuster:
         self._planner: TurningWalkPlanner | None = None  # the plan it is measured against
         tau_dcm = c.step_adjust_dcm_time_constant_s
         self.dcm_gain = 1.0 - math.exp(-self.dt / tau_dcm) if tau_dcm > 0.0 else 1.0
-
-    def _swing_at(self, planner: TurningWalkPlanner, t: float) -> Swing | None:
-        """The swing in progress at ``t`` (s), or None in double support."""
-        fs = planner.footsteps
-        if self._swings is None or self._swings[0] is not fs:
-            swings = sorted(fs.swings, key=lambda sw: sw.t_start)
-            self._swings = (fs, [sw.t_start for sw in swings], swings)
-        _, starts, swings = self._swings
-        i = bisect.bisect_right(starts, t) - 1
-        if i < 0 or not swings[i].t_start < t < swings[i].t_end:
-            return None
-        return swings[i]
 
     def inward_limit_m(self, planner: TurningWalkPlanner, swing: Swing) -> float:
         """How far the foothold may move toward the stance foot (m): the gap the plan leaves between

@@ -33,14 +33,14 @@ Forces in N, times in s, lengths in m.
 
 from __future__ import annotations
 
-import bisect
 from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from irf_gait_ros.config import Config
-from irf_gait_ros.planning.footsteps import SUPPORT_DOUBLE, Swing
+from irf_gait_ros.control.step_adjuster import SwingClock
+from irf_gait_ros.planning.footsteps import SUPPORT_DOUBLE
 from irf_gait_ros.planning.planner import TurningWalkPlanner
 
 FloatArray = NDArray[np.float64]
@@ -65,6 +65,7 @@ class TouchdownTiming:
         self.window_s = control.touchdown_window_s
         self.min_lead_s = control.touchdown_min_lead_s
         self.step_adjustment = control.step_adjustment
+        self._swing_at = SwingClock().at
         self.landings = 0  # swings ended at their contact
         self.skipped = 0  # the control periods those landings saved, in all
 
@@ -72,14 +73,6 @@ class TouchdownTiming:
     def enabled(self) -> bool:
         """With step adjustment, of which it is the timing part (its place is the foot's)."""
         return self.step_adjustment and self.force_n > 0.0 and self.window_s > self.min_lead_s
-
-    def _swing_under_way(self, planner: TurningWalkPlanner) -> Swing | None:
-        fs, t = planner.footsteps, planner.t
-        ends = [swing.t_end for swing in fs.swings]
-        i = bisect.bisect_right(ends, t + 1e-9)
-        if i >= len(fs.swings) or fs.swings[i].t_start > t + 1e-9:
-            return None  # in double support, or past the last swing
-        return fs.swings[i]
 
     def update(
         self,
@@ -89,7 +82,7 @@ class TouchdownTiming:
     ) -> Touchdown | None:
         """After a cycle, from the soles' normal forces (N) and their commanded places this cycle
         (world centre, m, and yaw): the swing ended at its contact, or None (no early contact)."""
-        swing = self._swing_under_way(planner)
+        swing = self._swing_at(planner, planner.t)
         if swing is None or swing.t_end - planner.t > self.window_s + 1e-9:
             return None
         if swing.t_end - planner.t < self.min_lead_s - 1e-9:

@@ -268,10 +268,10 @@ class FootstepPlan:
         twin = object.__new__(FootstepPlan)
         twin.__dict__.update(self.__dict__)
         twin._rows_from = max(min(int(rows_from), self.support.size), self._rows_from)
-        t_from = (twin._rows_from if present is None else present) * self.dt - 1e-9
         if not caches:
             twin._boxes, twin._refits, twin._splines = {}, {}, {}
             return twin
+        t_from = (twin._rows_from if present is None else present) * self.dt - 1e-9
         gone = {i for i, f in enumerate(self.footholds) if f.t_end < t_from}
         twin._boxes = {key: box for key, box in self._boxes.items() if gone.isdisjoint(key[1:])}
         twin._splines = {key: spline for key, spline in self._splines.items() if key[1] not in gone}

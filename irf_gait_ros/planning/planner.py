@@ -221,6 +221,12 @@ class TurningWalkPlanner:
         n = self.footsteps.support.size
         return np.minimum(self.k + self.horizon.control_steps, n - 1), min(self.k, n - 1)
 
+    @property
+    def _can_recapture(self) -> bool:
+        """A QP without a solution is solved again recaptured: footholds are moved, and the model
+        can move its DCM to where their boxes hold it."""
+        return bool(self.impl.shifts) and self.impl.recaptures
+
     def feasible(self, recapture: bool = False) -> str:
         """ "" when this cycle's QP has a solution from the current state, else the reason; the
         walk's state and cycle count are left as they are (a check before taking a new plan).
@@ -230,7 +236,7 @@ class TurningWalkPlanner:
         try:
             self.impl.solve(*self._horizon_indices(), state_irf, state_world)
         except InfeasibleError as exc:
-            if not (recapture and self.impl.shifts and self.impl.recaptures):
+            if not (recapture and self._can_recapture):
                 return str(exc)
             kept = state_irf.copy()
             try:
@@ -258,7 +264,7 @@ class TurningWalkPlanner:
                 solutions = self.impl.solve(idx, now, *state)
             except InfeasibleError:
                 # Footholds moved by step adjustment: the plan's DCM moved to where its boxes hold it.
-                if not (self.impl.shifts and self.impl.recaptures):
+                if not self._can_recapture:
                     raise
                 solutions = self.impl.solve(idx, now, *state, recapture=True)
                 self.recaptured += 1
